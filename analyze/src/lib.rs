@@ -1,0 +1,2 @@
+//! pucker-analyze (work in progress).
+#![deny(missing_docs)]

@@ -1,0 +1,2 @@
+//! The pucker trajectory schema (work in progress).
+#![deny(missing_docs)]

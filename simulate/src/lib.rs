@@ -1,0 +1,2 @@
+//! pucker-simulate (work in progress).
+#![deny(missing_docs)]

@@ -1,0 +1,2 @@
+//! Physics core of pucker (work in progress).
+#![deny(missing_docs)]
