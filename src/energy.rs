@@ -1,0 +1,430 @@
+//! Energy, forces and in-plane virial of the sheet (MODEL.md §2).
+//!
+//! `E = (k/2) Σ_bonds (|r_i − r_j| − a_ij)² + κ̂ Σ_hinges (1 − n_α·n_β)`
+//!
+//! The bending term is evaluated triangle by triangle. With `N_t = (r_b − r_a) × (r_c − r_a)` and
+//! `n_t = N_t/|N_t|`, the sum over hinges is `Σ_h n_α·n_β = ½ Σ_t n_t·M_t` with `M_t` the sum of the
+//! unit normals of the three edge neighbours of t. Its gradient is `Σ_t G_t·∂N_t/∂r` with
+//! `G_t = (M_t − (M_t·n_t) n_t)/|N_t|`, and `∂(G·N)/∂r_a = (r_b − r_c)×G`, `∂/∂r_b = (r_c − r_a)×G`,
+//! `∂/∂r_c = (r_a − r_b)×G`. Forces are then gathered node by node, so the result does not depend on
+//! the number of threads, and nothing is allocated per evaluation.
+//!
+//! The in-plane virial is `W_ab = Σ_n F_n,a r_n,b = −∂E/∂ε_ab` under an affine strain ε of positions
+//! and box, computed from the minimum-image relative vectors of each term. The in-plane pressure
+//! tensor is `P_ab = (Σ m v_a v_b + W_ab)/A`.
+
+use crate::geometry::{PeriodicBox, Vec3, add, cross, dot, norm, scale, sub};
+use crate::lattice::Lattice;
+use rayon::prelude::*;
+
+/// Stretching energy `(k/2)(l − a)²` of one bond with separation `d = r_j − r_i`, and the force on
+/// node i, `+k (l − a) d/l` (the force on j is its negative).
+#[inline(always)]
+pub fn bond_term(d: Vec3, rest: f64, k: f64) -> (f64, Vec3) {
+    let l = norm(d);
+    let stretch = l - rest;
+    (0.5 * k * stretch * stretch, scale(k * stretch / l, d))
+}
+
+/// Unit normal and inverse of `|N|` for the triangle with edges `e1 = r_b − r_a`, `e2 = r_c − r_a`,
+/// where `N = e1 × e2` (twice the area vector).
+#[inline(always)]
+pub fn triangle_normal(e1: Vec3, e2: Vec3) -> (Vec3, f64) {
+    let n = cross(e1, e2);
+    let inv = 1.0 / norm(n);
+    (scale(inv, n), inv)
+}
+
+/// Bending energy `κ̂ (1 − n_α·n_β) = (κ̂/2)|n_α − n_β|²` of one hinge, written in the second form
+/// so that it stays accurate for nearly flat hinges.
+#[inline(always)]
+pub fn hinge_energy(n_alpha: Vec3, n_beta: Vec3, kappa: f64) -> f64 {
+    let d = sub(n_alpha, n_beta);
+    0.5 * kappa * dot(d, d)
+}
+
+/// What one evaluation returns besides the forces.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Evaluation {
+    /// Total potential energy E.
+    pub energy: f64,
+    /// Stretching part `(k/2) Σ (l − a)²`.
+    pub stretching_energy: f64,
+    /// Bending part `κ̂ Σ (1 − n_α·n_β)`.
+    pub bending_energy: f64,
+    /// In-plane virial `[W_xx, W_yy, W_xy]` with `W_ab = Σ F_a r_b = −∂E/∂ε_ab` (energy).
+    pub virial: [f64; 3],
+}
+
+impl Evaluation {
+    fn accumulate(self, other: Evaluation) -> Evaluation {
+        Evaluation {
+            energy: self.energy + other.energy,
+            stretching_energy: self.stretching_energy + other.stretching_energy,
+            bending_energy: self.bending_energy + other.bending_energy,
+            virial: [
+                self.virial[0] + other.virial[0],
+                self.virial[1] + other.virial[1],
+                self.virial[2] + other.virial[2],
+            ],
+        }
+    }
+}
+
+/// Per-triangle scratch: unit normal, 1/|N|, and the two edge vectors from vertex a.
+#[derive(Clone, Copy, Default)]
+struct TriangleFrame {
+    normal: Vec3,
+    inv_len: f64,
+    e1: Vec3,
+    e2: Vec3,
+}
+
+/// Work items per parallel block; fixed so that partial sums do not depend on the thread count.
+const BLOCK: usize = 2048;
+/// Below this many nodes one thread is faster than rayon's scheduling.
+const PARALLEL_NODES: usize = 4096;
+
+/// Energy and force evaluator for one lattice, owning its scratch buffers.
+pub struct ForceField {
+    lattice: Lattice,
+    frames: Vec<TriangleFrame>,
+    /// Force contribution of each triangle's bending on its vertex slots 0, 1, 2.
+    slot_forces: Vec<[Vec3; 3]>,
+    bond_forces: Vec<Vec3>,
+    partials: Vec<Evaluation>,
+}
+
+impl ForceField {
+    /// An evaluator for this lattice.
+    pub fn new(lattice: Lattice) -> ForceField {
+        let (nt, nb) = (lattice.triangles.len(), lattice.bonds.len());
+        let n_blocks = nt.div_ceil(BLOCK) + nb.div_ceil(BLOCK);
+        ForceField {
+            lattice,
+            frames: vec![TriangleFrame::default(); nt],
+            slot_forces: vec![[[0.0; 3]; 3]; nt],
+            bond_forces: vec![[0.0; 3]; nb],
+            partials: vec![Evaluation::default(); n_blocks],
+        }
+    }
+
+    /// The lattice this evaluator was built for.
+    pub fn lattice(&self) -> &Lattice {
+        &self.lattice
+    }
+
+    /// Energy, forces `F = −∇E` (written into `forces`, length N) and virial of `positions` in `cell`.
+    ///
+    /// Panics only if `positions` or `forces` do not have one entry per node (a programming error).
+    pub fn evaluate(&mut self, positions: &[Vec3], cell: &PeriodicBox, forces: &mut [Vec3]) -> Evaluation {
+        let n = self.lattice.n_nodes();
+        assert!(positions.len() == n && forces.len() == n, "positions and forces need one entry per node");
+        let parallel = n >= PARALLEL_NODES;
+        let lat = &self.lattice;
+        let (k, kappa) = (lat.params.k, lat.params.kappa);
+
+        // Pass 1: triangle normals.
+        let frame_of = |t: usize, f: &mut TriangleFrame| {
+            let [a, b, c] = lat.triangles[t];
+            let ra = positions[a as usize];
+            let e1 = cell.separation(ra, positions[b as usize]);
+            let e2 = cell.separation(ra, positions[c as usize]);
+            let (normal, inv_len) = triangle_normal(e1, e2);
+            *f = TriangleFrame { normal, inv_len, e1, e2 };
+        };
+        if parallel {
+            self.frames.par_chunks_mut(BLOCK).enumerate().for_each(|(blk, chunk)| {
+                for (o, f) in chunk.iter_mut().enumerate() {
+                    frame_of(blk * BLOCK + o, f);
+                }
+            });
+        } else {
+            self.frames.iter_mut().enumerate().for_each(|(t, f)| frame_of(t, f));
+        }
+
+        // Pass 2: per-triangle bending forces on its three vertices, energy and virial.
+        let frames = &self.frames;
+        let bend_block = |blk: usize, chunk: &mut [[Vec3; 3]]| {
+            let mut acc = Evaluation::default();
+            for (o, out) in chunk.iter_mut().enumerate() {
+                let t = blk * BLOCK + o;
+                let f = &frames[t];
+                let mut m = [0.0; 3];
+                let mut e = 0.0;
+                for &nb in &lat.triangle_neighbours[t] {
+                    let nn = frames[nb as usize].normal;
+                    m = add(m, nn);
+                    e += hinge_energy(f.normal, nn, kappa);
+                }
+                let g = scale(kappa * f.inv_len, sub(m, scale(dot(m, f.normal), f.normal)));
+                let fb = cross(f.e2, g);
+                let fc = scale(-1.0, cross(f.e1, g));
+                let fa = scale(-1.0, add(fb, fc));
+                *out = [fa, fb, fc];
+                // Each hinge is visited from both of its triangles.
+                acc.bending_energy += 0.5 * e;
+                acc.virial[0] += fb[0] * f.e1[0] + fc[0] * f.e2[0];
+                acc.virial[1] += fb[1] * f.e1[1] + fc[1] * f.e2[1];
+                acc.virial[2] += 0.5 * (fb[0] * f.e1[1] + fc[0] * f.e2[1] + fb[1] * f.e1[0] + fc[1] * f.e2[0]);
+            }
+            acc
+        };
+        // Pass 3: bond forces, energy and virial.
+        let bond_block = |blk: usize, chunk: &mut [Vec3]| {
+            let mut acc = Evaluation::default();
+            for (o, out) in chunk.iter_mut().enumerate() {
+                let bond = lat.bonds[blk * BLOCK + o];
+                let d = cell.separation(positions[bond.i as usize], positions[bond.j as usize]);
+                let (e, f) = bond_term(d, bond.rest, k);
+                *out = f;
+                acc.stretching_energy += e;
+                // Force on j is −f at separation d from i.
+                acc.virial[0] -= f[0] * d[0];
+                acc.virial[1] -= f[1] * d[1];
+                acc.virial[2] -= f[0] * d[1];
+            }
+            acc
+        };
+        let n_bend_blocks = self.slot_forces.len().div_ceil(BLOCK);
+        let (bend_partials, bond_partials) = self.partials.split_at_mut(n_bend_blocks);
+        if parallel {
+            self.slot_forces.par_chunks_mut(BLOCK).zip(bend_partials.par_iter_mut()).enumerate()
+                .for_each(|(blk, (chunk, p))| *p = bend_block(blk, chunk));
+            self.bond_forces.par_chunks_mut(BLOCK).zip(bond_partials.par_iter_mut()).enumerate()
+                .for_each(|(blk, (chunk, p))| *p = bond_block(blk, chunk));
+        } else {
+            for (blk, (chunk, p)) in self.slot_forces.chunks_mut(BLOCK).zip(bend_partials.iter_mut()).enumerate() {
+                *p = bend_block(blk, chunk);
+            }
+            for (blk, (chunk, p)) in self.bond_forces.chunks_mut(BLOCK).zip(bond_partials.iter_mut()).enumerate() {
+                *p = bond_block(blk, chunk);
+            }
+        }
+
+        // Pass 4: gather forces node by node.
+        let (slot_forces, bond_forces) = (&self.slot_forces, &self.bond_forces);
+        let gather = |node: usize, out: &mut Vec3| {
+            let mut f = [0.0; 3];
+            let (s, e) = (lat.incidence_start[node] as usize, lat.incidence_start[node + 1] as usize);
+            for inc in &lat.incidences[s..e] {
+                f = add(f, slot_forces[inc.triangle as usize][inc.slot as usize]);
+            }
+            let (s, e) = (lat.bond_start[node] as usize, lat.bond_start[node + 1] as usize);
+            for &(b, sign) in &lat.node_bonds[s..e] {
+                f = add(f, scale(sign, bond_forces[b as usize]));
+            }
+            *out = f;
+        };
+        if parallel {
+            forces.par_chunks_mut(BLOCK).enumerate().for_each(|(blk, chunk)| {
+                for (o, out) in chunk.iter_mut().enumerate() {
+                    gather(blk * BLOCK + o, out);
+                }
+            });
+        } else {
+            forces.iter_mut().enumerate().for_each(|(node, out)| gather(node, out));
+        }
+
+        let mut total = self.partials.iter().fold(Evaluation::default(), |a, &b| a.accumulate(b));
+        total.energy = total.stretching_energy + total.bending_energy;
+        total
+    }
+
+    /// Energy alone (forces computed into internal scratch and discarded).
+    pub fn energy(&mut self, positions: &[Vec3], cell: &PeriodicBox) -> f64 {
+        let mut forces = vec![[0.0; 3]; positions.len()];
+        self.evaluate(positions, cell, &mut forces).energy
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::init::Rng;
+    use crate::lattice::{Layout, ModelParams};
+
+    const LAYOUTS: [Layout; 3] = [Layout::Pristine, Layout::Positive, Layout::Negative];
+
+    fn field(n: usize, layout: Layout) -> ForceField {
+        ForceField::new(Lattice::new(ModelParams::paper(n, layout)).expect("valid parameters"))
+    }
+
+    /// Reference lattice with random displacements of size `amp`, shifted so that many bonds and
+    /// triangles straddle the periodic boundary, and wrapped into the box.
+    fn perturbed(ff: &ForceField, amp: f64, seed: u64) -> (Vec<Vec3>, PeriodicBox) {
+        let mut rng = Rng::new(seed);
+        let l = ff.lattice().n_side() as f64;
+        let cell = PeriodicBox::new(l * 1.01, l * 0.99);
+        let pos = ff.lattice().reference_positions().into_iter().map(|r| {
+            let mut p = [r[0] * 1.01 + 0.5, r[1] * 0.99 - 0.3, r[2]];
+            for c in &mut p {
+                *c += amp * (2.0 * rng.uniform() - 1.0);
+            }
+            [p[0].rem_euclid(cell.lx), p[1].rem_euclid(cell.ly), p[2]]
+        }).collect();
+        (pos, cell)
+    }
+
+    #[test]
+    fn hand_computed_bond_and_hinge() {
+        // d = (3, 4, 0), |d| = 5, rest 4, k = 2: E = (2/2)(1)² = 1; force on i = k·1·d/5 = (1.2, 1.6, 0).
+        let (e, f) = bond_term([3.0, 4.0, 0.0], 4.0, 2.0);
+        assert!((e - 1.0).abs() < 1e-15);
+        assert!((f[0] - 1.2).abs() < 1e-15 && (f[1] - 1.6).abs() < 1e-15 && f[2] == 0.0);
+        // Two triangles sharing the edge (0,0,0)–(1,0,0), folded by θ = 0.3 about it:
+        // E = κ̂(1 − cos θ).
+        let theta: f64 = 0.3;
+        let (na, _) = triangle_normal([1.0, 0.0, 0.0], [0.5, 1.0, 0.0]);
+        let (nb, _) = triangle_normal([0.5, -theta.cos(), theta.sin()], [1.0, 0.0, 0.0]);
+        let e = hinge_energy(na, nb, 2.0);
+        assert!((e - 2.0 * (1.0 - theta.cos())).abs() < 1e-14, "{e}");
+    }
+
+    #[test]
+    fn flat_pristine_sheet_has_zero_energy_and_force() {
+        let mut ff = field(8, Layout::Pristine);
+        let pos = ff.lattice().reference_positions();
+        let mut forces = vec![[1.0; 3]; pos.len()];
+        let ev = ff.evaluate(&pos, &PeriodicBox::new(8.0, 8.0), &mut forces);
+        assert!(ev.energy.abs() < 1e-24, "{ev:?}");
+        assert!(forces.iter().flatten().all(|f| f.abs() < 1e-12));
+        assert!(ev.virial.iter().all(|w| w.abs() < 1e-12));
+    }
+
+    #[test]
+    fn force_is_minus_gradient_of_energy() {
+        for layout in LAYOUTS {
+            for (n, seed) in [(4, 1), (6, 2)] {
+                let mut ff = field(n, layout);
+                let (pos, cell) = perturbed(&ff, 0.15, seed);
+                let mut forces = vec![[0.0; 3]; pos.len()];
+                ff.evaluate(&pos, &cell, &mut forces);
+                let h = 1e-5;
+                let scale_f = forces.iter().flatten().fold(0.0f64, |m, f| m.max(f.abs()));
+                for node in 0..pos.len() {
+                    for c in 0..3 {
+                        let mut p = pos.clone();
+                        p[node][c] += h;
+                        let ep = ff.energy(&p, &cell);
+                        p[node][c] -= 2.0 * h;
+                        let em = ff.energy(&p, &cell);
+                        let fd = -(ep - em) / (2.0 * h);
+                        // Central differences: error O(h²·E''') ≈ 1e-8 of the largest force.
+                        assert!(
+                            (fd - forces[node][c]).abs() <= 1e-6 * scale_f,
+                            "{layout} L={n} node {node} comp {c}: fd {fd} analytic {}",
+                            forces[node][c]
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn energy_is_invariant_under_translation_rotation_and_reflection() {
+        for layout in LAYOUTS {
+            let mut ff = field(6, layout);
+            let mut rng = Rng::new(7);
+            let cell = PeriodicBox::new(6.0, 6.0);
+            let pos: Vec<Vec3> = ff.lattice().reference_positions().into_iter()
+                .map(|r| r.map(|c| c + 0.2 * (2.0 * rng.uniform() - 1.0))).collect();
+            let e0 = ff.energy(&pos, &cell);
+            let translated: Vec<Vec3> = pos.iter().map(|r| [r[0] + 2.37, r[1] - 4.1, r[2] + 9.0]).collect();
+            let rotated: Vec<Vec3> = pos.iter().map(|r| [-r[1], r[0], r[2]]).collect();
+            let reflected: Vec<Vec3> = pos.iter().map(|r| [r[0], r[1], -r[2]]).collect();
+            for (what, p) in [("translation", translated), ("rotation by 90° about z", rotated), ("z → −z", reflected)] {
+                let e = ff.energy(&p, &cell);
+                // Rounding only: ~1e-13 relative.
+                assert!((e - e0).abs() <= 1e-12 * e0.abs(), "{layout} {what}: {e} vs {e0}");
+            }
+        }
+    }
+
+    #[test]
+    fn virial_is_minus_strain_derivative() {
+        for layout in LAYOUTS {
+            let mut ff = field(6, layout);
+            let (pos, cell) = perturbed(&ff, 0.15, 11);
+            let mut forces = vec![[0.0; 3]; pos.len()];
+            let ev = ff.evaluate(&pos, &cell, &mut forces);
+            let strained = |axis: usize, s: f64| {
+                let p: Vec<Vec3> = pos.iter().map(|r| {
+                    let mut q = *r;
+                    q[axis] *= 1.0 + s;
+                    q
+                }).collect();
+                let mut c = cell;
+                if axis == 0 { c.lx *= 1.0 + s } else { c.ly *= 1.0 + s }
+                (p, c)
+            };
+            for axis in 0..2 {
+                let h = 1e-6;
+                let (pp, cp) = strained(axis, h);
+                let (pm, cm) = strained(axis, -h);
+                let fd = -(ff.energy(&pp, &cp) - ff.energy(&pm, &cm)) / (2.0 * h);
+                let w = ev.virial[axis];
+                assert!((fd - w).abs() <= 1e-6 * ev.energy.abs(), "{layout} axis {axis}: fd {fd} virial {w}");
+            }
+        }
+    }
+
+    #[test]
+    fn pristine_young_modulus_is_four_thirds_k() {
+        // Affine strain is an equilibrium of this lattice (every node is an inversion centre), so the
+        // elastic constants follow from second strain derivatives: C_ab = (1/A) ∂²E/∂ε_a∂ε_b and
+        // Y = C_xx − C_xy²/C_yy (uniaxial stress, free lateral contraction).
+        let n = 8;
+        let mut ff = field(n, Layout::Pristine);
+        let pos0 = ff.lattice().reference_positions();
+        let area = (n * n) as f64;
+        let mut energy = |ex: f64, ey: f64| {
+            let p: Vec<Vec3> = pos0.iter().map(|r| [r[0] * (1.0 + ex), r[1] * (1.0 + ey), 0.0]).collect();
+            ff.energy(&p, &PeriodicBox::new(n as f64 * (1.0 + ex), n as f64 * (1.0 + ey)))
+        };
+        let h = 1e-4;
+        let e00 = energy(0.0, 0.0);
+        let cxx = (energy(h, 0.0) - 2.0 * e00 + energy(-h, 0.0)) / (h * h) / area;
+        let cyy = (energy(0.0, h) - 2.0 * e00 + energy(0.0, -h)) / (h * h) / area;
+        let cxy = (energy(h, h) - energy(h, -h) - energy(-h, h) + energy(-h, -h)) / (4.0 * h * h) / area;
+        let young = cxx - cxy * cxy / cyy;
+        let k = 100.0;
+        // Within 1 %: anharmonic terms enter at O(h) = 1e-4 relative.
+        assert!((young / (4.0 * k / 3.0) - 1.0).abs() < 0.01, "Y = {young}, C = {cxx} {cyy} {cxy}");
+        assert!((cxx / (1.5 * k) - 1.0).abs() < 0.01 && (cxy / (0.5 * k) - 1.0).abs() < 0.01);
+    }
+
+    #[test]
+    fn bending_rigidity_from_a_long_wavelength_mode() {
+        // h = A cos(q x) with q = 2π/L_N: continuum E = (κ/2)∫(∇²h)² = κ A² q⁴ L²/4.
+        // Measured at L_N = 48 (q a0 = 0.131); lattice corrections are O((q a0)²) ≈ 1 %.
+        let n = 48;
+        let mut ff = field(n, Layout::Pristine);
+        let l = n as f64;
+        let q = std::f64::consts::TAU / l;
+        let amp = 1e-3;
+        let cell = PeriodicBox::new(l, l);
+        for axis in 0..2 {
+            let pos: Vec<Vec3> = ff.lattice().reference_positions().into_iter()
+                .map(|r| [r[0], r[1], amp * (q * r[axis]).cos()]).collect();
+            let mut forces = vec![[0.0; 3]; pos.len()];
+            let ev = ff.evaluate(&pos, &cell, &mut forces);
+            let kappa = ev.bending_energy / (amp * amp * q.powi(4) * l * l / 4.0);
+            assert!((kappa - 1.0).abs() < 0.01, "axis {axis}: κ = {kappa}");
+        }
+    }
+
+    #[test]
+    fn parallel_and_serial_evaluations_agree_bit_for_bit() {
+        let mut ff = field(96, Layout::Positive);
+        let (pos, cell) = perturbed(&ff, 0.1, 5);
+        let mut f1 = vec![[0.0; 3]; pos.len()];
+        let mut f2 = f1.clone();
+        let e1 = ff.evaluate(&pos, &cell, &mut f1);
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("thread pool");
+        let e2 = pool.install(|| ff.evaluate(&pos, &cell, &mut f2));
+        assert_eq!(e1, e2);
+        assert_eq!(f1, f2);
+    }
+}

@@ -1,0 +1,418 @@
+//! Lattice topology of the puckered sheet (MODEL.md §1).
+//!
+//! `L_N × L_N` nodes on a square lattice, node `(i, j)` has index `n = i + L_N·j` and reference
+//! position `(i·a0, j·a0, 0)` with `a0 = 1`. Every square cell with lower-left corner `(i, j)` carries
+//! two nearest-neighbour bonds and one diagonal whose direction alternates with the parity of `i + j`,
+//! which splits it into two counter-clockwise triangles. Every bond is shared by two triangles; each
+//! such pair is one bending hinge.
+
+use std::fmt;
+
+/// Which sites carry dilations and which of them buckle (MODEL.md §1, §4).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Layout {
+    /// No dilations: every rest length is that of the flat square lattice.
+    Pristine,
+    /// Dilations with `ε > 0` on the `(2a, 2b)` sites; the dilation sites buckle.
+    Positive,
+    /// Dilations with `ε < 0` on the `(2a, 2b)` sites; the dual sites `(2a+1, 2b+1)` buckle.
+    Negative,
+}
+
+impl Layout {
+    /// Lower-case name used in files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Layout::Pristine => "pristine",
+            Layout::Positive => "positive",
+            Layout::Negative => "negative",
+        }
+    }
+
+    /// Parse a layout from its name (`pristine`, `positive`, `negative`).
+    pub fn from_name(name: &str) -> Option<Layout> {
+        match name {
+            "pristine" => Some(Layout::Pristine),
+            "positive" => Some(Layout::Positive),
+            "negative" => Some(Layout::Negative),
+            _ => None,
+        }
+    }
+}
+
+impl fmt::Display for Layout {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Model parameters of MODEL.md §2 (units: a0 = 1, m = 1, k_B = 1).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ModelParams {
+    /// Nodes per side `L_N` (even, ≥ 4).
+    pub n_side: usize,
+    /// Dilation layout.
+    pub layout: Layout,
+    /// Dilation strain ε (its sign must match the layout; ignored for pristine sheets).
+    pub eps: f64,
+    /// Spring constant k of every bond (energy / a0²).
+    pub k: f64,
+    /// Microscopic bending rigidity κ̂ of every hinge (energy).
+    pub kappa: f64,
+}
+
+impl ModelParams {
+    /// The paper's parameters (`k = 100`, `κ̂ = 1`, `|ε| = 0.1`) for a layout and size.
+    pub fn paper(n_side: usize, layout: Layout) -> ModelParams {
+        let eps = match layout {
+            Layout::Pristine => 0.0,
+            Layout::Positive => 0.1,
+            Layout::Negative => -0.1,
+        };
+        ModelParams { n_side, layout, eps, k: 100.0, kappa: 1.0 }
+    }
+
+    /// The dilation strain that enters the rest lengths: 0 for pristine sheets.
+    pub fn effective_eps(&self) -> f64 {
+        if self.layout == Layout::Pristine { 0.0 } else { self.eps }
+    }
+
+    /// Check the parameters, with a message naming the offending one.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        let bad = |what: String| Err(ModelError(what));
+        if self.n_side < 4 || self.n_side % 2 != 0 {
+            return bad(format!("L_N must be even and at least 4, got {}", self.n_side));
+        }
+        if self.n_side > 1 << 15 {
+            return bad(format!("L_N = {} is too large (at most 32768)", self.n_side));
+        }
+        if !(self.k.is_finite() && self.k > 0.0) {
+            return bad(format!("spring constant k must be positive and finite, got {}", self.k));
+        }
+        if !(self.kappa.is_finite() && self.kappa >= 0.0) {
+            return bad(format!("bending rigidity kappa must be non-negative and finite, got {}", self.kappa));
+        }
+        if !self.eps.is_finite() || self.eps <= -1.0 {
+            return bad(format!("eps must be finite and greater than -1, got {}", self.eps));
+        }
+        match self.layout {
+            Layout::Positive if self.eps <= 0.0 => {
+                bad(format!("layout positive needs eps > 0, got {}", self.eps))
+            }
+            Layout::Negative if self.eps >= 0.0 => {
+                bad(format!("layout negative needs eps < 0, got {}", self.eps))
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
+/// An invalid model parameter, with a message naming it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ModelError(pub String);
+
+impl fmt::Display for ModelError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for ModelError {}
+
+/// A harmonic spring between nodes `i` and `j` with rest length `rest` (a0).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bond {
+    /// First node.
+    pub i: u32,
+    /// Second node.
+    pub j: u32,
+    /// Rest length a_ij.
+    pub rest: f64,
+}
+
+/// The role of a node in a triangle `(a, b, c)` (counter-clockwise seen from +z).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Incidence {
+    /// Triangle index.
+    pub triangle: u32,
+    /// Vertex slot 0, 1 or 2 of the node in that triangle.
+    pub slot: u8,
+}
+
+/// One spin site and the four reference neighbours that define its local plane (MODEL.md §4).
+///
+/// For `ε > 0` (and pristine sheets) the neighbours are E, W, N, S and the local normal is
+/// `n̂ ∝ (r_E − r_W) × (r_N − r_S)`; for `ε < 0` they are NE, SW, NW, SE and
+/// `n̂ ∝ (r_NE − r_SW) × (r_NW − r_SE)`. Stored in that order: `[p0, p1, q0, q1]` with
+/// `n̂ ∝ (r_p0 − r_p1) × (r_q0 − r_q1)`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SpinSite {
+    /// Node index of the site.
+    pub node: u32,
+    /// Reference neighbours `[p0, p1, q0, q1]`.
+    pub neighbours: [u32; 4],
+    /// Staggering sign `(−1)^(a+b)` of spin index `(a, b)`.
+    pub stagger: i8,
+}
+
+/// The full topology of one sheet.
+#[derive(Clone, Debug)]
+pub struct Lattice {
+    /// Parameters it was built from.
+    pub params: ModelParams,
+    /// All bonds: 3 per node.
+    pub bonds: Vec<Bond>,
+    /// Triangles `(a, b, c)`, counter-clockwise seen from +z: 2 per node.
+    pub triangles: Vec<[u32; 3]>,
+    /// For triangle t, the three triangles sharing one of its edges: every hinge appears twice.
+    pub triangle_neighbours: Vec<[u32; 3]>,
+    /// Bending hinges `(α, β)` with `α < β`: 3 per node.
+    pub hinges: Vec<[u32; 2]>,
+    /// Spin sites, index `a + (L_N/2)·b`: `N_I = L_N²/4` of them.
+    pub spin_sites: Vec<SpinSite>,
+    /// `incidences[incidence_start[n]..incidence_start[n+1]]` are the triangles touching node n.
+    pub incidence_start: Vec<u32>,
+    /// Triangle incidences of all nodes, grouped by node.
+    pub incidences: Vec<Incidence>,
+    /// `node_bonds[bond_start[n]..bond_start[n+1]]` are `(bond, sign)`: force on n is `sign·f_bond`.
+    pub bond_start: Vec<u32>,
+    /// Bond incidences of all nodes, grouped by node: bond index and +1 if n is the bond's `i`, −1 if `j`.
+    pub node_bonds: Vec<(u32, f64)>,
+}
+
+/// The name and version of the topology rule, recorded in every output.
+pub const TOPOLOGY_RULE: &str = "pucker-square-lattice/1";
+
+impl Lattice {
+    /// Build the topology of MODEL.md §1 for the given parameters.
+    pub fn new(params: ModelParams) -> Result<Lattice, ModelError> {
+        params.validate()?;
+        let l = params.n_side;
+        let n_nodes = l * l;
+        let idx = |i: usize, j: usize| ((i % l) + l * (j % l)) as u32;
+        let eps = params.effective_eps();
+        let rest_nearest = |a: u32, b: u32| {
+            if is_dilation_site(a as usize, l) || is_dilation_site(b as usize, l) { 1.0 + eps } else { 1.0 }
+        };
+        let rest_diagonal = |a: u32, b: u32| {
+            if is_dilation_site(a as usize, l) || is_dilation_site(b as usize, l) {
+                (2.0 * (1.0 + eps + eps * eps / 2.0)).sqrt()
+            } else {
+                std::f64::consts::SQRT_2
+            }
+        };
+
+        let mut bonds = Vec::with_capacity(3 * n_nodes);
+        let mut triangles = Vec::with_capacity(2 * n_nodes);
+        for j in 0..l {
+            for i in 0..l {
+                let (n00, n10, n01, n11) = (idx(i, j), idx(i + 1, j), idx(i, j + 1), idx(i + 1, j + 1));
+                bonds.push(Bond { i: n00, j: n10, rest: rest_nearest(n00, n10) });
+                bonds.push(Bond { i: n00, j: n01, rest: rest_nearest(n00, n01) });
+                if (i + j) % 2 == 0 {
+                    bonds.push(Bond { i: n00, j: n11, rest: rest_diagonal(n00, n11) });
+                    triangles.push([n00, n10, n11]);
+                    triangles.push([n00, n11, n01]);
+                } else {
+                    bonds.push(Bond { i: n10, j: n01, rest: rest_diagonal(n10, n01) });
+                    triangles.push([n00, n10, n01]);
+                    triangles.push([n10, n11, n01]);
+                }
+            }
+        }
+
+        // Edge → the two triangles sharing it. Sorting the edge keys gives a deterministic pairing.
+        let mut edges: Vec<(u32, u32, u32)> = Vec::with_capacity(6 * n_nodes);
+        for (t, tri) in triangles.iter().enumerate() {
+            for s in 0..3 {
+                let (a, b) = (tri[s], tri[(s + 1) % 3]);
+                edges.push((a.min(b), a.max(b), t as u32));
+            }
+        }
+        edges.sort_unstable();
+        let mut hinges = Vec::with_capacity(3 * n_nodes);
+        let mut neighbour_fill = vec![0usize; triangles.len()];
+        let mut triangle_neighbours = vec![[u32::MAX; 3]; triangles.len()];
+        for pair in edges.chunks(2) {
+            // Every edge of this lattice is shared by exactly two triangles (L_N ≥ 4, periodic).
+            let (ta, tb) = (pair[0].2, pair[1].2);
+            debug_assert_eq!((pair[0].0, pair[0].1), (pair[1].0, pair[1].1));
+            hinges.push([ta.min(tb), ta.max(tb)]);
+            triangle_neighbours[ta as usize][neighbour_fill[ta as usize]] = tb;
+            triangle_neighbours[tb as usize][neighbour_fill[tb as usize]] = ta;
+            neighbour_fill[ta as usize] += 1;
+            neighbour_fill[tb as usize] += 1;
+        }
+
+        let (incidence_start, incidences) = group_by_node(n_nodes, triangles.iter().enumerate().flat_map(
+            |(t, tri)| (0..3).map(move |s| (tri[s], Incidence { triangle: t as u32, slot: s as u8 })),
+        ));
+        let (bond_start, node_bonds) = group_by_node(n_nodes, bonds.iter().enumerate().flat_map(
+            |(b, bond)| [(bond.i, (b as u32, 1.0)), (bond.j, (b as u32, -1.0))],
+        ));
+
+        let spin_sites = spin_sites(params.layout, l);
+        Ok(Lattice {
+            params,
+            bonds,
+            triangles,
+            triangle_neighbours,
+            hinges,
+            spin_sites,
+            incidence_start,
+            incidences,
+            bond_start,
+            node_bonds,
+        })
+    }
+
+    /// Nodes per side `L_N`.
+    pub fn n_side(&self) -> usize {
+        self.params.n_side
+    }
+
+    /// Number of nodes `N = L_N²`.
+    pub fn n_nodes(&self) -> usize {
+        self.params.n_side * self.params.n_side
+    }
+
+    /// The flat reference positions `(i·a0, j·a0, 0)`.
+    pub fn reference_positions(&self) -> Vec<[f64; 3]> {
+        let l = self.n_side();
+        (0..self.n_nodes()).map(|n| [(n % l) as f64, (n / l) as f64, 0.0]).collect()
+    }
+}
+
+/// Whether node n carries a dilation: `i` and `j` both even (the "(0,2)" tiling).
+pub fn is_dilation_site(n: usize, n_side: usize) -> bool {
+    (n % n_side) % 2 == 0 && (n / n_side) % 2 == 0
+}
+
+/// Group `(node, item)` pairs by node into CSR form, keeping the input order within a node.
+fn group_by_node<T: Copy>(n_nodes: usize, items: impl Iterator<Item = (u32, T)> + Clone) -> (Vec<u32>, Vec<T>) {
+    let mut start = vec![0u32; n_nodes + 1];
+    for (n, _) in items.clone() {
+        start[n as usize + 1] += 1;
+    }
+    for n in 0..n_nodes {
+        start[n + 1] += start[n];
+    }
+    let mut fill: Vec<u32> = start[..n_nodes].to_vec();
+    let mut grouped: Vec<Option<T>> = vec![None; start[n_nodes] as usize];
+    for (n, item) in items {
+        grouped[fill[n as usize] as usize] = Some(item);
+        fill[n as usize] += 1;
+    }
+    (start, grouped.into_iter().flatten().collect())
+}
+
+/// Spin sites and their reference neighbours for a layout (MODEL.md §4).
+fn spin_sites(layout: Layout, l: usize) -> Vec<SpinSite> {
+    let idx = |i: usize, j: usize| ((i % l) + l * (j % l)) as u32;
+    let half = l / 2;
+    let mut sites = Vec::with_capacity(half * half);
+    for b in 0..half {
+        for a in 0..half {
+            let stagger = if (a + b) % 2 == 0 { 1 } else { -1 };
+            let (node, neighbours) = match layout {
+                Layout::Pristine | Layout::Positive => {
+                    let (i, j) = (2 * a, 2 * b);
+                    // E, W, N, S
+                    (idx(i, j), [idx(i + 1, j), idx(i + l - 1, j), idx(i, j + 1), idx(i, j + l - 1)])
+                }
+                Layout::Negative => {
+                    let (i, j) = (2 * a + 1, 2 * b + 1);
+                    // NE, SW, NW, SE
+                    (idx(i, j), [idx(i + 1, j + 1), idx(i - 1, j - 1), idx(i - 1, j + 1), idx(i + 1, j - 1)])
+                }
+            };
+            sites.push(SpinSite { node, neighbours, stagger });
+        }
+    }
+    sites
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn all_layouts(n: usize) -> Vec<Lattice> {
+        [Layout::Pristine, Layout::Positive, Layout::Negative]
+            .into_iter()
+            .map(|layout| Lattice::new(ModelParams::paper(n, layout)).expect("valid parameters"))
+            .collect()
+    }
+
+    #[test]
+    fn counts_per_node() {
+        for n in [4, 6, 10] {
+            for lat in all_layouts(n) {
+                let nodes = n * n;
+                assert_eq!(lat.bonds.len(), 3 * nodes);
+                assert_eq!(lat.triangles.len(), 2 * nodes);
+                assert_eq!(lat.hinges.len(), 3 * nodes);
+                assert_eq!(lat.spin_sites.len(), nodes / 4, "N_I = L_N²/4");
+                assert!(lat.triangle_neighbours.iter().flatten().all(|&t| t != u32::MAX));
+            }
+        }
+    }
+
+    #[test]
+    fn bond_degree_pattern_is_eight_and_four() {
+        let lat = &all_layouts(8)[1];
+        for node in 0..lat.n_nodes() {
+            let (i, j) = (node % 8, node / 8);
+            let degree = lat.bond_start[node + 1] - lat.bond_start[node];
+            assert_eq!(degree, if (i + j) % 2 == 0 { 8 } else { 4 }, "node ({i},{j})");
+            let tris = lat.incidence_start[node + 1] - lat.incidence_start[node];
+            assert_eq!(tris, if (i + j) % 2 == 0 { 8 } else { 4 });
+        }
+    }
+
+    #[test]
+    fn no_bond_joins_two_dilations_and_rest_lengths_match() {
+        let eps: f64 = 0.1;
+        let lat = &all_layouts(8)[1];
+        for b in &lat.bonds {
+            let (di, dj) = (is_dilation_site(b.i as usize, 8), is_dilation_site(b.j as usize, 8));
+            assert!(!(di && dj));
+            let (pi, pj) = ((b.i % 8, b.i / 8), (b.j % 8, b.j / 8));
+            let diagonal = pi.0 != pj.0 && pi.1 != pj.1;
+            let expected = match (diagonal, di || dj) {
+                (false, false) => 1.0,
+                (true, false) => 2f64.sqrt(),
+                (false, true) => 1.0 + eps,
+                (true, true) => (1.0 + (1.0 + eps).powi(2)).sqrt(),
+            };
+            assert!((b.rest - expected).abs() < 1e-15, "{b:?}");
+        }
+    }
+
+    #[test]
+    fn triangles_are_counter_clockwise_when_flat() {
+        for lat in all_layouts(6) {
+            let pos = lat.reference_positions();
+            let l = 6.0;
+            for t in &lat.triangles {
+                let d = |a: u32, b: u32| {
+                    let mut v = [pos[b as usize][0] - pos[a as usize][0], pos[b as usize][1] - pos[a as usize][1]];
+                    for c in &mut v {
+                        *c -= l * (*c / l).round();
+                    }
+                    v
+                };
+                let (e1, e2) = (d(t[0], t[1]), d(t[0], t[2]));
+                assert!((e1[0] * e2[1] - e1[1] * e2[0] - 1.0).abs() < 1e-12, "twice the area is +1 for {t:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn invalid_parameters_are_named() {
+        let mut p = ModelParams::paper(5, Layout::Positive);
+        assert_eq!(Lattice::new(p).unwrap_err().to_string(), "L_N must be even and at least 4, got 5");
+        p.n_side = 4;
+        p.eps = -0.1;
+        assert_eq!(Lattice::new(p).unwrap_err().to_string(), "layout positive needs eps > 0, got -0.1");
+    }
+}
