@@ -44,8 +44,9 @@ impl InitialState {
     }
 }
 
-/// Positions of an initial state, from the seed.
-pub fn initial_positions(lattice: &Lattice, state: InitialState, rng: &mut Rng) -> Vec<Vec3> {
+/// Positions of an initial state, from the seed, jittered by uniform noise in `[−jitter, jitter)`
+/// (use [`INITIAL_JITTER`] for the original protocol; 0 keeps the state's exact symmetry).
+pub fn initial_positions(lattice: &Lattice, state: InitialState, jitter: f64, rng: &mut Rng) -> Vec<Vec3> {
     let mut pos = lattice.reference_positions();
     for site in &lattice.spin_sites {
         let sign = match state {
@@ -57,7 +58,7 @@ pub fn initial_positions(lattice: &Lattice, state: InitialState, rng: &mut Rng) 
     }
     for r in &mut pos {
         for c in r.iter_mut() {
-            *c += INITIAL_JITTER * (2.0 * rng.uniform() - 1.0);
+            *c += jitter * (2.0 * rng.uniform() - 1.0);
         }
     }
     pos

@@ -1,0 +1,411 @@
+//! Molecular dynamics: NVE velocity Verlet and zero-pressure NPT with the Martyna–Tobias–Klein
+//! equations (MODEL.md §3), in a time-reversible Trotter splitting.
+//!
+//! Equations of motion (in-plane components a ∈ {x, y}; z is not barostatted; m = 1):
+//!
+//! ```text
+//! ṙ_a = v_a + ν_a r_a,            ṙ_z = v_z
+//! v̇   = F − (ν_a δ_in-plane + (Σ_b ν_b)/N_f + ξ_1) v
+//! L̇_a = ν_a L_a
+//! W ν̇_a = A (P_aa − P_ext) + 2K/N_f − ξ_b1 W ν_a,   P_aa = (Σ v_a² + W_aa)/A
+//! ```
+//!
+//! with Nosé–Hoover chains of length M on the particles (`Q_1 = N_f T τ²`, `Q_j = T τ²`) and on the
+//! barostat (`Q_b1 = d_b T τ²`, `Q_bj = T τ²`, `d_b` barostat degrees of freedom), barostat mass
+//! `W = (N_f + 2)/2 · T τ_P²` (HOOMD-blue's choice), `N_f = 3N − 3`. With `Lx = Ly` coupled a single
+//! `ν` drives both lengths and sees the mean `(P_xx + P_yy)/2`. The conserved quantity is
+//!
+//! ```text
+//! H' = K + U + P_ext A + ½ W Σ_a ν_a² + Σ_j ½ Q_j ξ_j² + N_f T η_1 + T Σ_{j>1} η_j
+//!      + Σ_j ½ Q_bj ξ_bj² + d_b T η_b1 + T Σ_{j>1} η_bj.
+//! ```
+//!
+//! One step: thermostat chains ½dt → barostat kick ½dt → velocities ½dt (exact for the linear
+//! friction) → positions and box dt → forces → velocities ½dt → barostat kick ½dt → chains ½dt.
+
+use pucker::energy::{Evaluation, ForceField};
+use pucker::geometry::{PeriodicBox, Vec3};
+
+/// Which ensemble a run samples.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Ensemble {
+    /// Constant energy (velocity Verlet), for validation.
+    Nve,
+    /// Zero in-plane pressure, temperature T (MTK).
+    Npt,
+}
+
+/// How the two box lengths are barostatted.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Coupling {
+    /// `Lx = Ly` scale together (default).
+    Coupled,
+    /// `Lx` and `Ly` fluctuate independently.
+    Independent,
+}
+
+/// Integrator settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IntegratorSettings {
+    /// Ensemble.
+    pub ensemble: Ensemble,
+    /// Time step (units of √(m a0²/κ̂)).
+    pub dt: f64,
+    /// Target temperature T (k_B = 1).
+    pub temperature: f64,
+    /// Thermostat time constant τ.
+    pub tau: f64,
+    /// Barostat time constant τ_P.
+    pub tau_p: f64,
+    /// External in-plane pressure (0 for a free-standing sheet).
+    pub pressure: f64,
+    /// Box coupling.
+    pub coupling: Coupling,
+    /// Length M of each Nosé–Hoover chain.
+    pub chain_length: usize,
+}
+
+/// Nosé–Hoover chain state: thermostat velocities ξ_j and positions η_j.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Chain {
+    /// ξ_j.
+    pub xi: Vec<f64>,
+    /// η_j.
+    pub eta: Vec<f64>,
+}
+
+impl Chain {
+    fn new(m: usize) -> Chain {
+        Chain { xi: vec![0.0; m], eta: vec![0.0; m] }
+    }
+
+
+    /// Advance the chain by `h` given twice the kinetic energy `k2` of what it thermostats, with
+    /// `dof` degrees of freedom; returns the factor by which those velocities are scaled.
+    /// Martyna–Tuckerman–Klein (1996) nested update, one Trotter sub-step, time reversible.
+    fn propagate(&mut self, mut k2: f64, dof: f64, t: f64, tau: f64, h: f64) -> f64 {
+        let q = chain_masses(dof, t, tau);
+        let m = self.xi.len();
+        let force = |xi: &[f64], j: usize, k2: f64| {
+            if j == 0 { (k2 - dof * t) / q(0) } else { (q(j - 1) * xi[j - 1] * xi[j - 1] - t) / q(j) }
+        };
+        let (h2, h4) = (h / 2.0, h / 4.0);
+        for j in (0..m).rev() {
+            if j + 1 < m {
+                self.xi[j] *= (-self.xi[j + 1] * h4).exp();
+            }
+            self.xi[j] += force(&self.xi, j, k2) * h2;
+            if j + 1 < m {
+                self.xi[j] *= (-self.xi[j + 1] * h4).exp();
+            }
+        }
+        let scale = (-self.xi[0] * h).exp();
+        k2 *= scale * scale;
+        for j in 0..m {
+            self.eta[j] += self.xi[j] * h;
+        }
+        for j in 0..m {
+            if j + 1 < m {
+                self.xi[j] *= (-self.xi[j + 1] * h4).exp();
+            }
+            self.xi[j] += force(&self.xi, j, k2) * h2;
+            if j + 1 < m {
+                self.xi[j] *= (-self.xi[j + 1] * h4).exp();
+            }
+        }
+        scale
+    }
+
+    /// The chain's part of the conserved quantity.
+    fn energy(&self, dof: f64, t: f64, tau: f64) -> f64 {
+        let q = chain_masses(dof, t, tau);
+        (0..self.xi.len())
+            .map(|j| 0.5 * q(j) * self.xi[j] * self.xi[j] + if j == 0 { dof } else { 1.0 } * t * self.eta[j])
+            .sum()
+    }
+}
+
+/// Chain masses `Q_1 = dof·T τ²`, `Q_j = T τ²`.
+fn chain_masses(dof: f64, t: f64, tau: f64) -> impl Fn(usize) -> f64 {
+    move |j| if j == 0 { dof * t * tau * tau } else { t * tau * tau }
+}
+
+/// Full dynamical state of a run (everything a checkpoint stores).
+#[derive(Clone, Debug, PartialEq)]
+pub struct State {
+    /// Step counter.
+    pub step: u64,
+    /// Node positions.
+    pub positions: Vec<Vec3>,
+    /// Node velocities.
+    pub velocities: Vec<Vec3>,
+    /// Periodic box.
+    pub cell: PeriodicBox,
+    /// Barostat velocities `ν_x, ν_y` (equal when coupled).
+    pub nu: [f64; 2],
+    /// Particle thermostat chain.
+    pub thermostat: Chain,
+    /// Barostat thermostat chain.
+    pub barostat_chain: Chain,
+}
+
+impl State {
+    /// A state at rest in its thermostat and barostat variables.
+    pub fn new(positions: Vec<Vec3>, velocities: Vec<Vec3>, cell: PeriodicBox, chain_length: usize) -> State {
+        State {
+            step: 0,
+            positions,
+            velocities,
+            cell,
+            nu: [0.0; 2],
+            thermostat: Chain::new(chain_length),
+            barostat_chain: Chain::new(chain_length),
+        }
+    }
+
+    /// Thermostat and barostat variables as one flat vector (`ν_x, ν_y, ξ…, η…, ξ_b…, η_b…`).
+    pub fn integrator_state(&self) -> Vec<f64> {
+        let mut v = self.nu.to_vec();
+        for c in [&self.thermostat, &self.barostat_chain] {
+            v.extend_from_slice(&c.xi);
+            v.extend_from_slice(&c.eta);
+        }
+        v
+    }
+
+    /// Restore the variables written by [`State::integrator_state`]; `None` if the length is wrong.
+    pub fn set_integrator_state(&mut self, v: &[f64], chain_length: usize) -> Option<()> {
+        if v.len() != 2 + 4 * chain_length {
+            return None;
+        }
+        self.nu = [v[0], v[1]];
+        let m = chain_length;
+        let take = |o: usize| v[2 + o * m..2 + (o + 1) * m].to_vec();
+        self.thermostat = Chain { xi: take(0), eta: take(1) };
+        self.barostat_chain = Chain { xi: take(2), eta: take(3) };
+        Some(())
+    }
+}
+
+/// Instantaneous thermodynamics after a step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Thermo {
+    /// Potential energy U.
+    pub potential_energy: f64,
+    /// Kinetic energy K.
+    pub kinetic_energy: f64,
+    /// Kinetic temperature `2K/N_f`.
+    pub kinetic_temperature: f64,
+    /// In-plane pressure tensor `[P_xx, P_yy, P_xy]` (energy/a0²).
+    pub pressure: [f64; 3],
+    /// Projected area `Lx·Ly`.
+    pub area: f64,
+    /// The integrator's conserved quantity (H' for NPT, K + U for NVE).
+    pub conserved: f64,
+}
+
+/// `sinh(x)/x`, accurate near 0.
+fn sinhc(x: f64) -> f64 {
+    if x.abs() < 1e-4 { 1.0 + x * x / 6.0 } else { x.sinh() / x }
+}
+
+/// The MD integrator: settings, force field and the forces of the current positions.
+pub struct Integrator {
+    /// Settings.
+    pub settings: IntegratorSettings,
+    field: ForceField,
+    forces: Vec<Vec3>,
+    evaluation: Evaluation,
+    dof: f64,
+}
+
+impl Integrator {
+    /// An integrator; evaluates the forces of `state`.
+    pub fn new(settings: IntegratorSettings, mut field: ForceField, state: &State) -> Integrator {
+        let n = state.positions.len();
+        let mut forces = vec![[0.0; 3]; n];
+        let evaluation = field.evaluate(&state.positions, &state.cell, &mut forces);
+        Integrator { settings, field, forces, evaluation, dof: (3 * n - 3) as f64 }
+    }
+
+    /// Degrees of freedom `N_f = 3N − 3`.
+    pub fn dof(&self) -> f64 {
+        self.dof
+    }
+
+    /// The force field.
+    pub fn field(&self) -> &ForceField {
+        &self.field
+    }
+
+    /// Last energy evaluation (of the current positions).
+    pub fn evaluation(&self) -> Evaluation {
+        self.evaluation
+    }
+
+    fn barostat_mass(&self) -> f64 {
+        let s = &self.settings;
+        (self.dof + 2.0) / 2.0 * s.temperature * s.tau_p * s.tau_p
+    }
+
+    fn barostat_dof(&self) -> f64 {
+        match self.settings.coupling {
+            Coupling::Coupled => 1.0,
+            Coupling::Independent => 2.0,
+        }
+    }
+
+    /// `[Σ v_x², Σ v_y², Σ v_z²]` (m = 1).
+    fn kinetic_tensor(v: &[Vec3]) -> [f64; 3] {
+        v.iter().fold([0.0; 3], |a, v| [a[0] + v[0] * v[0], a[1] + v[1] * v[1], a[2] + v[2] * v[2]])
+    }
+
+    fn barostat_kick(&self, state: &mut State, h: f64) {
+        let kt = Self::kinetic_tensor(&state.velocities);
+        let k2 = kt[0] + kt[1] + kt[2];
+        let area = state.cell.area();
+        let w = self.evaluation.virial;
+        let p = [(kt[0] + w[0]) / area, (kt[1] + w[1]) / area];
+        let mass = self.barostat_mass();
+        let p_ext = self.settings.pressure;
+        match self.settings.coupling {
+            Coupling::Coupled => {
+                let g = (area * (0.5 * (p[0] + p[1]) - p_ext) + k2 / self.dof) / mass;
+                state.nu[0] += h * g;
+                state.nu[1] = state.nu[0];
+            }
+            Coupling::Independent => {
+                for a in 0..2 {
+                    state.nu[a] += h * (area * (p[a] - p_ext) + k2 / self.dof) / mass;
+                }
+            }
+        }
+    }
+
+    fn thermostat_half(&self, state: &mut State, h: f64) {
+        let s = &self.settings;
+        let k2 = Self::kinetic_tensor(&state.velocities).iter().sum::<f64>();
+        let scale = state.thermostat.propagate(k2, self.dof, s.temperature, s.tau, h);
+        for v in &mut state.velocities {
+            *v = [v[0] * scale, v[1] * scale, v[2] * scale];
+        }
+        if s.ensemble == Ensemble::Npt {
+            let mass = self.barostat_mass();
+            let nb = self.barostat_dof();
+            let k2b = mass * match s.coupling {
+                // One degree of freedom of mass 2W when Lx = Ly are coupled.
+                Coupling::Coupled => 2.0 * state.nu[0] * state.nu[0],
+                Coupling::Independent => state.nu[0] * state.nu[0] + state.nu[1] * state.nu[1],
+            };
+            let scale = state.barostat_chain.propagate(k2b, nb, s.temperature, s.tau, h);
+            state.nu = [state.nu[0] * scale, state.nu[1] * scale];
+        }
+    }
+
+    /// Velocities over `h` under `v̇ = F − γ v`, solved exactly per component.
+    fn kick(&self, state: &mut State, h: f64) {
+        let trace = match self.settings.coupling {
+            Coupling::Coupled => 2.0 * state.nu[0],
+            Coupling::Independent => state.nu[0] + state.nu[1],
+        } / self.dof;
+        let gamma = [state.nu[0] + trace, state.nu[1] + trace, trace];
+        let damp = gamma.map(|g| (-g * h).exp());
+        // (1 − e^{−γh})/γ = h e^{−γh/2} sinhc(γh/2)
+        let gain = gamma.map(|g| h * (-g * h / 2.0).exp() * sinhc(g * h / 2.0));
+        for (v, f) in state.velocities.iter_mut().zip(&self.forces) {
+            for c in 0..3 {
+                v[c] = v[c] * damp[c] + f[c] * gain[c];
+            }
+        }
+    }
+
+    fn drift(&self, state: &mut State, h: f64) {
+        let nu = [state.nu[0], state.nu[1], 0.0];
+        let grow = nu.map(|n| (n * h).exp());
+        let gain = nu.map(|n| h * (n * h / 2.0).exp() * sinhc(n * h / 2.0));
+        for (r, v) in state.positions.iter_mut().zip(&state.velocities) {
+            for c in 0..3 {
+                r[c] = r[c] * grow[c] + v[c] * gain[c];
+            }
+        }
+        state.cell.lx *= grow[0];
+        state.cell.ly *= grow[1];
+    }
+
+    /// Advance `state` by one time step.
+    pub fn step(&mut self, state: &mut State) {
+        let s = self.settings;
+        let h = 0.5 * s.dt;
+        if s.ensemble == Ensemble::Npt {
+            self.thermostat_half(state, h);
+            self.barostat_kick(state, h);
+        }
+        self.kick(state, h);
+        self.drift(state, s.dt);
+        self.evaluation = self.field.evaluate(&state.positions, &state.cell, &mut self.forces);
+        self.kick(state, h);
+        if s.ensemble == Ensemble::Npt {
+            self.barostat_kick(state, h);
+            self.thermostat_half(state, h);
+        }
+        state.step += 1;
+    }
+
+    /// Thermodynamics of the current state.
+    pub fn thermo(&self, state: &State) -> Thermo {
+        let kt = Self::kinetic_tensor(&state.velocities);
+        let kinetic = 0.5 * (kt[0] + kt[1] + kt[2]);
+        let area = state.cell.area();
+        let w = self.evaluation.virial;
+        let vxy: f64 = state.velocities.iter().map(|v| v[0] * v[1]).sum();
+        let pressure = [(kt[0] + w[0]) / area, (kt[1] + w[1]) / area, (vxy + w[2]) / area];
+        let u = self.evaluation.energy;
+        let s = &self.settings;
+        let conserved = match s.ensemble {
+            Ensemble::Nve => kinetic + u,
+            Ensemble::Npt => {
+                let nu2 = state.nu[0] * state.nu[0] + state.nu[1] * state.nu[1];
+                let barostat = 0.5 * self.barostat_mass() * nu2;
+                kinetic + u + s.pressure * area + barostat
+                    + state.thermostat.energy(self.dof, s.temperature, s.tau)
+                    + state.barostat_chain.energy(self.barostat_dof(), s.temperature, s.tau)
+            }
+        };
+        Thermo {
+            potential_energy: u,
+            kinetic_energy: kinetic,
+            kinetic_temperature: 2.0 * kinetic / self.dof,
+            pressure,
+            area,
+            conserved,
+        }
+    }
+}
+
+/// Maxwell–Boltzmann velocities at temperature T (m = 1) from the generator, with the centre-of-mass
+/// velocity removed and rescaled so that the kinetic temperature is exactly T.
+pub fn maxwell_boltzmann(n: usize, temperature: f64, rng: &mut pucker::init::Rng) -> Vec<Vec3> {
+    let sd = temperature.sqrt();
+    let mut v: Vec<Vec3> = (0..n).map(|_| [sd * rng.normal(), sd * rng.normal(), sd * rng.normal()]).collect();
+    let mut com = [0.0; 3];
+    for x in &v {
+        for c in 0..3 {
+            com[c] += x[c] / n as f64;
+        }
+    }
+    let mut k2 = 0.0;
+    for x in &mut v {
+        for c in 0..3 {
+            x[c] -= com[c];
+            k2 += x[c] * x[c];
+        }
+    }
+    let dof = (3 * n - 3) as f64;
+    if k2 > 0.0 {
+        let scale = (dof * temperature / k2).sqrt();
+        for x in &mut v {
+            *x = x.map(|c| c * scale);
+        }
+    }
+    v
+}

@@ -1,0 +1,183 @@
+//! Physics regressions of the integrators, named by physics. Seeds fixed; tolerances by source of error.
+
+use pucker::energy::ForceField;
+use pucker::geometry::PeriodicBox;
+use pucker::init::{INITIAL_JITTER, InitialState, Rng, initial_positions};
+use pucker::lattice::{Lattice, Layout, ModelParams};
+use pucker::spins::assign_spins;
+use pucker_simulate::md::{Coupling, Ensemble, Integrator, IntegratorSettings, State, maxwell_boltzmann};
+use pucker_simulate::relax::{FireSettings, relax};
+
+fn field(n: usize, layout: Layout) -> ForceField {
+    ForceField::new(Lattice::new(ModelParams::paper(n, layout)).expect("valid parameters"))
+}
+
+fn relaxed(n: usize, layout: Layout, init: InitialState) -> (ForceField, Vec<[f64; 3]>, PeriodicBox, f64) {
+    relaxed_with_jitter(n, layout, init, INITIAL_JITTER)
+}
+
+fn relaxed_with_jitter(n: usize, layout: Layout, init: InitialState, jitter: f64) -> (ForceField, Vec<[f64; 3]>, PeriodicBox, f64) {
+    let mut ff = field(n, layout);
+    let mut pos = initial_positions(ff.lattice(), init, jitter, &mut Rng::new(1));
+    let mut cell = PeriodicBox::new(n as f64, n as f64);
+    let r = relax(&mut ff, &mut pos, &mut cell, &FireSettings::default());
+    assert!(r.converged, "{layout} {init:?} L={n}: {r:?}");
+    (ff, pos, cell, r.evaluation.energy)
+}
+
+fn settings(ensemble: Ensemble, dt: f64, temperature: f64) -> IntegratorSettings {
+    IntegratorSettings {
+        ensemble,
+        dt,
+        temperature,
+        tau: 0.2,
+        tau_p: 1.0,
+        pressure: 0.0,
+        coupling: Coupling::Coupled,
+        chain_length: 3,
+    }
+}
+
+#[test]
+fn afm_is_the_ground_state_for_both_signs_of_eps() {
+    for n in [4, 24] {
+        for layout in [Layout::Positive, Layout::Negative] {
+            let (ff, pos, cell, e_afm) = relaxed(n, layout, InitialState::Afm);
+            // The FM state is a saddle: with the ±0.02 jitter FIRE leaves it (to AFM at L_N = 4, to a
+            // mixed state at 24). Without jitter its symmetry is exact and FIRE finds the FM extremum.
+            let (_, fm_pos, fm_cell, e_fm) = relaxed_with_jitter(n, layout, InitialState::Fm, 0.0);
+            let mut spins = vec![0; ff.lattice().spin_sites.len()];
+            let fm = assign_spins(ff.lattice(), &fm_pos, &fm_cell, &mut spins);
+            assert_eq!(fm.magnetization.abs(), 1.0, "symmetric FM start stays uniform");
+            assert!(e_afm < e_fm, "{layout} L={n}: E_afm {e_afm} E_fm {e_fm}");
+            let s = assign_spins(ff.lattice(), &pos, &cell, &mut spins);
+            assert_eq!(s.staggered_magnetization.abs(), 1.0, "relaxed AFM stays a perfect checkerboard");
+            eprintln!("{layout} L={n}: E/N afm {} fm {}  box {:.6}  h0 {:.4}", e_afm / (n * n) as f64, e_fm / (n * n) as f64, cell.lx, s.mean_abs_displacement);
+        }
+    }
+}
+
+#[test]
+fn pristine_sheet_relaxes_to_the_flat_lattice() {
+    let (_, pos, cell, e) = relaxed(8, Layout::Pristine, InitialState::Fm);
+    // Tolerance: FIRE stops at rms force 1e-6 ⇒ displacements ~1e-6/k scale, energies ~1e-10.
+    assert!(e.abs() < 1e-8, "E = {e}");
+    assert!((cell.area() / 64.0 - 1.0).abs() < 1e-6, "A0 = {}", cell.area());
+    assert!(pos.iter().all(|r| (r[2] - pos[0][2]).abs() < 1e-4));
+}
+
+#[test]
+fn nve_conserves_energy_and_is_time_reversible() {
+    let n = 16;
+    let (ff, pos, cell, _) = relaxed(n, Layout::Positive, InitialState::Afm);
+    let mut rng = Rng::new(3);
+    let v = maxwell_boltzmann(pos.len(), 0.2, &mut rng);
+    let mut state = State::new(pos, v, cell, 3);
+    let start = state.clone();
+    let mut md = Integrator::new(settings(Ensemble::Nve, 0.001, 0.2), ff, &state);
+    let e0 = md.thermo(&state).conserved;
+    let mut worst: f64 = 0.0;
+    for _ in 0..100_000 {
+        md.step(&mut state);
+        worst = worst.max((md.thermo(&state).conserved - e0).abs());
+    }
+    let kinetic = 1.5 * state.positions.len() as f64 * 0.2;
+    // Velocity Verlet: bounded O(dt²) fluctuation, no secular drift; stated bound 1e-4 of K.
+    assert!(worst / kinetic < 1e-4, "max |ΔE|/K = {}", worst / kinetic);
+    eprintln!("NVE L=16 dt=0.001 1e5 steps: max |ΔE|/|E| = {:e}, /K = {:e}", worst / e0.abs(), worst / kinetic);
+
+    // Reverse: 2000 steps forward, flip velocities, 2000 back.
+    let mut state = start;
+    let mut md = Integrator::new(settings(Ensemble::Nve, 0.001, 0.2), md_field(16), &state);
+    let origin = state.positions.clone();
+    for _ in 0..2000 {
+        md.step(&mut state);
+    }
+    state.velocities.iter_mut().for_each(|v| *v = v.map(|c| -c));
+    for _ in 0..2000 {
+        md.step(&mut state);
+    }
+    let err = state.positions.iter().zip(&origin).map(|(a, b)| (0..3).map(|c| (a[c] - b[c]).abs()).fold(0.0, f64::max)).fold(0.0, f64::max);
+    // Rounding only: chaotic amplification over 4000 steps keeps it far below 1e-6.
+    assert!(err < 1e-8, "reversibility error {err}");
+}
+
+fn md_field(n: usize) -> ForceField {
+    field(n, Layout::Positive)
+}
+
+#[test]
+fn npt_is_time_reversible() {
+    let n = 8;
+    let (ff, pos, cell, _) = relaxed(n, Layout::Positive, InitialState::Afm);
+    let v = maxwell_boltzmann(pos.len(), 0.2, &mut Rng::new(4));
+    let mut state = State::new(pos, v, cell, 3);
+    let mut md = Integrator::new(settings(Ensemble::Npt, 0.002, 0.2), ff, &state);
+    for _ in 0..500 {
+        md.step(&mut state);
+    }
+    let mid = state.clone();
+    for _ in 0..500 {
+        md.step(&mut state);
+    }
+    let flip = |s: &mut State| {
+        s.velocities.iter_mut().for_each(|v| *v = v.map(|c| -c));
+        s.nu = s.nu.map(|c| -c);
+        s.thermostat.xi.iter_mut().for_each(|c| *c = -*c);
+        s.barostat_chain.xi.iter_mut().for_each(|c| *c = -*c);
+    };
+    flip(&mut state);
+    let mut md = Integrator::new(md.settings, field(n, Layout::Positive), &state);
+    for _ in 0..500 {
+        md.step(&mut state);
+    }
+    let err = state.positions.iter().zip(&mid.positions).map(|(a, b)| (0..3).map(|c| (a[c] - b[c]).abs()).fold(0.0, f64::max)).fold(0.0, f64::max);
+    assert!(err < 1e-8, "reversibility error {err}");
+    assert!((state.cell.lx - mid.cell.lx).abs() < 1e-10);
+}
+
+/// Mean and naive standard error over blocks of a series.
+fn block_mean(x: &[f64], blocks: usize) -> (f64, f64) {
+    let m = x.len() / blocks;
+    let means: Vec<f64> = (0..blocks).map(|b| x[b * m..(b + 1) * m].iter().sum::<f64>() / m as f64).collect();
+    let mean = means.iter().sum::<f64>() / blocks as f64;
+    let var = means.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (blocks - 1) as f64;
+    (mean, (var / blocks as f64).sqrt())
+}
+
+#[test]
+fn npt_samples_temperature_zero_pressure_and_equipartition() {
+    let n = 12;
+    let t = 0.01;
+    let ff = field(n, Layout::Pristine);
+    let pos = ff.lattice().reference_positions();
+    let cell = PeriodicBox::new(n as f64, n as f64);
+    let v = maxwell_boltzmann(pos.len(), t, &mut Rng::new(5));
+    let mut state = State::new(pos, v, cell, 3);
+    let mut md = Integrator::new(settings(Ensemble::Npt, 0.005, t), ff, &state);
+    let c0 = md.thermo(&state).conserved;
+    let (mut temps, mut press, mut upot) = (vec![], vec![], vec![]);
+    let mut worst: f64 = 0.0;
+    for step in 0..60_000 {
+        md.step(&mut state);
+        let th = md.thermo(&state);
+        worst = worst.max((th.conserved - c0).abs());
+        if step >= 10_000 && step % 10 == 0 {
+            temps.push(th.kinetic_temperature);
+            press.push(0.5 * (th.pressure[0] + th.pressure[1]));
+            upot.push(th.potential_energy / (n * n) as f64);
+        }
+    }
+    let (tm, te) = block_mean(&temps, 20);
+    let (pm, pe) = block_mean(&press, 20);
+    let (um, ue) = block_mean(&upot, 20);
+    eprintln!("T_kin {tm} ± {te}; P {pm} ± {pe}; U/N {um} ± {ue} (3T/2 = {}); max |ΔH'| {worst:e}", 1.5 * t);
+    // k·σ with k = 4 (block errors over 20 blocks of 2500 steps).
+    assert!((tm - t).abs() < 4.0 * te, "kinetic temperature");
+    assert!(pm.abs() < 4.0 * pe, "mean in-plane pressure");
+    // Equipartition within 2 % (anharmonicity at T = 0.01 is far smaller) and 4σ.
+    assert!((um / (1.5 * t) - 1.0).abs() < 0.02 + 4.0 * ue / (1.5 * t), "equipartition");
+    // Bounded conserved quantity: at dt = 0.005 (5× the original study's) the largest excursion of H'
+    // over 6e4 steps stays below 1 % of the thermal energy N_f T (measured 0.28 %; it scales as dt²).
+    assert!(worst < 1e-2 * md.dof() * t, "H' drift {worst}");
+}
