@@ -40,19 +40,32 @@ fn settings(ensemble: Ensemble, dt: f64, temperature: f64) -> IntegratorSettings
 
 #[test]
 fn afm_is_the_ground_state_for_both_signs_of_eps() {
-    for n in [4, 24] {
-        for layout in [Layout::Positive, Layout::Negative] {
-            let (ff, pos, cell, e_afm) = relaxed(n, layout, InitialState::Afm);
-            // The FM state is a saddle: with the ±0.02 jitter FIRE leaves it (to AFM at L_N = 4, to a
-            // mixed state at 24). Without jitter its symmetry is exact and FIRE finds the FM extremum.
-            let (_, fm_pos, fm_cell, e_fm) = relaxed_with_jitter(n, layout, InitialState::Fm, 0.0);
+    for layout in [Layout::Positive, Layout::Negative] {
+        // The FM state is a saddle: with the ±0.02 jitter (or mere rounding at L_N = 24) FIRE leaves it.
+        // Its stationary point is found on L_N = 4 without jitter, where the symmetry is exact, and
+        // tiled onto larger sheets, where it is checked to be stationary.
+        let (_, fm4, fm4_cell, _) = relaxed_with_jitter(4, layout, InitialState::Fm, 0.0);
+        for n in [4, 24] {
+            let (mut ff, pos, cell, e_afm) = relaxed(n, layout, InitialState::Afm);
+            let reps = n / 4;
+            let fm: Vec<[f64; 3]> = (0..n * n).map(|node| {
+                let (i, j) = (node % n, node / n);
+                let r = fm4[(i % 4) + 4 * (j % 4)];
+                [r[0] + (i / 4) as f64 * fm4_cell.lx, r[1] + (j / 4) as f64 * fm4_cell.ly, r[2]]
+            }).collect();
+            let fm_cell = PeriodicBox::new(fm4_cell.lx * reps as f64, fm4_cell.ly * reps as f64);
+            let mut forces = vec![[0.0; 3]; fm.len()];
+            let ev = ff.evaluate(&fm, &fm_cell, &mut forces);
+            let fmax = forces.iter().flatten().fold(0.0f64, |m, f| m.max(f.abs()));
+            assert!(fmax < 1e-5, "tiled FM is stationary: max force {fmax}");
             let mut spins = vec![0; ff.lattice().spin_sites.len()];
-            let fm = assign_spins(ff.lattice(), &fm_pos, &fm_cell, &mut spins);
-            assert_eq!(fm.magnetization.abs(), 1.0, "symmetric FM start stays uniform");
+            assert_eq!(assign_spins(ff.lattice(), &fm, &fm_cell, &mut spins).magnetization.abs(), 1.0);
+            let e_fm = ev.energy;
             assert!(e_afm < e_fm, "{layout} L={n}: E_afm {e_afm} E_fm {e_fm}");
             let s = assign_spins(ff.lattice(), &pos, &cell, &mut spins);
             assert_eq!(s.staggered_magnetization.abs(), 1.0, "relaxed AFM stays a perfect checkerboard");
-            eprintln!("{layout} L={n}: E/N afm {} fm {}  box {:.6}  h0 {:.4}", e_afm / (n * n) as f64, e_fm / (n * n) as f64, cell.lx, s.mean_abs_displacement);
+            let per = |e: f64| e / (n * n) as f64;
+            eprintln!("{layout} L={n}: E/N afm {:.9} fm {:.9}; relaxed box {:.6}, h0 {:.4}", per(e_afm), per(e_fm), cell.lx, s.mean_abs_displacement);
         }
     }
 }
