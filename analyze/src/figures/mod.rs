@@ -1,0 +1,342 @@
+//! Figures: a renderer-independent data model, deterministic SVG rendering through plotters, the data
+//! of every figure written beside it as CSV, and a diff of two figure sets through that data.
+//!
+//! A figure set is a directory holding, for every figure `NAME`, the drawing `NAME.svg` and its data
+//! `NAME.csv` (format in [`data`](self#data-files)). The same [`Figure`] always renders to the same
+//! bytes: coordinates are integer pixels, tick labels have a fixed precision, and nothing of the
+//! environment (paths, clocks, hash order) enters a file. Files are written under a temporary name in
+//! the same directory and renamed into place, so a reader never sees half a figure.
+//!
+//! # Labels
+//! Titles, axis labels and series labels are Unicode text with a small markup: `_{..}` sets a
+//! subscript, `^{..}` a superscript, e.g. `"⟨m_{st}²⟩"`, `"α_{T}"`, `"k_{B}T"`. In the SVG these become
+//! `<tspan>` shifts, which every SVG renderer supports; [`notation`] holds the paper's axis labels.
+//! Text widths are estimated per character (not per byte) for layout only.
+//!
+//! # Data files
+//! `NAME.csv` starts with comment lines `# key: value` (first line `# pucker figure v1`), then a header
+//! row and one row per point, floats in Rust's shortest round-trip form (`{:e}`), so reading the file
+//! back gives every series bit for bit:
+//! ```text
+//! # pucker figure v1
+//! # kind: plot
+//! # name: chi_prime
+//! # title: χ′ vs T
+//! # x_label: T
+//! # y_label: χ′
+//! # x_scale: linear
+//! # y_scale: log
+//! # series: points err L = 16
+//! # series: line noerr theory
+//! series,x,y,y_err
+//! L = 16,1e-1,2.5e0,1e-1
+//! theory,1e-1,2.4e0,
+//! ```
+//! Each `# series:` line gives the style (`points`, `line`, `line_points`), whether the series carries
+//! error bars (`err` / `noerr`) and the label (rest of the line; `\n` and `\\` escaped). Labels are CSV
+//! fields quoted as RFC 4180 when they hold a comma or quote. A map figure (`# kind: map`) has
+//! `# map: height|spin`, `# nx`, `# ny`, `# x_range`, `# y_range`, `# colorbar_label`, and rows
+//! `ix,iy,value`.
+
+mod data;
+mod diff;
+pub mod notation;
+mod plot;
+mod render;
+mod text;
+mod ticks;
+
+use std::fmt;
+use std::io;
+use std::path::{Path, PathBuf};
+
+pub use data::{StoredFigure, read_figure, read_figure_set};
+pub use diff::{
+    DiffOptions, DiffReport, FigureChange, FigureDiff, MoveUnit, PointAt, PointMove, SeriesChange,
+    SeriesDiff, diff,
+};
+pub use render::{render_figure, render_map, render_overlay};
+
+/// Scale of one axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scale {
+    /// Linear axis.
+    Linear,
+    /// Base-10 logarithmic axis; points with a value ≤ 0 on this axis are not drawn (they stay in the
+    /// CSV).
+    Log,
+}
+
+/// How a series is drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SeriesStyle {
+    /// Markers, with error bars where the series has `y_err` (measured data).
+    Points,
+    /// A line through the points in the given order (theory curves, fits, traces).
+    Line,
+    /// A line with markers (and error bars where present).
+    LinePoints,
+}
+
+/// One series of a [`Figure`]: points `(x[i], y[i])` with optional symmetric errors `y_err[i]` (one
+/// standard error, drawn as `y ± y_err`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Series {
+    /// Legend label (markup allowed); unique within its figure; empty means no legend entry.
+    pub label: String,
+    /// How it is drawn.
+    pub style: SeriesStyle,
+    /// Abscissae.
+    pub x: Vec<f64>,
+    /// Ordinates, same length as `x`.
+    pub y: Vec<f64>,
+    /// One-σ errors of `y` (≥ 0), same length as `y`, if the series has them.
+    pub y_err: Option<Vec<f64>>,
+}
+
+impl Series {
+    /// Measured data with error bars, drawn as markers.
+    pub fn points(label: impl Into<String>, x: Vec<f64>, y: Vec<f64>, y_err: Vec<f64>) -> Self {
+        Self { label: label.into(), style: SeriesStyle::Points, x, y, y_err: Some(y_err) }
+    }
+
+    /// A curve (theory, fit), drawn as a line, no error bars.
+    pub fn line(label: impl Into<String>, x: Vec<f64>, y: Vec<f64>) -> Self {
+        Self { label: label.into(), style: SeriesStyle::Line, x, y, y_err: None }
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// Whether the series has no points.
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+}
+
+/// A 2D plot: several series on common axes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Figure {
+    /// File stem of `NAME.svg` / `NAME.csv`: ASCII letters, digits, `_`, `-`, `.`; not starting with `.`.
+    pub name: String,
+    /// Title drawn above the plot (markup allowed; may be empty).
+    pub title: String,
+    /// Label of the x axis (markup allowed).
+    pub x_label: String,
+    /// Label of the y axis (markup allowed).
+    pub y_label: String,
+    /// Scale of the x axis.
+    pub x_scale: Scale,
+    /// Scale of the y axis.
+    pub y_scale: Scale,
+    /// What the figure is drawn from, for the skip message when it has no data (e.g.
+    /// "summary tables with chi_prime for at least one size"). Not written to the CSV.
+    pub needs: String,
+    /// The series, drawn and listed in the legend in this order.
+    pub series: Vec<Series>,
+}
+
+impl Figure {
+    /// A figure with linear axes and no series yet.
+    pub fn new(
+        name: impl Into<String>,
+        title: impl Into<String>,
+        x_label: impl Into<String>,
+        y_label: impl Into<String>,
+    ) -> Self {
+        Self {
+            name: name.into(),
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            x_scale: Scale::Linear,
+            y_scale: Scale::Linear,
+            needs: String::new(),
+            series: Vec::new(),
+        }
+    }
+}
+
+/// What a [`MapFigure`] shows.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MapKind {
+    /// A continuous field (e.g. node height h), drawn with a diverging colour scale symmetric about 0
+    /// (blue < 0 < red) and a colour bar labelled `colorbar_label`.
+    Height {
+        /// Label of the colour bar (markup allowed), e.g. `"h"`.
+        colorbar_label: String,
+    },
+    /// Ising spins: every value must be exactly +1 (drawn red, "up") or −1 (drawn blue, "down").
+    Spin,
+}
+
+/// A 2D map on an `nx × ny` grid of cells: cell `(ix, iy)` holds `values[iy * nx + ix]` and covers
+/// `x ∈ [x0 + ix·dx, x0 + (ix+1)·dx]`, `y ∈ [y0 + iy·dy, y0 + (iy+1)·dy]` with
+/// `dx = (x1 − x0)/nx`, `dy = (y1 − y0)/ny`; `iy = 0` is the bottom row. Cells are drawn with the aspect
+/// ratio of `dx : dy`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapFigure {
+    /// File stem, as [`Figure::name`].
+    pub name: String,
+    /// Title (markup allowed).
+    pub title: String,
+    /// Label of the x axis.
+    pub x_label: String,
+    /// Label of the y axis.
+    pub y_label: String,
+    /// Height or spin map.
+    pub kind: MapKind,
+    /// Cells along x.
+    pub nx: usize,
+    /// Cells along y.
+    pub ny: usize,
+    /// `(x0, x1)`: the x extent of the grid, x0 < x1.
+    pub x_range: (f64, f64),
+    /// `(y0, y1)`: the y extent of the grid, y0 < y1.
+    pub y_range: (f64, f64),
+    /// Row-major cell values, length `nx · ny`; non-finite height values are drawn grey.
+    pub values: Vec<f64>,
+    /// What the map is drawn from, for the skip message when it has no cells.
+    pub needs: String,
+}
+
+/// Result of rendering one figure.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum FigureOutcome {
+    /// The figure was drawn.
+    Written {
+        /// The SVG file.
+        svg: PathBuf,
+        /// The CSV data beside it.
+        csv: PathBuf,
+    },
+    /// The figure had no drawable data and was not drawn; stale `NAME.svg` / `NAME.csv` from an earlier
+    /// run were removed so the set stays consistent.
+    Skipped {
+        /// The figure's name.
+        name: String,
+        /// What it needs (the figure's `needs`, or a description of what was missing).
+        needs: String,
+    },
+}
+
+impl fmt::Display for FigureOutcome {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Written { svg, csv } => write!(f, "wrote {} and {}", svg.display(), csv.display()),
+            Self::Skipped { name, needs } => write!(f, "skipped {name}: needs {needs}"),
+        }
+    }
+}
+
+/// Errors of rendering, reading and diffing figures.
+#[derive(Debug)]
+pub enum FigureError {
+    /// Reading or writing a file or directory failed.
+    Io {
+        /// The file or directory.
+        path: PathBuf,
+        /// The cause.
+        source: io::Error,
+    },
+    /// A figure name that cannot be a file stem.
+    InvalidName {
+        /// The name given.
+        name: String,
+    },
+    /// Inconsistent figure data (lengths, negative errors, duplicate labels, bad map values).
+    Invalid {
+        /// The figure's name.
+        figure: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// The drawing backend failed.
+    Render {
+        /// The figure's name.
+        figure: String,
+        /// The backend's message.
+        message: String,
+    },
+    /// A figure data file is malformed.
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+impl fmt::Display for FigureError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Io { path, source } => write!(f, "{}: {source}", path.display()),
+            Self::InvalidName { name } => write!(
+                f,
+                "invalid figure name {name:?}: use ASCII letters, digits, '_', '-', '.', not starting with '.'"
+            ),
+            Self::Invalid { figure, message } => write!(f, "figure {figure}: {message}"),
+            Self::Render { figure, message } => write!(f, "figure {figure}: drawing failed: {message}"),
+            Self::Parse { path, line, message } => write!(f, "{}:{line}: {message}", path.display()),
+        }
+    }
+}
+
+impl std::error::Error for FigureError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Self::Io { source, .. } => Some(source),
+            _ => None,
+        }
+    }
+}
+
+impl FigureError {
+    fn io(path: &Path, source: io::Error) -> Self {
+        Self::Io { path: path.to_path_buf(), source }
+    }
+}
+
+/// Checks that `name` can be used as a file stem.
+fn check_name(name: &str) -> Result<(), FigureError> {
+    let ok = !name.is_empty()
+        && !name.starts_with('.')
+        && name.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'));
+    if ok { Ok(()) } else { Err(FigureError::InvalidName { name: name.to_string() }) }
+}
+
+/// Writes `bytes` to `path` atomically: to `.FILE.tmpPID` in the same directory, flushed to disk, then
+/// renamed over `path`.
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FigureError> {
+    use std::io::Write;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let file_name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = dir.join(format!(".{file_name}.tmp{}", std::process::id()));
+    let result = (|| {
+        let mut file = std::fs::File::create(&tmp)?;
+        file.write_all(bytes)?;
+        file.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    result.map_err(|e| {
+        // Best effort: the temporary file is ours and useless after a failure.
+        let _ = std::fs::remove_file(&tmp);
+        FigureError::io(path, e)
+    })
+}
+
+/// Removes `path` if it exists.
+fn remove_if_present(path: &Path) -> Result<(), FigureError> {
+    match std::fs::remove_file(path) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(FigureError::io(path, e)),
+    }
+}
+
+#[cfg(test)]
+mod tests;

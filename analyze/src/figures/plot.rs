@@ -1,0 +1,207 @@
+//! Drawing of plots (and of old-vs-new overlays): frame, ticks, series, error bars, legend.
+
+use plotters::prelude::{BLACK, RGBColor};
+use plotters::style::text_anchor::{HPos, VPos};
+
+use super::render::{
+    AxisMap, Canvas, LABEL_PX, LEGEND_PX, OUTER, Px, TICK_PX, TITLE_PX, draw_axes, svg_document, widest,
+};
+use super::text::width_px;
+use super::ticks::{self, to_axis};
+use super::{Figure, Series, SeriesStyle};
+
+/// One colour per series, in order (the "Tableau 10" palette), repeating after ten.
+const PALETTE: [RGBColor; 10] = [
+    RGBColor(0x1f, 0x77, 0xb4),
+    RGBColor(0xff, 0x7f, 0x0e),
+    RGBColor(0x2c, 0xa0, 0x2c),
+    RGBColor(0xd6, 0x27, 0x28),
+    RGBColor(0x94, 0x67, 0xbd),
+    RGBColor(0x8c, 0x56, 0x4b),
+    RGBColor(0xe3, 0x77, 0xc2),
+    RGBColor(0x7f, 0x7f, 0x7f),
+    RGBColor(0xbc, 0xbd, 0x22),
+    RGBColor(0x17, 0xbe, 0xcf),
+];
+/// Colour of the old series in an overlay.
+const GHOST: RGBColor = RGBColor(0x99, 0x99, 0x99);
+/// Marker radius, px.
+const MARKER_R: i32 = 4;
+/// Canvas width without legend, px.
+const BASE_WIDTH: i32 = 720;
+/// Canvas height, px.
+const HEIGHT: i32 = 540;
+
+/// A series as drawn: its colour, marker shape and whether it is the old side of an overlay.
+struct Layer<'a> {
+    series: &'a Series,
+    color: RGBColor,
+    marker: usize,
+    ghost: bool,
+}
+
+/// Draws marker `shape` (0 circle, 1 square, 2 triangle up, 3 diamond, 4 triangle down) at `c`.
+fn marker(canvas: &Canvas, shape: usize, c: Px, color: RGBColor, filled: bool) -> Result<(), String> {
+    let r = MARKER_R;
+    let (x, y) = c;
+    match shape % 5 {
+        0 => canvas.circle(c, r, color, filled),
+        1 => canvas.polygon(vec![(x - r, y - r), (x + r, y - r), (x + r, y + r), (x - r, y + r)], color, filled),
+        2 => canvas.polygon(vec![(x, y - r - 1), (x + r + 1, y + r), (x - r - 1, y + r)], color, filled),
+        3 => canvas.polygon(vec![(x, y - r - 1), (x + r + 1, y), (x, y + r + 1), (x - r - 1, y)], color, filled),
+        _ => canvas.polygon(vec![(x, y + r + 1), (x + r + 1, y - r), (x - r - 1, y - r)], color, filled),
+    }
+}
+
+/// One legend entry: a sample of the series' look and its label.
+struct Entry<'a> {
+    label: &'a str,
+    color: RGBColor,
+    line: bool,
+    marker: Option<usize>,
+    dashed: bool,
+}
+
+/// The SVG of `fig`, with `old` drawn underneath as an overlay when given.
+pub(crate) fn plot_svg(fig: &Figure, old: Option<&Figure>) -> Result<String, String> {
+    let mut layers = Vec::new();
+    if let Some(old) = old {
+        layers.extend(old.series.iter().map(|s| Layer { series: s, color: GHOST, marker: 0, ghost: true }));
+    }
+    layers.extend(fig.series.iter().enumerate().map(|(i, s)| Layer {
+        series: s,
+        color: PALETTE[i % PALETTE.len()],
+        marker: i,
+        ghost: false,
+    }));
+
+    // Axis-space extent of everything drawable, error bars included.
+    let (mut x_lo, mut x_hi, mut y_lo, mut y_hi) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for layer in &layers {
+        let s = layer.series;
+        for i in 0..s.len() {
+            let (Some(tx), Some(_)) = (to_axis(fig.x_scale, s.x[i]), to_axis(fig.y_scale, s.y[i])) else { continue };
+            x_lo = x_lo.min(tx);
+            x_hi = x_hi.max(tx);
+            let e = s.y_err.as_ref().map_or(0.0, |e| e[i]);
+            let e = if e.is_finite() { e } else { 0.0 };
+            for v in [s.y[i] - e, s.y[i], s.y[i] + e] {
+                if let Some(t) = to_axis(fig.y_scale, v) {
+                    y_lo = y_lo.min(t);
+                    y_hi = y_hi.max(t);
+                }
+            }
+        }
+    }
+    if !(x_lo.is_finite() && y_lo.is_finite()) {
+        return Err("no drawable point".into());
+    }
+    let (x_lo, x_hi) = ticks::padded(fig.x_scale, x_lo, x_hi);
+    let (y_lo, y_hi) = ticks::padded(fig.y_scale, y_lo, y_hi);
+    let x_ticks = ticks::ticks(fig.x_scale, x_lo, x_hi);
+    let y_ticks = ticks::ticks(fig.y_scale, y_lo, y_hi);
+
+    let mut entries: Vec<Entry> = fig
+        .series
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| !s.label.is_empty())
+        .map(|(i, s)| Entry {
+            label: &s.label,
+            color: PALETTE[i % PALETTE.len()],
+            line: s.style != SeriesStyle::Points,
+            marker: (s.style != SeriesStyle::Line).then_some(i),
+            dashed: false,
+        })
+        .collect();
+    if old.is_some() {
+        entries.push(Entry { label: "baseline", color: GHOST, line: true, marker: Some(0), dashed: true });
+    }
+    const SAMPLE: i32 = 32;
+    let row_h = (1.6 * LEGEND_PX) as i32;
+    let legend_w = entries.iter().map(|e| width_px(e.label, LEGEND_PX)).fold(0.0, f64::max).ceil() as i32;
+    let legend_total = if entries.is_empty() { 0 } else { 16 + 10 + SAMPLE + 8 + legend_w + 10 };
+
+    let width = BASE_WIDTH + legend_total;
+    let top = OUTER + if fig.title.is_empty() { 6 } else { TITLE_PX as i32 + 16 };
+    let left = OUTER + (1.2 * LABEL_PX) as i32 + 12 + widest(&y_ticks).ceil() as i32 + 8;
+    let bottom = HEIGHT - (8 + (1.2 * TICK_PX) as i32 + 12 + (1.2 * LABEL_PX) as i32 + OUTER);
+    let right = width - OUTER - 10 - legend_total;
+    let xm = AxisMap { lo: x_lo, hi: x_hi, p_lo: left, p_hi: right };
+    let ym = AxisMap { lo: y_lo, hi: y_hi, p_lo: bottom, p_hi: top };
+
+    svg_document((width as u32, HEIGHT as u32), |c| {
+        c.text(&fig.title, ((left + right) / 2, OUTER), TITLE_PX, HPos::Center, VPos::Top, false)?;
+        for layer in &layers {
+            draw_series(c, fig, layer, &xm, &ym)?;
+        }
+        c.rect((left, top), (right, bottom), BLACK, false)?;
+        draw_axes(c, (&xm, &ym), (&x_ticks, &y_ticks), true, true)?;
+        let x_label_y = bottom + 8 + (1.2 * TICK_PX) as i32 + 12;
+        c.text(&fig.x_label, ((left + right) / 2, x_label_y), LABEL_PX, HPos::Center, VPos::Top, false)?;
+        let y_label_x = OUTER + (0.6 * LABEL_PX) as i32;
+        c.text(&fig.y_label, (y_label_x, (top + bottom) / 2), LABEL_PX, HPos::Center, VPos::Center, true)?;
+        if !entries.is_empty() {
+            let (lx, ly) = (right + 16, top);
+            let box_h = row_h * entries.len() as i32 + 12;
+            c.rect((lx, ly), (width - OUTER, ly + box_h), RGBColor(0xcc, 0xcc, 0xcc), false)?;
+            for (k, e) in entries.iter().enumerate() {
+                let y = ly + 6 + row_h * k as i32 + row_h / 2;
+                let (s0, s1) = (lx + 10, lx + 10 + SAMPLE);
+                if e.line {
+                    let pts = vec![(s0, y), (s1, y)];
+                    if e.dashed { c.dashed(pts, e.color, 2)? } else { c.polyline(pts, e.color, 2)? }
+                }
+                if let Some(m) = e.marker {
+                    marker(c, m, ((s0 + s1) / 2, y), e.color, !e.dashed)?;
+                }
+                c.text(e.label, (s1 + 8, y), LEGEND_PX, HPos::Left, VPos::Center, false)?;
+            }
+        }
+        Ok(())
+    })
+}
+
+/// Draws one series: line (broken where a point cannot be shown), error bars clipped to the frame,
+/// markers.
+fn draw_series(c: &Canvas, fig: &Figure, layer: &Layer, xm: &AxisMap, ym: &AxisMap) -> Result<(), String> {
+    let s = layer.series;
+    let at = |i: usize| -> Option<Px> {
+        Some((xm.px(to_axis(fig.x_scale, s.x[i])?), ym.px(to_axis(fig.y_scale, s.y[i])?)))
+    };
+    if s.style != SeriesStyle::Points {
+        let mut run: Vec<Px> = Vec::new();
+        for i in 0..=s.len() {
+            match (i < s.len()).then(|| at(i)).flatten() {
+                Some(p) => run.push(p),
+                None => {
+                    let pts = std::mem::take(&mut run);
+                    if layer.ghost { c.dashed(pts, layer.color, 2)? } else { c.polyline(pts, layer.color, 2)? }
+                }
+            }
+        }
+    }
+    if s.style == SeriesStyle::Line {
+        return Ok(());
+    }
+    if let Some(err) = &s.y_err {
+        for (i, &e) in err.iter().enumerate() {
+            let Some((px, _)) = at(i) else { continue };
+            if !(e.is_finite() && e > 0.0) {
+                continue;
+            }
+            let clip = |t: Option<f64>, fallback: f64| t.unwrap_or(fallback).clamp(ym.lo, ym.hi);
+            let lo = ym.px(clip(to_axis(fig.y_scale, s.y[i] - e), ym.lo));
+            let hi = ym.px(clip(to_axis(fig.y_scale, s.y[i] + e), ym.hi));
+            c.polyline(vec![(px, lo), (px, hi)], layer.color, 1)?;
+            c.polyline(vec![(px - 3, lo), (px + 3, lo)], layer.color, 1)?;
+            c.polyline(vec![(px - 3, hi), (px + 3, hi)], layer.color, 1)?;
+        }
+    }
+    for i in 0..s.len() {
+        if let Some(p) = at(i) {
+            marker(c, layer.marker, p, layer.color, !layer.ghost)?;
+        }
+    }
+    Ok(())
+}
