@@ -30,7 +30,9 @@ impl StoredFigure {
 
 /// Escapes `\` and line breaks so a label fits on one comment line.
 fn escape(s: &str) -> String {
-    s.replace('\\', "\\\\").replace('\n', "\\n").replace('\r', "\\r")
+    s.replace('\\', "\\\\")
+        .replace('\n', "\\n")
+        .replace('\r', "\\r")
 }
 
 /// Inverse of [`escape`].
@@ -86,11 +88,26 @@ pub(crate) fn plot_csv(fig: &Figure) -> String {
     let mut out = String::new();
     let _ = writeln!(out, "{MAGIC}\n# kind: plot\n# name: {}", fig.name);
     let _ = writeln!(out, "# title: {}", escape(&fig.title));
-    let _ = writeln!(out, "# x_label: {}\n# y_label: {}", escape(&fig.x_label), escape(&fig.y_label));
-    let _ = writeln!(out, "# x_scale: {}\n# y_scale: {}", scale_name(fig.x_scale), scale_name(fig.y_scale));
+    let _ = writeln!(
+        out,
+        "# x_label: {}\n# y_label: {}",
+        escape(&fig.x_label),
+        escape(&fig.y_label)
+    );
+    let _ = writeln!(
+        out,
+        "# x_scale: {}\n# y_scale: {}",
+        scale_name(fig.x_scale),
+        scale_name(fig.y_scale)
+    );
     for s in &fig.series {
         let err = if s.y_err.is_some() { "err" } else { "noerr" };
-        let _ = writeln!(out, "# series: {} {err} {}", style_name(s.style), escape(&s.label));
+        let _ = writeln!(
+            out,
+            "# series: {} {err} {}",
+            style_name(s.style),
+            escape(&s.label)
+        );
     }
     out.push_str("series,x,y,y_err\n");
     for s in &fig.series {
@@ -108,16 +125,35 @@ pub(crate) fn map_csv(map: &MapFigure) -> String {
     let mut out = String::new();
     let _ = writeln!(out, "{MAGIC}\n# kind: map\n# name: {}", map.name);
     let _ = writeln!(out, "# title: {}", escape(&map.title));
-    let _ = writeln!(out, "# x_label: {}\n# y_label: {}", escape(&map.x_label), escape(&map.y_label));
+    let _ = writeln!(
+        out,
+        "# x_label: {}\n# y_label: {}",
+        escape(&map.x_label),
+        escape(&map.y_label)
+    );
     match &map.kind {
         MapKind::Height { colorbar_label } => {
-            let _ = writeln!(out, "# map: height\n# colorbar_label: {}", escape(colorbar_label));
+            let _ = writeln!(
+                out,
+                "# map: height\n# colorbar_label: {}",
+                escape(colorbar_label)
+            );
         }
         MapKind::Spin => out.push_str("# map: spin\n"),
     }
     let _ = writeln!(out, "# nx: {}\n# ny: {}", map.nx, map.ny);
-    let _ = writeln!(out, "# x_range: {} {}", float(map.x_range.0), float(map.x_range.1));
-    let _ = writeln!(out, "# y_range: {} {}", float(map.y_range.0), float(map.y_range.1));
+    let _ = writeln!(
+        out,
+        "# x_range: {} {}",
+        float(map.x_range.0),
+        float(map.x_range.1)
+    );
+    let _ = writeln!(
+        out,
+        "# y_range: {} {}",
+        float(map.y_range.0),
+        float(map.y_range.1)
+    );
     out.push_str("ix,iy,value\n");
     for iy in 0..map.ny {
         for ix in 0..map.nx {
@@ -172,15 +208,21 @@ struct Parser<'a> {
 
 impl Parser<'_> {
     fn err(&self, message: impl Into<String>) -> FigureError {
-        FigureError::Parse { path: self.path.to_path_buf(), line: self.line, message: message.into() }
+        FigureError::Parse {
+            path: self.path.to_path_buf(),
+            line: self.line,
+            message: message.into(),
+        }
     }
 
     fn float(&self, s: &str, what: &str) -> Result<f64, FigureError> {
-        s.parse::<f64>().map_err(|_| self.err(format!("{what}: {s:?} is not a number")))
+        s.parse::<f64>()
+            .map_err(|_| self.err(format!("{what}: {s:?} is not a number")))
     }
 
     fn usize(&self, s: &str, what: &str) -> Result<usize, FigureError> {
-        s.parse::<usize>().map_err(|_| self.err(format!("{what}: {s:?} is not a non-negative integer")))
+        s.parse::<usize>()
+            .map_err(|_| self.err(format!("{what}: {s:?} is not a non-negative integer")))
     }
 
     fn scale(&self, s: &str) -> Result<Scale, FigureError> {
@@ -216,16 +258,25 @@ pub(crate) fn parse_figure(path: &Path, text: &str) -> Result<StoredFigure, Figu
     let mut lines = text.lines();
     p.line = 1;
     if lines.next().map(str::trim_end) != Some(MAGIC) {
-        return Err(p.err(format!("not a figure data file: first line must be {MAGIC:?}")));
+        return Err(p.err(format!(
+            "not a figure data file: first line must be {MAGIC:?}"
+        )));
     }
     let mut meta: Vec<(String, String)> = Vec::new();
     let mut series: Vec<Series> = Vec::new();
     let header = loop {
         p.line += 1;
-        let Some(line) = lines.next() else { return Err(p.err("missing header row")) };
+        let Some(line) = lines.next() else {
+            return Err(p.err("missing header row"));
+        };
         let line = line.strip_suffix('\r').unwrap_or(line);
-        let Some(comment) = line.strip_prefix("# ") else { break line };
-        let Some((key, value)) = comment.split_once(": ").or_else(|| comment.strip_suffix(':').map(|k| (k, ""))) else {
+        let Some(comment) = line.strip_prefix("# ") else {
+            break line;
+        };
+        let Some((key, value)) = comment
+            .split_once(": ")
+            .or_else(|| comment.strip_suffix(':').map(|k| (k, "")))
+        else {
             return Err(p.err(format!("expected '# key: value', found {line:?}")));
         };
         if key == "series" {
@@ -242,7 +293,13 @@ pub(crate) fn parse_figure(path: &Path, text: &str) -> Result<StoredFigure, Figu
                 other => return Err(p.err(format!("expected err or noerr, found {other:?}"))),
             };
             let label = unescape(parts.next().unwrap_or(""));
-            series.push(Series { label, style, x: Vec::new(), y: Vec::new(), y_err });
+            series.push(Series {
+                label,
+                style,
+                x: Vec::new(),
+                y: Vec::new(),
+                y_err,
+            });
         } else {
             meta.push((key.to_string(), unescape(value)));
         }
@@ -258,7 +315,9 @@ pub(crate) fn parse_figure(path: &Path, text: &str) -> Result<StoredFigure, Figu
             let x_scale = p.scale(need("x_scale")?)?;
             let y_scale = p.scale(need("y_scale")?)?;
             if header != "series,x,y,y_err" {
-                return Err(p.err(format!("expected header row series,x,y,y_err, found {header:?}")));
+                return Err(p.err(format!(
+                    "expected header row series,x,y,y_err, found {header:?}"
+                )));
             }
             for line in lines {
                 p.line += 1;
@@ -295,7 +354,9 @@ pub(crate) fn parse_figure(path: &Path, text: &str) -> Result<StoredFigure, Figu
         }
         "map" => {
             let kind = match need("map")? {
-                "height" => MapKind::Height { colorbar_label: need("colorbar_label")?.to_string() },
+                "height" => MapKind::Height {
+                    colorbar_label: need("colorbar_label")?.to_string(),
+                },
                 "spin" => MapKind::Spin,
                 other => return Err(p.err(format!("unknown map kind {other:?} (height, spin)"))),
             };

@@ -28,7 +28,13 @@ pub struct DiffOptions {
 
 impl Default for DiffOptions {
     fn default() -> Self {
-        Self { k_sigma: 3.0, abs_tol: 1e-12, rel_tol: 1e-9, x_rel_tol: 1e-9, overlay_dir: None }
+        Self {
+            k_sigma: 3.0,
+            abs_tol: 1e-12,
+            rel_tol: 1e-9,
+            x_rel_tol: 1e-9,
+            overlay_dir: None,
+        }
     }
 }
 
@@ -82,7 +88,13 @@ impl fmt::Display for PointMove {
             MoveUnit::Sigma => write!(f, "{:.2}σ", self.size)?,
             MoveUnit::Absolute => write!(f, "{}", num(self.size))?,
         }
-        write!(f, " at {} (old {}, new {})", self.at, num(self.old), num(self.new))
+        write!(
+            f,
+            " at {} (old {}, new {})",
+            self.at,
+            num(self.old),
+            num(self.new)
+        )
     }
 }
 
@@ -123,9 +135,13 @@ impl SeriesDiff {
     /// Whether this series is unchanged within tolerance.
     pub fn is_clean(&self) -> bool {
         match &self.change {
-            SeriesChange::Compared { moved, x_missing, x_added, style_changed, .. } => {
-                *moved == 0 && x_missing.is_empty() && x_added.is_empty() && !style_changed
-            }
+            SeriesChange::Compared {
+                moved,
+                x_missing,
+                x_added,
+                style_changed,
+                ..
+            } => *moved == 0 && x_missing.is_empty() && x_added.is_empty() && !style_changed,
             _ => false,
         }
     }
@@ -164,7 +180,9 @@ impl FigureDiff {
     /// Whether this figure is unchanged within tolerance.
     pub fn is_clean(&self) -> bool {
         match &self.change {
-            FigureChange::Compared { meta, series, .. } => meta.is_empty() && series.iter().all(SeriesDiff::is_clean),
+            FigureChange::Compared { meta, series, .. } => {
+                meta.is_empty() && series.iter().all(SeriesDiff::is_clean)
+            }
             _ => false,
         }
     }
@@ -206,14 +224,22 @@ fn num(v: f64) -> String {
 impl fmt::Display for DiffReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let changed = self.changed().count();
-        writeln!(f, "{} figures compared, {changed} changed", self.figures.len())?;
+        writeln!(
+            f,
+            "{} figures compared, {changed} changed",
+            self.figures.len()
+        )?;
         for fig in &self.figures {
             let name = &fig.name;
             match &fig.change {
                 FigureChange::Missing => writeln!(f, "  {name}: MISSING in new set")?,
                 FigureChange::Added => writeln!(f, "  {name}: ADDED in new set")?,
                 FigureChange::KindChanged => writeln!(f, "  {name}: CHANGED kind (plot ↔ map)")?,
-                FigureChange::Compared { meta, series, overlay } => {
+                FigureChange::Compared {
+                    meta,
+                    series,
+                    overlay,
+                } => {
                     let points: usize = series
                         .iter()
                         .map(|s| match &s.change {
@@ -234,18 +260,38 @@ impl fmt::Display for DiffReport {
                         match &s.change {
                             SeriesChange::Missing => writeln!(f, "missing in new set")?,
                             SeriesChange::Added => writeln!(f, "added in new set")?,
-                            SeriesChange::Compared { compared, moved, largest, x_missing, x_added, style_changed } => {
+                            SeriesChange::Compared {
+                                compared,
+                                moved,
+                                largest,
+                                x_missing,
+                                x_added,
+                                style_changed,
+                            } => {
                                 let mut parts = Vec::new();
                                 if *moved > 0 {
-                                    let big = largest.as_ref().map(|m| format!(", largest {m}")).unwrap_or_default();
+                                    let big = largest
+                                        .as_ref()
+                                        .map(|m| format!(", largest {m}"))
+                                        .unwrap_or_default();
                                     parts.push(format!("{moved} of {compared} points moved{big}"));
                                 }
-                                let list = |xs: &[f64]| xs.iter().map(|x| num(*x)).collect::<Vec<_>>().join(", ");
+                                let list = |xs: &[f64]| {
+                                    xs.iter().map(|x| num(*x)).collect::<Vec<_>>().join(", ")
+                                };
                                 if !x_missing.is_empty() {
-                                    parts.push(format!("{} x values missing ({})", x_missing.len(), list(x_missing)));
+                                    parts.push(format!(
+                                        "{} x values missing ({})",
+                                        x_missing.len(),
+                                        list(x_missing)
+                                    ));
                                 }
                                 if !x_added.is_empty() {
-                                    parts.push(format!("{} x values added ({})", x_added.len(), list(x_added)));
+                                    parts.push(format!(
+                                        "{} x values added ({})",
+                                        x_added.len(),
+                                        list(x_added)
+                                    ));
                                 }
                                 if *style_changed {
                                     parts.push("style or error bars changed".into());
@@ -265,7 +311,12 @@ impl fmt::Display for DiffReport {
 }
 
 /// The move of one pair of values with errors `e_old`, `e_new` (0 where absent).
-fn point_move(at: PointAt, (old, e_old): (f64, f64), (new, e_new): (f64, f64), opts: &DiffOptions) -> PointMove {
+fn point_move(
+    at: PointAt,
+    (old, e_old): (f64, f64),
+    (new, e_new): (f64, f64),
+    opts: &DiffOptions,
+) -> PointMove {
     let e_old = if e_old.is_finite() { e_old } else { 0.0 };
     let e_new = if e_new.is_finite() { e_new } else { 0.0 };
     let sigma = e_old.hypot(e_new);
@@ -273,19 +324,47 @@ fn point_move(at: PointAt, (old, e_old): (f64, f64), (new, e_new): (f64, f64), o
     let (size, unit, ratio) = match (old.is_nan(), new.is_nan()) {
         (true, true) => (0.0, MoveUnit::Absolute, 0.0),
         (true, false) | (false, true) => (f64::INFINITY, MoveUnit::Absolute, f64::INFINITY),
-        (false, false) if old == new => (0.0, if sigma > 0.0 { MoveUnit::Sigma } else { MoveUnit::Absolute }, 0.0),
-        (false, false) if sigma > 0.0 => (delta / sigma, MoveUnit::Sigma, delta / (opts.k_sigma * sigma)),
+        (false, false) if old == new => (
+            0.0,
+            if sigma > 0.0 {
+                MoveUnit::Sigma
+            } else {
+                MoveUnit::Absolute
+            },
+            0.0,
+        ),
+        (false, false) if sigma > 0.0 => (
+            delta / sigma,
+            MoveUnit::Sigma,
+            delta / (opts.k_sigma * sigma),
+        ),
         (false, false) => {
             let tol = opts.abs_tol + opts.rel_tol * old.abs();
-            let ratio = if tol > 0.0 { delta / tol } else { f64::INFINITY };
+            let ratio = if tol > 0.0 {
+                delta / tol
+            } else {
+                f64::INFINITY
+            };
             (delta, MoveUnit::Absolute, ratio)
         }
     };
-    PointMove { at, old, new, size, unit, ratio }
+    PointMove {
+        at,
+        old,
+        new,
+        size,
+        unit,
+        ratio,
+    }
 }
 
 /// Folds point moves into a series comparison.
-fn summarize(moves: impl Iterator<Item = PointMove>, x_missing: Vec<f64>, x_added: Vec<f64>, style_changed: bool) -> SeriesChange {
+fn summarize(
+    moves: impl Iterator<Item = PointMove>,
+    x_missing: Vec<f64>,
+    x_added: Vec<f64>,
+    style_changed: bool,
+) -> SeriesChange {
     let (mut compared, mut moved, mut largest): (usize, usize, Option<PointMove>) = (0, 0, None);
     for m in moves {
         compared += 1;
@@ -296,7 +375,14 @@ fn summarize(moves: impl Iterator<Item = PointMove>, x_missing: Vec<f64>, x_adde
             largest = Some(m);
         }
     }
-    SeriesChange::Compared { compared, moved, largest, x_missing, x_added, style_changed }
+    SeriesChange::Compared {
+        compared,
+        moved,
+        largest,
+        x_missing,
+        x_added,
+        style_changed,
+    }
 }
 
 /// Compares two series of a plot, pairing points by x (sorted, stable among equal x).
@@ -314,8 +400,15 @@ fn diff_series(old: &Series, new: &Series, opts: &DiffOptions) -> SeriesChange {
         match (oi.get(a), ni.get(b)) {
             (Some(&i), Some(&j)) => {
                 let (xo, xn) = (old.x[i], new.x[j]);
-                if (xn - xo).abs() <= opts.x_rel_tol * xo.abs().max(1.0) || (xo.is_nan() && xn.is_nan()) {
-                    moves.push(point_move(PointAt::X(xo), (old.y[i], err(old, i)), (new.y[j], err(new, j)), opts));
+                if (xn - xo).abs() <= opts.x_rel_tol * xo.abs().max(1.0)
+                    || (xo.is_nan() && xn.is_nan())
+                {
+                    moves.push(point_move(
+                        PointAt::X(xo),
+                        (old.y[i], err(old, i)),
+                        (new.y[j], err(new, j)),
+                        opts,
+                    ));
                     a += 1;
                     b += 1;
                 } else if xo.total_cmp(&xn).is_lt() {
@@ -368,15 +461,29 @@ fn diff_plots(old: &Figure, new: &Figure, opts: &DiffOptions) -> (Vec<String>, V
             Some(n) => diff_series(o, n, opts),
             None => SeriesChange::Missing,
         };
-        series.push(SeriesDiff { label: o.label.clone(), change });
+        series.push(SeriesDiff {
+            label: o.label.clone(),
+            change,
+        });
     }
-    for n in new.series.iter().filter(|n| !old.series.iter().any(|o| o.label == n.label)) {
-        series.push(SeriesDiff { label: n.label.clone(), change: SeriesChange::Added });
+    for n in new
+        .series
+        .iter()
+        .filter(|n| !old.series.iter().any(|o| o.label == n.label))
+    {
+        series.push(SeriesDiff {
+            label: n.label.clone(),
+            change: SeriesChange::Added,
+        });
     }
     (meta, series)
 }
 
-fn diff_maps(old: &MapFigure, new: &MapFigure, opts: &DiffOptions) -> (Vec<String>, Vec<SeriesDiff>) {
+fn diff_maps(
+    old: &MapFigure,
+    new: &MapFigure,
+    opts: &DiffOptions,
+) -> (Vec<String>, Vec<SeriesDiff>) {
     let mut meta = label_changes(&[
         ("title", &old.title, &new.title),
         ("x label", &old.x_label, &new.x_label),
@@ -389,7 +496,10 @@ fn diff_maps(old: &MapFigure, new: &MapFigure, opts: &DiffOptions) -> (Vec<Strin
         meta.push("map extent changed".into());
     }
     let change = if (old.nx, old.ny) != (new.nx, new.ny) {
-        meta.push(format!("grid changed: {}×{} → {}×{}", old.nx, old.ny, new.nx, new.ny));
+        meta.push(format!(
+            "grid changed: {}×{} → {}×{}",
+            old.nx, old.ny, new.nx, new.ny
+        ));
         SeriesChange::Compared {
             compared: 0,
             moved: 0,
@@ -405,7 +515,13 @@ fn diff_maps(old: &MapFigure, new: &MapFigure, opts: &DiffOptions) -> (Vec<Strin
         });
         summarize(moves, Vec::new(), Vec::new(), false)
     };
-    (meta, vec![SeriesDiff { label: "cells".into(), change }])
+    (
+        meta,
+        vec![SeriesDiff {
+            label: "cells".into(),
+            change,
+        }],
+    )
 }
 
 /// Compares the figure set in `old_dir` (the baseline) with the one in `new_dir` through their data
@@ -432,15 +548,26 @@ pub fn diff(old_dir: &Path, new_dir: &Path, opts: &DiffOptions) -> Result<DiffRe
                     (Some(dir), true) => Some(render_overlay(o, n, dir)?),
                     _ => None,
                 };
-                FigureChange::Compared { meta, series, overlay }
+                FigureChange::Compared {
+                    meta,
+                    series,
+                    overlay,
+                }
             }
             (Some(StoredFigure::Map(o)), Some(StoredFigure::Map(n))) => {
                 let (meta, series) = diff_maps(o, n, opts);
-                FigureChange::Compared { meta, series, overlay: None }
+                FigureChange::Compared {
+                    meta,
+                    series,
+                    overlay: None,
+                }
             }
             _ => FigureChange::KindChanged,
         };
-        figures.push(FigureDiff { name: name.to_string(), change });
+        figures.push(FigureDiff {
+            name: name.to_string(),
+            change,
+        });
     }
     Ok(DiffReport { figures })
 }

@@ -97,12 +97,24 @@ pub struct Series {
 impl Series {
     /// Measured data with error bars, drawn as markers.
     pub fn points(label: impl Into<String>, x: Vec<f64>, y: Vec<f64>, y_err: Vec<f64>) -> Self {
-        Self { label: label.into(), style: SeriesStyle::Points, x, y, y_err: Some(y_err) }
+        Self {
+            label: label.into(),
+            style: SeriesStyle::Points,
+            x,
+            y,
+            y_err: Some(y_err),
+        }
     }
 
     /// A curve (theory, fit), drawn as a line, no error bars.
     pub fn line(label: impl Into<String>, x: Vec<f64>, y: Vec<f64>) -> Self {
-        Self { label: label.into(), style: SeriesStyle::Line, x, y, y_err: None }
+        Self {
+            label: label.into(),
+            style: SeriesStyle::Line,
+            x,
+            y,
+            y_err: None,
+        }
     }
 
     /// Number of points.
@@ -225,7 +237,9 @@ pub enum FigureOutcome {
 impl fmt::Display for FigureOutcome {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Self::Written { svg, csv } => write!(f, "wrote {} and {}", svg.display(), csv.display()),
+            Self::Written { svg, csv } => {
+                write!(f, "wrote {} and {}", svg.display(), csv.display())
+            }
             Self::Skipped { name, needs } => write!(f, "skipped {name}: needs {needs}"),
         }
     }
@@ -280,8 +294,14 @@ impl fmt::Display for FigureError {
                 "invalid figure name {name:?}: use ASCII letters, digits, '_', '-', '.', not starting with '.'"
             ),
             Self::Invalid { figure, message } => write!(f, "figure {figure}: {message}"),
-            Self::Render { figure, message } => write!(f, "figure {figure}: drawing failed: {message}"),
-            Self::Parse { path, line, message } => write!(f, "{}:{line}: {message}", path.display()),
+            Self::Render { figure, message } => {
+                write!(f, "figure {figure}: drawing failed: {message}")
+            }
+            Self::Parse {
+                path,
+                line,
+                message,
+            } => write!(f, "{}:{line}: {message}", path.display()),
         }
     }
 }
@@ -297,7 +317,10 @@ impl std::error::Error for FigureError {
 
 impl FigureError {
     fn io(path: &Path, source: io::Error) -> Self {
-        Self::Io { path: path.to_path_buf(), source }
+        Self::Io {
+            path: path.to_path_buf(),
+            source,
+        }
     }
 }
 
@@ -305,8 +328,16 @@ impl FigureError {
 fn check_name(name: &str) -> Result<(), FigureError> {
     let ok = !name.is_empty()
         && !name.starts_with('.')
-        && name.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'));
-    if ok { Ok(()) } else { Err(FigureError::InvalidName { name: name.to_string() }) }
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'));
+    if ok {
+        Ok(())
+    } else {
+        Err(FigureError::InvalidName {
+            name: name.to_string(),
+        })
+    }
 }
 
 /// Writes `bytes` to `path` atomically: to `.FILE.tmpPID` in the same directory, flushed to disk, then
@@ -314,7 +345,10 @@ fn check_name(name: &str) -> Result<(), FigureError> {
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FigureError> {
     use std::io::Write;
     let dir = path.parent().unwrap_or(Path::new("."));
-    let file_name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let file_name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let tmp = dir.join(format!(".{file_name}.tmp{}", std::process::id()));
     let result = (|| {
         let mut file = std::fs::File::create(&tmp)?;

@@ -4,7 +4,8 @@ use plotters::prelude::{BLACK, RGBColor};
 use plotters::style::text_anchor::{HPos, VPos};
 
 use super::render::{
-    AxisMap, Canvas, LABEL_PX, LEGEND_PX, OUTER, Px, TICK_PX, TITLE_PX, draw_axes, svg_document, widest,
+    AxisMap, Canvas, LABEL_PX, LEGEND_PX, OUTER, Px, TICK_PX, TITLE_PX, draw_axes, svg_document,
+    widest,
 };
 use super::text::width_px;
 use super::ticks::{self, to_axis};
@@ -41,15 +42,47 @@ struct Layer<'a> {
 }
 
 /// Draws marker `shape` (0 circle, 1 square, 2 triangle up, 3 diamond, 4 triangle down) at `c`.
-fn marker(canvas: &Canvas, shape: usize, c: Px, color: RGBColor, filled: bool) -> Result<(), String> {
+fn marker(
+    canvas: &Canvas,
+    shape: usize,
+    c: Px,
+    color: RGBColor,
+    filled: bool,
+) -> Result<(), String> {
     let r = MARKER_R;
     let (x, y) = c;
     match shape % 5 {
         0 => canvas.circle(c, r, color, filled),
-        1 => canvas.polygon(vec![(x - r, y - r), (x + r, y - r), (x + r, y + r), (x - r, y + r)], color, filled),
-        2 => canvas.polygon(vec![(x, y - r - 1), (x + r + 1, y + r), (x - r - 1, y + r)], color, filled),
-        3 => canvas.polygon(vec![(x, y - r - 1), (x + r + 1, y), (x, y + r + 1), (x - r - 1, y)], color, filled),
-        _ => canvas.polygon(vec![(x, y + r + 1), (x + r + 1, y - r), (x - r - 1, y - r)], color, filled),
+        1 => canvas.polygon(
+            vec![
+                (x - r, y - r),
+                (x + r, y - r),
+                (x + r, y + r),
+                (x - r, y + r),
+            ],
+            color,
+            filled,
+        ),
+        2 => canvas.polygon(
+            vec![(x, y - r - 1), (x + r + 1, y + r), (x - r - 1, y + r)],
+            color,
+            filled,
+        ),
+        3 => canvas.polygon(
+            vec![
+                (x, y - r - 1),
+                (x + r + 1, y),
+                (x, y + r + 1),
+                (x - r - 1, y),
+            ],
+            color,
+            filled,
+        ),
+        _ => canvas.polygon(
+            vec![(x, y + r + 1), (x + r + 1, y - r), (x - r - 1, y - r)],
+            color,
+            filled,
+        ),
     }
 }
 
@@ -66,7 +99,19 @@ struct Entry<'a> {
 pub(crate) fn plot_svg(fig: &Figure, old: Option<&Figure>) -> Result<String, String> {
     let mut layers = Vec::new();
     if let Some(old) = old {
-        layers.extend(old.series.iter().map(|s| Layer { series: s, color: GHOST, marker: 0, ghost: true }));
+        // An old series keeps the marker shape of the new series of the same label.
+        layers.extend(old.series.iter().map(|s| {
+            Layer {
+                series: s,
+                color: GHOST,
+                marker: fig
+                    .series
+                    .iter()
+                    .position(|n| n.label == s.label)
+                    .unwrap_or(0),
+                ghost: true,
+            }
+        }));
     }
     layers.extend(fig.series.iter().enumerate().map(|(i, s)| Layer {
         series: s,
@@ -76,11 +121,19 @@ pub(crate) fn plot_svg(fig: &Figure, old: Option<&Figure>) -> Result<String, Str
     }));
 
     // Axis-space extent of everything drawable, error bars included.
-    let (mut x_lo, mut x_hi, mut y_lo, mut y_hi) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    let (mut x_lo, mut x_hi, mut y_lo, mut y_hi) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
     for layer in &layers {
         let s = layer.series;
         for i in 0..s.len() {
-            let (Some(tx), Some(_)) = (to_axis(fig.x_scale, s.x[i]), to_axis(fig.y_scale, s.y[i])) else { continue };
+            let (Some(tx), Some(_)) = (to_axis(fig.x_scale, s.x[i]), to_axis(fig.y_scale, s.y[i]))
+            else {
+                continue;
+            };
             x_lo = x_lo.min(tx);
             x_hi = x_hi.max(tx);
             let e = s.y_err.as_ref().map_or(0.0, |e| e[i]);
@@ -115,78 +168,178 @@ pub(crate) fn plot_svg(fig: &Figure, old: Option<&Figure>) -> Result<String, Str
         })
         .collect();
     if old.is_some() {
-        entries.push(Entry { label: "baseline", color: GHOST, line: true, marker: Some(0), dashed: true });
+        entries.push(Entry {
+            label: "baseline",
+            color: GHOST,
+            line: true,
+            marker: Some(0),
+            dashed: true,
+        });
     }
     const SAMPLE: i32 = 32;
     let row_h = (1.6 * LEGEND_PX) as i32;
-    let legend_w = entries.iter().map(|e| width_px(e.label, LEGEND_PX)).fold(0.0, f64::max).ceil() as i32;
-    let legend_total = if entries.is_empty() { 0 } else { 16 + 10 + SAMPLE + 8 + legend_w + 10 };
+    let legend_w = entries
+        .iter()
+        .map(|e| width_px(e.label, LEGEND_PX))
+        .fold(0.0, f64::max)
+        .ceil() as i32;
+    let legend_total = if entries.is_empty() {
+        0
+    } else {
+        16 + 10 + SAMPLE + 8 + legend_w + 10
+    };
 
     let width = BASE_WIDTH + legend_total;
-    let top = OUTER + if fig.title.is_empty() { 6 } else { TITLE_PX as i32 + 16 };
+    let top = OUTER
+        + if fig.title.is_empty() {
+            6
+        } else {
+            TITLE_PX as i32 + 16
+        };
     let left = OUTER + (1.2 * LABEL_PX) as i32 + 12 + widest(&y_ticks).ceil() as i32 + 8;
     let bottom = HEIGHT - (8 + (1.2 * TICK_PX) as i32 + 12 + (1.2 * LABEL_PX) as i32 + OUTER);
     let right = width - OUTER - 10 - legend_total;
-    let xm = AxisMap { lo: x_lo, hi: x_hi, p_lo: left, p_hi: right };
-    let ym = AxisMap { lo: y_lo, hi: y_hi, p_lo: bottom, p_hi: top };
+    let xm = AxisMap {
+        lo: x_lo,
+        hi: x_hi,
+        p_lo: left,
+        p_hi: right,
+    };
+    let ym = AxisMap {
+        lo: y_lo,
+        hi: y_hi,
+        p_lo: bottom,
+        p_hi: top,
+    };
 
     svg_document((width as u32, HEIGHT as u32), |c| {
-        c.text(&fig.title, ((left + right) / 2, OUTER), TITLE_PX, HPos::Center, VPos::Top, false)?;
+        c.text(
+            &fig.title,
+            ((left + right) / 2, OUTER),
+            TITLE_PX,
+            HPos::Center,
+            VPos::Top,
+            false,
+        )?;
+        // Lines first, so that data points lie on top of theory curves.
         for layer in &layers {
-            draw_series(c, fig, layer, &xm, &ym)?;
+            draw_line(c, fig, layer, &xm, &ym)?;
+        }
+        for layer in &layers {
+            draw_points(c, fig, layer, &xm, &ym)?;
         }
         c.rect((left, top), (right, bottom), BLACK, false)?;
         draw_axes(c, (&xm, &ym), (&x_ticks, &y_ticks), true, true)?;
         let x_label_y = bottom + 8 + (1.2 * TICK_PX) as i32 + 12;
-        c.text(&fig.x_label, ((left + right) / 2, x_label_y), LABEL_PX, HPos::Center, VPos::Top, false)?;
+        c.text(
+            &fig.x_label,
+            ((left + right) / 2, x_label_y),
+            LABEL_PX,
+            HPos::Center,
+            VPos::Top,
+            false,
+        )?;
         let y_label_x = OUTER + (0.6 * LABEL_PX) as i32;
-        c.text(&fig.y_label, (y_label_x, (top + bottom) / 2), LABEL_PX, HPos::Center, VPos::Center, true)?;
+        c.text(
+            &fig.y_label,
+            (y_label_x, (top + bottom) / 2),
+            LABEL_PX,
+            HPos::Center,
+            VPos::Center,
+            true,
+        )?;
         if !entries.is_empty() {
             let (lx, ly) = (right + 16, top);
             let box_h = row_h * entries.len() as i32 + 12;
-            c.rect((lx, ly), (width - OUTER, ly + box_h), RGBColor(0xcc, 0xcc, 0xcc), false)?;
+            c.rect(
+                (lx, ly),
+                (width - OUTER, ly + box_h),
+                RGBColor(0xcc, 0xcc, 0xcc),
+                false,
+            )?;
             for (k, e) in entries.iter().enumerate() {
                 let y = ly + 6 + row_h * k as i32 + row_h / 2;
                 let (s0, s1) = (lx + 10, lx + 10 + SAMPLE);
                 if e.line {
                     let pts = vec![(s0, y), (s1, y)];
-                    if e.dashed { c.dashed(pts, e.color, 2)? } else { c.polyline(pts, e.color, 2)? }
+                    if e.dashed {
+                        c.dashed(pts, e.color, 2)?
+                    } else {
+                        c.polyline(pts, e.color, 2)?
+                    }
                 }
                 if let Some(m) = e.marker {
                     marker(c, m, ((s0 + s1) / 2, y), e.color, !e.dashed)?;
                 }
-                c.text(e.label, (s1 + 8, y), LEGEND_PX, HPos::Left, VPos::Center, false)?;
+                c.text(
+                    e.label,
+                    (s1 + 8, y),
+                    LEGEND_PX,
+                    HPos::Left,
+                    VPos::Center,
+                    false,
+                )?;
             }
         }
         Ok(())
     })
 }
 
-/// Draws one series: line (broken where a point cannot be shown), error bars clipped to the frame,
-/// markers.
-fn draw_series(c: &Canvas, fig: &Figure, layer: &Layer, xm: &AxisMap, ym: &AxisMap) -> Result<(), String> {
+/// Pixel position of point `i` of `s`, `None` where the axes cannot show it.
+fn point_px(fig: &Figure, s: &Series, i: usize, xm: &AxisMap, ym: &AxisMap) -> Option<Px> {
+    Some((
+        xm.px(to_axis(fig.x_scale, s.x[i])?),
+        ym.px(to_axis(fig.y_scale, s.y[i])?),
+    ))
+}
+
+/// Draws the line of a series (none for [`SeriesStyle::Points`]), broken where a point cannot be shown.
+fn draw_line(
+    c: &Canvas,
+    fig: &Figure,
+    layer: &Layer,
+    xm: &AxisMap,
+    ym: &AxisMap,
+) -> Result<(), String> {
     let s = layer.series;
-    let at = |i: usize| -> Option<Px> {
-        Some((xm.px(to_axis(fig.x_scale, s.x[i])?), ym.px(to_axis(fig.y_scale, s.y[i])?)))
-    };
-    if s.style != SeriesStyle::Points {
-        let mut run: Vec<Px> = Vec::new();
-        for i in 0..=s.len() {
-            match (i < s.len()).then(|| at(i)).flatten() {
-                Some(p) => run.push(p),
-                None => {
-                    let pts = std::mem::take(&mut run);
-                    if layer.ghost { c.dashed(pts, layer.color, 2)? } else { c.polyline(pts, layer.color, 2)? }
+    if s.style == SeriesStyle::Points {
+        return Ok(());
+    }
+    let mut run: Vec<Px> = Vec::new();
+    for i in 0..=s.len() {
+        match (i < s.len()).then(|| point_px(fig, s, i, xm, ym)).flatten() {
+            Some(p) => run.push(p),
+            None => {
+                let pts = std::mem::take(&mut run);
+                if layer.ghost {
+                    c.dashed(pts, layer.color, 2)?
+                } else {
+                    c.polyline(pts, layer.color, 2)?
                 }
             }
         }
     }
+    Ok(())
+}
+
+/// Draws the error bars (clipped to the frame) and markers of a series (none for
+/// [`SeriesStyle::Line`]).
+fn draw_points(
+    c: &Canvas,
+    fig: &Figure,
+    layer: &Layer,
+    xm: &AxisMap,
+    ym: &AxisMap,
+) -> Result<(), String> {
+    let s = layer.series;
     if s.style == SeriesStyle::Line {
         return Ok(());
     }
     if let Some(err) = &s.y_err {
         for (i, &e) in err.iter().enumerate() {
-            let Some((px, _)) = at(i) else { continue };
+            let Some((px, _)) = point_px(fig, s, i, xm, ym) else {
+                continue;
+            };
             if !(e.is_finite() && e > 0.0) {
                 continue;
             }
@@ -199,7 +352,7 @@ fn draw_series(c: &Canvas, fig: &Figure, layer: &Layer, xm: &AxisMap, ym: &AxisM
         }
     }
     for i in 0..s.len() {
-        if let Some(p) = at(i) {
+        if let Some(p) = point_px(fig, s, i, xm, ym) {
             marker(c, layer.marker, p, layer.color, !layer.ghost)?;
         }
     }

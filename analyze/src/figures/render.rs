@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::FontTransform;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::text::{encode, finish_svg, width_px};
 use super::ticks::{self, Ticks};
@@ -44,33 +44,63 @@ impl<'a, 'b> Canvas<'a, 'b> {
     }
 
     /// A polyline of the given colour and stroke width.
-    pub(crate) fn polyline(&self, points: Vec<Px>, color: RGBColor, width: u32) -> Result<(), String> {
-        if points.len() < 2 {
-            return Ok(());
-        }
-        self.area.draw(&PathElement::new(points, color.stroke_width(width))).map_err(backend_err)
-    }
-
-    /// A dashed polyline (dashes 8 px, gaps 5 px).
-    pub(crate) fn dashed(&self, points: Vec<Px>, color: RGBColor, width: u32) -> Result<(), String> {
+    pub(crate) fn polyline(
+        &self,
+        points: Vec<Px>,
+        color: RGBColor,
+        width: u32,
+    ) -> Result<(), String> {
         if points.len() < 2 {
             return Ok(());
         }
         self.area
-            .draw(&plotters::element::DashedPathElement::new(points.into_iter(), 8, 5, color.stroke_width(width)))
+            .draw(&PathElement::new(points, color.stroke_width(width)))
+            .map_err(backend_err)
+    }
+
+    /// A dashed polyline (dashes 8 px, gaps 5 px).
+    pub(crate) fn dashed(
+        &self,
+        points: Vec<Px>,
+        color: RGBColor,
+        width: u32,
+    ) -> Result<(), String> {
+        if points.len() < 2 {
+            return Ok(());
+        }
+        self.area
+            .draw(&plotters::element::DashedPathElement::new(
+                points,
+                8,
+                5,
+                color.stroke_width(width),
+            ))
             .map_err(backend_err)
     }
 
     /// An axis-aligned rectangle with corners `a`, `b`, filled or outlined (1 px).
     pub(crate) fn rect(&self, a: Px, b: Px, color: RGBColor, filled: bool) -> Result<(), String> {
-        let style = if filled { color.filled() } else { color.stroke_width(1) };
-        self.area.draw(&Rectangle::new([a, b], style)).map_err(backend_err)
+        let style = if filled {
+            color.filled()
+        } else {
+            color.stroke_width(1)
+        };
+        self.area
+            .draw(&Rectangle::new([a, b], style))
+            .map_err(backend_err)
     }
 
     /// A closed polygon, filled or outlined.
-    pub(crate) fn polygon(&self, points: Vec<Px>, color: RGBColor, filled: bool) -> Result<(), String> {
+    pub(crate) fn polygon(
+        &self,
+        points: Vec<Px>,
+        color: RGBColor,
+        filled: bool,
+    ) -> Result<(), String> {
         if filled {
-            self.area.draw(&Polygon::new(points, color.filled())).map_err(backend_err)
+            self.area
+                .draw(&Polygon::new(points, color.filled()))
+                .map_err(backend_err)
         } else {
             let mut closed = points;
             if let Some(&first) = closed.first() {
@@ -81,21 +111,47 @@ impl<'a, 'b> Canvas<'a, 'b> {
     }
 
     /// A circle of radius `r`, filled or outlined.
-    pub(crate) fn circle(&self, c: Px, r: i32, color: RGBColor, filled: bool) -> Result<(), String> {
-        let style = if filled { color.filled() } else { color.stroke_width(1) };
-        self.area.draw(&Circle::new(c, r, style)).map_err(backend_err)
+    pub(crate) fn circle(
+        &self,
+        c: Px,
+        r: i32,
+        color: RGBColor,
+        filled: bool,
+    ) -> Result<(), String> {
+        let style = if filled {
+            color.filled()
+        } else {
+            color.stroke_width(1)
+        };
+        self.area
+            .draw(&Circle::new(c, r, style))
+            .map_err(backend_err)
     }
 
     /// Text (with label markup) of `px` pixels anchored at `at`; `rotate` turns it to read upwards.
-    pub(crate) fn text(&self, label: &str, at: Px, px: f64, h: HPos, v: VPos, rotate: bool) -> Result<(), String> {
+    pub(crate) fn text(
+        &self,
+        label: &str,
+        at: Px,
+        px: f64,
+        h: HPos,
+        v: VPos,
+        rotate: bool,
+    ) -> Result<(), String> {
         if label.is_empty() {
             return Ok(());
         }
         // plotters writes font-size = size / 1.24.
         let font = ("sans-serif", px * 1.24).into_font();
-        let font = if rotate { font.transform(FontTransform::Rotate270) } else { font };
+        let font = if rotate {
+            font.transform(FontTransform::Rotate270)
+        } else {
+            font
+        };
         let style = font.color(&BLACK).pos(Pos::new(h, v));
-        self.area.draw(&Text::new(encode(label), at, style)).map_err(backend_err)
+        self.area
+            .draw(&Text::new(encode(label), at, style))
+            .map_err(backend_err)
     }
 }
 
@@ -122,7 +178,11 @@ impl AxisMap {
 
 /// Width of the widest label of `ticks` at [`TICK_PX`].
 pub(crate) fn widest(ticks: &Ticks) -> f64 {
-    ticks.major.iter().map(|(_, l)| width_px(l, TICK_PX)).fold(0.0, f64::max)
+    ticks
+        .major
+        .iter()
+        .map(|(_, l)| width_px(l, TICK_PX))
+        .fold(0.0, f64::max)
 }
 
 /// Ticks and tick labels of a frame: x ticks on the bottom and y ticks on the left edge (labelled),
@@ -138,7 +198,11 @@ pub(crate) fn draw_axes(
     let dir = if inward { 1 } else { -1 };
     let in_x = |t: f64| t >= x.lo - 1e-9 && t <= x.hi + 1e-9;
     let in_y = |t: f64| t >= y.lo - 1e-9 && t <= y.hi + 1e-9;
-    let all_x = x_ticks.major.iter().map(|(t, _)| (*t, 7)).chain(x_ticks.minor.iter().map(|t| (*t, 4)));
+    let all_x = x_ticks
+        .major
+        .iter()
+        .map(|(t, _)| (*t, 7))
+        .chain(x_ticks.minor.iter().map(|t| (*t, 4)));
     for (t, len) in all_x.filter(|(t, _)| in_x(*t)) {
         let px = x.px(t);
         canvas.polyline(vec![(px, bottom), (px, bottom - dir * len)], BLACK, 1)?;
@@ -146,7 +210,11 @@ pub(crate) fn draw_axes(
             canvas.polyline(vec![(px, top), (px, top + dir * len)], BLACK, 1)?;
         }
     }
-    let all_y = y_ticks.major.iter().map(|(t, _)| (*t, 7)).chain(y_ticks.minor.iter().map(|t| (*t, 4)));
+    let all_y = y_ticks
+        .major
+        .iter()
+        .map(|(t, _)| (*t, 7))
+        .chain(y_ticks.minor.iter().map(|t| (*t, 4)));
     for (t, len) in all_y.filter(|(t, _)| in_y(*t)) {
         let py = y.px(t);
         canvas.polyline(vec![(left, py), (left + dir * len, py)], BLACK, 1)?;
@@ -156,10 +224,24 @@ pub(crate) fn draw_axes(
     }
     let gap = if inward { 8 } else { 14 };
     for (t, label) in x_ticks.major.iter().filter(|(t, _)| in_x(*t)) {
-        canvas.text(label, (x.px(*t), bottom + gap), TICK_PX, HPos::Center, VPos::Top, false)?;
+        canvas.text(
+            label,
+            (x.px(*t), bottom + gap),
+            TICK_PX,
+            HPos::Center,
+            VPos::Top,
+            false,
+        )?;
     }
     for (t, label) in y_ticks.major.iter().filter(|(t, _)| in_y(*t)) {
-        canvas.text(label, (left - gap, y.px(*t)), TICK_PX, HPos::Right, VPos::Center, false)?;
+        canvas.text(
+            label,
+            (left - gap, y.px(*t)),
+            TICK_PX,
+            HPos::Right,
+            VPos::Center,
+            false,
+        )?;
     }
     Ok(())
 }
@@ -181,7 +263,10 @@ pub(crate) fn svg_document(
 }
 
 fn invalid(figure: &str, message: impl Into<String>) -> FigureError {
-    FigureError::Invalid { figure: figure.to_string(), message: message.into() }
+    FigureError::Invalid {
+        figure: figure.to_string(),
+        message: message.into(),
+    }
 }
 
 /// Checks lengths, errors and labels of a plot.
@@ -189,26 +274,45 @@ fn validate_plot(fig: &Figure) -> Result<(), FigureError> {
     check_name(&fig.name)?;
     for (i, s) in fig.series.iter().enumerate() {
         if s.label.contains(['\n', '\r']) {
-            return Err(invalid(&fig.name, format!("series {:?}: label holds a line break", s.label)));
+            return Err(invalid(
+                &fig.name,
+                format!("series {:?}: label holds a line break", s.label),
+            ));
         }
         if fig.series[..i].iter().any(|o| o.label == s.label) {
-            return Err(invalid(&fig.name, format!("series label {:?} used twice", s.label)));
+            return Err(invalid(
+                &fig.name,
+                format!("series label {:?} used twice", s.label),
+            ));
         }
         if s.x.len() != s.y.len() {
             return Err(invalid(
                 &fig.name,
-                format!("series {:?}: {} x values but {} y values", s.label, s.x.len(), s.y.len()),
+                format!(
+                    "series {:?}: {} x values but {} y values",
+                    s.label,
+                    s.x.len(),
+                    s.y.len()
+                ),
             ));
         }
         if let Some(err) = &s.y_err {
             if err.len() != s.y.len() {
                 return Err(invalid(
                     &fig.name,
-                    format!("series {:?}: {} y values but {} errors", s.label, s.y.len(), err.len()),
+                    format!(
+                        "series {:?}: {} y values but {} errors",
+                        s.label,
+                        s.y.len(),
+                        err.len()
+                    ),
                 ));
             }
             if let Some(i) = err.iter().position(|e| *e < 0.0) {
-                return Err(invalid(&fig.name, format!("series {:?}: negative error at point {i}", s.label)));
+                return Err(invalid(
+                    &fig.name,
+                    format!("series {:?}: negative error at point {i}", s.label),
+                ));
             }
         }
     }
@@ -218,7 +322,11 @@ fn validate_plot(fig: &Figure) -> Result<(), FigureError> {
 /// The reason a plot cannot be drawn, if it has no drawable point.
 fn missing_data(fig: &Figure) -> Option<String> {
     if fig.series.iter().all(|s| s.is_empty()) {
-        return Some(if fig.needs.is_empty() { "data: every series is empty".into() } else { fig.needs.clone() });
+        return Some(if fig.needs.is_empty() {
+            "data: every series is empty".into()
+        } else {
+            fig.needs.clone()
+        });
     }
     let drawable = fig.series.iter().any(|s| {
         s.x.iter().zip(&s.y).any(|(&x, &y)| {
@@ -227,7 +335,11 @@ fn missing_data(fig: &Figure) -> Option<String> {
     });
     (!drawable).then(|| {
         let what = "finite points (positive on log axes)";
-        if fig.needs.is_empty() { what.to_string() } else { format!("{} ({what})", fig.needs) }
+        if fig.needs.is_empty() {
+            what.to_string()
+        } else {
+            format!("{} ({what})", fig.needs)
+        }
     })
 }
 
@@ -235,7 +347,10 @@ fn missing_data(fig: &Figure) -> Option<String> {
 fn skip(dir: &Path, name: &str, needs: String) -> Result<FigureOutcome, FigureError> {
     remove_if_present(&dir.join(format!("{name}.svg")))?;
     remove_if_present(&dir.join(format!("{name}.csv")))?;
-    Ok(FigureOutcome::Skipped { name: name.to_string(), needs })
+    Ok(FigureOutcome::Skipped {
+        name: name.to_string(),
+        needs,
+    })
 }
 
 /// Writes `NAME.svg` and `NAME.csv` atomically.
@@ -244,7 +359,10 @@ fn write_pair(dir: &Path, name: &str, svg: &str, csv: &str) -> Result<FigureOutc
     let csv_path = dir.join(format!("{name}.csv"));
     write_atomic(&csv_path, csv.as_bytes())?;
     write_atomic(&svg_path, svg.as_bytes())?;
-    Ok(FigureOutcome::Written { svg: svg_path, csv: csv_path })
+    Ok(FigureOutcome::Written {
+        svg: svg_path,
+        csv: csv_path,
+    })
 }
 
 /// Draws `fig` to `dir/NAME.svg` and writes its data to `dir/NAME.csv` (the directory must exist).
@@ -258,7 +376,10 @@ pub fn render_figure(fig: &Figure, dir: &Path) -> Result<FigureOutcome, FigureEr
     if let Some(needs) = missing_data(fig) {
         return skip(dir, &fig.name, needs);
     }
-    let svg = plot::plot_svg(fig, None).map_err(|message| FigureError::Render { figure: fig.name.clone(), message })?;
+    let svg = plot::plot_svg(fig, None).map_err(|message| FigureError::Render {
+        figure: fig.name.clone(),
+        message,
+    })?;
     write_pair(dir, &fig.name, &svg, &data::plot_csv(fig))
 }
 
@@ -268,7 +389,10 @@ pub fn render_figure(fig: &Figure, dir: &Path) -> Result<FigureOutcome, FigureEr
 pub fn render_overlay(old: &Figure, new: &Figure, dir: &Path) -> Result<PathBuf, FigureError> {
     validate_plot(old)?;
     validate_plot(new)?;
-    let svg = plot::plot_svg(new, Some(old)).map_err(|message| FigureError::Render { figure: new.name.clone(), message })?;
+    let svg = plot::plot_svg(new, Some(old)).map_err(|message| FigureError::Render {
+        figure: new.name.clone(),
+        message,
+    })?;
     let path = dir.join(format!("{}.overlay.svg", new.name));
     write_atomic(&path, svg.as_bytes())?;
     Ok(path)
@@ -308,23 +432,39 @@ fn diverging(s: f64) -> RGBColor {
 /// Checks the grid, extent and values of a map; `Ok(false)` when it has no cells.
 fn validate_map(map: &MapFigure) -> Result<bool, FigureError> {
     check_name(&map.name)?;
-    let cells = map.nx.checked_mul(map.ny).ok_or_else(|| invalid(&map.name, "nx·ny overflows"))?;
+    let cells = map
+        .nx
+        .checked_mul(map.ny)
+        .ok_or_else(|| invalid(&map.name, "nx·ny overflows"))?;
     if map.values.len() != cells {
         return Err(invalid(
             &map.name,
-            format!("{} values for a {}×{} grid", map.values.len(), map.nx, map.ny),
+            format!(
+                "{} values for a {}×{} grid",
+                map.values.len(),
+                map.nx,
+                map.ny
+            ),
         ));
     }
     let ordered = |(a, b): (f64, f64)| a.is_finite() && b.is_finite() && a < b;
     if !ordered(map.x_range) || !ordered(map.y_range) {
-        return Err(invalid(&map.name, "x_range and y_range must be finite with lower < upper"));
+        return Err(invalid(
+            &map.name,
+            "x_range and y_range must be finite with lower < upper",
+        ));
     }
     if map.kind == MapKind::Spin
         && let Some(k) = map.values.iter().position(|v| *v != 1.0 && *v != -1.0)
     {
         return Err(invalid(
             &map.name,
-            format!("spin map cell ({}, {}) is {}, not ±1", k % map.nx, k / map.nx, map.values[k]),
+            format!(
+                "spin map cell ({}, {}) is {}, not ±1",
+                k % map.nx,
+                k / map.nx,
+                map.values[k]
+            ),
         ));
     }
     Ok(cells > 0)
@@ -336,10 +476,17 @@ fn validate_map(map: &MapFigure) -> Result<bool, FigureError> {
 /// from −max|h| to +max|h| with a colour bar; spin maps must hold only ±1.
 pub fn render_map(map: &MapFigure, dir: &Path) -> Result<FigureOutcome, FigureError> {
     if !validate_map(map)? {
-        let needs = if map.needs.is_empty() { "cells: the grid is empty".to_string() } else { map.needs.clone() };
+        let needs = if map.needs.is_empty() {
+            "cells: the grid is empty".to_string()
+        } else {
+            map.needs.clone()
+        };
         return skip(dir, &map.name, needs);
     }
-    let svg = map_svg(map).map_err(|message| FigureError::Render { figure: map.name.clone(), message })?;
+    let svg = map_svg(map).map_err(|message| FigureError::Render {
+        figure: map.name.clone(),
+        message,
+    })?;
     write_pair(dir, &map.name, &svg, &data::map_csv(map))
 }
 
@@ -353,25 +500,42 @@ fn map_svg(map: &MapFigure) -> Result<String, String> {
     let ph = (((y1 - y0) * scale).round() as i32).max(60);
     let x_ticks = ticks::linear(x0, x1);
     let y_ticks = ticks::linear(y0, y1);
-    let vmax = map.values.iter().filter(|v| v.is_finite()).fold(0.0_f64, |m, v| m.max(v.abs()));
+    let vmax = map
+        .values
+        .iter()
+        .filter(|v| v.is_finite())
+        .fold(0.0_f64, |m, v| m.max(v.abs()));
     let vmax = if vmax > 0.0 { vmax } else { 1.0 };
     let bar_ticks = ticks::linear(-vmax, vmax);
 
-    let top = OUTER + if map.title.is_empty() { 6 } else { TITLE_PX as i32 + 16 };
+    let top = OUTER
+        + if map.title.is_empty() {
+            6
+        } else {
+            TITLE_PX as i32 + 16
+        };
     let left = OUTER + (1.2 * LABEL_PX) as i32 + 10 + widest(&y_ticks).ceil() as i32 + 14;
     let bottom_margin = 14 + (1.2 * TICK_PX) as i32 + 10 + (1.2 * LABEL_PX) as i32 + OUTER;
     let side_w = match &map.kind {
-        MapKind::Height { .. } => 24 + 22 + 8 + widest(&bar_ticks).ceil() as i32 + 12 + (1.2 * LABEL_PX) as i32,
-        MapKind::Spin => {
-            24 + 18 + 8 + width_px("−1 (down)", LEGEND_PX).ceil() as i32
+        MapKind::Height { .. } => {
+            24 + 22 + 8 + widest(&bar_ticks).ceil() as i32 + 12 + (1.2 * LABEL_PX) as i32
         }
+        MapKind::Spin => 24 + 18 + 8 + width_px("−1 (down)", LEGEND_PX).ceil() as i32,
     };
-    let width = (left + pw + side_w + OUTER).max(OUTER * 2 + width_px(&map.title, TITLE_PX).ceil() as i32);
+    let width =
+        (left + pw + side_w + OUTER).max(OUTER * 2 + width_px(&map.title, TITLE_PX).ceil() as i32);
     let height = top + ph + bottom_margin;
     let (right, bottom) = (left + pw, top + ph);
 
     svg_document((width as u32, height as u32), |c| {
-        c.text(&map.title, (width / 2, OUTER), TITLE_PX, HPos::Center, VPos::Top, false)?;
+        c.text(
+            &map.title,
+            (width / 2, OUTER),
+            TITLE_PX,
+            HPos::Center,
+            VPos::Top,
+            false,
+        )?;
         // Cells, merging equal neighbours of a row into one rectangle.
         let color = |v: f64| match map.kind {
             MapKind::Spin if v > 0.0 => SPIN_UP,
@@ -395,44 +559,103 @@ fn map_svg(map: &MapFigure) -> Result<String, String> {
             }
         }
         c.rect((left, top), (right, bottom), BLACK, false)?;
-        let xm = AxisMap { lo: x0, hi: x1, p_lo: left, p_hi: right };
-        let ym = AxisMap { lo: y0, hi: y1, p_lo: bottom, p_hi: top };
+        let xm = AxisMap {
+            lo: x0,
+            hi: x1,
+            p_lo: left,
+            p_hi: right,
+        };
+        let ym = AxisMap {
+            lo: y0,
+            hi: y1,
+            p_lo: bottom,
+            p_hi: top,
+        };
         draw_axes(c, (&xm, &ym), (&x_ticks, &y_ticks), false, false)?;
         let x_label_y = bottom + 14 + (1.2 * TICK_PX) as i32 + 10;
-        c.text(&map.x_label, ((left + right) / 2, x_label_y), LABEL_PX, HPos::Center, VPos::Top, false)?;
+        c.text(
+            &map.x_label,
+            ((left + right) / 2, x_label_y),
+            LABEL_PX,
+            HPos::Center,
+            VPos::Top,
+            false,
+        )?;
         let y_label_x = OUTER + (0.6 * LABEL_PX) as i32;
-        c.text(&map.y_label, (y_label_x, (top + bottom) / 2), LABEL_PX, HPos::Center, VPos::Center, true)?;
+        c.text(
+            &map.y_label,
+            (y_label_x, (top + bottom) / 2),
+            LABEL_PX,
+            HPos::Center,
+            VPos::Center,
+            true,
+        )?;
         match &map.kind {
             MapKind::Height { colorbar_label } => {
                 let (bl, br) = (right + 24, right + 24 + 22);
                 const SEGMENTS: i32 = 128;
                 for k in 0..SEGMENTS {
-                    let ya = bottom - (f64::from(k) * f64::from(ph) / f64::from(SEGMENTS)).round() as i32;
-                    let yb = bottom - (f64::from(k + 1) * f64::from(ph) / f64::from(SEGMENTS)).round() as i32;
+                    let ya = bottom
+                        - (f64::from(k) * f64::from(ph) / f64::from(SEGMENTS)).round() as i32;
+                    let yb = bottom
+                        - (f64::from(k + 1) * f64::from(ph) / f64::from(SEGMENTS)).round() as i32;
                     let s = (f64::from(k) + 0.5) / f64::from(SEGMENTS) * 2.0 - 1.0;
                     c.rect((bl, yb), (br, ya), diverging(s), true)?;
                 }
                 c.rect((bl, top), (br, bottom), BLACK, false)?;
-                let bar = AxisMap { lo: -vmax, hi: vmax, p_lo: bottom, p_hi: top };
-                for (t, label) in bar_ticks.major.iter().filter(|(t, _)| t.abs() <= vmax + 1e-12 * vmax) {
+                let bar = AxisMap {
+                    lo: -vmax,
+                    hi: vmax,
+                    p_lo: bottom,
+                    p_hi: top,
+                };
+                for (t, label) in bar_ticks
+                    .major
+                    .iter()
+                    .filter(|(t, _)| t.abs() <= vmax + 1e-12 * vmax)
+                {
                     let py = bar.px(*t);
                     c.polyline(vec![(br, py), (br + 5, py)], BLACK, 1)?;
-                    c.text(label, (br + 8, py), TICK_PX, HPos::Left, VPos::Center, false)?;
+                    c.text(
+                        label,
+                        (br + 8, py),
+                        TICK_PX,
+                        HPos::Left,
+                        VPos::Center,
+                        false,
+                    )?;
                 }
-                let label_x = br + 8 + widest(&bar_ticks).ceil() as i32 + 12 + (0.6 * LABEL_PX) as i32;
-                c.text(colorbar_label, (label_x, (top + bottom) / 2), LABEL_PX, HPos::Center, VPos::Center, true)?;
+                let label_x =
+                    br + 8 + widest(&bar_ticks).ceil() as i32 + 12 + (0.6 * LABEL_PX) as i32;
+                c.text(
+                    colorbar_label,
+                    (label_x, (top + bottom) / 2),
+                    LABEL_PX,
+                    HPos::Center,
+                    VPos::Center,
+                    true,
+                )?;
             }
             MapKind::Spin => {
                 let x = right + 24;
-                for (k, (label, col)) in [("+1 (up)", SPIN_UP), ("−1 (down)", SPIN_DOWN)].into_iter().enumerate() {
+                for (k, (label, col)) in [("+1 (up)", SPIN_UP), ("−1 (down)", SPIN_DOWN)]
+                    .into_iter()
+                    .enumerate()
+                {
                     let y = top + 4 + k as i32 * 28;
                     c.rect((x, y), (x + 18, y + 18), col, true)?;
                     c.rect((x, y), (x + 18, y + 18), BLACK, false)?;
-                    c.text(label, (x + 26, y + 9), LEGEND_PX, HPos::Left, VPos::Center, false)?;
+                    c.text(
+                        label,
+                        (x + 26, y + 9),
+                        LEGEND_PX,
+                        HPos::Left,
+                        VPos::Center,
+                        false,
+                    )?;
                 }
             }
         }
         Ok(())
     })
 }
-

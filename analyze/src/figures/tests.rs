@@ -12,24 +12,50 @@ fn tmp() -> tempfile::TempDir {
 fn chi_figure() -> Figure {
     let t: Vec<f64> = (0..12).map(|i| 0.1 + 0.02 * f64::from(i)).collect();
     let peak = |l: f64, t: f64| l.powf(1.75) / (1.0 + (l * (t - 0.21)).powi(2));
-    let mut fig = Figure::new("chi_prime", "χ′ vs T", notation::TEMPERATURE, notation::CHI_PRIME);
+    let mut fig = Figure::new(
+        "chi_prime",
+        "χ′ vs T",
+        notation::TEMPERATURE,
+        notation::CHI_PRIME,
+    );
     fig.y_scale = Scale::Log;
     for l in [8.0, 16.0] {
         let y: Vec<f64> = t.iter().map(|&t| peak(l, t)).collect();
         let e = y.iter().map(|y| 0.05 * y).collect();
-        fig.series.push(Series::points(format!("L = {l}"), t.clone(), y, e));
+        fig.series
+            .push(Series::points(format!("L = {l}"), t.clone(), y, e));
     }
     let tt: Vec<f64> = (0..50).map(|i| 0.1 + 0.0045 * f64::from(i)).collect();
-    fig.series.push(Series::line("theory, c = 1", tt.clone(), tt.iter().map(|&t| peak(12.0, t)).collect()));
+    fig.series.push(Series::line(
+        "theory, c = 1",
+        tt.clone(),
+        tt.iter().map(|&t| peak(12.0, t)).collect(),
+    ));
     fig
 }
 
 fn m_sq_figure() -> Figure {
     let t: Vec<f64> = (0..10).map(|i| 0.05 * f64::from(i)).collect();
-    let mut fig = Figure::new("m_st_sq", "Staggered order", notation::TEMPERATURE, notation::M_ST_SQ);
-    let y: Vec<f64> = t.iter().map(|&t| 1.0 / (1.0 + (t / 0.2_f64).powi(8))).collect();
-    fig.series.push(Series::points("L = 16", t.clone(), y.clone(), vec![0.01; 10]));
-    fig.series.push(Series { style: SeriesStyle::LinePoints, ..Series::points("L = 32", t, y, vec![0.02; 10]) });
+    let mut fig = Figure::new(
+        "m_st_sq",
+        "Staggered order",
+        notation::TEMPERATURE,
+        notation::M_ST_SQ,
+    );
+    let y: Vec<f64> = t
+        .iter()
+        .map(|&t| 1.0 / (1.0 + (t / 0.2_f64).powi(8)))
+        .collect();
+    fig.series.push(Series::points(
+        "L = 16",
+        t.clone(),
+        y.clone(),
+        vec![0.01; 10],
+    ));
+    fig.series.push(Series {
+        style: SeriesStyle::LinePoints,
+        ..Series::points("L = 32", t, y, vec![0.02; 10])
+    });
     fig
 }
 
@@ -44,7 +70,15 @@ fn checkerboard(n: usize) -> MapFigure {
         ny: n,
         x_range: (0.0, n as f64),
         y_range: (0.0, n as f64),
-        values: (0..n * n).map(|k| if (k % n + k / n) % 2 == 0 { 1.0 } else { -1.0 }).collect(),
+        values: (0..n * n)
+            .map(|k| {
+                if (k % n + k / n).is_multiple_of(2) {
+                    1.0
+                } else {
+                    -1.0
+                }
+            })
+            .collect(),
         needs: String::new(),
     }
 }
@@ -62,7 +96,9 @@ fn bump_map() -> MapFigure {
         title: "Relaxed height, positive dilation".into(),
         x_label: "x / a_{0}".into(),
         y_label: "y / a_{0}".into(),
-        kind: MapKind::Height { colorbar_label: "h / a_{0}".into() },
+        kind: MapKind::Height {
+            colorbar_label: "h / a_{0}".into(),
+        },
         nx,
         ny,
         x_range: (0.0, 24.0),
@@ -74,9 +110,15 @@ fn bump_map() -> MapFigure {
 
 fn render_set(dir: &Path) {
     for fig in [chi_figure(), m_sq_figure()] {
-        assert!(matches!(render_figure(&fig, dir), Ok(FigureOutcome::Written { .. })));
+        assert!(matches!(
+            render_figure(&fig, dir),
+            Ok(FigureOutcome::Written { .. })
+        ));
     }
-    assert!(matches!(render_map(&checkerboard(8), dir), Ok(FigureOutcome::Written { .. })));
+    assert!(matches!(
+        render_map(&checkerboard(8), dir),
+        Ok(FigureOutcome::Written { .. })
+    ));
 }
 
 fn read(path: &Path) -> Vec<u8> {
@@ -88,12 +130,30 @@ fn rendering_twice_gives_identical_bytes_without_paths() {
     let (a, b) = (tmp(), tmp());
     render_set(a.path());
     render_set(b.path());
-    for file in ["chi_prime.svg", "chi_prime.csv", "m_st_sq.svg", "m_st_sq.csv", "spins_afm.svg", "spins_afm.csv"] {
+    for file in [
+        "chi_prime.svg",
+        "chi_prime.csv",
+        "m_st_sq.svg",
+        "m_st_sq.csv",
+        "spins_afm.svg",
+        "spins_afm.csv",
+    ] {
         let bytes = read(&a.path().join(file));
-        assert_eq!(bytes, read(&b.path().join(file)), "{file} differs between two renders");
+        assert_eq!(
+            bytes,
+            read(&b.path().join(file)),
+            "{file} differs between two renders"
+        );
         let text = String::from_utf8(bytes).expect("UTF-8");
-        let dir_name = a.path().file_name().and_then(|n| n.to_str()).expect("dir name");
-        assert!(!text.contains(dir_name) && !text.contains("/tmp"), "{file} names its directory");
+        let dir_name = a
+            .path()
+            .file_name()
+            .and_then(|n| n.to_str())
+            .expect("dir name");
+        assert!(
+            !text.contains(dir_name) && !text.contains("/tmp"),
+            "{file} names its directory"
+        );
     }
     // No temporary file is left behind by the atomic writes.
     let leftovers: Vec<_> = std::fs::read_dir(a.path())
@@ -109,11 +169,17 @@ fn svg_sets_markup_as_tspans_and_labels_with_fixed_precision() {
     let dir = tmp();
     render_figure(&m_sq_figure(), dir.path()).expect("rendered");
     let svg = String::from_utf8(read(&dir.path().join("m_st_sq.svg"))).expect("UTF-8");
-    assert!(svg.contains("⟨m<tspan font-size=\"70%\" dy=\"0.30em\">st</tspan><tspan dy=\"-0.21em\">²⟩</tspan>"));
+    assert!(svg.contains(
+        "⟨m<tspan font-size=\"70%\" dy=\"0.30em\">st</tspan><tspan dy=\"-0.21em\">²⟩</tspan>"
+    ));
     assert!(!svg.contains(['\u{E000}', '\u{E001}', '\u{E002}', '\u{E003}']));
     // y spans about 0…1 with step 0.2: every y label has one decimal.
     for label in ["0.0", "0.2", "0.4", "0.6", "0.8", "1.0"] {
-        assert!(svg.contains(&format!(">\n{label}\n</text>")) || svg.contains(&format!(">{label}\n</text>")), "{label}");
+        assert!(
+            svg.contains(&format!(">\n{label}\n</text>"))
+                || svg.contains(&format!(">{label}\n</text>")),
+            "{label}"
+        );
     }
 }
 
@@ -130,22 +196,49 @@ fn csv_round_trip_is_exact() {
         label: "odd, \"label\" α_{T}".into(),
         style: SeriesStyle::LinePoints,
         x: vec![0.1 + 0.2, 1e-300, -0.0, 5e-324, f64::MAX, 3.0],
-        y: vec![1.0 / 3.0, f64::NAN, f64::INFINITY, -1e300, 2.0_f64.sqrt(), f64::NEG_INFINITY],
+        y: vec![
+            1.0 / 3.0,
+            f64::NAN,
+            f64::INFINITY,
+            -1e300,
+            2.0_f64.sqrt(),
+            f64::NEG_INFINITY,
+        ],
         y_err: Some(vec![0.0, 1e-17, f64::NAN, 1.0, 0.5, 0.25]),
     });
     fig.series.push(Series::line("", Vec::new(), Vec::new()));
     let dir = tmp();
     render_figure(&fig, dir.path()).expect("rendered");
     let back = read_figure(&dir.path().join("chi_prime.csv")).expect("read back");
-    let StoredFigure::Plot(back) = back else { panic!("a plot was written") };
+    let StoredFigure::Plot(back) = back else {
+        panic!("a plot was written")
+    };
     assert_eq!(
-        (&back.name, &back.title, &back.x_label, &back.y_label, back.x_scale, back.y_scale),
-        (&fig.name, &fig.title, &fig.x_label, &fig.y_label, fig.x_scale, fig.y_scale)
+        (
+            &back.name,
+            &back.title,
+            &back.x_label,
+            &back.y_label,
+            back.x_scale,
+            back.y_scale
+        ),
+        (
+            &fig.name,
+            &fig.title,
+            &fig.x_label,
+            &fig.y_label,
+            fig.x_scale,
+            fig.y_scale
+        )
     );
     assert_eq!(back.series.len(), fig.series.len());
     for (a, b) in fig.series.iter().zip(&back.series) {
         assert_eq!((&a.label, a.style), (&b.label, b.style));
-        assert!(same_bits(&a.x, &b.x) && same_bits(&a.y, &b.y), "series {:?}", a.label);
+        assert!(
+            same_bits(&a.x, &b.x) && same_bits(&a.y, &b.y),
+            "series {:?}",
+            a.label
+        );
         match (&a.y_err, &b.y_err) {
             (Some(ea), Some(eb)) => assert!(same_bits(ea, eb)),
             (None, None) => {}
@@ -155,10 +248,15 @@ fn csv_round_trip_is_exact() {
 
     let map = bump_map();
     render_map(&map, dir.path()).expect("rendered");
-    let StoredFigure::Map(back) = read_figure(&dir.path().join("height_dilation.csv")).expect("read") else {
+    let StoredFigure::Map(back) =
+        read_figure(&dir.path().join("height_dilation.csv")).expect("read")
+    else {
         panic!("a map was written")
     };
-    assert_eq!((back.nx, back.ny, back.x_range, back.y_range, &back.kind), (map.nx, map.ny, map.x_range, map.y_range, &map.kind));
+    assert_eq!(
+        (back.nx, back.ny, back.x_range, back.y_range, &back.kind),
+        (map.nx, map.ny, map.x_range, map.y_range, &map.kind)
+    );
     assert!(same_bits(&back.values, &map.values));
 }
 
@@ -169,7 +267,11 @@ fn diff_of_a_set_against_itself_is_clean() {
     let report = diff(dir.path(), dir.path(), &DiffOptions::default()).expect("diff");
     assert!(report.is_clean(), "{report}");
     assert_eq!(report.figures.len(), 3);
-    assert!(report.to_string().starts_with("3 figures compared, 0 changed"));
+    assert!(
+        report
+            .to_string()
+            .starts_with("3 figures compared, 0 changed")
+    );
 }
 
 /// Copies every file of `from` into `to`.
@@ -183,10 +285,15 @@ fn copy_set(from: &Path, to: &Path) {
 /// Moves the `point`-th y of series `label` of the plot `name` in set `dir` by `shift`, rewriting its
 /// CSV through the renderer.
 fn perturb(dir: &Path, name: &str, label: &str, point: usize, shift: f64) {
-    let StoredFigure::Plot(mut fig) = read_figure(&dir.join(format!("{name}.csv"))).expect("read") else {
+    let StoredFigure::Plot(mut fig) = read_figure(&dir.join(format!("{name}.csv"))).expect("read")
+    else {
         panic!("{name} is a plot")
     };
-    let s = fig.series.iter_mut().find(|s| s.label == label).expect("series exists");
+    let s = fig
+        .series
+        .iter_mut()
+        .find(|s| s.label == label)
+        .expect("series exists");
     s.y[point] += shift;
     render_figure(&fig, dir).expect("re-rendered");
 }
@@ -197,29 +304,64 @@ fn a_perturbed_table_fails_naming_that_figure_and_series() {
     render_set(old.path());
     copy_set(old.path(), new.path());
     // Point 4 of L = 16 has error 0.01 on both sides: σ = 0.01·√2; shift by 10σ.
-    perturb(new.path(), "m_st_sq", "L = 16", 4, 10.0 * 0.01 * 2f64.sqrt());
-    let opts = DiffOptions { overlay_dir: Some(overlays.path().to_path_buf()), ..DiffOptions::default() };
+    perturb(
+        new.path(),
+        "m_st_sq",
+        "L = 16",
+        4,
+        10.0 * 0.01 * 2f64.sqrt(),
+    );
+    let opts = DiffOptions {
+        overlay_dir: Some(overlays.path().to_path_buf()),
+        ..DiffOptions::default()
+    };
     let report = diff(old.path(), new.path(), &opts).expect("diff");
     assert!(!report.is_clean());
     let changed: Vec<_> = report.changed().collect();
     assert_eq!(changed.len(), 1);
     assert_eq!(changed[0].name, "m_st_sq");
-    let FigureChange::Compared { series, overlay, meta } = &changed[0].change else { panic!("compared") };
+    let FigureChange::Compared {
+        series,
+        overlay,
+        meta,
+    } = &changed[0].change
+    else {
+        panic!("compared")
+    };
     assert!(meta.is_empty());
     let moved: Vec<_> = series.iter().filter(|s| !s.is_clean()).collect();
     assert_eq!(moved.len(), 1);
     assert_eq!(moved[0].label, "L = 16");
-    let SeriesChange::Compared { moved: n, largest: Some(m), compared, .. } = &moved[0].change else { panic!() };
+    let SeriesChange::Compared {
+        moved: n,
+        largest: Some(m),
+        compared,
+        ..
+    } = &moved[0].change
+    else {
+        panic!()
+    };
     assert_eq!((*n, *compared), (1, 10));
     assert_eq!(m.unit, MoveUnit::Sigma);
-    assert!((m.size - 10.0).abs() < 1e-9, "10σ shift measured as {}σ (round-off only)", m.size);
+    assert!(
+        (m.size - 10.0).abs() < 1e-9,
+        "10σ shift measured as {}σ (round-off only)",
+        m.size
+    );
     assert_eq!(m.at, PointAt::X(0.2));
     let text = report.to_string();
     assert!(text.contains("m_st_sq: CHANGED"), "{text}");
-    assert!(text.contains("series \"L = 16\": 1 of 10 points moved, largest 10.00σ at x = 0.2"), "{text}");
+    assert!(
+        text.contains("series \"L = 16\": 1 of 10 points moved, largest 10.00σ at x = 0.2"),
+        "{text}"
+    );
     let overlay = overlay.as_ref().expect("overlay written");
     assert_eq!(overlay, &overlays.path().join("m_st_sq.overlay.svg"));
-    assert!(String::from_utf8(read(overlay)).expect("UTF-8").contains("baseline"));
+    assert!(
+        String::from_utf8(read(overlay))
+            .expect("UTF-8")
+            .contains("baseline")
+    );
 }
 
 #[test]
@@ -229,7 +371,13 @@ fn tolerance_boundary_is_k_sigma() {
         render_set(old.path());
         copy_set(old.path(), new.path());
         // Point 0 of L = 32: errors 0.02 on both sides, σ = 0.02·√2.
-        perturb(new.path(), "m_st_sq", "L = 32", 0, shift_sigma * 0.02 * 2f64.sqrt());
+        perturb(
+            new.path(),
+            "m_st_sq",
+            "L = 32",
+            0,
+            shift_sigma * 0.02 * 2f64.sqrt(),
+        );
         let report = diff(old.path(), new.path(), &DiffOptions::default()).expect("diff");
         assert_eq!(report.is_clean(), clean, "{shift_sigma}σ: {report}");
     }
@@ -237,14 +385,25 @@ fn tolerance_boundary_is_k_sigma() {
     let (old, new) = (tmp(), tmp());
     render_set(old.path());
     copy_set(old.path(), new.path());
-    let StoredFigure::Plot(fig) = read_figure(&old.path().join("chi_prime.csv")).expect("read") else { panic!() };
+    let StoredFigure::Plot(fig) = read_figure(&old.path().join("chi_prime.csv")).expect("read")
+    else {
+        panic!()
+    };
     let y0 = fig.series[2].y[3];
     perturb(new.path(), "chi_prime", "theory, c = 1", 3, 0.9e-9 * y0);
-    assert!(diff(old.path(), new.path(), &DiffOptions::default()).expect("diff").is_clean());
+    assert!(
+        diff(old.path(), new.path(), &DiffOptions::default())
+            .expect("diff")
+            .is_clean()
+    );
     perturb(new.path(), "chi_prime", "theory, c = 1", 3, 0.3e-9 * y0);
     let report = diff(old.path(), new.path(), &DiffOptions::default()).expect("diff");
     let changed: Vec<_> = report.changed().map(|f| f.name.as_str()).collect();
-    assert_eq!(changed, ["chi_prime"], "1.2e-9 relative exceeds 1e-9 + 1e-12");
+    assert_eq!(
+        changed,
+        ["chi_prime"],
+        "1.2e-9 relative exceeds 1e-9 + 1e-12"
+    );
 }
 
 #[test]
@@ -258,7 +417,8 @@ fn missing_and_added_figures_series_and_points_are_changes() {
     fig.series[0].x.pop();
     fig.series[0].y.pop();
     fig.series[0].y_err.as_mut().map(Vec::pop);
-    fig.series.push(Series::line("fit", vec![0.0, 1.0], vec![1.0, 0.0]));
+    fig.series
+        .push(Series::line("fit", vec![0.0, 1.0], vec![1.0, 0.0]));
     render_figure(&fig, new.path()).expect("rendered");
     let mut extra = m_sq_figure();
     extra.name = "extra".into();
@@ -268,13 +428,26 @@ fn missing_and_added_figures_series_and_points_are_changes() {
     assert_eq!(by_name("spins_afm").change, FigureChange::Missing);
     assert_eq!(by_name("extra").change, FigureChange::Added);
     assert!(by_name("chi_prime").is_clean());
-    let FigureChange::Compared { series, .. } = &by_name("m_st_sq").change else { panic!() };
+    let FigureChange::Compared { series, .. } = &by_name("m_st_sq").change else {
+        panic!()
+    };
     assert_eq!(series[0].change, SeriesChange::Missing);
-    assert!(matches!(&series[1].change, SeriesChange::Compared { moved: 0, x_missing, .. } if x_missing == &[0.45]));
-    assert_eq!((series[2].label.as_str(), &series[2].change), ("fit", &SeriesChange::Added));
+    assert!(
+        matches!(&series[1].change, SeriesChange::Compared { moved: 0, x_missing, .. } if x_missing == &[0.45])
+    );
+    assert_eq!(
+        (series[2].label.as_str(), &series[2].change),
+        ("fit", &SeriesChange::Added)
+    );
     let text = report.to_string();
-    assert!(text.contains("spins_afm: MISSING in new set") && text.contains("extra: ADDED in new set"), "{text}");
-    assert!(text.contains("series \"L = 32\": 1 x values missing (0.45)"), "{text}");
+    assert!(
+        text.contains("spins_afm: MISSING in new set") && text.contains("extra: ADDED in new set"),
+        "{text}"
+    );
+    assert!(
+        text.contains("series \"L = 32\": 1 x values missing (0.45)"),
+        "{text}"
+    );
 }
 
 #[test]
@@ -293,17 +466,36 @@ fn a_figure_without_data_is_skipped_with_what_it_needs() {
         outcome.to_string(),
         "skipped chi_prime: needs summary tables with chi_prime for at least one size"
     );
-    assert!(!dir.path().join("chi_prime.svg").exists() && !dir.path().join("chi_prime.csv").exists());
+    assert!(
+        !dir.path().join("chi_prime.svg").exists() && !dir.path().join("chi_prime.csv").exists()
+    );
     fig.series.clear();
-    assert!(matches!(render_figure(&fig, dir.path()), Ok(FigureOutcome::Skipped { .. })));
+    assert!(matches!(
+        render_figure(&fig, dir.path()),
+        Ok(FigureOutcome::Skipped { .. })
+    ));
     // Only non-positive values on a log axis: nothing to draw either.
     let mut neg = chi_figure();
     neg.series.truncate(1);
     neg.series[0].y.iter_mut().for_each(|y| *y = -*y);
     let outcome = render_figure(&neg, dir.path()).expect("skip");
-    assert_eq!(outcome.to_string(), "skipped chi_prime: needs finite points (positive on log axes)");
-    let empty_map = MapFigure { nx: 0, ny: 0, values: Vec::new(), needs: "a relaxed state".into(), ..checkerboard(4) };
-    assert_eq!(render_map(&empty_map, dir.path()).expect("skip").to_string(), "skipped spins_afm: needs a relaxed state");
+    assert_eq!(
+        outcome.to_string(),
+        "skipped chi_prime: needs finite points (positive on log axes)"
+    );
+    let empty_map = MapFigure {
+        nx: 0,
+        ny: 0,
+        values: Vec::new(),
+        needs: "a relaxed state".into(),
+        ..checkerboard(4)
+    };
+    assert_eq!(
+        render_map(&empty_map, dir.path())
+            .expect("skip")
+            .to_string(),
+        "skipped spins_afm: needs a relaxed state"
+    );
 }
 
 #[test]
@@ -312,14 +504,23 @@ fn inconsistent_data_is_an_error_naming_the_figure() {
     let mut fig = chi_figure();
     fig.series[1].y.pop();
     let err = render_figure(&fig, dir.path()).expect_err("length mismatch");
-    assert_eq!(err.to_string(), "figure chi_prime: series \"L = 16\": 12 x values but 11 y values");
+    assert_eq!(
+        err.to_string(),
+        "figure chi_prime: series \"L = 16\": 12 x values but 11 y values"
+    );
     let mut fig = chi_figure();
     fig.name = "../escape".into();
-    assert!(matches!(render_figure(&fig, dir.path()), Err(FigureError::InvalidName { .. })));
+    assert!(matches!(
+        render_figure(&fig, dir.path()),
+        Err(FigureError::InvalidName { .. })
+    ));
     let mut map = checkerboard(4);
     map.values[5] = 0.5;
     let err = render_map(&map, dir.path()).expect_err("not a spin");
-    assert_eq!(err.to_string(), "figure spins_afm: spin map cell (1, 1) is 0.5, not ±1");
+    assert_eq!(
+        err.to_string(),
+        "figure spins_afm: spin map cell (1, 1) is 0.5, not ±1"
+    );
 }
 
 #[test]
@@ -352,29 +553,75 @@ fn render_samples_of_every_kind() {
     render_map(&bump_map(), dir).expect("height map");
     // Every paper label on one figure each, α_T with negative values and a theory line.
     let t: Vec<f64> = (1..=15).map(|i| 0.03 * f64::from(i)).collect();
-    let mut alpha = Figure::new("alpha_t", "Thermal expansion", notation::TEMPERATURE, notation::ALPHA_T);
+    let mut alpha = Figure::new(
+        "alpha_t",
+        "Thermal expansion",
+        notation::TEMPERATURE,
+        notation::ALPHA_T,
+    );
     let bump = |t: f64| -2.0e-3 + 6.0e-3 * (-(t - 0.21f64).powi(2) / 0.002).exp();
     for (k, name) in ["pristine", "positive", "negative"].into_iter().enumerate() {
-        let y: Vec<f64> = t.iter().map(|&t| if k == 0 { -2.0e-3 - 1e-3 * t } else { bump(t) * (1.0 - 0.3 * k as f64) }).collect();
-        alpha.series.push(Series::points(name, t.clone(), y, vec![3e-4; t.len()]));
+        let y: Vec<f64> = t
+            .iter()
+            .map(|&t| {
+                if k == 0 {
+                    -2.0e-3 - 1e-3 * t
+                } else {
+                    bump(t) * (1.0 - 0.3 * k as f64)
+                }
+            })
+            .collect();
+        alpha
+            .series
+            .push(Series::points(name, t.clone(), y, vec![3e-4; t.len()]));
     }
-    alpha.series.push(Series::line("pristine theory", t.clone(), t.iter().map(|&t| -2.0e-3 - 1e-3 * t).collect()));
+    alpha.series.push(Series::line(
+        "pristine theory",
+        t.clone(),
+        t.iter().map(|&t| -2.0e-3 - 1e-3 * t).collect(),
+    ));
     render_figure(&alpha, dir).expect("alpha");
-    let q: Vec<f64> = (0..30).map(|i| 10f64.powf(-1.5 + 0.1 * f64::from(i))).collect();
-    let mut collapse = Figure::new("height_collapse", "Height spectrum collapse", notation::Q_OVER_Q_TH, notation::HEIGHT_SPECTRUM_COLLAPSE);
+    let q: Vec<f64> = (0..30)
+        .map(|i| 10f64.powf(-1.5 + 0.1 * f64::from(i)))
+        .collect();
+    let mut collapse = Figure::new(
+        "height_collapse",
+        "Height spectrum collapse",
+        notation::Q_OVER_Q_TH,
+        notation::HEIGHT_SPECTRUM_COLLAPSE,
+    );
     collapse.x_scale = Scale::Log;
     collapse.y_scale = Scale::Log;
     for temp in [0.1, 0.2, 0.4] {
         let y: Vec<f64> = q.iter().map(|&q| 1.0 + q.powf(-0.8) * temp).collect();
         let e = y.iter().map(|y| 0.08 * y).collect();
-        collapse.series.push(Series::points(format!("T = {temp:.2}"), q.clone(), y, e));
+        collapse
+            .series
+            .push(Series::points(format!("T = {temp:.2}"), q.clone(), y, e));
     }
-    collapse.series.push(Series::line("harmonic", q.clone(), vec![1.0; q.len()]));
+    collapse
+        .series
+        .push(Series::line("harmonic", q.clone(), vec![1.0; q.len()]));
     render_figure(&collapse, dir).expect("collapse");
     let mut binder = Figure::new("binder", "", notation::TEMPERATURE, notation::BINDER);
-    binder.series.push(Series { style: SeriesStyle::LinePoints, ..Series::points("L = 64", t.clone(), t.iter().map(|t| 2.0 / 3.0 / (1.0 + (t / 0.2f64).powi(6))).collect(), vec![0.01; t.len()]) });
+    binder.series.push(Series {
+        style: SeriesStyle::LinePoints,
+        ..Series::points(
+            "L = 64",
+            t.clone(),
+            t.iter()
+                .map(|t| 2.0 / 3.0 / (1.0 + (t / 0.2f64).powi(6)))
+                .collect(),
+            vec![0.01; t.len()],
+        )
+    });
     render_figure(&binder, dir).expect("binder");
     let report = diff(dir, dir, &DiffOptions::default()).expect("diff");
     assert!(report.is_clean(), "{report}");
     assert_eq!(report.figures.len(), 7);
+    // An overlay of a moved χ′ (not a figure: no CSV, so the set above stays the same).
+    let mut moved = chi_figure();
+    moved.series[1].y.iter_mut().for_each(|y| *y *= 1.15);
+    let overlay = render_overlay(&chi_figure(), &moved, dir).expect("overlay");
+    assert_eq!(overlay, dir.join("chi_prime.overlay.svg"));
 }

@@ -40,13 +40,20 @@ fn parse(label: &str) -> Vec<Run> {
         let (before, tail) = rest.split_at(pos);
         normal.push_str(before);
         let sub = tail.starts_with('_');
-        match tail[1..].strip_prefix('{').and_then(|t| t.find('}').map(|end| (t, end))) {
+        match tail[1..]
+            .strip_prefix('{')
+            .and_then(|t| t.find('}').map(|end| (t, end)))
+        {
             Some((t, end)) => {
                 if !normal.is_empty() {
                     runs.push(Run::Normal(std::mem::take(&mut normal)));
                 }
                 let script = t[..end].to_string();
-                runs.push(if sub { Run::Sub(script) } else { Run::Sup(script) });
+                runs.push(if sub {
+                    Run::Sub(script)
+                } else {
+                    Run::Sup(script)
+                });
                 rest = &t[end + 1..];
             }
             None => {
@@ -83,7 +90,11 @@ pub(crate) fn encode(label: &str) -> String {
             }
         }
     }
-    if has_markup { out.replace(' ', "\u{a0}") } else { out }
+    if has_markup {
+        out.replace(' ', "\u{a0}")
+    } else {
+        out
+    }
 }
 
 /// Advance width of one character in em, coarse DejaVu Sans metrics (what `sans-serif` resolves to on
@@ -128,7 +139,11 @@ pub(crate) fn finish_svg(svg: &str) -> String {
                     out.push_str("</tspan>");
                     reset_open = false;
                 }
-                let own = if c == SUB_START { SUB_SHIFT } else { -SUP_SHIFT };
+                let own = if c == SUB_START {
+                    SUB_SHIFT
+                } else {
+                    -SUP_SHIFT
+                };
                 let dy = (pending + own) / SCRIPT_SCALE;
                 pending = 0.0;
                 out.push_str(&format!("<tspan font-size=\"70%\" dy=\"{dy:.2}em\">"));
@@ -166,10 +181,17 @@ mod tests {
     fn parses_scripts_and_keeps_stray_marks_literal() {
         assert_eq!(
             parse("⟨m_{st}²⟩"),
-            vec![Run::Normal("⟨m".into()), Run::Sub("st".into()), Run::Normal("²⟩".into())]
+            vec![
+                Run::Normal("⟨m".into()),
+                Run::Sub("st".into()),
+                Run::Normal("²⟩".into())
+            ]
         );
         assert_eq!(parse("a_b^{"), vec![Run::Normal("a_b^{".into())]);
-        assert_eq!(parse("10^{−2}"), vec![Run::Normal("10".into()), Run::Sup("−2".into())]);
+        assert_eq!(
+            parse("10^{−2}"),
+            vec![Run::Normal("10".into()), Run::Sup("−2".into())]
+        );
     }
 
     #[test]

@@ -115,6 +115,9 @@ pub(crate) fn linear(lo: f64, hi: f64) -> Ticks {
     Ticks { major, minor }
 }
 
+/// A tick value m × 10^d as (m, d).
+type MantissaExp = (i32, i32);
+
 /// Ticks for the log interval with exponents `[lo, hi]` (log10 of the values, lo < hi). Two or more
 /// decades inside: a tick per decade (every n-th when more than 7), minors at 2…9 × 10^k; less: ticks
 /// at 1, 2, 5 × 10^k (all of 1…9 when that gives fewer than 3). Labels are decimals when every tick
@@ -124,19 +127,25 @@ pub(crate) fn log(lo: f64, hi: f64) -> Ticks {
     let d0 = (lo - 1e-9).ceil() as i32;
     let d1 = (hi + 1e-9).floor() as i32;
     let decades = d1 - d0 + 1;
-    let all_mantissas = |ms: &[i32]| -> Vec<(i32, i32)> {
+    let all_mantissas = |ms: &[i32]| -> Vec<MantissaExp> {
         ((lo.floor() as i32)..=(hi.ceil() as i32))
             .flat_map(|d| ms.iter().map(move |&m| (m, d)))
             .filter(|&(m, d)| inside(f64::from(m).log10() + f64::from(d)))
             .collect()
     };
-    let (major_md, minor_md): (Vec<(i32, i32)>, Vec<(i32, i32)>) = if decades >= 2 {
+    let (major_md, minor_md): (Vec<MantissaExp>, Vec<MantissaExp>) = if decades >= 2 {
         let every = (decades + 6) / 7;
-        let major: Vec<_> = (d0..=d1).filter(|d| d.rem_euclid(every) == 0).map(|d| (1, d)).collect();
+        let major: Vec<_> = (d0..=d1)
+            .filter(|d| d.rem_euclid(every) == 0)
+            .map(|d| (1, d))
+            .collect();
         let minor = if every == 1 {
             all_mantissas(&[2, 3, 4, 5, 6, 7, 8, 9])
         } else {
-            (d0..=d1).filter(|d| d.rem_euclid(every) != 0).map(|d| (1, d)).collect()
+            (d0..=d1)
+                .filter(|d| d.rem_euclid(every) != 0)
+                .map(|d| (1, d))
+                .collect()
         };
         (major, minor)
     } else {
@@ -162,7 +171,10 @@ pub(crate) fn log(lo: f64, hi: f64) -> Ticks {
             (f64::from(m).log10() + f64::from(d), label)
         })
         .collect();
-    let minor = minor_md.iter().map(|&(m, d)| f64::from(m).log10() + f64::from(d)).collect();
+    let minor = minor_md
+        .iter()
+        .map(|&(m, d)| f64::from(m).log10() + f64::from(d))
+        .collect();
     Ticks { major, minor }
 }
 
@@ -184,11 +196,32 @@ mod tests {
 
     #[test]
     fn linear_steps_are_nice_with_fixed_precision() {
-        assert_eq!(labels(&linear(0.0, 1.0)), ["0.0", "0.2", "0.4", "0.6", "0.8", "1.0"]);
-        assert_eq!(labels(&linear(-0.03, 0.27)), ["0.00", "0.05", "0.10", "0.15", "0.20", "0.25"]);
-        assert_eq!(labels(&linear(-12.0, 3.0)), ["−12", "−10", "−8", "−6", "−4", "−2", "0", "2"]);
-        assert_eq!(labels(&linear(0.0, 4e5)), ["0", "0.5×10⁵", "1.0×10⁵", "1.5×10⁵", "2.0×10⁵",
-            "2.5×10⁵", "3.0×10⁵", "3.5×10⁵", "4.0×10⁵"]);
+        assert_eq!(
+            labels(&linear(0.0, 1.0)),
+            ["0.0", "0.2", "0.4", "0.6", "0.8", "1.0"]
+        );
+        assert_eq!(
+            labels(&linear(-0.03, 0.27)),
+            ["0.00", "0.05", "0.10", "0.15", "0.20", "0.25"]
+        );
+        assert_eq!(
+            labels(&linear(-12.0, 3.0)),
+            ["−12", "−10", "−8", "−6", "−4", "−2", "0", "2"]
+        );
+        assert_eq!(
+            labels(&linear(0.0, 4e5)),
+            [
+                "0",
+                "0.5×10⁵",
+                "1.0×10⁵",
+                "1.5×10⁵",
+                "2.0×10⁵",
+                "2.5×10⁵",
+                "3.0×10⁵",
+                "3.5×10⁵",
+                "4.0×10⁵"
+            ]
+        );
     }
 
     #[test]
@@ -197,6 +230,9 @@ mod tests {
         // Minors: 2…9 × 10^k for k = −2, −1, 0, plus 8e-3 and 9e-3 above 10^−2.1 ≈ 7.9e-3.
         assert_eq!(log(-2.1, 1.2).minor.len(), 8 * 3 + 2);
         assert_eq!(labels(&log(-0.4, 0.8)), ["0.5", "1", "2", "5"]);
-        assert_eq!(labels(&log(-6.0, 6.0)), ["10⁻⁶", "10⁻⁴", "10⁻²", "10⁰", "10²", "10⁴", "10⁶"]);
+        assert_eq!(
+            labels(&log(-6.0, 6.0)),
+            ["10⁻⁶", "10⁻⁴", "10⁻²", "10⁰", "10²", "10⁴", "10⁶"]
+        );
     }
 }
