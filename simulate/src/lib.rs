@@ -1,6 +1,17 @@
 //! pucker-simulate: zero-temperature relaxation and zero-pressure NPT molecular dynamics of
 //! puckered sheets (MODEL.md §3), writing MCAP trajectories.
+//!
+//! - [`relax`]: FIRE with box relaxation;
+//! - [`md`]: NVE and MTK NPT integrators;
+//! - [`config`]: settings from defaults, TOML files and flags;
+//! - [`run`]: the `relax` and `run` commands with streamed, resumable output;
+//! - [`bench`]: throughput measurement.
 #![deny(missing_docs)]
 
+pub mod bench;
+pub mod cli;
+pub mod config;
+pub mod error;
 pub mod md;
 pub mod relax;
+pub mod run;

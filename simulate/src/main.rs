@@ -1,1 +1,14 @@
-fn main() {}
+//! `pucker-simulate`: see `pucker-simulate --help`.
+
+use clap::Parser;
+
+fn main() {
+    let cli = pucker_simulate::cli::Cli::parse();
+    match pucker_simulate::cli::run(cli) {
+        Ok(text) => println!("{text}"),
+        Err(e) => {
+            eprintln!("pucker-simulate: {e}");
+            std::process::exit(e.exit_code());
+        }
+    }
+}

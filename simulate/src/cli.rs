@@ -1,0 +1,109 @@
+//! Command-line interface of `pucker-simulate`.
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+use crate::config::{RunConfig, Settings};
+use crate::error::SimError;
+
+/// Zero-temperature relaxation and zero-pressure NPT molecular dynamics of puckered sheets.
+#[derive(Debug, Parser)]
+#[command(name = "pucker-simulate", version, about)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Sub-commands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Relax positions and box to zero force and stress (FIRE) and write the relaxed state.
+    Relax {
+        /// TOML file with the same keys as the flags.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Print the summary as one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Settings.
+        #[command(flatten)]
+        settings: Settings,
+    },
+    /// Relax (or read --from), then run NPT at zero in-plane pressure (or NVE) and write MCAP.
+    Run {
+        /// TOML file with the same keys as the flags.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Continue a killed run from its last checkpoint (skip it if it is complete).
+        #[arg(long)]
+        resume: bool,
+        /// Worker threads (results do not depend on it) [default: all cores].
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Settings.
+        #[command(flatten)]
+        settings: Settings,
+    },
+    /// Print force-evaluation and MD throughput (node-steps/s) and peak memory.
+    Bench {
+        /// Sizes L_N to measure.
+        #[arg(long, value_delimiter = ',', default_value = "48,96,192")]
+        sizes: Vec<usize>,
+        /// Seconds per measurement.
+        #[arg(long, default_value_t = 2.0)]
+        seconds: f64,
+    },
+}
+
+fn settings_with_file(settings: Settings, config: Option<&PathBuf>) -> Result<Settings, SimError> {
+    Ok(match config {
+        Some(path) => settings.or(Settings::from_file(path)?),
+        None => settings,
+    })
+}
+
+/// Run the command line; returns what to print on success.
+pub fn run(cli: Cli) -> Result<String, SimError> {
+    match cli.command {
+        Command::Relax { config, json, settings } => {
+            let cfg = RunConfig::resolve(settings_with_file(settings, config.as_ref())?, true)?;
+            let s = crate::run::relax_command(&cfg)?;
+            Ok(if json {
+                serde_json::to_string(&s).unwrap_or_default()
+            } else {
+                format!(
+                    "relaxed {} sheet, L_N = {}: E/N = {:.9}, E/N_I = {:.9}, box {:.6} × {:.6}, A0 = {:.6}, h0 = {:.5}, m_st = {}, {} FIRE iterations\nwrote {}",
+                    cfg.model.layout, cfg.model.n_side, s.energy_per_node, s.energy_per_spin, s.lx, s.ly, s.area, s.h0, s.m_st, s.iterations, cfg.out.display()
+                )
+            })
+        }
+        Command::Run { config, resume, threads, settings } => {
+            let cfg = RunConfig::resolve(settings_with_file(settings, config.as_ref())?, false)?;
+            let go = || crate::run::run_command(&cfg, resume);
+            let s = match threads {
+                Some(t) => rayon::ThreadPoolBuilder::new()
+                    .num_threads(t)
+                    .build()
+                    .map_err(|e| SimError::Config(format!("--threads {t}: {e}")))?
+                    .install(go)?,
+                None => go()?,
+            };
+            Ok(format!("{} {} steps, A0 = {:.6}\nwrote {}", if s.resumed { "resumed;" } else { "ran" }, s.steps, s.relaxed_area, s.out))
+        }
+        Command::Bench { sizes, seconds } => {
+            let rows = crate::bench::bench(&sizes, seconds).map_err(SimError::Config)?;
+            let mut out = String::from("L_N  layout    threads  evals/s    M node-evals/s  M node-steps/s\n");
+            for r in rows {
+                out += &format!(
+                    "{:<4} {:<9} {:<8} {:<10.0} {:<15.2} {:.2}\n",
+                    r.n_side, r.layout, r.threads, r.evaluations_per_s, r.node_evaluations_per_s / 1e6, r.node_steps_per_s / 1e6
+                );
+            }
+            if let Some(kb) = crate::bench::peak_rss_kb() {
+                out += &format!("peak resident memory: {:.1} MB\n", kb as f64 / 1024.0);
+            }
+            Ok(out)
+        }
+    }
+}

@@ -1,0 +1,337 @@
+//! The `relax` and `run` commands: set up the state, integrate, and stream the trajectory.
+//!
+//! Output layout of `run` (one MCAP file, see data-schema/README.md): the run info; at step 0 and
+//! then every `thermo_every` / `frame_every` / `checkpoint_every` steps a thermo sample, a frame and
+//! a checkpoint (which closes the chunk, so a killed run loses at most `checkpoint_every` steps and
+//! `--resume` continues from it). The file is written as `OUT.partial` and renamed when complete.
+
+use pucker::energy::ForceField;
+use pucker::geometry::{PeriodicBox, Vec3};
+use pucker::init::{INITIAL_JITTER, Rng, initial_positions};
+use pucker::lattice::{Lattice, Layout};
+use pucker::spins::{SPIN_RULE, assign_spins};
+use pucker_schema::{Checkpoint, Compression, PositionPrecision, Record, RunInfo, TrajectoryReader, TrajectoryWriter, WriterOptions};
+use serde::Serialize;
+use std::io::IsTerminal;
+use std::path::Path;
+
+use crate::config::RunConfig;
+use crate::error::SimError;
+use crate::md::{Ensemble, Integrator, State, maxwell_boltzmann};
+use crate::relax::{Relaxation, relax};
+
+/// Tool name written into every output.
+pub const TOOL_NAME: &str = "pucker-simulate";
+/// Tool version written into every output.
+pub const TOOL_VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// What `relax` prints (and `--json` prints as one object with these keys).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct RelaxSummary {
+    /// Energy per node E/N.
+    pub energy_per_node: f64,
+    /// Energy per spin site E/N_I.
+    pub energy_per_spin: f64,
+    /// Relaxed box length along x.
+    pub lx: f64,
+    /// Relaxed box length along y.
+    pub ly: f64,
+    /// Projected area A0 = Lx·Ly.
+    pub area: f64,
+    /// Buckling amplitude h0: mean |displacement| of the spin sites from their local plane.
+    pub h0: f64,
+    /// Staggered magnetization.
+    pub m_st: f64,
+    /// Whether every FIRE tolerance was met.
+    pub converged: bool,
+    /// FIRE iterations.
+    pub iterations: u64,
+}
+
+fn layout_code(layout: Layout) -> pucker_schema::Layout {
+    match layout {
+        Layout::Pristine => pucker_schema::Layout::Pristine,
+        Layout::Positive => pucker_schema::Layout::Positive,
+        Layout::Negative => pucker_schema::Layout::Negative,
+    }
+}
+
+fn flatten(v: &[Vec3]) -> Vec<f64> {
+    v.iter().flatten().copied().collect()
+}
+
+fn unflatten(v: &[f64]) -> Vec<Vec3> {
+    v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
+}
+
+fn run_info(cfg: &RunConfig, ensemble: &str, init_state: &str, a0: f64, e0: f64) -> RunInfo {
+    let m = &cfg.model;
+    let s = &cfg.integrator;
+    let mut info = RunInfo {
+        tool_name: TOOL_NAME.into(),
+        tool_version: TOOL_VERSION.into(),
+        n_side: m.n_side as u32,
+        eps: m.eps,
+        k: m.k,
+        kappa: m.kappa,
+        temperature: if ensemble == "relax" { 0.0 } else { cfg.temperature },
+        seed: cfg.seed,
+        ensemble: ensemble.into(),
+        dt: s.dt,
+        tau_t: s.tau,
+        tau_p: s.tau_p,
+        coupling: match s.coupling {
+            crate::md::Coupling::Coupled => "xy-coupled".into(),
+            crate::md::Coupling::Independent => "independent".into(),
+        },
+        init_state: init_state.into(),
+        frame_every: cfg.frame_every,
+        thermo_every: cfg.thermo_every,
+        relaxed_area: a0,
+        relaxed_energy: e0,
+        spin_rule: SPIN_RULE.into(),
+        topology_rule: pucker::lattice::TOPOLOGY_RULE.into(),
+        config_toml: cfg.to_toml(),
+        ..RunInfo::default()
+    };
+    info.set_layout(layout_code(m.layout));
+    info.set_position_precision(if cfg.f64_positions { PositionPrecision::F64 } else { PositionPrecision::F32 });
+    info
+}
+
+fn writer_options(cfg: &RunConfig) -> WriterOptions {
+    WriterOptions { compression: if cfg.zstd { Compression::Zstd } else { Compression::None } }
+}
+
+/// Relax from the configured initial state (FIRE with box relaxation) and summarise.
+pub fn relax_state(cfg: &RunConfig) -> Result<(ForceField, Vec<Vec3>, PeriodicBox, Relaxation, Rng), SimError> {
+    let lattice = Lattice::new(cfg.model).map_err(|e| SimError::Config(e.to_string()))?;
+    let mut field = ForceField::new(lattice);
+    let mut rng = Rng::new(cfg.seed);
+    let mut positions = initial_positions(field.lattice(), cfg.init, INITIAL_JITTER, &mut rng);
+    let l = cfg.model.n_side as f64;
+    let mut cell = PeriodicBox::new(l, l);
+    let result = relax(&mut field, &mut positions, &mut cell, &cfg.fire);
+    if !result.converged {
+        return Err(SimError::NotConverged(format!(
+            "{} iterations, rms force {:.3e}, stress {:.3e} (tolerance {:.1e}); raise --max-iterations or the tolerances",
+            result.iterations, result.rms_force, result.stress, cfg.fire.force_tolerance
+        )));
+    }
+    Ok((field, positions, cell, result, rng))
+}
+
+fn summarize(field: &ForceField, positions: &[Vec3], cell: &PeriodicBox, r: &Relaxation) -> RelaxSummary {
+    let lat = field.lattice();
+    let mut spins = vec![0; lat.spin_sites.len()];
+    let s = assign_spins(lat, positions, cell, &mut spins);
+    RelaxSummary {
+        energy_per_node: r.evaluation.energy / lat.n_nodes() as f64,
+        energy_per_spin: r.evaluation.energy / lat.spin_sites.len() as f64,
+        lx: cell.lx,
+        ly: cell.ly,
+        area: cell.area(),
+        h0: s.mean_abs_displacement,
+        m_st: s.staggered_magnetization,
+        converged: r.converged,
+        iterations: r.iterations,
+    }
+}
+
+/// `pucker-simulate relax`: relax and write the one-frame relaxed state (frame + checkpoint).
+pub fn relax_command(cfg: &RunConfig) -> Result<RelaxSummary, SimError> {
+    let (field, positions, cell, result, rng) = relax_state(cfg)?;
+    let summary = summarize(&field, &positions, &cell, &result);
+    let info = run_info(cfg, "relax", cfg.init.name(), cell.area(), result.evaluation.energy);
+    create_parent(&cfg.out)?;
+    let mut w = TrajectoryWriter::create_file(&cfg.out, &info, &writer_options(cfg))?;
+    let flat = flatten(&positions);
+    let precision = info.position_precision();
+    w.write_frame(&pucker_schema::Frame::from_positions(0, 0.0, cell.lx, cell.ly, &flat, precision))?;
+    w.write_checkpoint(&Checkpoint {
+        step: 0,
+        time: 0.0,
+        lx: cell.lx,
+        ly: cell.ly,
+        positions: flat.clone(),
+        velocities: vec![0.0; flat.len()],
+        integrator_state: vec![],
+        rng_state: rng.state().to_vec(),
+    })?;
+    w.finish_file()?;
+    Ok(summary)
+}
+
+fn create_parent(path: &Path) -> Result<(), SimError> {
+    match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => std::fs::create_dir_all(dir)
+            .map_err(|e| SimError::Config(format!("cannot create output folder {}: {e}", dir.display()))),
+        _ => Ok(()),
+    }
+}
+
+/// The relaxed state stored in a `relax` output: positions, box and energy, checked against the
+/// configured model.
+fn read_relaxed(path: &Path, cfg: &RunConfig) -> Result<(Vec<Vec3>, PeriodicBox, f64), SimError> {
+    let mut reader = TrajectoryReader::open(path)?;
+    let info = reader.run_info().clone();
+    let m = &cfg.model;
+    if info.n_side as usize != m.n_side || info.layout() != layout_code(m.layout) || info.eps != m.eps || info.k != m.k || info.kappa != m.kappa {
+        return Err(SimError::Config(format!(
+            "{}: relaxed state is L_N = {}, layout {:?}, eps {}, k {}, kappa {}; the run asks for L_N = {}, {}, eps {}, k {}, kappa {}",
+            path.display(), info.n_side, info.layout(), info.eps, info.k, info.kappa, m.n_side, m.layout, m.eps, m.k, m.kappa
+        )));
+    }
+    let mut last = None;
+    for record in &mut reader {
+        if let Record::Checkpoint(c) = record? {
+            last = Some(c);
+        }
+    }
+    let c = last.ok_or_else(|| SimError::Config(format!("{}: no relaxed state (checkpoint) in the file", path.display())))?;
+    Ok((unflatten(&c.positions), PeriodicBox::new(c.lx, c.ly), info.relaxed_energy))
+}
+
+/// What a finished `run` reports.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunSummary {
+    /// The trajectory written.
+    pub out: String,
+    /// Steps in the file.
+    pub steps: u64,
+    /// Relaxed area A0.
+    pub relaxed_area: f64,
+    /// Whether the run continued a killed one.
+    pub resumed: bool,
+}
+
+/// `pucker-simulate run`: relax (or read `--from`), then NPT/NVE with streamed output.
+pub fn run_command(cfg: &RunConfig, resume: bool) -> Result<RunSummary, SimError> {
+    let partial = pucker_schema::partial_path(&cfg.out);
+    create_parent(&cfg.out)?;
+    let (mut state, mut writer, a0, was_resumed) = if resume && partial.exists() {
+        let r = pucker_schema::resume(&cfg.out)?;
+        if r.run_info.config_toml != cfg.to_toml() {
+            return Err(SimError::Config(format!(
+                "cannot resume {}: its configuration differs from this one\n--- file ---\n{}--- now ---\n{}",
+                partial.display(), r.run_info.config_toml, cfg.to_toml()
+            )));
+        }
+        let c = r.checkpoint;
+        let mut state = State::new(unflatten(&c.positions), unflatten(&c.velocities), PeriodicBox::new(c.lx, c.ly), cfg.integrator.chain_length);
+        state.step = c.step;
+        state.set_integrator_state(&c.integrator_state, cfg.integrator.chain_length)
+            .ok_or_else(|| SimError::Config(format!("{}: checkpoint at step {} has the wrong integrator state", partial.display(), c.step)))?;
+        (state, r.writer, r.run_info.relaxed_area, true)
+    } else {
+        if resume && cfg.out.exists() {
+            return Ok(RunSummary { out: cfg.out.display().to_string(), steps: cfg.steps, relaxed_area: f64::NAN, resumed: false });
+        }
+        let (positions, cell, e0, init_name, mut rng) = match &cfg.from {
+            Some(path) => {
+                let (p, c, e) = read_relaxed(path, cfg)?;
+                (p, c, e, "file", Rng::new(cfg.seed))
+            }
+            None => {
+                let (_, p, c, r, rng) = relax_state(cfg)?;
+                (p, c, r.evaluation.energy, cfg.init.name(), rng)
+            }
+        };
+        let velocities = maxwell_boltzmann(positions.len(), cfg.temperature, &mut rng);
+        let a0 = cell.area();
+        let ensemble = match cfg.integrator.ensemble { Ensemble::Npt => "npt", Ensemble::Nve => "nve" };
+        let info = run_info(cfg, ensemble, init_name, a0, e0);
+        let writer = TrajectoryWriter::create_file(&cfg.out, &info, &writer_options(cfg))?;
+        let state = State::new(positions, velocities, cell, cfg.integrator.chain_length);
+        (state, writer, a0, false)
+    };
+
+    let lattice = Lattice::new(cfg.model).map_err(|e| SimError::Config(e.to_string()))?;
+    let mut md = Integrator::new(cfg.integrator, ForceField::new(lattice), &state);
+    let precision = if cfg.f64_positions { PositionPrecision::F64 } else { PositionPrecision::F32 };
+    let reference = md.thermo(&state).conserved;
+    // A run whose conserved quantity moves by more than the whole thermal energy N_f·T has blown up.
+    let blow_up = md.dof() * cfg.temperature;
+    let progress = std::io::stderr().is_terminal().then(|| {
+        let bar = indicatif::ProgressBar::new(cfg.steps);
+        bar.set_style(indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps  {per_sec}  ETA {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
+        bar.set_position(state.step);
+        bar
+    });
+    let write_due = |step: u64, writer: &mut TrajectoryWriter<_>, state: &State, md: &Integrator| -> Result<(), SimError> {
+        let thermo_due = step % cfg.thermo_every == 0;
+        let frame_due = step % cfg.frame_every == 0;
+        let checkpoint_due = step % cfg.checkpoint_every == 0 || step == cfg.steps;
+        if !(thermo_due || frame_due || checkpoint_due) {
+            return Ok(());
+        }
+        let th = md.thermo(state);
+        if !th.conserved.is_finite() || (th.conserved - reference).abs() > blow_up {
+            return Err(SimError::Unstable(format!(
+                "at step {step} the conserved quantity moved by {:.3e} (more than N_f·T = {blow_up:.3e}); reduce --dt",
+                th.conserved - reference
+            )));
+        }
+        let time = step as f64 * cfg.integrator.dt;
+        if thermo_due {
+            writer.write_thermo(&pucker_schema::Thermo {
+                step,
+                time,
+                potential_energy: th.potential_energy,
+                kinetic_energy: th.kinetic_energy,
+                kinetic_temperature: th.kinetic_temperature,
+                pressure_xx: th.pressure[0],
+                pressure_yy: th.pressure[1],
+                pressure_xy: th.pressure[2],
+                area: th.area,
+                conserved: th.conserved,
+            })?;
+        }
+        if frame_due {
+            let flat = flatten(&state.positions);
+            writer.write_frame(&pucker_schema::Frame::from_positions(step, time, state.cell.lx, state.cell.ly, &flat, precision))?;
+        }
+        if checkpoint_due {
+            writer.write_checkpoint(&Checkpoint {
+                step,
+                time,
+                lx: state.cell.lx,
+                ly: state.cell.ly,
+                positions: flatten(&state.positions),
+                velocities: flatten(&state.velocities),
+                integrator_state: state.integrator_state(),
+                rng_state: vec![],
+            })?;
+        }
+        Ok(())
+    };
+
+    let mut outcome = if was_resumed { Ok(()) } else { write_due(0, &mut writer, &state, &md) };
+    while outcome.is_ok() && state.step < cfg.steps {
+        md.step(&mut state);
+        if !md.evaluation().energy.is_finite() {
+            outcome = Err(SimError::Unstable(format!(
+                "non-finite energy at step {} (a triangle degenerated or the time step {} is too large)",
+                state.step, cfg.integrator.dt
+            )));
+            break;
+        }
+        outcome = write_due(state.step, &mut writer, &state, &md);
+        if let Some(bar) = &progress {
+            if state.step % 1000 == 0 {
+                bar.set_position(state.step);
+            }
+        }
+    }
+    if let Some(bar) = progress {
+        bar.finish_and_clear();
+    }
+    if let Err(e) = outcome {
+        // Keep every valid record: finish the MCAP inside OUT.partial, but do not present it as complete.
+        writer.finish()?;
+        return Err(SimError::Unstable(format!("{e}; the trajectory up to then is kept in {}", partial.display())));
+    }
+    let out = writer.finish_file()?;
+    Ok(RunSummary { out: out.display().to_string(), steps: state.step, relaxed_area: a0, resumed: was_resumed })
+}
