@@ -1,0 +1,429 @@
+//! H5MD (HDF5) trajectories as LAMMPS `dump h5md` writes them; behind the cargo feature
+//! `h5md` (HDF5 C library from Debian `libhdf5-dev`).
+//!
+//! Layout read (H5MD 1.0, LAMMPS `dump_h5md.cpp` with `ch5md.c`):
+//!
+//! | object | content |
+//! |---|---|
+//! | `/h5md` | group (its presence marks an H5MD file) |
+//! | `/particles/all` (or the only group under `/particles`) | the particle group |
+//! | `…/position/{step,time,value}` | `step` (n, integers), `time` (n, floats), `value` (n × N × 3) |
+//! | `…/box` | attribute `boundary` (`periodic`/`none` per axis; x and y must be periodic) |
+//! | `…/box/edges` | fixed: dataset (3,); time-dependent: group with `value` (n × 3), row k for position row k |
+//! | `…/id/value` (optional) | (n × N) or fixed (N,) particle ids, 0- or 1-based; else row k is node k |
+//!
+//! LAMMPS sorts rows by atom id and stores wrapped coordinates without the box origin.
+//! One frame is read at a time with a hyperslab selection, so memory is one frame.
+
+use std::path::Path;
+
+use super::{Capabilities, FormatMetadata, OpenOptions, TrajectoryRead};
+#[cfg(not(feature = "h5md"))]
+use super::{ErrorKind, FormatError, Position};
+
+/// Static description of the H5MD format.
+pub static METADATA: FormatMetadata = FormatMetadata {
+    name: "h5md",
+    description: "H5MD (HDF5) as written by LAMMPS `dump h5md`",
+    extensions: &["h5md", "h5"],
+    spec_url: "https://www.nongnu.org/h5md/h5md.html",
+    capabilities: Capabilities {
+        energy: false,
+        time: true,
+        box_per_frame: true,
+    },
+    feature: Some("h5md"),
+    available: cfg!(feature = "h5md"),
+};
+
+/// Open an H5MD file (an error naming the missing feature when it is not compiled in).
+#[cfg(not(feature = "h5md"))]
+pub(crate) fn open(
+    path: &Path,
+    _options: &OpenOptions,
+) -> Result<Box<dyn TrajectoryRead>, FormatError> {
+    Err(FormatError::new(
+        path,
+        Position::None,
+        ErrorKind::FeatureDisabled {
+            format: "h5md",
+            feature: "h5md",
+        },
+    ))
+}
+
+/// Open an H5MD file.
+#[cfg(feature = "h5md")]
+pub(crate) fn open(
+    path: &Path,
+    options: &OpenOptions,
+) -> Result<Box<dyn TrajectoryRead>, super::FormatError> {
+    Ok(Box::new(reader::H5mdReader::open(path, options)?))
+}
+
+#[cfg(feature = "h5md")]
+pub use reader::H5mdReader;
+
+#[cfg(feature = "h5md")]
+mod reader {
+    use std::path::{Path, PathBuf};
+
+    use hdf5::types::FixedAscii;
+    use hdf5::{Dataset, File, Group};
+
+    use super::super::{
+        ErrorKind, FormatError, FormatMetadata, Frame, OpenOptions, Position, TrajectoryRead,
+    };
+
+    /// Box edges: one row for all frames, or one row per frame.
+    #[derive(Debug)]
+    enum Edges {
+        Fixed([f64; 3]),
+        PerFrame(Dataset),
+    }
+
+    /// Particle ids: none (row k is node k), fixed, or per frame.
+    #[derive(Debug)]
+    enum Ids {
+        RowOrder,
+        Fixed(Vec<i64>),
+        PerFrame(Dataset),
+    }
+
+    /// Reader of H5MD files.
+    #[derive(Debug)]
+    pub struct H5mdReader {
+        path: PathBuf,
+        group_name: String,
+        value: Dataset,
+        steps: Vec<i64>,
+        times: Vec<f64>,
+        n: usize,
+        edges: Edges,
+        ids: Ids,
+        id_buffer: Vec<i64>,
+        next: u64,
+        // keeps the file open for the datasets above
+        _file: File,
+    }
+
+    fn hdf5_error(path: &Path, at: &str, frame: Option<u64>, e: hdf5::Error) -> FormatError {
+        FormatError::new(
+            path,
+            Position::Dataset {
+                name: at.to_string(),
+                frame,
+            },
+            ErrorKind::Hdf5(e.to_string()),
+        )
+    }
+
+    impl H5mdReader {
+        /// Open an H5MD file and read its step and time columns (one number per frame).
+        pub fn open(path: &Path, _options: &OpenOptions) -> Result<Self, FormatError> {
+            let invalid = |at: &str, what: String| {
+                FormatError::new(
+                    path,
+                    Position::Dataset {
+                        name: at.to_string(),
+                        frame: None,
+                    },
+                    ErrorKind::Invalid(what),
+                )
+            };
+            let file = File::open(path).map_err(|e| hdf5_error(path, "/", None, e))?;
+            if !file.link_exists("h5md") {
+                return Err(invalid("/h5md", "not an H5MD file: no /h5md group".into()));
+            }
+            let particles = file.group("particles").map_err(|_| {
+                invalid("/particles", "H5MD file without a /particles group".into())
+            })?;
+            let group_name = if particles.link_exists("all") {
+                "all".to_string()
+            } else {
+                let names = particles
+                    .member_names()
+                    .map_err(|e| hdf5_error(path, "/particles", None, e))?;
+                match names.as_slice() {
+                    [one] => one.clone(),
+                    _ => {
+                        return Err(invalid(
+                            "/particles",
+                            format!(
+                                "no particle group 'all' and not exactly one group to choose from ({})",
+                                names.join(", ")
+                            ),
+                        ));
+                    }
+                }
+            };
+            let base = format!("/particles/{group_name}");
+            let group: Group = file
+                .group(&base)
+                .map_err(|e| hdf5_error(path, &base, None, e))?;
+            let dataset = |name: &str| {
+                let full = format!("{base}/{name}");
+                group
+                    .dataset(name)
+                    .map_err(|_| invalid(&full, format!("missing dataset {full}")))
+            };
+            let value = dataset("position/value")?;
+            let shape = value.shape();
+            let value_name = format!("{base}/position/value");
+            let (frames, n) = match shape.as_slice() {
+                [frames, n, 3] => (*frames, *n),
+                _ => {
+                    return Err(invalid(
+                        &value_name,
+                        format!("position/value has shape {shape:?}, expected (frames, N, 3)"),
+                    ));
+                }
+            };
+            let steps: Vec<i64> = dataset("position/step")?
+                .read_raw()
+                .map_err(|e| hdf5_error(path, &format!("{base}/position/step"), None, e))?;
+            let times: Vec<f64> = dataset("position/time")?
+                .read_raw()
+                .map_err(|e| hdf5_error(path, &format!("{base}/position/time"), None, e))?;
+            if steps.len() != frames || times.len() != frames {
+                return Err(invalid(
+                    &value_name,
+                    format!(
+                        "position has {frames} rows but {} steps and {} times",
+                        steps.len(),
+                        times.len()
+                    ),
+                ));
+            }
+            if let Some(bad) = steps.iter().position(|&s| s < 0) {
+                return Err(invalid(
+                    &format!("{base}/position/step"),
+                    format!("negative step {} in row {bad}", steps[bad]),
+                ));
+            }
+
+            // box: boundary attribute, then edges (fixed dataset or time-dependent group)
+            let box_name = format!("{base}/box");
+            let box_group = group
+                .group("box")
+                .map_err(|_| invalid(&box_name, format!("missing group {box_name}")))?;
+            if let Ok(attr) = box_group.attr("boundary") {
+                let boundary: Vec<FixedAscii<16>> = attr
+                    .read_raw()
+                    .map_err(|e| hdf5_error(path, &box_name, None, e))?;
+                let periodic = |k: usize| boundary.get(k).is_some_and(|b| b.as_str() == "periodic");
+                if !(periodic(0) && periodic(1)) {
+                    let list: Vec<&str> = boundary.iter().map(|b| b.as_str()).collect();
+                    return Err(FormatError::new(
+                        path,
+                        Position::Dataset {
+                            name: box_name,
+                            frame: None,
+                        },
+                        ErrorKind::Unsupported(format!(
+                            "box boundary [{}]: x and y must be periodic",
+                            list.join(", ")
+                        )),
+                    ));
+                }
+            }
+            let edges_name = format!("{box_name}/edges");
+            let edges = if let Ok(fixed) = box_group.dataset("edges") {
+                let v: Vec<f64> = fixed
+                    .read_raw()
+                    .map_err(|e| hdf5_error(path, &edges_name, None, e))?;
+                match v.as_slice() {
+                    [x, y, z] => Edges::Fixed([*x, *y, *z]),
+                    _ => {
+                        return Err(invalid(
+                            &edges_name,
+                            format!("fixed box edges have {} values, expected 3", v.len()),
+                        ));
+                    }
+                }
+            } else {
+                let name = format!("{edges_name}/value");
+                let per_frame = box_group.dataset("edges/value").map_err(|_| {
+                    invalid(
+                        &edges_name,
+                        format!("missing {edges_name} (a dataset, or a group with value)"),
+                    )
+                })?;
+                if per_frame.shape() != [frames, 3] {
+                    return Err(invalid(
+                        &name,
+                        format!(
+                            "box edges have shape {:?}, expected ({frames}, 3)",
+                            per_frame.shape()
+                        ),
+                    ));
+                }
+                Edges::PerFrame(per_frame)
+            };
+
+            let ids = if let Ok(fixed) = group.dataset("id") {
+                let v: Vec<i64> = fixed
+                    .read_raw()
+                    .map_err(|e| hdf5_error(path, &format!("{base}/id"), None, e))?;
+                if v.len() != n {
+                    return Err(invalid(
+                        &format!("{base}/id"),
+                        format!("{} ids for {n} particles", v.len()),
+                    ));
+                }
+                Ids::Fixed(v)
+            } else if let Ok(per_frame) = group.dataset("id/value") {
+                if per_frame.shape() != [frames, n] {
+                    return Err(invalid(
+                        &format!("{base}/id/value"),
+                        format!(
+                            "ids have shape {:?}, expected ({frames}, {n})",
+                            per_frame.shape()
+                        ),
+                    ));
+                }
+                Ids::PerFrame(per_frame)
+            } else {
+                Ids::RowOrder
+            };
+            Ok(Self {
+                path: path.to_path_buf(),
+                group_name,
+                value,
+                steps,
+                times,
+                n,
+                edges,
+                ids,
+                id_buffer: Vec::new(),
+                next: 0,
+                _file: file,
+            })
+        }
+
+        fn at(&self, dataset: &str, frame: u64) -> Position {
+            Position::Dataset {
+                name: format!("/particles/{}/{dataset}", self.group_name),
+                frame: Some(frame),
+            }
+        }
+    }
+
+    impl TrajectoryRead for H5mdReader {
+        fn read_next(&mut self, frame: &mut Frame) -> Result<bool, FormatError> {
+            let f = self.next;
+            let row = f as usize;
+            if row >= self.steps.len() {
+                return Ok(false);
+            }
+            let hdf5 = |at: Position, e: hdf5::Error| {
+                FormatError::new(&self.path, at, ErrorKind::Hdf5(e.to_string()))
+            };
+            let values = self
+                .value
+                .read_slice_2d::<f64, _>((row, .., ..))
+                .map_err(|e| hdf5(self.at("position/value", f), e))?;
+            let edges = match &self.edges {
+                Edges::Fixed(e) => *e,
+                Edges::PerFrame(d) => {
+                    let v = d
+                        .read_slice_1d::<f64, _>((row, ..))
+                        .map_err(|e| hdf5(self.at("box/edges/value", f), e))?;
+                    [v[0], v[1], v[2]]
+                }
+            };
+            let [lx, ly, lz] = edges;
+            if !(lx > 0.0 && ly > 0.0 && lx.is_finite() && ly.is_finite()) {
+                return Err(FormatError::new(
+                    &self.path,
+                    self.at("box/edges", f),
+                    ErrorKind::Invalid(format!(
+                        "box edges Lx = {lx}, Ly = {ly} must be positive and finite"
+                    )),
+                ));
+            }
+            match &self.ids {
+                Ids::RowOrder => {}
+                Ids::Fixed(v) => self.id_buffer.clone_from(v),
+                Ids::PerFrame(d) => {
+                    self.id_buffer = d
+                        .read_slice_1d::<i64, _>((row, ..))
+                        .map_err(|e| hdf5(self.at("id/value", f), e))?
+                        .to_vec();
+                }
+            }
+            frame.positions.clear();
+            frame.positions.resize(self.n, [0.0; 3]);
+            let base = self.id_buffer.iter().copied().min().unwrap_or(0);
+            let mut seen = vec![
+                false;
+                if matches!(self.ids, Ids::RowOrder) {
+                    0
+                } else {
+                    self.n
+                }
+            ];
+            for (k, r) in values.outer_iter().enumerate() {
+                let p = [r[0], r[1], r[2]];
+                if !p.iter().all(|c| c.is_finite()) {
+                    return Err(FormatError::new(
+                        &self.path,
+                        self.at("position/value", f),
+                        ErrorKind::NonFinite {
+                            frame: f,
+                            particle: k,
+                            value: p,
+                        },
+                    ));
+                }
+                let node = match self.ids {
+                    Ids::RowOrder => k,
+                    _ => {
+                        let node = usize::try_from(self.id_buffer[k] - base)
+                            .ok()
+                            .filter(|&m| m < self.n && (base == 0 || base == 1));
+                        match node {
+                            Some(m) if !seen[m] => {
+                                seen[m] = true;
+                                m
+                            }
+                            _ => {
+                                return Err(FormatError::new(
+                                    &self.path,
+                                    self.at("id", f),
+                                    ErrorKind::Invalid(format!(
+                                        "particle ids are not a permutation of 0..{n} or 1..={n} (row {k} has id {})",
+                                        self.id_buffer[k],
+                                        n = self.n
+                                    )),
+                                ));
+                            }
+                        }
+                    }
+                };
+                frame.positions[node] = p;
+            }
+            frame.index = f;
+            frame.step = self.steps[row] as u64; // checked non-negative at open
+            frame.time = Some(self.times[row]);
+            frame.lx = lx;
+            frame.ly = ly;
+            frame.lz = Some(lz);
+            frame.potential_energy = None;
+            self.next += 1;
+            Ok(true)
+        }
+
+        fn metadata(&self) -> &'static FormatMetadata {
+            &super::METADATA
+        }
+
+        fn path(&self) -> &Path {
+            &self.path
+        }
+
+        fn frame_count(&self) -> Option<u64> {
+            Some(self.steps.len() as u64)
+        }
+    }
+}

@@ -1,0 +1,374 @@
+//! LAMMPS `dump custom` text trajectories, streamed line by line.
+//!
+//! Each frame (LAMMPS `dump` documentation) is
+//!
+//! ```text
+//! ITEM: TIME                      (optional, `dump_modify time yes`)
+//! 5
+//! ITEM: TIMESTEP
+//! 1000
+//! ITEM: NUMBER OF ATOMS
+//! 64
+//! ITEM: BOX BOUNDS pp pp ff       (triclinic: `ITEM: BOX BOUNDS xy xz yz pp pp ff`)
+//! xlo xhi                         (triclinic: xlo_bound xhi_bound xy)
+//! ylo yhi
+//! zlo zhi
+//! ITEM: ATOMS id type x y z       (the columns of the dump command)
+//! <one line per atom, in any order>
+//! ```
+//!
+//! The reader needs the `id` column and one coordinate triple: `x y z` (wrapped), `xu yu zu`
+//! (unwrapped), `xs ys zs` or `xsu ysu zsu` (scaled: `x = xlo + xs·(xhi − xlo)`), in that
+//! order of preference. Atom `id` (1..N) is node `id − 1`. x and y must be periodic (`pp`)
+//! and the box orthorhombic (tilts of zero are accepted). Memory is one frame.
+
+use std::fs::File;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+
+use super::{
+    Capabilities, ErrorKind, FormatError, FormatMetadata, Frame, OpenOptions, Position,
+    TrajectoryRead,
+};
+
+/// Static description of the LAMMPS dump format.
+pub static METADATA: FormatMetadata = FormatMetadata {
+    name: "lammps",
+    description: "LAMMPS `dump custom` text (id and x y z, xu yu zu, xs ys zs or xsu ysu zsu)",
+    extensions: &["lammpstrj", "dump", "lammpsdump"],
+    spec_url: "https://docs.lammps.org/dump.html",
+    capabilities: Capabilities {
+        energy: false,
+        time: true,
+        box_per_frame: true,
+    },
+    feature: None,
+    available: true,
+};
+
+/// Shortest atom line ("1 0 0 0" plus newline): bounds `NUMBER OF ATOMS` by the file size.
+const MIN_ATOM_LINE: u64 = 8;
+
+/// Which coordinate columns a frame uses.
+#[derive(Debug, Clone, Copy)]
+struct Columns {
+    count: usize,
+    id: usize,
+    xyz: [usize; 3],
+    scaled: bool,
+}
+
+/// Reader of LAMMPS `dump custom` files.
+#[derive(Debug)]
+pub struct LammpsDumpReader {
+    path: PathBuf,
+    reader: BufReader<File>,
+    file_size: u64,
+    line: String,
+    line_number: u64,
+    frame_index: u64,
+    dt: Option<f64>,
+    seen: Vec<bool>,
+}
+
+impl LammpsDumpReader {
+    /// Open a dump file; frames are parsed by [`TrajectoryRead::read_next`].
+    pub fn open(path: &Path, options: &OpenOptions) -> Result<Self, FormatError> {
+        let err = |e| FormatError::new(path, Position::None, ErrorKind::Io(e));
+        let file = File::open(path).map_err(err)?;
+        let file_size = file.metadata().map_err(err)?.len();
+        Ok(Self {
+            path: path.to_path_buf(),
+            reader: BufReader::with_capacity(1 << 16, file),
+            file_size,
+            line: String::new(),
+            line_number: 0,
+            frame_index: 0,
+            dt: options.dt,
+            seen: Vec::new(),
+        })
+    }
+
+    fn error(&self, kind: ErrorKind) -> FormatError {
+        FormatError::new(&self.path, Position::Line(self.line_number), kind)
+    }
+
+    /// Read the next line into `self.line` (without the newline); `false` at end of file.
+    fn next_line(&mut self) -> Result<bool, FormatError> {
+        self.line.clear();
+        self.line_number += 1;
+        let read = self.reader.read_line(&mut self.line).map_err(|e| {
+            let kind = if e.kind() == std::io::ErrorKind::InvalidData {
+                ErrorKind::Invalid("the line is not valid UTF-8 text".into())
+            } else {
+                ErrorKind::Io(e)
+            };
+            FormatError::new(&self.path, Position::Line(self.line_number), kind)
+        })?;
+        let trimmed = self.line.trim_end().len();
+        self.line.truncate(trimmed);
+        Ok(read > 0)
+    }
+
+    /// The next line, which `what` must be there.
+    fn require_line(&mut self, what: &str) -> Result<(), FormatError> {
+        if self.next_line()? {
+            Ok(())
+        } else {
+            Err(self.error(ErrorKind::Truncated(format!(
+                "the file ends where {what} should be"
+            ))))
+        }
+    }
+
+    fn parse_value<T: std::str::FromStr>(&mut self, what: &str) -> Result<T, FormatError> {
+        self.require_line(what)?;
+        self.line.trim().parse().map_err(|_| {
+            self.error(ErrorKind::Invalid(format!(
+                "expected {what}, found '{}'",
+                self.line.trim()
+            )))
+        })
+    }
+
+    /// Parse the three box lines after `ITEM: BOX BOUNDS <rest>`; returns (lo, length) per axis.
+    fn parse_box(&mut self, rest: &str) -> Result<[(f64, f64); 3], FormatError> {
+        let words: Vec<&str> = rest.split_ascii_whitespace().collect();
+        let triclinic = words.first() == Some(&"xy");
+        let flags: Vec<String> = words
+            .iter()
+            .skip(if triclinic { 3 } else { 0 })
+            .map(|w| w.to_string())
+            .collect();
+        if !flags.is_empty() && (flags.len() != 3 || flags[0] != "pp" || flags[1] != "pp") {
+            return Err(self.error(ErrorKind::Unsupported(format!(
+                "box boundaries '{}': x and y must be periodic (pp)",
+                flags.join(" ")
+            ))));
+        }
+        let mut bounds = [(0.0, 0.0); 3];
+        for (axis, bound) in bounds.iter_mut().enumerate() {
+            let what = format!("the {} bounds of the box", ["x", "y", "z"][axis]);
+            self.require_line(&what)?;
+            let numbers: Result<Vec<f64>, _> =
+                self.line.split_ascii_whitespace().map(str::parse).collect();
+            let expected = if triclinic { 3 } else { 2 };
+            let numbers = match numbers {
+                Ok(v) if v.len() == expected => v,
+                _ => {
+                    return Err(self.error(ErrorKind::Invalid(format!(
+                        "expected {what} ({expected} numbers), found '{}'",
+                        self.line
+                    ))));
+                }
+            };
+            if triclinic && numbers[2] != 0.0 {
+                return Err(self.error(ErrorKind::Unsupported(format!(
+                    "tilted box (tilt factor {}); the sheet needs an orthorhombic box",
+                    numbers[2]
+                ))));
+            }
+            let (lo, hi) = (numbers[0], numbers[1]);
+            if !(lo.is_finite() && hi.is_finite() && hi > lo) {
+                return Err(self.error(ErrorKind::Invalid(format!(
+                    "{what} [{lo}, {hi}] are not an interval"
+                ))));
+            }
+            *bound = (lo, hi - lo);
+        }
+        Ok(bounds)
+    }
+
+    fn parse_columns(&self, names: &str) -> Result<Columns, FormatError> {
+        let names = names.trim();
+        let cols: Vec<&str> = names.split_ascii_whitespace().collect();
+        let find = |name: &str| cols.iter().position(|&c| c == name);
+        let Some(id) = find("id") else {
+            return Err(self.error(ErrorKind::Invalid(format!(
+                "the ATOMS columns '{names}' have no 'id' column, so atoms cannot be matched to \
+                 nodes; dump with `dump custom ... id x y z`"
+            ))));
+        };
+        for (set, scaled) in [
+            (["x", "y", "z"], false),
+            (["xu", "yu", "zu"], false),
+            (["xs", "ys", "zs"], true),
+            (["xsu", "ysu", "zsu"], true),
+        ] {
+            if let [Some(x), Some(y), Some(z)] = set.map(find) {
+                return Ok(Columns {
+                    count: cols.len(),
+                    id,
+                    xyz: [x, y, z],
+                    scaled,
+                });
+            }
+        }
+        Err(self.error(ErrorKind::Invalid(format!(
+            "the ATOMS columns '{names}' have no coordinates (x y z, xu yu zu, xs ys zs or xsu ysu zsu)"
+        ))))
+    }
+}
+
+impl TrajectoryRead for LammpsDumpReader {
+    fn read_next(&mut self, frame: &mut Frame) -> Result<bool, FormatError> {
+        // header items until ITEM: ATOMS
+        let mut time = None;
+        let mut step = None;
+        let mut atoms: Option<usize> = None;
+        let mut bounds = None;
+        let mut started = false;
+        let columns = loop {
+            if !self.next_line()? {
+                if started {
+                    return Err(self.error(ErrorKind::Truncated(format!(
+                        "the file ends inside the header of frame {}",
+                        self.frame_index
+                    ))));
+                }
+                return Ok(false);
+            }
+            if !started && self.line.trim().is_empty() {
+                continue;
+            }
+            started = true;
+            let Some(item) = self
+                .line
+                .strip_prefix("ITEM:")
+                .map(|s| s.trim().to_string())
+            else {
+                return Err(self.error(ErrorKind::Invalid(format!(
+                    "expected an 'ITEM:' line, found '{}'",
+                    self.line
+                ))));
+            };
+            if item == "TIMESTEP" {
+                step = Some(self.parse_value::<u64>("the time step")?);
+            } else if item == "TIME" {
+                time = Some(self.parse_value::<f64>("the time")?);
+            } else if item == "UNITS" {
+                self.require_line("the units")?;
+            } else if item == "NUMBER OF ATOMS" {
+                let n = self.parse_value::<u64>("the number of atoms")?;
+                if n.saturating_mul(MIN_ATOM_LINE) > self.file_size {
+                    return Err(self.error(ErrorKind::Truncated(format!(
+                        "{n} atoms cannot fit in the {} bytes of the file",
+                        self.file_size
+                    ))));
+                }
+                atoms = Some(n as usize);
+            } else if let Some(rest) = item.strip_prefix("BOX BOUNDS") {
+                bounds = Some(self.parse_box(rest)?);
+            } else if let Some(names) = item.strip_prefix("ATOMS") {
+                break self.parse_columns(names)?;
+            } else {
+                return Err(self.error(ErrorKind::Unsupported(format!("dump item 'ITEM: {item}'"))));
+            }
+        };
+        let missing = |item: &str| {
+            self.error(ErrorKind::Invalid(format!(
+                "frame {} has no 'ITEM: {item}' before its atoms",
+                self.frame_index
+            )))
+        };
+        let Some(step) = step else {
+            return Err(missing("TIMESTEP"));
+        };
+        let Some(n) = atoms else {
+            return Err(missing("NUMBER OF ATOMS"));
+        };
+        let Some([(xlo, lx), (ylo, ly), (zlo, lz)]) = bounds else {
+            return Err(missing("BOX BOUNDS"));
+        };
+
+        frame.positions.clear();
+        frame.positions.resize(n, [0.0; 3]);
+        self.seen.clear();
+        self.seen.resize(n, false);
+        let header_line = self.line_number;
+        for k in 0..n {
+            if !self.next_line()? {
+                return Err(self.error(ErrorKind::Truncated(format!(
+                    "the file ends after {k} of the {n} atom lines of frame {} (step {step})",
+                    self.frame_index
+                ))));
+            }
+            // one pass over the words: the id and the three coordinates
+            let (mut count, mut id_word, mut coord_words) = (0, "", [""; 3]);
+            for (col, word) in self.line.split_ascii_whitespace().enumerate() {
+                if col == columns.id {
+                    id_word = word;
+                }
+                for (axis, &c) in columns.xyz.iter().enumerate() {
+                    if col == c {
+                        coord_words[axis] = word;
+                    }
+                }
+                count = col + 1;
+            }
+            if count != columns.count {
+                return Err(self.error(ErrorKind::Invalid(format!(
+                    "atom line has {count} fields, the ATOMS header (line {header_line}) names {}",
+                    columns.count
+                ))));
+            }
+            let node = match id_word.parse::<usize>() {
+                Ok(id) if (1..=n).contains(&id) => id - 1,
+                _ => {
+                    return Err(self.error(ErrorKind::Invalid(format!(
+                        "atom id '{id_word}' is not an integer in 1..={n}"
+                    ))));
+                }
+            };
+            if self.seen[node] {
+                return Err(self.error(ErrorKind::Invalid(format!(
+                    "atom id {} appears twice in frame {}",
+                    node + 1,
+                    self.frame_index
+                ))));
+            }
+            self.seen[node] = true;
+            let mut r = [0.0; 3];
+            for (axis, word) in coord_words.iter().enumerate() {
+                r[axis] = word.parse().map_err(|_| {
+                    self.error(ErrorKind::Invalid(format!(
+                        "coordinate '{word}' of atom {} is not a number",
+                        node + 1
+                    )))
+                })?;
+            }
+            if columns.scaled {
+                r = [xlo + r[0] * lx, ylo + r[1] * ly, zlo + r[2] * lz];
+            }
+            if !r.iter().all(|c| c.is_finite()) {
+                return Err(self.error(ErrorKind::NonFinite {
+                    frame: self.frame_index,
+                    particle: node,
+                    value: r,
+                }));
+            }
+            frame.positions[node] = r;
+        }
+        frame.index = self.frame_index;
+        frame.step = step;
+        frame.time = time.or(self.dt.map(|dt| step as f64 * dt));
+        frame.lx = lx;
+        frame.ly = ly;
+        frame.lz = Some(lz);
+        frame.potential_energy = None;
+        self.frame_index += 1;
+        Ok(true)
+    }
+
+    fn metadata(&self) -> &'static FormatMetadata {
+        &METADATA
+    }
+
+    fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn frame_count(&self) -> Option<u64> {
+        None
+    }
+}

@@ -1,0 +1,599 @@
+//! Trajectory readers for external formats: one trait, one module per format.
+//!
+//! The design follows chemfiles: a reader fills a [`Frame`] that the caller owns and reuses,
+//! one frame at a time ([`TrajectoryRead::read_next`]), so memory stays at about one frame
+//! however long the trajectory is. Every format module carries static [`FormatMetadata`]
+//! (name, extensions, specification, capabilities), and [`open`] picks the reader from the
+//! file extension or from a format name, answering a misspelt name with "did you mean".
+//!
+//! External files carry no model parameters. [`infer_lattice`] recovers the sheet size
+//! `L_N` from the particle count (`N = L_N²`) and checks that the first frame's positions
+//! are in node order `n = i + L_N·j` (MODEL.md §1).
+//!
+//! Conventions of a filled [`Frame`], whatever the format:
+//! - `positions[n]` is node `n`; lengths in the file's units (a0 = 1 for our runs);
+//! - x and y are periodic with periods `lx` and `ly`; coordinates may be wrapped into the
+//!   file's box (HOOMD stores them in `[-L/2, L/2)`, LAMMPS in `[lo, hi)`) or unwrapped, and
+//!   the box origin differs between formats, so consumers must use minimum-image
+//!   differences, never raw coordinates;
+//! - z is the height, not periodic in the model; it is passed through as stored.
+//!
+//! No reader panics on file content: every problem is a [`FormatError`] naming the file and
+//! the byte offset, line, frame or dataset where it was found.
+
+use std::fmt;
+use std::io;
+use std::path::{Path, PathBuf};
+
+pub mod gsd;
+pub mod h5md;
+pub mod lammps;
+
+/// One frame of a trajectory, in a buffer owned by the caller and refilled by
+/// [`TrajectoryRead::read_next`].
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Frame {
+    /// Position of this frame in the file, counted from 0.
+    pub index: u64,
+    /// Simulation time step of the frame.
+    pub step: u64,
+    /// Simulation time (time units of the file) when the file stores it or a time step
+    /// `dt` was given in [`OpenOptions`] (`time = step · dt`); `None` otherwise.
+    pub time: Option<f64>,
+    /// Box length along x (the x period), > 0.
+    pub lx: f64,
+    /// Box length along y (the y period), > 0.
+    pub ly: f64,
+    /// Box length along z when the file stores one (z is not periodic in the model).
+    pub lz: Option<f64>,
+    /// Node positions, `positions[n]` for node `n = i + L_N·j`; see the module docs for
+    /// wrapping and origin.
+    pub positions: Vec<[f64; 3]>,
+    /// Total potential energy when the file logs it (energy units of the file).
+    pub potential_energy: Option<f64>,
+}
+
+impl Frame {
+    /// An empty frame, ready to be filled by a reader.
+    pub fn new() -> Self {
+        Self::default()
+    }
+}
+
+/// What a format can provide besides positions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Capabilities {
+    /// The format can carry a logged total potential energy per frame.
+    pub energy: bool,
+    /// The format stores the simulation time (not only the step).
+    pub time: bool,
+    /// The box may change from frame to frame.
+    pub box_per_frame: bool,
+}
+
+/// Static description of one format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FormatMetadata {
+    /// Name used to select the format explicitly (`--format NAME`).
+    pub name: &'static str,
+    /// One-line description.
+    pub description: &'static str,
+    /// File extensions (without the dot, lower case) that select this format.
+    pub extensions: &'static [&'static str],
+    /// Where the format is specified.
+    pub spec_url: &'static str,
+    /// What the format carries.
+    pub capabilities: Capabilities,
+    /// Cargo feature the reader needs, if any.
+    pub feature: Option<&'static str>,
+    /// Whether this build contains the reader (false when `feature` was not enabled).
+    pub available: bool,
+}
+
+/// Options for opening a trajectory.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct OpenOptions {
+    /// Integration time step; gives `time = step · dt` for files that store no time.
+    pub dt: Option<f64>,
+}
+
+/// A reader of one trajectory file: frames come out one at a time, in file order.
+pub trait TrajectoryRead: Send {
+    /// Fill `frame` with the next frame. Returns `Ok(false)` at the clean end of the file
+    /// (then `frame` is unspecified) and an error for anything malformed or truncated.
+    fn read_next(&mut self, frame: &mut Frame) -> Result<bool, FormatError>;
+    /// The format's static description.
+    fn metadata(&self) -> &'static FormatMetadata;
+    /// The file being read.
+    fn path(&self) -> &Path;
+    /// Number of frames when the format knows it without reading them (GSD index, H5MD
+    /// dataset shape); `None` for streamed text formats.
+    fn frame_count(&self) -> Option<u64>;
+}
+
+/// Every format this crate knows, in the order used for messages.
+pub fn formats() -> [&'static FormatMetadata; 3] {
+    [&gsd::METADATA, &lammps::METADATA, &h5md::METADATA]
+}
+
+/// Open a trajectory with default [`OpenOptions`]; see [`open_with`].
+pub fn open(path: &Path, format: Option<&str>) -> Result<Box<dyn TrajectoryRead>, FormatError> {
+    open_with(path, format, &OpenOptions::default())
+}
+
+/// Open a trajectory. `format` names the format (case-insensitive, see [`formats`]);
+/// without it the file extension decides. A misspelt name or extension gets a
+/// "did you mean" suggestion.
+pub fn open_with(
+    path: &Path,
+    format: Option<&str>,
+    options: &OpenOptions,
+) -> Result<Box<dyn TrajectoryRead>, FormatError> {
+    let metadata = match format {
+        Some(name) => {
+            format_by_name(name).map_err(|kind| FormatError::new(path, Position::None, kind))?
+        }
+        None => format_by_extension(path)
+            .map_err(|kind| FormatError::new(path, Position::None, kind))?,
+    };
+    match metadata.name {
+        "gsd" => Ok(Box::new(gsd::GsdReader::open(path, options)?)),
+        "lammps" => Ok(Box::new(lammps::LammpsDumpReader::open(path, options)?)),
+        _ => h5md::open(path, options),
+    }
+}
+
+/// The format called `name` (case-insensitive).
+pub fn format_by_name(name: &str) -> Result<&'static FormatMetadata, ErrorKind> {
+    let lower = name.to_ascii_lowercase();
+    formats()
+        .into_iter()
+        .find(|m| m.name == lower)
+        .ok_or_else(|| ErrorKind::UnknownFormat {
+            name: name.to_string(),
+            suggestion: closest(&lower, formats().iter().map(|m| m.name)),
+        })
+}
+
+/// The format whose extension matches `path`'s (case-insensitive).
+pub fn format_by_extension(path: &Path) -> Result<&'static FormatMetadata, ErrorKind> {
+    let extension = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    let found = extension
+        .as_deref()
+        .and_then(|ext| formats().into_iter().find(|m| m.extensions.contains(&ext)));
+    found.ok_or_else(|| {
+        let suggestion = extension.as_deref().and_then(|ext| {
+            let candidates = formats()
+                .into_iter()
+                .flat_map(|m| m.extensions.iter().copied());
+            closest(ext, candidates)
+                .and_then(|e| formats().into_iter().find(|m| m.extensions.contains(&e)))
+        });
+        ErrorKind::UnknownExtension {
+            extension,
+            suggestion: suggestion.map(|m| m.name),
+        }
+    })
+}
+
+/// The candidate within edit distance ≤ 2 (and less than half the word) of `word`.
+fn closest<'a>(word: &str, candidates: impl Iterator<Item = &'a str>) -> Option<&'a str> {
+    candidates
+        .map(|c| (edit_distance(word, c), c))
+        .filter(|&(d, c)| d <= 2 && 2 * d < c.len().max(word.len()))
+        .min_by_key(|&(d, _)| d)
+        .map(|(_, c)| c)
+}
+
+/// Edit distance between two strings in `char`s, counting an insertion, a deletion, a
+/// substitution or a swap of two neighbours as one edit (optimal string alignment).
+fn edit_distance(a: &str, b: &str) -> usize {
+    let (a, b): (Vec<char>, Vec<char>) = (a.chars().collect(), b.chars().collect());
+    // d[i][j]: distance between a[..i] and b[..j]
+    let mut d = vec![vec![0usize; b.len() + 1]; a.len() + 1];
+    for (i, row) in d.iter_mut().enumerate() {
+        row[0] = i;
+    }
+    for j in 0..=b.len() {
+        d[0][j] = j;
+    }
+    for i in 1..=a.len() {
+        for j in 1..=b.len() {
+            let cost = usize::from(a[i - 1] != b[j - 1]);
+            let mut best = (d[i - 1][j] + 1)
+                .min(d[i][j - 1] + 1)
+                .min(d[i - 1][j - 1] + cost);
+            if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
+                best = best.min(d[i - 2][j - 2] + 1);
+            }
+            d[i][j] = best;
+        }
+    }
+    d[a.len()][b.len()]
+}
+
+/// The sheet size found by [`infer_lattice`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LatticeFit {
+    /// Nodes per side, `N = L_N²`.
+    pub l_n: usize,
+    /// Largest in-plane offset of a node from its lattice site, in lattice spacings
+    /// (max over nodes of `max(|dx|/(Lx/L_N), |dy|/(Ly/L_N))`).
+    pub max_offset: f64,
+}
+
+/// Largest in-plane offset from the lattice site, in lattice spacings, that
+/// [`infer_lattice`] accepts. Half a spacing: beyond it the node is closer to another site.
+pub const MAX_LATTICE_OFFSET: f64 = 0.5;
+
+/// Infer `L_N` from the particle count and check that `frame` is a sheet in node order.
+///
+/// `N` must be `L_N²` with `L_N` even and ≥ 4 (MODEL.md §1). Node `n = i + L_N·j` must lie
+/// near `r_0 + (i·Lx/L_N, j·Ly/L_N)`: the in-plane minimum-image offset
+/// `d = r_n − r_0 − (i·Lx/L_N, j·Ly/L_N)` (wrapped into `[-L/2, L/2)`) must satisfy
+/// `|d_x| < 0.5·Lx/L_N` and `|d_y| < 0.5·Ly/L_N`. Taking node 0 as the origin makes the
+/// check blind to the box origin of each format and to a global translation. `path`
+/// names the file in the error.
+pub fn infer_lattice(path: &Path, frame: &Frame) -> Result<LatticeFit, FormatError> {
+    let at = Position::Frame(frame.index);
+    let n = frame.positions.len();
+    let l_n = n.isqrt();
+    if l_n * l_n != n || l_n % 2 != 0 || l_n < 4 {
+        let below = (l_n - l_n % 2).max(4);
+        return Err(FormatError::new(
+            path,
+            at,
+            ErrorKind::Lattice(format!(
+                "{n} particles cannot be a sheet: N must be L_N² with L_N even and at least 4 \
+                 (nearest sizes: {} = {below}² and {} = {}²)",
+                below * below,
+                (below + 2) * (below + 2),
+                below + 2
+            )),
+        ));
+    }
+    let (lx, ly) = (frame.lx, frame.ly);
+    let (ax, ay) = (lx / l_n as f64, ly / l_n as f64);
+    let origin = frame.positions[0];
+    let mut max_offset: f64 = 0.0;
+    for (node, r) in frame.positions.iter().enumerate() {
+        let (i, j) = (node % l_n, node / l_n);
+        let dx = minimum_image(r[0] - origin[0] - i as f64 * ax, lx) / ax;
+        let dy = minimum_image(r[1] - origin[1] - j as f64 * ay, ly) / ay;
+        let offset = dx.abs().max(dy.abs());
+        if !(offset < MAX_LATTICE_OFFSET) {
+            return Err(FormatError::new(
+                path,
+                at,
+                ErrorKind::Lattice(format!(
+                    "node {node} (i = {i}, j = {j}) is {offset:.2} lattice spacings from its site \
+                     relative to node 0 (limit {MAX_LATTICE_OFFSET}): the particles are not a \
+                     {l_n} x {l_n} sheet in node order n = i + {l_n}*j"
+                )),
+            ));
+        }
+        max_offset = max_offset.max(offset);
+    }
+    Ok(LatticeFit { l_n, max_offset })
+}
+
+/// `d` shifted by a multiple of `period` into `[-period/2, period/2)`.
+fn minimum_image(d: f64, period: f64) -> f64 {
+    d - period * (d / period + 0.5).floor()
+}
+
+/// Where in a file an error was found.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Position {
+    /// The file as a whole.
+    None,
+    /// Byte offset from the start of the file.
+    Byte(u64),
+    /// Line number, counted from 1.
+    Line(u64),
+    /// Frame index, counted from 0.
+    Frame(u64),
+    /// An HDF5 dataset or group, and the frame (row) when it matters.
+    Dataset {
+        /// Absolute HDF5 path.
+        name: String,
+        /// Frame index, counted from 0.
+        frame: Option<u64>,
+    },
+}
+
+impl fmt::Display for Position {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Position::None => Ok(()),
+            Position::Byte(b) => write!(f, "byte {b}"),
+            Position::Line(l) => write!(f, "line {l}"),
+            Position::Frame(i) => write!(f, "frame {i}"),
+            Position::Dataset { name, frame: None } => write!(f, "{name}"),
+            Position::Dataset {
+                name,
+                frame: Some(i),
+            } => write!(f, "{name}, frame {i}"),
+        }
+    }
+}
+
+/// What went wrong.
+#[derive(Debug)]
+pub enum ErrorKind {
+    /// The operating system could not open or read the file.
+    Io(io::Error),
+    /// No format has this name.
+    UnknownFormat {
+        /// The name asked for.
+        name: String,
+        /// The closest known name.
+        suggestion: Option<&'static str>,
+    },
+    /// The extension selects no format.
+    UnknownExtension {
+        /// The file's extension, lower case, if it has one.
+        extension: Option<String>,
+        /// The format of the closest known extension.
+        suggestion: Option<&'static str>,
+    },
+    /// The format's reader was not compiled in.
+    FeatureDisabled {
+        /// Format name.
+        format: &'static str,
+        /// Cargo feature that enables it.
+        feature: &'static str,
+    },
+    /// The file ends before the structure it announces.
+    Truncated(String),
+    /// The content breaks the format.
+    Invalid(String),
+    /// Valid in the format, but not something this reader handles (tilted boxes, …).
+    Unsupported(String),
+    /// A coordinate is NaN or infinite.
+    NonFinite {
+        /// Frame index, counted from 0.
+        frame: u64,
+        /// Node index (row in node order).
+        particle: usize,
+        /// The offending coordinate triple.
+        value: [f64; 3],
+    },
+    /// The particles are not a square sheet in node order.
+    Lattice(String),
+    /// The HDF5 library reported an error.
+    Hdf5(String),
+}
+
+impl fmt::Display for ErrorKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let known = || {
+            formats()
+                .iter()
+                .map(|m| format!("{} (.{})", m.name, m.extensions.join(", .")))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        match self {
+            ErrorKind::Io(e) => write!(f, "{e}"),
+            ErrorKind::UnknownFormat { name, suggestion } => {
+                write!(f, "unknown format '{name}'")?;
+                if let Some(s) = suggestion {
+                    write!(f, " (did you mean '{s}'?)")?;
+                }
+                write!(f, "; known formats: {}", known())
+            }
+            ErrorKind::UnknownExtension {
+                extension,
+                suggestion,
+            } => {
+                match extension {
+                    Some(ext) => write!(f, "the extension '.{ext}' names no known format")?,
+                    None => write!(f, "the file has no extension to tell its format")?,
+                }
+                if let Some(s) = suggestion {
+                    write!(f, " (did you mean format '{s}'?)")?;
+                }
+                write!(
+                    f,
+                    "; name the format explicitly; known formats: {}",
+                    known()
+                )
+            }
+            ErrorKind::FeatureDisabled { format, feature } => write!(
+                f,
+                "the {format} reader is not in this build: rebuild pucker-analyze with \
+                 `--features {feature}`"
+            ),
+            ErrorKind::Truncated(what) => write!(f, "file is truncated: {what}"),
+            ErrorKind::Invalid(what) => write!(f, "{what}"),
+            ErrorKind::Unsupported(what) => write!(f, "unsupported: {what}"),
+            ErrorKind::NonFinite {
+                frame,
+                particle,
+                value,
+            } => write!(
+                f,
+                "frame {frame}: particle {particle} has a non-finite position ({}, {}, {})",
+                value[0], value[1], value[2]
+            ),
+            ErrorKind::Lattice(what) => write!(f, "{what}"),
+            ErrorKind::Hdf5(what) => write!(f, "HDF5: {what}"),
+        }
+    }
+}
+
+/// An error while reading a trajectory: the file, where in it, and what.
+#[derive(Debug)]
+pub struct FormatError {
+    /// The file.
+    pub path: PathBuf,
+    /// Where in the file.
+    pub position: Position,
+    /// What went wrong.
+    pub kind: ErrorKind,
+}
+
+impl FormatError {
+    /// An error about `path` at `position`.
+    pub fn new(path: &Path, position: Position, kind: ErrorKind) -> Self {
+        Self {
+            path: path.to_path_buf(),
+            position,
+            kind,
+        }
+    }
+}
+
+impl fmt::Display for FormatError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: ", self.path.display())?;
+        if self.position != Position::None {
+            write!(f, "{}: ", self.position)?;
+        }
+        write!(f, "{}", self.kind)
+    }
+}
+
+impl std::error::Error for FormatError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match &self.kind {
+            ErrorKind::Io(e) => Some(e),
+            _ => None,
+        }
+    }
+}
+
+/// Check that every position of `frame` is finite; `position_of(node)` says where node's
+/// coordinates are in the file.
+fn check_finite(
+    path: &Path,
+    frame: &Frame,
+    position_of: impl Fn(usize) -> Position,
+) -> Result<(), FormatError> {
+    match frame
+        .positions
+        .iter()
+        .position(|r| !r.iter().all(|c| c.is_finite()))
+    {
+        None => Ok(()),
+        Some(particle) => Err(FormatError::new(
+            path,
+            position_of(particle),
+            ErrorKind::NonFinite {
+                frame: frame.index,
+                particle,
+                value: frame.positions[particle],
+            },
+        )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn edit_distance_counts_insertions_deletions_substitutions() {
+        assert_eq!(edit_distance("gsd", "gsd"), 0);
+        assert_eq!(edit_distance("gds", "gsd"), 1); // a swap of neighbours is one edit
+        assert_eq!(edit_distance("lmapstrj", "lammpstrj"), 2);
+        assert_eq!(edit_distance("lamps", "lammps"), 1);
+        assert_eq!(edit_distance("h5", "h5md"), 2);
+        assert_eq!(edit_distance("", "abc"), 3);
+    }
+
+    #[test]
+    fn names_and_extensions_select_formats_with_suggestions() {
+        assert_eq!(format_by_name("GSD").map(|m| m.name).ok(), Some("gsd"));
+        let err = format_by_name("lamps").err().map(|e| e.to_string());
+        assert_eq!(
+            err.as_deref(),
+            Some(
+                "unknown format 'lamps' (did you mean 'lammps'?); known formats: gsd (.gsd), \
+                 lammps (.lammpstrj, .dump, .lammpsdump), h5md (.h5md, .h5)"
+            )
+        );
+        let err = format_by_name("xyz").err().map(|e| e.to_string());
+        assert!(err.is_some_and(|e| e.starts_with("unknown format 'xyz'; known formats")));
+        assert_eq!(
+            format_by_extension(Path::new("a/run.LAMMPSTRJ"))
+                .map(|m| m.name)
+                .ok(),
+            Some("lammps")
+        );
+        let err = format_by_extension(Path::new("run.gds"))
+            .err()
+            .map(|e| e.to_string());
+        assert!(err.is_some_and(|e| e.starts_with(
+            "the extension '.gds' names no known format (did you mean format 'gsd'?)"
+        )));
+        let err = format_by_extension(Path::new("run"))
+            .err()
+            .map(|e| e.to_string());
+        assert!(err.is_some_and(|e| e.starts_with("the file has no extension")));
+    }
+
+    fn lattice_frame(l_n: usize, lx: f64, ly: f64, shift: [f64; 2]) -> Frame {
+        let positions = (0..l_n * l_n)
+            .map(|n| {
+                let (i, j) = ((n % l_n) as f64, (n / l_n) as f64);
+                // wrapped into [-L/2, L/2) after a global shift, as HOOMD stores it
+                let x = minimum_image(i * lx / l_n as f64 + shift[0], lx);
+                let y = minimum_image(j * ly / l_n as f64 + shift[1], ly);
+                [x, y, 0.1 * ((n % 3) as f64)]
+            })
+            .collect();
+        Frame {
+            lx,
+            ly,
+            positions,
+            ..Frame::new()
+        }
+    }
+
+    #[test]
+    fn lattice_is_inferred_through_shifts_and_wrapping() {
+        let frame = lattice_frame(6, 6.3, 5.7, [-3.1, 2.95]);
+        let fit = infer_lattice(Path::new("x"), &frame).ok();
+        assert_eq!(fit.map(|f| f.l_n), Some(6));
+        // exact lattice up to rounding of the wrap: offsets of order 1e-15
+        assert!(fit.is_some_and(|f| f.max_offset < 1e-12));
+    }
+
+    #[test]
+    fn transposed_node_order_is_refused() {
+        let mut frame = lattice_frame(4, 4.0, 4.0, [0.0, 0.0]);
+        let copy = frame.positions.clone();
+        for n in 0..16 {
+            frame.positions[n] = copy[(n % 4) * 4 + n / 4];
+        }
+        frame.positions[1][1] += 0.2; // break the symmetry of the transpose
+        let err = infer_lattice(Path::new("f.gsd"), &frame)
+            .err()
+            .map(|e| e.to_string());
+        assert_eq!(
+            err.as_deref(),
+            Some(
+                "f.gsd: frame 0: node 1 (i = 1, j = 0) is 1.20 lattice spacings from its site \
+                 relative to node 0 (limit 0.5): the particles are not a 4 x 4 sheet in node \
+                 order n = i + 4*j"
+            )
+        );
+    }
+
+    #[test]
+    fn particle_counts_that_are_not_even_squares_are_refused() {
+        for n in [0, 1, 4, 9, 50, 81] {
+            let frame = Frame {
+                lx: 1.0,
+                ly: 1.0,
+                positions: vec![[0.0; 3]; n],
+                ..Frame::new()
+            };
+            assert!(infer_lattice(Path::new("x"), &frame).is_err(), "N = {n}");
+        }
+    }
+}

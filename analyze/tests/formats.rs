@@ -1,0 +1,440 @@
+//! Readers against files written by the real tools: the `gsd` Python package (5.0.1 for
+//! file layer 2.1, 1.10.0 for file layer 1.0), Debian's LAMMPS (29 Sep 2021) and h5py in the
+//! LAMMPS `dump h5md` layout. All hold the configuration of `tests/fixtures/sheet_config.py`;
+//! `tests/fixtures/gsd/expected.json` lists its every coordinate. The `tests/bad/` files must
+//! fail with the exact messages below (`tests/bad/README.md`).
+
+use std::path::{Path, PathBuf};
+
+use pucker_analyze::formats::{
+    self, ErrorKind, Frame, OpenOptions, TrajectoryRead, gsd::GsdFile, infer_lattice,
+};
+use serde_json::Value;
+
+fn repo(relative: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join(relative)
+}
+
+fn read_all(reader: &mut dyn TrajectoryRead) -> Vec<Frame> {
+    let mut frames = Vec::new();
+    let mut frame = Frame::new();
+    loop {
+        match reader.read_next(&mut frame) {
+            Ok(true) => frames.push(frame.clone()),
+            Ok(false) => return frames,
+            Err(e) => panic!("{e}"),
+        }
+    }
+}
+
+fn read_file(relative: &str) -> Vec<Frame> {
+    let path = repo(relative);
+    let mut reader = formats::open(&path, None).unwrap_or_else(|e| panic!("{e}"));
+    read_all(reader.as_mut())
+}
+
+/// The expected frames from expected.json (written by sheet_config.py).
+struct Expected {
+    step: u64,
+    lx: f64,
+    ly: f64,
+    lz: f64,
+    energy: f64,
+    positions: Vec<[f64; 3]>,
+}
+
+fn expected() -> Vec<Expected> {
+    let text =
+        std::fs::read_to_string(repo("tests/fixtures/gsd/expected.json")).expect("expected.json");
+    let json: Value = serde_json::from_str(&text).expect("expected.json is JSON");
+    let num = |v: &Value| v.as_f64().expect("a number");
+    json["frames"]
+        .as_array()
+        .expect("frames")
+        .iter()
+        .map(|f| Expected {
+            step: f["step"].as_u64().expect("step"),
+            lx: num(&f["lx"]),
+            ly: num(&f["ly"]),
+            lz: num(&f["lz"]),
+            energy: num(&f["gsd_potential_energy"]),
+            positions: f["positions"]
+                .as_array()
+                .expect("positions")
+                .iter()
+                .map(|r| [num(&r[0]), num(&r[1]), num(&r[2])])
+                .collect(),
+        })
+        .collect()
+}
+
+/// Every frame equals expected.json exactly: the values are float32 numbers and every
+/// format below stores them without loss (float32 in GSD, `%.17g` text, float64 HDF5).
+fn assert_matches_expected(frames: &[Frame], what: &str) {
+    let expected = expected();
+    assert_eq!(frames.len(), expected.len(), "{what}: frame count");
+    for (k, (got, want)) in frames.iter().zip(&expected).enumerate() {
+        assert_eq!(got.index, k as u64, "{what}: frame index");
+        assert_eq!(got.step, want.step, "{what}: frame {k} step");
+        assert_eq!(
+            (got.lx, got.ly, got.lz),
+            (want.lx, want.ly, Some(want.lz)),
+            "{what}: frame {k} box"
+        );
+        assert_eq!(got.positions, want.positions, "{what}: frame {k} positions");
+    }
+}
+
+/// Per-particle spot checks against numbers copied by hand from LAMMPS' own text dump
+/// (`tests/fixtures/lammps/sheet.lammpstrj`), independent of expected.json.
+fn assert_spot_checks(frames: &[Frame], tolerance: f64, what: &str) {
+    let checks = [
+        // (frame, node = id - 1, x, y, z)
+        (
+            0,
+            58,
+            -1.9507887363433838,
+            2.9428379535675049,
+            -0.30560761690139771,
+        ),
+        (
+            0,
+            54,
+            2.0300571918487549,
+            2.0665993690490723,
+            0.31963396072387695,
+        ),
+        (
+            0,
+            12,
+            0.040163692086935043,
+            -2.9694342613220215,
+            -0.30850037932395935,
+        ),
+        (
+            3,
+            14,
+            1.9110658168792725,
+            -3.0011909008026123,
+            -0.29091200232505798,
+        ),
+        (
+            3,
+            32,
+            3.9162240028381348,
+            0.094676904380321503,
+            0.28634944558143616,
+        ),
+    ];
+    for (f, node, x, y, z) in checks {
+        let r = frames[f].positions[node];
+        for (got, want) in r.iter().zip([x, y, z]) {
+            assert!(
+                (got - want).abs() <= tolerance,
+                "{what}: frame {f} node {node}: {r:?} vs ({x}, {y}, {z})"
+            );
+        }
+    }
+}
+
+#[test]
+fn gsd_file_layer_2_hoomd_schema_with_fallbacks() {
+    let frames = read_file("tests/fixtures/gsd/sheet.gsd");
+    assert_matches_expected(&frames, "sheet.gsd");
+    // float32 values printed with %.17g are exact
+    assert_spot_checks(&frames, 0.0, "sheet.gsd");
+    // frame 2 stores neither box nor positions: both come from frame 0
+    assert_eq!(frames[2].positions, frames[0].positions);
+    assert_eq!((frames[2].lx, frames[2].ly), (8.0, 8.0));
+    // energies: frames 0-2 logged; frame 3 has no log chunk and falls back to frame 0
+    let energies: Vec<Option<f64>> = frames.iter().map(|f| f.potential_energy).collect();
+    assert_eq!(
+        energies,
+        vec![Some(-12.5), Some(-11.75), Some(-11.0), Some(-12.5)]
+    );
+    assert_eq!(
+        energies,
+        expected()
+            .iter()
+            .map(|e| Some(e.energy))
+            .collect::<Vec<_>>()
+    );
+    // no dt given: no time
+    assert!(frames.iter().all(|f| f.time.is_none()));
+}
+
+#[test]
+fn gsd_file_layer_1_written_by_gsd_1_10_reads_the_same() {
+    let path = repo("tests/fixtures/gsd/sheet_v1.gsd");
+    let mut layer = GsdFile::open(&path).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(layer.gsd_version(), (1, 0));
+    assert_eq!(layer.schema(), "hoomd");
+    assert_eq!(layer.schema_version(), (1, 4));
+    assert_eq!(layer.application(), "gsd.hoomd 1.10.0");
+    assert!(layer.names().iter().any(|n| n == "particles/position"));
+    let mut entries = 0;
+    let frames = layer.for_each_entry(|_| {
+        entries += 1;
+        Ok(())
+    });
+    assert_eq!(frames.ok(), Some(4));
+    // gsd 1.10 writes box, N, types, typeid and position in every frame, the step in
+    // frames 1-3 (frame 0 has the default 0) and the energy in frames 0-2
+    assert_eq!(entries, 4 * 5 + 3 + 3);
+
+    let frames = read_file("tests/fixtures/gsd/sheet_v1.gsd");
+    assert_matches_expected(&frames, "sheet_v1.gsd");
+    let energies: Vec<Option<f64>> = frames.iter().map(|f| f.potential_energy).collect();
+    assert_eq!(
+        energies,
+        vec![Some(-12.5), Some(-11.75), Some(-11.0), Some(-12.5)]
+    );
+}
+
+#[test]
+fn gsd_short_log_name_and_time_from_dt() {
+    let path = repo("tests/fixtures/gsd/sheet_log_short_name.gsd");
+    let options = OpenOptions { dt: Some(0.005) };
+    let mut reader =
+        formats::open_with(&path, Some("gsd"), &options).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(reader.frame_count(), Some(2));
+    let frames = read_all(reader.as_mut());
+    assert_eq!(
+        frames
+            .iter()
+            .map(|f| f.potential_energy)
+            .collect::<Vec<_>>(),
+        vec![Some(-12.5), Some(-11.75)]
+    );
+    // time = step * dt, both exact in binary for these values up to one rounding
+    assert_eq!(
+        frames.iter().map(|f| f.time).collect::<Vec<_>>(),
+        vec![Some(0.0), Some(1000.0 * 0.005)]
+    );
+}
+
+#[test]
+fn lammps_unsorted_dump_is_put_in_node_order() {
+    let frames = read_file("tests/fixtures/lammps/sheet.lammpstrj");
+    assert_matches_expected(&frames, "sheet.lammpstrj");
+    assert_spot_checks(&frames, 0.0, "sheet.lammpstrj");
+    assert!(
+        frames
+            .iter()
+            .all(|f| f.time.is_none() && f.potential_energy.is_none())
+    );
+}
+
+#[test]
+fn lammps_scaled_coordinates_and_time_item() {
+    let frames = read_file("tests/fixtures/lammps/sheet_scaled.lammpstrj");
+    let expected = expected();
+    assert_eq!(frames.len(), expected.len());
+    for (got, want) in frames.iter().zip(&expected) {
+        assert_eq!(got.step, want.step);
+        // ITEM: TIME is step * dt as LAMMPS prints it (%.17g of 0, 5, 10, 15)
+        assert_eq!(got.time, Some(want.step as f64 * 0.005));
+        for (r, w) in got.positions.iter().zip(&want.positions) {
+            for (a, b) in r.iter().zip(w) {
+                // xs = (x - xlo)/L printed with 17 digits, then x = xlo + xs*L: a few ulp of |x| ≤ 10
+                assert!((a - b).abs() < 1e-14, "{r:?} vs {w:?}");
+            }
+        }
+    }
+    assert_spot_checks(&frames, 1e-14, "sheet_scaled.lammpstrj");
+}
+
+#[cfg(feature = "h5md")]
+#[test]
+fn h5md_time_dependent_and_fixed_box() {
+    let frames = read_file("tests/fixtures/h5md/sheet.h5");
+    assert_matches_expected(&frames, "sheet.h5");
+    assert_spot_checks(&frames, 0.0, "sheet.h5");
+    assert_eq!(
+        frames.iter().map(|f| f.time).collect::<Vec<_>>(),
+        vec![Some(0.0), Some(5.0), Some(10.0), Some(15.0)]
+    );
+
+    let fixed = read_file("tests/fixtures/h5md/sheet_fixed_box.h5");
+    let all = expected();
+    assert_eq!(fixed.len(), 2);
+    for (got, want) in fixed.iter().zip([&all[0], &all[2]]) {
+        assert_eq!(got.step, want.step);
+        assert_eq!((got.lx, got.ly, got.lz), (8.0, 8.0, Some(20.0)));
+        assert_eq!(got.positions, want.positions);
+    }
+}
+
+#[cfg(not(feature = "h5md"))]
+#[test]
+fn h5md_without_the_feature_says_how_to_enable_it() {
+    let path = repo("tests/fixtures/h5md/sheet.h5");
+    let err = formats::open(&path, None).err().map(|e| e.to_string());
+    assert_eq!(
+        err,
+        Some(format!(
+            "{}: the h5md reader is not in this build: rebuild pucker-analyze with `--features h5md`",
+            path.display()
+        ))
+    );
+}
+
+/// The same configuration from every format: identical positions, boxes and steps, and
+/// the same inferred lattice.
+#[test]
+fn every_format_gives_the_same_frames() {
+    let mut files = vec![
+        "tests/fixtures/gsd/sheet.gsd",
+        "tests/fixtures/gsd/sheet_v1.gsd",
+        "tests/fixtures/lammps/sheet.lammpstrj",
+    ];
+    if cfg!(feature = "h5md") {
+        files.push("tests/fixtures/h5md/sheet.h5");
+    }
+    let reference = read_file(files[0]);
+    for file in &files {
+        let frames = read_file(file);
+        assert_eq!(frames.len(), reference.len(), "{file}");
+        for (a, b) in frames.iter().zip(&reference) {
+            assert_eq!(
+                (a.step, a.lx, a.ly, a.lz),
+                (b.step, b.lx, b.ly, b.lz),
+                "{file}"
+            );
+            assert_eq!(a.positions, b.positions, "{file}");
+        }
+        let fit = infer_lattice(&repo(file), &frames[0]).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(fit.l_n, 8, "{file}");
+        // perturbation ≤ 0.1 per node in x and y, so ≤ 0.2 spacings relative to node 0
+        assert!(
+            fit.max_offset > 0.0 && fit.max_offset <= 0.2,
+            "{file}: {}",
+            fit.max_offset
+        );
+    }
+}
+
+#[test]
+fn open_reports_unknown_formats_with_the_file() {
+    let path = repo("tests/fixtures/gsd/sheet.gsd");
+    let err = formats::open(&path, Some("gds"))
+        .err()
+        .map(|e| e.to_string());
+    assert_eq!(
+        err,
+        Some(format!(
+            "{}: unknown format 'gds' (did you mean 'gsd'?); known formats: gsd (.gsd), lammps \
+             (.lammpstrj, .dump, .lammpsdump), h5md (.h5md, .h5)",
+            path.display()
+        ))
+    );
+    let missing = repo("tests/fixtures/gsd/no_such_file.gsd");
+    let err = formats::open(&missing, None).err();
+    assert!(matches!(
+        err.as_ref().map(|e| &e.kind),
+        Some(ErrorKind::Io(_))
+    ));
+    // a GSD file read as a LAMMPS dump fails at its first line instead of guessing
+    let err = formats::open(&path, Some("lammps")).and_then(|mut r| r.read_next(&mut Frame::new()));
+    assert!(err.is_err());
+}
+
+/// Read every frame of `relative`, inferring the lattice from the first, and return the
+/// error message.
+fn bad(relative: &str) -> (PathBuf, String) {
+    let path = repo(relative);
+    let result = formats::open(&path, None).and_then(|mut reader| {
+        let mut frame = Frame::new();
+        let mut count = 0;
+        while reader.read_next(&mut frame)? {
+            if count == 0 {
+                infer_lattice(&path, &frame)?;
+            }
+            count += 1;
+        }
+        Ok(count)
+    });
+    match result {
+        Ok(count) => panic!("{relative}: read {count} frames, expected an error"),
+        Err(e) => (path.clone(), e.to_string()),
+    }
+}
+
+#[test]
+fn bad_truncated_gsd() {
+    let (path, message) = bad("tests/bad/truncated.gsd");
+    assert_eq!(
+        message,
+        format!(
+            "{}: byte 672: file is truncated: chunk 'particles/position' of frame 3 (64 x 3 float \
+             at byte 7296) extends past the end of the file (7864 bytes)",
+            path.display()
+        )
+    );
+}
+
+#[test]
+fn bad_garbage_gsd() {
+    let (path, message) = bad("tests/bad/garbage.gsd");
+    assert_eq!(
+        message,
+        format!(
+            "{}: byte 0: not a GSD file: magic number 0xa00641a9f1e54a8b, expected 0x65df65df65df65df",
+            path.display()
+        )
+    );
+}
+
+#[test]
+fn bad_wrong_n_gsd() {
+    let (path, message) = bad("tests/bad/wrong_n.gsd");
+    assert_eq!(
+        message,
+        format!(
+            "{}: frame 0: 50 particles cannot be a sheet: N must be L_N² with L_N even and at \
+             least 4 (nearest sizes: 36 = 6² and 64 = 8²)",
+            path.display()
+        )
+    );
+}
+
+#[test]
+fn bad_nan_position_gsd() {
+    let (path, message) = bad("tests/bad/nan_position.gsd");
+    assert_eq!(
+        message,
+        format!(
+            "{}: byte 6676: frame 1: particle 17 has a non-finite position (NaN, \
+             -2.0762908458709717, -0.2918592095375061)",
+            path.display()
+        )
+    );
+}
+
+#[test]
+fn bad_truncated_lammps() {
+    let (path, message) = bad("tests/bad/truncated.lammpstrj");
+    assert_eq!(
+        message,
+        format!(
+            "{}: line 269: file is truncated: the file ends after 40 of the 64 atom lines of \
+             frame 3 (step 3000)",
+            path.display()
+        )
+    );
+}
+
+#[test]
+fn bad_lammps_missing_id() {
+    let (path, message) = bad("tests/bad/missing_id.lammpstrj");
+    assert_eq!(
+        message,
+        format!(
+            "{}: line 9: the ATOMS columns 'type x y z' have no 'id' column, so atoms cannot be \
+             matched to nodes; dump with `dump custom ... id x y z`",
+            path.display()
+        )
+    );
+}
