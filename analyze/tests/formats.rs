@@ -89,6 +89,7 @@ fn assert_matches_expected(frames: &[Frame], what: &str) {
 
 /// Per-particle spot checks against numbers copied by hand from LAMMPS' own text dump
 /// (`tests/fixtures/lammps/sheet.lammpstrj`), independent of expected.json.
+#[allow(clippy::excessive_precision)] // the literals are LAMMPS' %.17g text, verbatim
 fn assert_spot_checks(frames: &[Frame], tolerance: f64, what: &str) {
     let checks = [
         // (frame, node = id - 1, x, y, z)
@@ -436,5 +437,107 @@ fn bad_lammps_missing_id() {
              matched to nodes; dump with `dump custom ... id x y z`",
             path.display()
         )
+    );
+}
+
+#[test]
+fn bad_tilted_box_gsd() {
+    let (path, message) = bad("tests/bad/tilted_box.gsd");
+    assert_eq!(
+        message,
+        format!(
+            "{}: frame 0: unsupported: tilted box (xy, xz, yz) = (0.10000000149011612, 0, 0); \
+             the sheet needs an orthorhombic box",
+            path.display()
+        )
+    );
+}
+
+/// Hand-written dump text (edge cases LAMMPS does not produce for our sheet), in a
+/// scratch file; returns the error message of reading all of it.
+fn lammps_text_error(name: &str, text: &str) -> String {
+    let path = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    std::fs::write(&path, text).expect("scratch file");
+    let result = formats::open(&path, None).and_then(|mut reader| {
+        let mut frame = Frame::new();
+        while reader.read_next(&mut frame)? {}
+        Ok(())
+    });
+    let message = result.err().map(|e| e.to_string()).unwrap_or_default();
+    message.replacen(&format!("{}: ", path.display()), "", 1)
+}
+
+const HEADER: &str = "ITEM: TIMESTEP\n7\nITEM: NUMBER OF ATOMS\n2\n";
+
+#[test]
+fn lammps_edge_cases_fail_with_their_line() {
+    let ortho = "ITEM: BOX BOUNDS pp pp ff\n0 4\n0 4\n-1 1\n";
+    let cases = [
+        (
+            "dup.lammpstrj",
+            format!("{HEADER}{ortho}ITEM: ATOMS id x y z\n1 0 0 0\n1 1 1 0\n"),
+            "line 11: atom id 1 appears twice in frame 0",
+        ),
+        (
+            "range.lammpstrj",
+            format!("{HEADER}{ortho}ITEM: ATOMS id x y z\n1 0 0 0\n3 1 1 0\n"),
+            "line 11: atom id '3' is not an integer in 1..=2",
+        ),
+        (
+            "fields.lammpstrj",
+            format!("{HEADER}{ortho}ITEM: ATOMS id x y z\n1 0 0 0\n2 1 1\n"),
+            "line 11: atom line has 3 fields, the ATOMS header (line 9) names 4",
+        ),
+        (
+            "tilt.lammpstrj",
+            format!(
+                "{HEADER}ITEM: BOX BOUNDS xy xz yz pp pp ff\n0 4 0.5\n0 4 0\n-1 1 0\nITEM: ATOMS id x y z\n"
+            ),
+            "line 6: unsupported: tilted box (tilt factor 0.5); the sheet needs an orthorhombic box",
+        ),
+        (
+            "fixed_x.lammpstrj",
+            format!("{HEADER}ITEM: BOX BOUNDS ff pp pp\n0 4\n0 4\n-1 1\nITEM: ATOMS id x y z\n"),
+            "line 5: unsupported: box boundaries 'ff pp pp': x and y must be periodic (pp)",
+        ),
+        (
+            "nan.lammpstrj",
+            format!("{HEADER}{ortho}ITEM: ATOMS id x y z\n2 0 nan 0\n1 0 0 0\n"),
+            "line 10: frame 0: particle 1 has a non-finite position (0, NaN, 0)",
+        ),
+        (
+            "no_box.lammpstrj",
+            format!("{HEADER}ITEM: ATOMS id x y z\n"),
+            "line 5: frame 0 has no 'ITEM: BOX BOUNDS' before its atoms",
+        ),
+        (
+            "huge_n.lammpstrj",
+            format!("ITEM: TIMESTEP\n7\nITEM: NUMBER OF ATOMS\n99999999999\n{ortho}"),
+            "line 4: file is truncated: 99999999999 atoms cannot fit in the 90 bytes of the file",
+        ),
+    ];
+    for (name, text, want) in cases {
+        assert_eq!(lammps_text_error(name, &text), want, "{name}");
+    }
+}
+
+#[test]
+fn lammps_tilt_of_zero_and_trailing_blank_lines_are_accepted() {
+    let path = Path::new(env!("CARGO_TARGET_TMPDIR")).join("zero_tilt.lammpstrj");
+    let text = format!(
+        "{HEADER}ITEM: BOX BOUNDS xy xz yz pp pp ff\n-2 2 0\n-1 3 0.0\n0 1 0\nITEM: ATOMS id type xsu ysu zsu\n2 1 0.5 0.25 1\n1 1 0 0 0\n\n"
+    );
+    std::fs::write(&path, text).expect("scratch file");
+    let mut reader = formats::open(&path, None).unwrap_or_else(|e| panic!("{e}"));
+    let frames = read_all(reader.as_mut());
+    assert_eq!(frames.len(), 1);
+    // scaled unwrapped: x = xlo + xsu*(xhi - xlo), exact in binary here
+    assert_eq!(
+        frames[0].positions,
+        vec![[-2.0, -1.0, 0.0], [0.0, 0.0, 1.0]]
+    );
+    assert_eq!(
+        (frames[0].step, frames[0].lx, frames[0].ly, frames[0].lz),
+        (7, 4.0, 4.0, Some(1.0))
     );
 }

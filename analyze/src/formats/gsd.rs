@@ -448,6 +448,8 @@ pub struct GsdReader {
     next: u64,
     dt: Option<f64>,
     buf: Vec<u8>,
+    /// particles/N of frame 0, read with the first frame.
+    n0: Option<u64>,
 }
 
 impl GsdReader {
@@ -509,6 +511,7 @@ impl GsdReader {
             next: 0,
             dt: options.dt,
             buf: Vec::new(),
+            n0: None,
         })
     }
 
@@ -626,7 +629,14 @@ impl TrajectoryRead for GsdReader {
             Some(entry) => reader.read_uint(&entry, "particles/N"),
             None => Ok(0),
         };
-        let n0 = n_of(self, first.n)?;
+        let n0 = match self.n0 {
+            Some(n0) => n0,
+            None => {
+                let n0 = n_of(self, first.n)?;
+                self.n0 = Some(n0);
+                n0
+            }
+        };
         let n = if chunks.n.is_some() {
             n_of(self, chunks.n)?
         } else {

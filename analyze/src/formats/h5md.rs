@@ -365,17 +365,6 @@ mod reader {
             ];
             for (k, r) in values.outer_iter().enumerate() {
                 let p = [r[0], r[1], r[2]];
-                if !p.iter().all(|c| c.is_finite()) {
-                    return Err(FormatError::new(
-                        &self.path,
-                        self.at("position/value", f),
-                        ErrorKind::NonFinite {
-                            frame: f,
-                            particle: k,
-                            value: p,
-                        },
-                    ));
-                }
                 let node = match self.ids {
                     Ids::RowOrder => k,
                     _ => {
@@ -401,6 +390,17 @@ mod reader {
                         }
                     }
                 };
+                if !p.iter().all(|c| c.is_finite()) {
+                    return Err(FormatError::new(
+                        &self.path,
+                        self.at("position/value", f),
+                        ErrorKind::NonFinite {
+                            frame: f,
+                            particle: node,
+                            value: p,
+                        },
+                    ));
+                }
                 frame.positions[node] = p;
             }
             frame.index = f;

@@ -196,8 +196,8 @@ fn edit_distance(a: &str, b: &str) -> usize {
     for (i, row) in d.iter_mut().enumerate() {
         row[0] = i;
     }
-    for j in 0..=b.len() {
-        d[0][j] = j;
+    for (j, cell) in d[0].iter_mut().enumerate() {
+        *cell = j;
     }
     for i in 1..=a.len() {
         for j in 1..=b.len() {
@@ -240,7 +240,7 @@ pub fn infer_lattice(path: &Path, frame: &Frame) -> Result<LatticeFit, FormatErr
     let at = Position::Frame(frame.index);
     let n = frame.positions.len();
     let l_n = n.isqrt();
-    if l_n * l_n != n || l_n % 2 != 0 || l_n < 4 {
+    if l_n * l_n != n || !l_n.is_multiple_of(2) || l_n < 4 {
         let below = (l_n - l_n % 2).max(4);
         return Err(FormatError::new(
             path,
@@ -263,7 +263,7 @@ pub fn infer_lattice(path: &Path, frame: &Frame) -> Result<LatticeFit, FormatErr
         let dx = minimum_image(r[0] - origin[0] - i as f64 * ax, lx) / ax;
         let dy = minimum_image(r[1] - origin[1] - j as f64 * ay, ly) / ay;
         let offset = dx.abs().max(dy.abs());
-        if !(offset < MAX_LATTICE_OFFSET) {
+        if offset.is_nan() || offset >= MAX_LATTICE_OFFSET {
             return Err(FormatError::new(
                 path,
                 at,
