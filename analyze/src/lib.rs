@@ -2,3 +2,4 @@
 #![deny(missing_docs)]
 
 pub mod figures;
+pub mod formats;
