@@ -1,2 +1,4 @@
 //! pucker-analyze (work in progress).
 #![deny(missing_docs)]
+
+pub mod stats;

@@ -1,0 +1,130 @@
+//! Ensemble statistics for finite-temperature runs: jackknife errors, autocorrelation times,
+//! histogram reweighting in the potential energy and the fits of finite-size scaling.
+//!
+//! Everything here is pure `f64` numerics with no file or CLI dependency; `summarize` and `fss` wire it.
+//!
+//! Conventions used throughout:
+//! - Temperatures `t` are `k_B T` in the energy units of the samples (k_B = 1, MODEL.md), and
+//!   `β = 1/t`. Any unit works as long as energies and temperatures agree; nothing assumes a T_c.
+//! - Energies are **extensive**: the total potential energy `E` of a frame, so that a Boltzmann
+//!   factor is `exp(−β E)` and reweighting from β0 to β multiplies a frame's weight by
+//!   `exp(−(β − β0) E)`.
+//! - The order parameter `m` of a frame is per spin (`m_st = (1/N_I) Σ s (−1)^(a+b)`, MODEL.md §4).
+//!
+//! Modules:
+//! - [`jackknife`]: delete-one jackknife of any estimator over groups (independent runs or blocks);
+//! - [`autocorrelation`]: integrated autocorrelation time with Sokal's automatic window, blocks;
+//! - [`averages`]: the frame moments and the observables of MODEL.md §5 built from them;
+//! - [`reweighting`]: single- and multi-histogram (Ferrenberg–Swendsen) reweighting in `E`;
+//! - [`curves`]: the peak of a continuous curve and the crossing of two curves;
+//! - [`fit`]: weighted least squares for power laws, the `T_c(L)` fit, hyperscaling.
+
+pub mod autocorrelation;
+pub mod averages;
+pub mod curves;
+pub mod fit;
+pub mod jackknife;
+mod linalg;
+pub mod reweighting;
+#[cfg(test)]
+mod testutil;
+
+pub use autocorrelation::{IntegratedAutocorrelation, block_ranges, integrated_autocorrelation};
+pub use averages::{Averages, Sample};
+pub use curves::{Crossing, Peak, crossings, find_peak, steepest_crossing};
+pub use fit::{LinearFit, PowerLawFit, TcFit, fit_line, fit_power_law, fit_tc_scaling, nu_from_hyperscaling};
+pub use jackknife::{JackknifeEstimate, jackknife, jackknife_vec};
+pub use reweighting::{MultiHistogram, Overlap, Reweighted, Run, merge_groups, single_histogram, split_into_blocks, weighted_mean};
+
+use std::fmt;
+
+/// A value with its one-standard-deviation error.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// The central value.
+    pub value: f64,
+    /// Its standard error (one σ).
+    pub error: f64,
+}
+
+/// Why a statistical computation could not produce a result.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StatsError {
+    /// Fewer data than the method needs (`what` names the data).
+    TooFew {
+        /// What was counted (e.g. "jackknife groups").
+        what: &'static str,
+        /// How many the method needs at least.
+        needed: usize,
+        /// How many were given.
+        got: usize,
+    },
+    /// Input slices that must have equal lengths do not.
+    LengthMismatch {
+        /// What was compared.
+        what: &'static str,
+        /// The two lengths.
+        lengths: (usize, usize),
+    },
+    /// A value that must be finite (and, where stated, positive) is not.
+    InvalidValue {
+        /// Which value.
+        what: &'static str,
+        /// The offending value.
+        value: f64,
+    },
+    /// An iteration did not reach its tolerance.
+    NotConverged {
+        /// What iterated.
+        what: &'static str,
+        /// Iterations done.
+        iterations: usize,
+        /// The last change (in the units of that iteration's tolerance).
+        residual: f64,
+    },
+    /// A linear system was singular (e.g. all x equal in a line fit).
+    Singular(&'static str),
+    /// Two curves do not cross in the searched interval.
+    NoCrossing {
+        /// Lower end of the searched interval.
+        lo: f64,
+        /// Upper end of the searched interval.
+        hi: f64,
+    },
+}
+
+impl fmt::Display for StatsError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::TooFew { what, needed, got } => {
+                write!(f, "too few {what}: need at least {needed}, got {got}")
+            }
+            Self::LengthMismatch { what, lengths } => {
+                write!(f, "length mismatch in {what}: {} vs {}", lengths.0, lengths.1)
+            }
+            Self::InvalidValue { what, value } => write!(f, "invalid {what}: {value}"),
+            Self::NotConverged { what, iterations, residual } => write!(
+                f,
+                "{what} did not converge after {iterations} iterations (last change {residual:e})"
+            ),
+            Self::Singular(what) => write!(f, "singular system in {what}"),
+            Self::NoCrossing { lo, hi } => write!(f, "the curves do not cross in [{lo}, {hi}]"),
+        }
+    }
+}
+
+impl std::error::Error for StatsError {}
+
+/// Checks that `value` is finite, naming it in the error.
+pub(crate) fn finite(what: &'static str, value: f64) -> Result<f64, StatsError> {
+    if value.is_finite() { Ok(value) } else { Err(StatsError::InvalidValue { what, value }) }
+}
+
+/// `ln Σ exp(x_i)` without overflow: the maximum is factored out. `−∞` for an empty input.
+pub(crate) fn log_sum_exp(x: impl Iterator<Item = f64> + Clone) -> f64 {
+    let max = x.clone().fold(f64::NEG_INFINITY, f64::max);
+    if !max.is_finite() {
+        return max;
+    }
+    max + x.map(|v| (v - max).exp()).sum::<f64>().ln()
+}

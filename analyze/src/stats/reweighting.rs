@@ -1,0 +1,511 @@
+//! Histogram reweighting in the total potential energy `E` (Ferrenberg & Swendsen 1988, 1989).
+//!
+//! **Single histogram.** Frames sampled at `β0` give canonical averages at a nearby `β` with weights
+//! `w_i ∝ exp(−(β − β0) E_i)`: `⟨O⟩_β = Σ w_i O_i / Σ w_i`. The weights are formed in log space and
+//! normalised by log-sum-exp, so no exponential overflows however large `E` is.
+//!
+//! **Multi-histogram** (FS 1989 without binning, i.e. WHAM with one bin per frame, equivalently MBAR in
+//! the energy). Runs `k` at `β_k` with `n_k` frames pooled into frames `i` estimate the density of
+//! states, and the dimensionless free energies `f_k = −ln Z(β_k)` solve
+//!
+//! `f_k = −ln Σ_i exp(−β_k E_i) / D_i`,   `D_i = Σ_l n_l exp(f_l − β_l E_i)`,
+//!
+//! with the gauge `f_0 = 0` (run 0 as given). Then at any β, `w_i(β) ∝ exp(−β E_i)/D_i`. The equations
+//! are the stationarity conditions of the convex function `F(f) = Σ_i ln D_i − Σ_k n_k f_k`; they are
+//! solved by Newton's method on `F` with backtracking (falling back to the plain self-consistent
+//! iteration where a Newton step fails), starting from neighbour-to-neighbour single-histogram estimates.
+//! Converged when one more self-consistent update, `f_k ← f_k − ln(Σ_i p_ik / n_k)`, would change no
+//! `f_k` by more than [`FREE_ENERGY_TOLERANCE`] `= 1e-10`.
+//! `n_k` counts frames, not independent frames: for runs with different autocorrelation times the
+//! combination is still consistent, only not of minimum variance.
+//!
+//! **Reliability.** [`Reweighted::effective_samples`] is Kish's `(Σ w)²/Σ w²`, the number of frames
+//! that effectively carry an average at β (frames, not independent frames): far from every run it
+//! collapses to a handful and the curve there is not to be trusted. [`MultiHistogram::neighbour_overlaps`]
+//! gives the overlap of neighbouring runs (MBAR's overlap matrix: 0.5 for identical runs, → 0 for
+//! disjoint energy histograms; below about 0.03 the runs are effectively disconnected).
+//!
+//! **Errors** of anything derived from a reweighted curve come from the jackknife over groups: cut the
+//! runs into blocks ([`split_into_blocks`]) or use independent runs per temperature as groups, and
+//! rebuild the [`MultiHistogram`] from [`merge_groups`] of each leave-one-out subset.
+
+use super::autocorrelation::block_ranges;
+use super::linalg::invert;
+use super::{Averages, Sample, StatsError, finite, log_sum_exp};
+
+/// Convergence tolerance of the multi-histogram free energies (dimensionless, see the module docs).
+pub const FREE_ENERGY_TOLERANCE: f64 = 1e-10;
+
+/// Most Newton (or fallback self-consistent) iterations before [`MultiHistogram::solve`] gives up.
+pub const MAX_ITERATIONS: usize = 10_000;
+
+/// The frames of one run (or of several runs pooled) at inverse temperature `beta = 1/t`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Run {
+    /// Inverse temperature `β = 1/(k_B T)` of the run, in inverse energy units.
+    pub beta: f64,
+    /// Its equilibrated frames.
+    pub samples: Vec<Sample>,
+}
+
+/// Averages reweighted to one β, with their reliability.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reweighted {
+    /// The reweighted averages.
+    pub averages: Averages,
+    /// Kish's effective number of frames `(Σ w)²/Σ w²` carrying the average.
+    pub effective_samples: f64,
+}
+
+/// The overlap of two neighbouring runs (by β) of a [`MultiHistogram`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Overlap {
+    /// The smaller β of the pair.
+    pub beta_lo: f64,
+    /// The larger β of the pair.
+    pub beta_hi: f64,
+    /// `min(O_kl, O_lk)` of MBAR's overlap matrix `O_kl = n_l Σ_i W_ik W_il`,
+    /// `W_ik = exp(f_k − β_k E_i)/D_i`; 0.5 for identical runs, 0 for disjoint ones.
+    pub overlap: f64,
+}
+
+/// Reweights `samples` taken at `beta0` to `beta` (single histogram).
+/// Errors: no samples, non-finite energies or β.
+pub fn single_histogram(samples: &[Sample], beta0: f64, beta: f64) -> Result<Reweighted, StatsError> {
+    let delta = finite("β", beta)? - finite("β0", beta0)?;
+    for s in samples {
+        finite("frame energy", s.energy)?;
+    }
+    weighted(samples, samples.iter().map(|s| -delta * s.energy).collect())
+}
+
+/// Normalises log-weights by log-sum-exp and averages `samples` with them.
+fn weighted(samples: &[Sample], mut log_w: Vec<f64>) -> Result<Reweighted, StatsError> {
+    let norm = log_sum_exp(log_w.iter().copied());
+    finite("log of the sum of weights", norm)?;
+    for lw in &mut log_w {
+        *lw = (*lw - norm).exp();
+    }
+    let effective_samples = 1.0 / log_w.iter().map(|w| w * w).sum::<f64>();
+    Ok(Reweighted { averages: Averages::weighted(samples, &log_w)?, effective_samples })
+}
+
+/// The solved multi-histogram equations for a set of runs of one system size.
+#[derive(Debug, Clone)]
+pub struct MultiHistogram {
+    /// All frames, runs concatenated in the order given.
+    samples: Vec<Sample>,
+    /// `E_i − e_ref`: energies measured from their mean keep every exponent moderate.
+    shifted: Vec<f64>,
+    e_ref: f64,
+    betas: Vec<f64>,
+    counts: Vec<f64>,
+    /// Free energies of the shifted energies, gauge `f[0] = 0`.
+    f: Vec<f64>,
+    /// `ln D_i` at the solution.
+    log_d: Vec<f64>,
+    iterations: usize,
+}
+
+impl MultiHistogram {
+    /// Solves the multi-histogram equations for `runs` (at least one, each with frames; runs may share
+    /// a β). One run gives exactly the single-histogram weights.
+    /// Errors: empty input, non-finite values, or no convergence within [`MAX_ITERATIONS`].
+    pub fn solve(runs: &[Run]) -> Result<Self, StatsError> {
+        if runs.is_empty() {
+            return Err(StatsError::TooFew { what: "runs", needed: 1, got: 0 });
+        }
+        let mut samples = Vec::new();
+        for run in runs {
+            finite("run β", run.beta)?;
+            if run.samples.is_empty() {
+                return Err(StatsError::TooFew { what: "frames in a run", needed: 1, got: 0 });
+            }
+            for s in &run.samples {
+                finite("frame energy", s.energy)?;
+            }
+            samples.extend_from_slice(&run.samples);
+        }
+        let e_ref = samples.iter().map(|s| s.energy).sum::<f64>() / samples.len() as f64;
+        let mut mh = Self {
+            shifted: samples.iter().map(|s| s.energy - e_ref).collect(),
+            samples,
+            e_ref,
+            betas: runs.iter().map(|r| r.beta).collect(),
+            counts: runs.iter().map(|r| r.samples.len() as f64).collect(),
+            f: initial_free_energies(runs, e_ref),
+            log_d: Vec::new(),
+            iterations: 0,
+        };
+        mh.iterate()?;
+        Ok(mh)
+    }
+
+    /// `ln D_i = ln Σ_k n_k exp(f_k − β_k ε_i)` for free energies `f`.
+    fn log_denominators(&self, f: &[f64]) -> Vec<f64> {
+        self.shifted
+            .iter()
+            .map(|&e| {
+                log_sum_exp(
+                    (0..f.len()).map(move |k| self.counts[k].ln() + f[k] - self.betas[k] * e),
+                )
+            })
+            .collect()
+    }
+
+    /// The convex objective `F(f) = Σ_i ln D_i − Σ_k n_k f_k` and its `ln D_i`.
+    fn objective(&self, f: &[f64]) -> (f64, Vec<f64>) {
+        let log_d = self.log_denominators(f);
+        let value = log_d.iter().sum::<f64>() - f.iter().zip(&self.counts).map(|(f, n)| f * n).sum::<f64>();
+        (value, log_d)
+    }
+
+    fn iterate(&mut self) -> Result<(), StatsError> {
+        let k_runs = self.f.len();
+        let (mut value, mut log_d) = self.objective(&self.f.clone());
+        for iteration in 0..MAX_ITERATIONS {
+            // p_ik = n_k exp(f_k − β_k ε_i)/D_i; s_k = Σ_i p_ik must equal n_k at the solution.
+            let mut s = vec![0.0; k_runs];
+            let mut hess = vec![0.0; k_runs * k_runs];
+            let mut p = vec![0.0; k_runs];
+            for (i, &e) in self.shifted.iter().enumerate() {
+                for k in 0..k_runs {
+                    p[k] = (self.counts[k].ln() + self.f[k] - self.betas[k] * e - log_d[i]).exp();
+                    s[k] += p[k];
+                }
+                for k in 1..k_runs {
+                    for l in 1..k_runs {
+                        hess[k * k_runs + l] -= p[k] * p[l];
+                    }
+                }
+            }
+            let change: Vec<f64> = (0..k_runs).map(|k| (s[k] / self.counts[k]).ln()).collect();
+            let residual = change.iter().map(|c| (c - change[0]).abs()).fold(0.0, f64::max);
+            finite("multi-histogram residual", residual)?;
+            if residual < FREE_ENERGY_TOLERANCE {
+                self.log_d = log_d;
+                self.iterations = iteration;
+                return Ok(());
+            }
+            // Newton on the reduced variables f_1.. (f_0 = 0 fixed): H Δ = −g, g_k = s_k − n_k.
+            let m = k_runs - 1;
+            let mut reduced = vec![0.0; m * m];
+            for a in 0..m {
+                for b in 0..m {
+                    reduced[a * m + b] = hess[(a + 1) * k_runs + b + 1] + if a == b { s[a + 1] } else { 0.0 };
+                }
+            }
+            let mut accepted = None;
+            if let Ok(inv) = invert(&reduced, m, "multi-histogram Newton step") {
+                let step: Vec<f64> = (0..m)
+                    .map(|a| -(0..m).map(|b| inv[a * m + b] * (s[b + 1] - self.counts[b + 1])).sum::<f64>())
+                    .collect();
+                let mut t = 1.0;
+                for _ in 0..40 {
+                    let trial: Vec<f64> =
+                        (0..k_runs).map(|k| if k == 0 { 0.0 } else { self.f[k] + t * step[k - 1] }).collect();
+                    let (v, ld) = self.objective(&trial);
+                    // Accept a decrease, or no increase beyond rounding of a sum of N terms.
+                    if v <= value + 1e-12 * (1.0 + value.abs()) {
+                        accepted = Some((trial, v, ld));
+                        break;
+                    }
+                    t *= 0.5;
+                }
+            }
+            let (trial, v, ld) = match accepted {
+                Some(a) => a,
+                None => {
+                    // Self-consistent fallback step, regauged to f_0 = 0.
+                    let trial: Vec<f64> = (0..k_runs).map(|k| self.f[k] - change[k] + change[0]).collect();
+                    let (v, ld) = self.objective(&trial);
+                    (trial, v, ld)
+                }
+            };
+            self.f = trial;
+            value = v;
+            log_d = ld;
+        }
+        Err(StatsError::NotConverged { what: "multi-histogram free energies", iterations: MAX_ITERATIONS, residual: f64::NAN })
+    }
+
+    /// Averages reweighted to `beta`, with their effective number of frames.
+    pub fn at_beta(&self, beta: f64) -> Result<Reweighted, StatsError> {
+        weighted(&self.samples, self.log_weights(finite("β", beta)?))
+    }
+
+    /// Averages reweighted to temperature `t = 1/β` (k_B = 1).
+    pub fn at_temperature(&self, t: f64) -> Result<Reweighted, StatsError> {
+        self.at_beta(1.0 / t)
+    }
+
+    /// Normalised weights of all frames (runs concatenated in the order given) at `beta`, to reweight
+    /// any other per-frame observable (e.g. the projected area) with [`weighted_mean`].
+    pub fn weights(&self, beta: f64) -> Result<Vec<f64>, StatsError> {
+        let mut lw = self.log_weights(finite("β", beta)?);
+        let norm = log_sum_exp(lw.iter().copied());
+        for w in &mut lw {
+            *w = (*w - norm).exp();
+        }
+        Ok(lw)
+    }
+
+    fn log_weights(&self, beta: f64) -> Vec<f64> {
+        self.shifted.iter().zip(&self.log_d).map(|(e, ld)| -beta * e - ld).collect()
+    }
+
+    /// The dimensionless free energy `f(β) = −ln Z(β)` relative to run 0: `f(β_0) = 0`.
+    pub fn free_energy(&self, beta: f64) -> Result<f64, StatsError> {
+        let lw = self.log_weights(finite("β", beta)?);
+        Ok(-log_sum_exp(lw.iter().copied()) + (beta - self.betas[0]) * self.e_ref)
+    }
+
+    /// The solved `f_k = −ln Z(β_k)` of the runs, in the order given, with `f_0 = 0`.
+    pub fn free_energies(&self) -> Vec<f64> {
+        self.f.iter().zip(&self.betas).map(|(f, b)| f + (b - self.betas[0]) * self.e_ref).collect()
+    }
+
+    /// Newton (or fallback) iterations the solution took.
+    pub fn iterations(&self) -> usize {
+        self.iterations
+    }
+
+    /// The smallest and largest β of the runs: reweighting beyond them extrapolates.
+    pub fn beta_range(&self) -> (f64, f64) {
+        let lo = self.betas.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = self.betas.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        (lo, hi)
+    }
+
+    /// The overlap of each pair of runs adjacent in β (ascending), see [`Overlap`].
+    pub fn neighbour_overlaps(&self) -> Vec<Overlap> {
+        let order = sorted_by_beta(&self.betas);
+        order
+            .windows(2)
+            .map(|pair| {
+                let (k, l) = (pair[0], pair[1]);
+                let w = |k: usize, i: usize| (self.f[k] - self.betas[k] * self.shifted[i] - self.log_d[i]).exp();
+                let cross: f64 = (0..self.shifted.len()).map(|i| w(k, i) * w(l, i)).sum();
+                Overlap {
+                    beta_lo: self.betas[k],
+                    beta_hi: self.betas[l],
+                    overlap: (self.counts[l] * cross).min(self.counts[k] * cross),
+                }
+            })
+            .collect()
+    }
+}
+
+/// Indices of `betas` in ascending order (ties in input order).
+fn sorted_by_beta(betas: &[f64]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..betas.len()).collect();
+    order.sort_by(|&a, &b| betas[a].total_cmp(&betas[b]));
+    order
+}
+
+/// Starting free energies: along ascending β, `f_b − f_a` is the mean of the two one-sided
+/// single-histogram estimates `−ln⟨e^{−Δβ ε}⟩_a` and `ln⟨e^{Δβ ε}⟩_b` (ε = E − e_ref); gauge f_0 = 0.
+fn initial_free_energies(runs: &[Run], e_ref: f64) -> Vec<f64> {
+    let betas: Vec<f64> = runs.iter().map(|r| r.beta).collect();
+    let order = sorted_by_beta(&betas);
+    let log_mean_exp = |run: &Run, c: f64| {
+        log_sum_exp(run.samples.iter().map(move |s| c * (s.energy - e_ref))) - (run.samples.len() as f64).ln()
+    };
+    let mut f = vec![0.0; runs.len()];
+    for pair in order.windows(2) {
+        let (a, b) = (pair[0], pair[1]);
+        let d = betas[b] - betas[a];
+        let forward = -log_mean_exp(&runs[a], -d);
+        let backward = log_mean_exp(&runs[b], d);
+        f[b] = f[a] + 0.5 * (forward + backward);
+    }
+    let f0 = f[0];
+    f.iter().map(|v| v - f0).collect()
+}
+
+/// `Σ w_i x_i / Σ w_i` for any per-frame observable `x` with weights from [`MultiHistogram::weights`].
+pub fn weighted_mean(values: &[f64], weights: &[f64]) -> Result<f64, StatsError> {
+    if values.len() != weights.len() {
+        return Err(StatsError::LengthMismatch { what: "values and weights", lengths: (values.len(), weights.len()) });
+    }
+    let w: f64 = weights.iter().sum();
+    if !(w > 0.0 && w.is_finite()) {
+        return Err(StatsError::InvalidValue { what: "sum of weights", value: w });
+    }
+    Ok(values.iter().zip(weights).map(|(x, w)| x * w).sum::<f64>() / w)
+}
+
+/// Cuts every run into `n_blocks` equal consecutive blocks ([`block_ranges`]); group `j` holds block
+/// `j` of every run. These are the jackknife groups when each temperature has a single run.
+pub fn split_into_blocks(runs: &[Run], n_blocks: usize) -> Result<Vec<Vec<Run>>, StatsError> {
+    let mut groups = vec![Vec::with_capacity(runs.len()); n_blocks];
+    for run in runs {
+        for (group, range) in groups.iter_mut().zip(block_ranges(run.samples.len(), n_blocks)?) {
+            group.push(Run { beta: run.beta, samples: run.samples[range].to_vec() });
+        }
+    }
+    Ok(groups)
+}
+
+/// Pools the runs of several groups: runs with the same β (bit-equal) are concatenated, in order of
+/// first appearance. Groups may hold different temperatures or numbers of runs.
+pub fn merge_groups(groups: &[&[Run]]) -> Vec<Run> {
+    let mut merged: Vec<Run> = Vec::new();
+    for run in groups.iter().flat_map(|g| g.iter()) {
+        match merged.iter_mut().find(|m| m.beta.to_bits() == run.beta.to_bits()) {
+            Some(m) => m.samples.extend_from_slice(&run.samples),
+            None => merged.push(run.clone()),
+        }
+    }
+    merged
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stats::jackknife::jackknife_vec;
+    use crate::stats::testutil::gaussians;
+
+    fn gaussian_energies(seed: u64, n: usize, mean: f64, sigma: f64) -> Vec<Sample> {
+        gaussians(seed, n).iter().map(|g| Sample { energy: mean + sigma * g, m: 0.0 }).collect()
+    }
+
+    #[test]
+    fn single_histogram_shifts_a_gaussian_by_minus_sigma_squared_delta_beta() {
+        // Energies N(μ, σ²) at β0 come from a Gaussian density of states, so at β they are
+        // N(μ − σ²(β − β0), σ²) exactly. σ = 10, Δβ = 0.05: shift −5. The reweighted mean and variance
+        // are checked within 4 jackknife σ (groups of 500 iid frames).
+        let (mu, sigma, beta0, beta) = (-1.0e4, 10.0, 1.0, 1.05);
+        let frames = gaussian_energies(21, 20_000, mu, sigma);
+        let groups: Vec<&[Sample]> = frames.chunks(500).collect();
+        let est = jackknife_vec(&groups, |g: &[&[Sample]]| {
+            let pooled: Vec<Sample> = g.iter().flat_map(|s| s.iter().copied()).collect();
+            let r = single_histogram(&pooled, beta0, beta)?;
+            Ok::<_, StatsError>(vec![r.averages.energy, r.averages.energy_var])
+        })
+        .unwrap();
+        let exact_mean = mu - sigma * sigma * (beta - beta0);
+        assert!((est[0].value - exact_mean).abs() < 4.0 * est[0].error, "{est:?} vs {exact_mean}");
+        assert!((est[1].value - sigma * sigma).abs() < 4.0 * est[1].error, "{est:?}");
+        // Zero shift is the identity; Kish's count of equal weights is n.
+        let same = single_histogram(&frames, beta0, beta0).unwrap();
+        assert!((same.effective_samples - 20_000.0).abs() < 1e-6);
+        let plain = Averages::of(&frames).unwrap();
+        // Equal weights 1/n differ from 1 only by rounding of the normalisation: 1e-12 relative.
+        assert!((same.averages.energy / plain.energy - 1.0).abs() < 1e-12);
+        assert!((same.averages.energy_var / plain.energy_var - 1.0).abs() < 1e-12);
+        // A shift of Δβ σ = 0.5 has n_eff/n = exp(−(Δβ σ)²) = 0.78 for Gaussian energies (±2%, the
+        // spread of the weights' second moment at this n).
+        let r = single_histogram(&frames, beta0, beta).unwrap();
+        assert!((r.effective_samples / 20_000.0 - (-0.25_f64).exp()).abs() < 0.02, "{}", r.effective_samples);
+    }
+
+    #[test]
+    fn one_run_multi_histogram_is_the_single_histogram() {
+        // With one run D_i ∝ exp(−β0 E_i) and the weights reduce to the single-histogram ones exactly.
+        let frames = gaussian_energies(5, 2000, 50.0, 3.0);
+        let mh = MultiHistogram::solve(&[Run { beta: 2.0, samples: frames.clone() }]).unwrap();
+        let a = mh.at_beta(2.1).unwrap();
+        let b = single_histogram(&frames, 2.0, 2.1).unwrap();
+        assert!((a.averages.energy - b.averages.energy).abs() < 1e-12);
+        assert!((a.effective_samples - b.effective_samples).abs() < 1e-8);
+        assert_eq!(mh.free_energies(), vec![0.0]);
+    }
+
+    /// Frames of M independent two-level units (level energies 0 and 1): density of states
+    /// g(E) = C(M, E), Z(β) = (1 + e^{−β})^M, E ~ Binomial(M, e^{−β}/(1 + e^{−β})).
+    fn two_level_run(beta: f64, units: usize, n: usize, seed: u64) -> Run {
+        let p = (-beta).exp() / (1.0 + (-beta).exp());
+        let mut state = seed;
+        let mut uniform = move || {
+            state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = state;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let samples = (0..n)
+            .map(|_| {
+                let e = (0..units).filter(|_| uniform() < p).count();
+                Sample { energy: e as f64, m: 0.0 }
+            })
+            .collect();
+        Run { beta, samples }
+    }
+
+    #[test]
+    fn multi_histogram_recovers_a_known_density_of_states() {
+        // Exact: f(β) − f(β0) = −M ln((1 + e^{−β})/(1 + e^{−β0})), ⟨E⟩ = M p, Var E = M p (1 − p).
+        // Each recovered value is within 4 jackknife σ (20 groups of iid frames per run).
+        let units = 100;
+        let betas = [0.9, 0.5, 1.1, 0.7]; // deliberately unsorted: the gauge is run 0
+        let runs: Vec<Run> = betas.iter().enumerate().map(|(k, &b)| two_level_run(b, units, 4000, 40 + k as u64)).collect();
+        let groups = split_into_blocks(&runs, 20).unwrap();
+        let refs: Vec<&[Run]> = groups.iter().map(Vec::as_slice).collect();
+        let probe = 0.8;
+        let est = jackknife_vec(&refs, |g: &[&[Run]]| {
+            let mh = MultiHistogram::solve(&merge_groups(g))?;
+            let mut out = mh.free_energies();
+            let r = mh.at_beta(probe)?;
+            out.extend([mh.free_energy(probe)?, r.averages.energy, r.averages.energy_var]);
+            Ok::<_, StatsError>(out)
+        })
+        .unwrap();
+        let ln_z = |b: f64| units as f64 * (1.0 + (-b).exp()).ln();
+        let p = (-probe).exp() / (1.0 + (-probe).exp());
+        let mut exact: Vec<f64> = betas.iter().map(|&b| -(ln_z(b) - ln_z(betas[0]))).collect();
+        exact.extend([-(ln_z(probe) - ln_z(betas[0])), units as f64 * p, units as f64 * p * (1.0 - p)]);
+        assert_eq!(est[0].value, 0.0, "gauge f_0 = 0");
+        for (e, x) in est.iter().zip(&exact).skip(1) {
+            assert!((e.value - x).abs() < 4.0 * e.error, "{e:?} vs exact {x}");
+            assert!(e.error > 0.0);
+        }
+        let mh = MultiHistogram::solve(&runs).unwrap();
+        assert!(mh.iterations() < 20, "Newton converges quadratically: {}", mh.iterations());
+        // Self-consistency at the solution: f_k = −ln Σ_i e^{−β_k E_i}/D_i to the tolerance.
+        for (k, &b) in betas.iter().enumerate() {
+            assert!((mh.free_energy(b).unwrap() - mh.free_energies()[k]).abs() < 1e-8);
+        }
+        // Overlaps: adjacent runs here overlap well (ΔE between neighbours ≈ 1 std of E).
+        let o = mh.neighbour_overlaps();
+        assert_eq!(o.iter().map(|o| o.beta_lo).collect::<Vec<_>>(), vec![0.5, 0.7, 0.9]);
+        assert!(o.iter().all(|o| o.overlap > 0.05 && o.overlap < 0.5), "{o:?}");
+    }
+
+    #[test]
+    fn overlap_and_effective_samples_flag_unreliable_regions() {
+        // Identical runs overlap by exactly 0.5; runs 40 σ apart in energy by ≈ 0.
+        let a = gaussian_energies(1, 1000, 0.0, 1.0);
+        let same = MultiHistogram::solve(&[Run { beta: 1.0, samples: a.clone() }, Run { beta: 1.0, samples: a.clone() }]).unwrap();
+        assert!((same.neighbour_overlaps()[0].overlap - 0.5).abs() < 1e-9);
+        // Two Gaussian runs with means −20 and +20 (σ = 1) at β = 1 and 2 (consistent with one
+        // density of states only approximately; the overlap is what is tested).
+        let far = MultiHistogram::solve(&[
+            Run { beta: 1.0, samples: gaussian_energies(2, 1000, 20.0, 1.0) },
+            Run { beta: 2.0, samples: gaussian_energies(3, 1000, -20.0, 1.0) },
+        ])
+        .unwrap();
+        assert!(far.neighbour_overlaps()[0].overlap < 1e-6);
+        // Far outside the runs a handful of frames carry the average.
+        assert!(far.at_beta(10.0).unwrap().effective_samples < 5.0);
+        assert_eq!(far.beta_range(), (1.0, 2.0));
+    }
+
+    #[test]
+    fn groups_split_and_merge_back() {
+        let runs = vec![
+            Run { beta: 1.0, samples: gaussian_energies(1, 10, 0.0, 1.0) },
+            Run { beta: 2.0, samples: gaussian_energies(2, 7, 0.0, 1.0) },
+        ];
+        let groups = split_into_blocks(&runs, 3).unwrap();
+        let refs: Vec<&[Run]> = groups.iter().map(Vec::as_slice).collect();
+        let merged = merge_groups(&refs);
+        // Blocks drop the remainder at the start: 9 of 10 and 6 of 7 frames come back, in order.
+        assert_eq!(merged[0].samples, runs[0].samples[1..]);
+        assert_eq!(merged[1].samples, runs[1].samples[1..]);
+        assert!(split_into_blocks(&runs, 8).is_err());
+        assert!(MultiHistogram::solve(&[]).is_err());
+        assert!(MultiHistogram::solve(&[Run { beta: 1.0, samples: vec![] }]).is_err());
+        assert!((weighted_mean(&[1.0, 3.0], &[1.0, 3.0]).unwrap() - 2.5).abs() < 1e-15);
+    }
+}
