@@ -69,18 +69,32 @@ pub fn integrated_autocorrelation_with(
 ) -> Result<IntegratedAutocorrelation, StatsError> {
     let n = x.len();
     if n < 4 {
-        return Err(StatsError::TooFew { what: "frames for an autocorrelation time", needed: 4, got: n });
+        return Err(StatsError::TooFew {
+            what: "frames for an autocorrelation time",
+            needed: 4,
+            got: n,
+        });
     }
     for &v in x {
         super::finite("frame value", v)?;
     }
     if !(c.is_finite() && c > 0.0) {
-        return Err(StatsError::InvalidValue { what: "Sokal window constant", value: c });
+        return Err(StatsError::InvalidValue {
+            what: "Sokal window constant",
+            value: c,
+        });
     }
     let nf = n as f64;
     let mean = x.iter().sum::<f64>() / nf;
     let d: Vec<f64> = x.iter().map(|v| v - mean).collect();
-    let autocov = |t: usize| d[..n - t].iter().zip(&d[t..]).map(|(a, b)| a * b).sum::<f64>() / nf;
+    let autocov = |t: usize| {
+        d[..n - t]
+            .iter()
+            .zip(&d[t..])
+            .map(|(a, b)| a * b)
+            .sum::<f64>()
+            / nf
+    };
     let c0 = autocov(0);
     let result = |tau_int: f64, window: usize, window_converged: bool| IntegratedAutocorrelation {
         tau_int,
@@ -108,11 +122,17 @@ pub fn integrated_autocorrelation_with(
 /// Errors: `n_blocks == 0` or `n_blocks > n`.
 pub fn block_ranges(n: usize, n_blocks: usize) -> Result<Vec<Range<usize>>, StatsError> {
     if n_blocks == 0 || n_blocks > n {
-        return Err(StatsError::TooFew { what: "frames for the requested blocks", needed: n_blocks.max(1), got: n });
+        return Err(StatsError::TooFew {
+            what: "frames for the requested blocks",
+            needed: n_blocks.max(1),
+            got: n,
+        });
     }
     let len = n / n_blocks;
     let start = n - len * n_blocks;
-    Ok((0..n_blocks).map(|b| start + b * len..start + (b + 1) * len).collect())
+    Ok((0..n_blocks)
+        .map(|b| start + b * len..start + (b + 1) * len)
+        .collect())
 }
 
 #[cfg(test)]
@@ -168,7 +188,10 @@ mod tests {
         let mean = taus.iter().map(|t| t.0).sum::<f64>() / 40.0;
         let std = (taus.iter().map(|t| (t.0 - mean).powi(2)).sum::<f64>() / 39.0).sqrt();
         let predicted = taus.iter().map(|t| t.1).sum::<f64>() / 40.0;
-        assert!((0.6..1.5).contains(&(std / predicted)), "std {std} vs predicted {predicted}");
+        assert!(
+            (0.6..1.5).contains(&(std / predicted)),
+            "std {std} vs predicted {predicted}"
+        );
     }
 
     #[test]
@@ -188,7 +211,13 @@ mod tests {
         assert_eq!(block_ranges(10, 3).unwrap(), vec![1..4, 4..7, 7..10]);
         assert!(block_ranges(2, 3).is_err());
         assert!(block_ranges(5, 0).is_err());
-        let tau = IntegratedAutocorrelation { tau_int: 2.5, error: 0.1, window: 15, window_converged: true, len: 1000 };
+        let tau = IntegratedAutocorrelation {
+            tau_int: 2.5,
+            error: 0.1,
+            window: 15,
+            window_converged: true,
+            len: 1000,
+        };
         assert_eq!(tau.max_blocks(), 40); // 1000 / (10 · 2.5)
     }
 }

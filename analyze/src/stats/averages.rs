@@ -59,14 +59,19 @@ impl Averages {
         Self::weighted_iter(samples.iter().copied().zip(weights.iter().copied()))
     }
 
-    fn weighted_iter(items: impl Iterator<Item = (Sample, f64)> + Clone) -> Result<Self, StatsError> {
+    fn weighted_iter(
+        items: impl Iterator<Item = (Sample, f64)> + Clone,
+    ) -> Result<Self, StatsError> {
         let (mut w_sum, mut e, mut m, mut m2, mut abs_m, mut m4) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
         let mut count = 0;
         for (s, w) in items.clone() {
             super::finite("frame energy", s.energy)?;
             super::finite("frame order parameter", s.m)?;
             if !(w.is_finite() && w >= 0.0) {
-                return Err(StatsError::InvalidValue { what: "sample weight", value: w });
+                return Err(StatsError::InvalidValue {
+                    what: "sample weight",
+                    value: w,
+                });
             }
             count += 1;
             w_sum += w;
@@ -78,14 +83,31 @@ impl Averages {
             m4 += w * q * q;
         }
         if count == 0 {
-            return Err(StatsError::TooFew { what: "samples", needed: 1, got: 0 });
+            return Err(StatsError::TooFew {
+                what: "samples",
+                needed: 1,
+                got: 0,
+            });
         }
         if w_sum <= 0.0 {
-            return Err(StatsError::InvalidValue { what: "sum of sample weights", value: w_sum });
+            return Err(StatsError::InvalidValue {
+                what: "sum of sample weights",
+                value: w_sum,
+            });
         }
         let energy = e / w_sum;
-        let energy_var = items.map(|(s, w)| w * (s.energy - energy).powi(2)).sum::<f64>() / w_sum;
-        Ok(Self { energy, energy_var, m: m / w_sum, m2: m2 / w_sum, abs_m: abs_m / w_sum, m4: m4 / w_sum })
+        let energy_var = items
+            .map(|(s, w)| w * (s.energy - energy).powi(2))
+            .sum::<f64>()
+            / w_sum;
+        Ok(Self {
+            energy,
+            energy_var,
+            m: m / w_sum,
+            m2: m2 / w_sum,
+            abs_m: abs_m / w_sum,
+            m4: m4 / w_sum,
+        })
     }
 
     /// Susceptibility `χ = (N_I/t)(⟨m²⟩ − ⟨m⟩²)` with `n_spins = N_I`.
@@ -122,7 +144,10 @@ mod tests {
         // E = 1, 3 (mean 2, var 1); m = 1, −0.5: ⟨m⟩ = 0.25, ⟨m²⟩ = 0.625, ⟨|m|⟩ = 0.75,
         // ⟨m⁴⟩ = (1 + 0.0625)/2 = 0.53125 — all exact in binary floating point.
         let a = Averages::of(&[s(1.0, 1.0), s(3.0, -0.5)]).unwrap();
-        assert_eq!((a.energy, a.energy_var, a.m, a.m2, a.abs_m, a.m4), (2.0, 1.0, 0.25, 0.625, 0.75, 0.53125));
+        assert_eq!(
+            (a.energy, a.energy_var, a.m, a.m2, a.abs_m, a.m4),
+            (2.0, 1.0, 0.25, 0.625, 0.75, 0.53125)
+        );
         assert_eq!(a.chi(4.0, 2.0), 2.0 * (0.625 - 0.0625));
         assert_eq!(a.chi_prime(4.0, 2.0), 2.0 * (0.625 - 0.5625));
         assert_eq!(a.specific_heat(2.0, 0.5), 2.0);
@@ -136,7 +161,12 @@ mod tests {
         let w = Averages::weighted(&frames, &[2.0, 1.0, 1.0]).unwrap();
         let rep = Averages::of(&[frames[0], frames[0], frames[1], frames[2]]).unwrap();
         let g = Averages::of_groups(&[&frames[..1], &frames[..1], &frames[1..]]).unwrap();
-        for (x, y) in [(w.energy, rep.energy), (w.energy_var, rep.energy_var), (w.m4, rep.m4), (g.m2, rep.m2)] {
+        for (x, y) in [
+            (w.energy, rep.energy),
+            (w.energy_var, rep.energy_var),
+            (w.m4, rep.m4),
+            (g.m2, rep.m2),
+        ] {
             assert!((x - y).abs() < 1e-12);
         }
     }

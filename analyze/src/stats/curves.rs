@@ -3,7 +3,7 @@
 //! Both scan a uniform grid first (so a curve with several local features is not misread), then refine
 //! one bracket: golden-section search for a maximum, the Illinois variant of regula falsi for a root;
 //! both stop when the bracket is narrower than [`X_TOLERANCE`] `×` the interval width.
-//! Errors over groups come from running these inside a [`jackknife`](super::jackknife) estimator.
+//! Errors over groups come from running these inside a [`jackknife`](fn@super::jackknife) estimator.
 
 use super::StatsError;
 
@@ -36,13 +36,28 @@ pub struct Crossing {
 
 fn grid(lo: f64, hi: f64, points: usize) -> Result<Vec<f64>, StatsError> {
     if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-        return Err(StatsError::InvalidValue { what: "search interval (lo must be below hi)", value: hi - lo });
+        return Err(StatsError::InvalidValue {
+            what: "search interval (lo must be below hi)",
+            value: hi - lo,
+        });
     }
     if points < 3 {
-        return Err(StatsError::TooFew { what: "grid points", needed: 3, got: points });
+        return Err(StatsError::TooFew {
+            what: "grid points",
+            needed: 3,
+            got: points,
+        });
     }
     let h = (hi - lo) / (points - 1) as f64;
-    Ok((0..points).map(|i| if i + 1 == points { hi } else { lo + h * i as f64 }).collect())
+    Ok((0..points)
+        .map(|i| {
+            if i + 1 == points {
+                hi
+            } else {
+                lo + h * i as f64
+            }
+        })
+        .collect())
 }
 
 /// The maximum of `f` on `[lo, hi]`: the best of `points` (≥ 3) grid values, refined by golden-section
@@ -62,10 +77,18 @@ where
     }
     let i = best.0;
     if !best.1.is_finite() {
-        return Err(StatsError::InvalidValue { what: "curve value at its grid maximum", value: best.1 }.into());
+        return Err(StatsError::InvalidValue {
+            what: "curve value at its grid maximum",
+            value: best.1,
+        }
+        .into());
     }
     if i == 0 || i + 1 == xs.len() {
-        return Ok(Peak { x: xs[i], value: best.1, interior: false });
+        return Ok(Peak {
+            x: xs[i],
+            value: best.1,
+            interior: false,
+        });
     }
     let (mut a, mut b) = (xs[i - 1], xs[i + 1]);
     let r = (5f64.sqrt() - 1.0) / 2.0;
@@ -84,12 +107,30 @@ where
     }
     let (x, value) = if fc >= fd { (c, fc) } else { (d, fd) };
     // The refined point can only improve on the grid maximum it started from.
-    Ok(if value >= best.1 { Peak { x, value, interior: true } } else { Peak { x: xs[i], value: best.1, interior: true } })
+    Ok(if value >= best.1 {
+        Peak {
+            x,
+            value,
+            interior: true,
+        }
+    } else {
+        Peak {
+            x: xs[i],
+            value: best.1,
+            interior: true,
+        }
+    })
 }
 
 /// All crossings of `f` and `g` on `[lo, hi]` found as sign changes of `f − g` between neighbouring
 /// points of a `points`-point grid (≥ 3), each refined to [`X_TOLERANCE`]; in ascending `x`.
-pub fn crossings<E, F, G>(mut f: F, mut g: G, lo: f64, hi: f64, points: usize) -> Result<Vec<Crossing>, E>
+pub fn crossings<E, F, G>(
+    mut f: F,
+    mut g: G,
+    lo: f64,
+    hi: f64,
+    points: usize,
+) -> Result<Vec<Crossing>, E>
 where
     E: From<StatsError>,
     F: FnMut(f64) -> Result<f64, E>,
@@ -110,11 +151,19 @@ where
         let (db, fb) = values[i + 1];
         let slope_difference = (db - da) / (xs[i + 1] - xs[i]);
         if da == 0.0 {
-            out.push(Crossing { x: xs[i], value: fa, slope_difference });
+            out.push(Crossing {
+                x: xs[i],
+                value: fa,
+                slope_difference,
+            });
             continue;
         }
         if i + 2 == xs.len() && db == 0.0 {
-            out.push(Crossing { x: xs[i + 1], value: fb, slope_difference });
+            out.push(Crossing {
+                x: xs[i + 1],
+                value: fb,
+                slope_difference,
+            });
             continue;
         }
         if db == 0.0 || da * db > 0.0 || !(da.is_finite() && db.is_finite()) {
@@ -149,7 +198,11 @@ where
                 break;
             }
         }
-        out.push(Crossing { x, value: fx, slope_difference });
+        out.push(Crossing {
+            x,
+            value: fx,
+            slope_difference,
+        });
     }
     Ok(out)
 }
@@ -161,7 +214,11 @@ pub fn steepest_crossing(found: &[Crossing], lo: f64, hi: f64) -> Result<Crossin
     found
         .iter()
         .copied()
-        .max_by(|a, b| a.slope_difference.abs().total_cmp(&b.slope_difference.abs()))
+        .max_by(|a, b| {
+            a.slope_difference
+                .abs()
+                .total_cmp(&b.slope_difference.abs())
+        })
         .ok_or(StatsError::NoCrossing { lo, hi })
 }
 
@@ -180,11 +237,17 @@ mod tests {
         for _ in 0..100 {
             x = 0.3 + 0.05 * f64::cos(x);
         }
-        let p = find_peak(|t| ok(3.0 - (t - 0.3).powi(2) + 0.1 * t.sin()), -2.0, 2.0, 41).unwrap();
+        let p = find_peak(
+            |t| ok(3.0 - (t - 0.3).powi(2) + 0.1 * t.sin()),
+            -2.0,
+            2.0,
+            41,
+        )
+        .unwrap();
         assert!(p.interior);
         // Golden section locates x to ~√ε relative to the curvature (flat top): 1e-7 is that limit.
         assert!((p.x - x).abs() < 1e-7, "{} vs {x}", p.x);
-        let edge = find_peak(|t| ok(t), 0.0, 1.0, 11).unwrap();
+        let edge = find_peak(ok, 0.0, 1.0, 11).unwrap();
         assert_eq!((edge.x, edge.interior), (1.0, false));
         assert!(find_peak(ok, 1.0, 0.0, 11).is_err());
         assert!(find_peak(ok, 0.0, 1.0, 2).is_err());
@@ -193,14 +256,24 @@ mod tests {
     #[test]
     fn crossings_of_known_curves() {
         // tanh(5(x − 1)) and 0.2 (x − 1) cross at x = 1 only (the tanh is steeper there).
-        let c = crossings(|x| ok((5.0 * (x - 1.0)).tanh()), |x| ok(0.2 * (x - 1.0)), 0.0, 3.0, 30).unwrap();
+        let c = crossings(
+            |x| ok((5.0 * (x - 1.0)).tanh()),
+            |x| ok(0.2 * (x - 1.0)),
+            0.0,
+            3.0,
+            30,
+        )
+        .unwrap();
         assert_eq!(c.len(), 1);
         assert!((c[0].x - 1.0).abs() < 1e-8, "{c:?}");
         // sin x and 0 on [0.5, 10]: π, 2π, 3π; the steepest is any (|cos| = 1), by grid slope.
         let s = crossings(|x| ok(x.sin()), |_| ok(0.0), 0.5, 10.0, 200).unwrap();
         let roots: Vec<f64> = s.iter().map(|c| c.x).collect();
         for (r, k) in roots.iter().zip(1..) {
-            assert!((r - k as f64 * std::f64::consts::PI).abs() < 1e-8, "{roots:?}");
+            assert!(
+                (r - k as f64 * std::f64::consts::PI).abs() < 1e-8,
+                "{roots:?}"
+            );
         }
         assert_eq!(roots.len(), 3);
         // d = (x − 1)(x − 3)(x − 3.2) has slopes 4.4, −0.4, 0.44 at its roots: the steepest is x = 1.
@@ -209,6 +282,9 @@ mod tests {
         assert_eq!(three.len(), 3, "{three:?}");
         let best = steepest_crossing(&three, 0.0, 4.0).unwrap();
         assert!((best.x - 1.0).abs() < 1e-8, "{three:?}");
-        assert_eq!(steepest_crossing(&[], 0.0, 1.0), Err(StatsError::NoCrossing { lo: 0.0, hi: 1.0 }));
+        assert_eq!(
+            steepest_crossing(&[], 0.0, 1.0),
+            Err(StatsError::NoCrossing { lo: 0.0, hi: 1.0 })
+        );
     }
 }

@@ -37,7 +37,11 @@ pub struct LinearFit {
 impl LinearFit {
     /// The Birge ratio `√(χ²/dof)` (1 when dof = 0).
     pub fn birge_ratio(&self) -> f64 {
-        if self.dof == 0 { 1.0 } else { (self.chi2 / self.dof as f64).sqrt() }
+        if self.dof == 0 {
+            1.0
+        } else {
+            (self.chi2 / self.dof as f64).sqrt()
+        }
     }
 
     /// `σ_b · √(χ²/dof)`.
@@ -53,16 +57,26 @@ impl LinearFit {
 
 fn check_data(x: &[f64], y: &[f64], sigma: &[f64], needed: usize) -> Result<(), StatsError> {
     if x.len() != y.len() || x.len() != sigma.len() {
-        return Err(StatsError::LengthMismatch { what: "fit x, y and σ", lengths: (x.len(), y.len().min(sigma.len())) });
+        return Err(StatsError::LengthMismatch {
+            what: "fit x, y and σ",
+            lengths: (x.len(), y.len().min(sigma.len())),
+        });
     }
     if x.len() < needed {
-        return Err(StatsError::TooFew { what: "fit points", needed, got: x.len() });
+        return Err(StatsError::TooFew {
+            what: "fit points",
+            needed,
+            got: x.len(),
+        });
     }
     for i in 0..x.len() {
         super::finite("fit x", x[i])?;
         super::finite("fit y", y[i])?;
         if !(sigma[i].is_finite() && sigma[i] > 0.0) {
-            return Err(StatsError::InvalidValue { what: "fit σ (must be positive)", value: sigma[i] });
+            return Err(StatsError::InvalidValue {
+                what: "fit σ (must be positive)",
+                value: sigma[i],
+            });
         }
     }
     Ok(())
@@ -81,11 +95,19 @@ pub fn fit_line(x: &[f64], y: &[f64], sigma: &[f64]) -> Result<LinearFit, StatsE
         return Err(StatsError::Singular("line fit (all x equal)"));
     }
     let ym = y.iter().zip(&w).map(|(y, w)| y * w).sum::<f64>() / sw;
-    let slope = x.iter().zip(y).zip(&w).map(|((x, y), w)| w * (x - xm) * (y - ym)).sum::<f64>() / suu;
+    let slope = x
+        .iter()
+        .zip(y)
+        .zip(&w)
+        .map(|((x, y), w)| w * (x - xm) * (y - ym))
+        .sum::<f64>()
+        / suu;
     let intercept = ym - slope * xm;
     let var_b = 1.0 / suu;
     let var_a = 1.0 / sw + xm * xm / suu;
-    let chi2 = (0..x.len()).map(|i| w[i] * (y[i] - intercept - slope * x[i]).powi(2)).sum();
+    let chi2 = (0..x.len())
+        .map(|i| w[i] * (y[i] - intercept - slope * x[i]).powi(2))
+        .sum();
     Ok(LinearFit {
         intercept,
         slope,
@@ -118,10 +140,16 @@ pub fn fit_power_law(l: &[f64], y: &[f64], sigma: &[f64]) -> Result<PowerLawFit,
     check_data(l, y, sigma, 2)?;
     for (&l, &y) in l.iter().zip(y) {
         if l <= 0.0 {
-            return Err(StatsError::InvalidValue { what: "power-law size (must be positive)", value: l });
+            return Err(StatsError::InvalidValue {
+                what: "power-law size (must be positive)",
+                value: l,
+            });
         }
         if y <= 0.0 {
-            return Err(StatsError::InvalidValue { what: "power-law value (must be positive)", value: y });
+            return Err(StatsError::InvalidValue {
+                what: "power-law value (must be positive)",
+                value: y,
+            });
         }
     }
     let ln_l: Vec<f64> = l.iter().map(|v| v.ln()).collect();
@@ -161,7 +189,12 @@ pub struct TcFit {
 }
 
 /// For fixed θ, the linear least squares for `(T_c(∞), s)`: returns `(T_c(∞), s, χ²)`.
-fn tc_linear(l: &[f64], tc: &[f64], sigma: &[f64], theta: f64) -> Result<(f64, f64, f64), StatsError> {
+fn tc_linear(
+    l: &[f64],
+    tc: &[f64],
+    sigma: &[f64],
+    theta: f64,
+) -> Result<(f64, f64, f64), StatsError> {
     let x: Vec<f64> = l.iter().map(|l| l.powf(-theta)).collect();
     let line = fit_line(&x, tc, sigma)?;
     Ok((line.intercept, line.slope, line.chi2))
@@ -173,13 +206,18 @@ fn tc_linear(l: &[f64], tc: &[f64], sigma: &[f64], theta: f64) -> Result<(f64, f
 pub fn fit_tc_scaling(l: &[f64], tc: &[f64], sigma: &[f64]) -> Result<TcFit, StatsError> {
     check_data(l, tc, sigma, 3)?;
     if let Some(&bad) = l.iter().find(|&&l| l <= 0.0) {
-        return Err(StatsError::InvalidValue { what: "size L (must be positive)", value: bad });
+        return Err(StatsError::InvalidValue {
+            what: "size L (must be positive)",
+            value: bad,
+        });
     }
     let chi2 = |theta: f64| tc_linear(l, tc, sigma, theta).map(|r| r.2);
     // Log-spaced grid scan of θ, then golden section between the best point's neighbours.
     let points = 400;
     let (lo, hi) = (THETA_RANGE.0.ln(), THETA_RANGE.1.ln());
-    let thetas: Vec<f64> = (0..points).map(|i| (lo + (hi - lo) * i as f64 / (points - 1) as f64).exp()).collect();
+    let thetas: Vec<f64> = (0..points)
+        .map(|i| (lo + (hi - lo) * i as f64 / (points - 1) as f64).exp())
+        .collect();
     let mut best = (0, f64::INFINITY);
     for (i, &t) in thetas.iter().enumerate() {
         let c = chi2(t)?;
@@ -188,7 +226,10 @@ pub fn fit_tc_scaling(l: &[f64], tc: &[f64], sigma: &[f64]) -> Result<TcFit, Sta
         }
     }
     if best.0 == 0 || best.0 + 1 == points {
-        return Err(StatsError::InvalidValue { what: "best 1/ν (at an end of the search range 0.05–10)", value: thetas[best.0] });
+        return Err(StatsError::InvalidValue {
+            what: "best 1/ν (at an end of the search range 0.05–10)",
+            value: thetas[best.0],
+        });
     }
     let peak = super::curves::find_peak(
         |t: f64| chi2(t.exp()).map(|c| -c),
@@ -216,12 +257,27 @@ pub fn fit_tc_scaling(l: &[f64], tc: &[f64], sigma: &[f64]) -> Result<TcFit, Sta
     let c0 = s.abs().powf(nu);
     // c0 = |s|^{1/θ}: ∂c0/∂s = c0/(θ s), ∂c0/∂θ = −c0 ln|s|/θ².
     let grad = [0.0, c0 / (theta * s), -c0 * s.abs().ln() / (theta * theta)];
-    let var_c0: f64 = (0..3).flat_map(|a| (0..3).map(move |b| (a, b))).map(|(a, b)| grad[a] * covariance[a * 3 + b] * grad[b]).sum();
+    let var_c0: f64 = (0..3)
+        .flat_map(|a| (0..3).map(move |b| (a, b)))
+        .map(|(a, b)| grad[a] * covariance[a * 3 + b] * grad[b])
+        .sum();
     Ok(TcFit {
-        tc_infinity: Estimate { value: tc_inf, error: covariance[0].sqrt() },
-        nu: Estimate { value: nu, error: covariance[8].sqrt() / (theta * theta) },
-        s: Estimate { value: s, error: covariance[4].sqrt() },
-        c0: Estimate { value: c0, error: var_c0.sqrt() },
+        tc_infinity: Estimate {
+            value: tc_inf,
+            error: covariance[0].sqrt(),
+        },
+        nu: Estimate {
+            value: nu,
+            error: covariance[8].sqrt() / (theta * theta),
+        },
+        s: Estimate {
+            value: s,
+            error: covariance[4].sqrt(),
+        },
+        c0: Estimate {
+            value: c0,
+            error: var_c0.sqrt(),
+        },
         covariance,
         chi2: chi2_min,
         dof: l.len() - 3,
@@ -234,10 +290,16 @@ pub fn fit_tc_scaling(l: &[f64], tc: &[f64], sigma: &[f64]) -> Result<TcFit, Sta
 pub fn nu_from_hyperscaling(alpha_over_nu: Estimate) -> Result<Estimate, StatsError> {
     let a = super::finite("α/ν", alpha_over_nu.value)?;
     if a <= -2.0 {
-        return Err(StatsError::InvalidValue { what: "α/ν (hyperscaling needs α/ν > −2)", value: a });
+        return Err(StatsError::InvalidValue {
+            what: "α/ν (hyperscaling needs α/ν > −2)",
+            value: a,
+        });
     }
     let nu = 1.0 / (1.0 + a / 2.0);
-    Ok(Estimate { value: nu, error: nu * nu / 2.0 * alpha_over_nu.error })
+    Ok(Estimate {
+        value: nu,
+        error: nu * nu / 2.0 * alpha_over_nu.error,
+    })
 }
 
 #[cfg(test)]
@@ -270,12 +332,15 @@ mod tests {
         for r in 0..replicas {
             let truth: Vec<f64> = sizes.iter().map(|l: &f64| 3.0 * l.powf(1.75)).collect();
             let sigma: Vec<f64> = truth.iter().map(|t| 0.02 * t).collect();
-            let y: Vec<f64> = (0..sizes.len()).map(|i| truth[i] + sigma[i] * noise[r * sizes.len() + i]).collect();
+            let y: Vec<f64> = (0..sizes.len())
+                .map(|i| truth[i] + sigma[i] * noise[r * sizes.len() + i])
+                .collect();
             let fit = fit_power_law(&sizes, &y, &sigma).unwrap();
             pulls.push((fit.exponent - 1.75) / fit.exponent_err);
         }
         let mean = pulls.iter().sum::<f64>() / replicas as f64;
-        let std = (pulls.iter().map(|p| (p - mean).powi(2)).sum::<f64>() / (replicas - 1) as f64).sqrt();
+        let std =
+            (pulls.iter().map(|p| (p - mean).powi(2)).sum::<f64>() / (replicas - 1) as f64).sqrt();
         assert!(mean.abs() < 0.067, "pull mean {mean}");
         assert!((std - 1.0).abs() < 0.08, "pull std {std}");
         assert!(fit_power_law(&[1.0, 2.0], &[1.0, -1.0], &[0.1, 0.1]).is_err());
@@ -297,15 +362,22 @@ mod tests {
         let noise = gaussians(99, replicas * sizes.len());
         let (mut p_tc, mut p_nu) = (Vec::new(), Vec::new());
         for r in 0..replicas {
-            let y: Vec<f64> = (0..8).map(|i| truth[i] + sigma[i] * noise[r * 8 + i]).collect();
+            let y: Vec<f64> = (0..8)
+                .map(|i| truth[i] + sigma[i] * noise[r * 8 + i])
+                .collect();
             let fit = fit_tc_scaling(&sizes, &y, &sigma).unwrap();
             p_tc.push((fit.tc_infinity.value - 2.269) / fit.tc_infinity.error);
             p_nu.push((fit.nu.value - 1.0) / fit.nu.error);
         }
         for pulls in [p_tc, p_nu] {
             let mean = pulls.iter().sum::<f64>() / replicas as f64;
-            let std = (pulls.iter().map(|p| (p - mean).powi(2)).sum::<f64>() / (replicas - 1) as f64).sqrt();
-            assert!(mean.abs() < 0.15 && (std - 1.0).abs() < 0.15, "pull mean {mean}, std {std}");
+            let std = (pulls.iter().map(|p| (p - mean).powi(2)).sum::<f64>()
+                / (replicas - 1) as f64)
+                .sqrt();
+            assert!(
+                mean.abs() < 0.15 && (std - 1.0).abs() < 0.15,
+                "pull mean {mean}, std {std}"
+            );
         }
         // No shift at all: the best 1/ν runs off the range.
         assert!(fit_tc_scaling(&[8.0, 16.0, 32.0], &[1.0, 1.0, 1.0], &[0.1; 3]).is_err());
@@ -314,10 +386,24 @@ mod tests {
     #[test]
     fn hyperscaling() {
         // α/ν = 0 (2D Ising) → ν = 1; α/ν = 1 → ν = 2/3 with σ_ν = (4/9)/2 · σ.
-        let nu = nu_from_hyperscaling(Estimate { value: 0.0, error: 0.1 }).unwrap();
+        let nu = nu_from_hyperscaling(Estimate {
+            value: 0.0,
+            error: 0.1,
+        })
+        .unwrap();
         assert_eq!((nu.value, nu.error), (1.0, 0.05));
-        let nu = nu_from_hyperscaling(Estimate { value: 1.0, error: 0.3 }).unwrap();
+        let nu = nu_from_hyperscaling(Estimate {
+            value: 1.0,
+            error: 0.3,
+        })
+        .unwrap();
         assert!((nu.value - 2.0 / 3.0).abs() < 1e-15 && (nu.error - 2.0 / 9.0 * 0.3).abs() < 1e-15);
-        assert!(nu_from_hyperscaling(Estimate { value: -3.0, error: 0.1 }).is_err());
+        assert!(
+            nu_from_hyperscaling(Estimate {
+                value: -3.0,
+                error: 0.1
+            })
+            .is_err()
+        );
     }
 }

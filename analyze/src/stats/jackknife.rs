@@ -56,14 +56,25 @@ where
 {
     let n = groups.len();
     if n < 2 {
-        return Err(StatsError::TooFew { what: "jackknife groups", needed: 2, got: n }.into());
+        return Err(StatsError::TooFew {
+            what: "jackknife groups",
+            needed: 2,
+            got: n,
+        }
+        .into());
     }
     let full = estimator(groups)?;
     let mut leave_out: Vec<Vec<f64>> = Vec::with_capacity(n);
     let mut subset: Vec<G> = Vec::with_capacity(n - 1);
     for i in 0..n {
         subset.clear();
-        subset.extend(groups.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, g)| g.clone()));
+        subset.extend(
+            groups
+                .iter()
+                .enumerate()
+                .filter(|&(j, _)| j != i)
+                .map(|(_, g)| g.clone()),
+        );
         let values = estimator(&subset)?;
         if values.len() != full.len() {
             return Err(StatsError::LengthMismatch {
@@ -104,9 +115,18 @@ mod tests {
         let est = jackknife(&x, |g: &[f64]| Ok::<_, StatsError>(mean(g))).unwrap();
         let m = mean(&x);
         let s = (x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / 399.0).sqrt();
-        assert!((est.value - m).abs() < 1e-14, "value is the full-sample mean");
-        assert!((est.error - s / 20.0).abs() < 1e-12 * s, "identity up to rounding");
-        assert!(est.bias.abs() < 1e-12, "the mean is unbiased: jackknife bias vanishes");
+        assert!(
+            (est.value - m).abs() < 1e-14,
+            "value is the full-sample mean"
+        );
+        assert!(
+            (est.error - s / 20.0).abs() < 1e-12 * s,
+            "identity up to rounding"
+        );
+        assert!(
+            est.bias.abs() < 1e-12,
+            "the mean is unbiased: jackknife bias vanishes"
+        );
     }
 
     #[test]
@@ -117,7 +137,11 @@ mod tests {
         let x: Vec<f64> = gaussians(7, n).iter().map(|g| 3.0 + 2.0 * g).collect();
         let est = jackknife(&x, |g: &[f64]| Ok::<_, StatsError>(mean(g))).unwrap();
         let expected = 2.0 / (n as f64).sqrt();
-        assert!((est.error / expected - 1.0).abs() < 0.11, "{} vs {expected}", est.error);
+        assert!(
+            (est.error / expected - 1.0).abs() < 0.11,
+            "{} vs {expected}",
+            est.error
+        );
         // The mean itself lies within 4σ of the truth.
         assert!((est.value - 3.0).abs() < 4.0 * expected);
     }
@@ -134,7 +158,11 @@ mod tests {
         let est = jackknife(&x, plug_in).unwrap();
         let m = mean(&x);
         let unbiased = x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / 49.0;
-        assert!((est.corrected() - unbiased).abs() < 1e-12, "{} vs {unbiased}", est.corrected());
+        assert!(
+            (est.corrected() - unbiased).abs() < 1e-12,
+            "{} vs {unbiased}",
+            est.corrected()
+        );
     }
 
     #[test]
@@ -145,14 +173,25 @@ mod tests {
         let x: Vec<f64> = gaussians(11, n).iter().map(|g| 5.0 + g).collect();
         let est = jackknife(&x, |g: &[f64]| Ok::<_, StatsError>(mean(g).powi(2))).unwrap();
         let expected = 10.0 / (n as f64).sqrt();
-        assert!((est.error / expected - 1.0).abs() < 0.11, "{} vs {expected}", est.error);
+        assert!(
+            (est.error / expected - 1.0).abs() < 0.11,
+            "{} vs {expected}",
+            est.error
+        );
     }
 
     #[test]
     fn errors() {
         let one = [1.0];
         let r = jackknife(&one, |g: &[f64]| Ok::<_, StatsError>(mean(g)));
-        assert_eq!(r, Err(StatsError::TooFew { what: "jackknife groups", needed: 2, got: 1 }));
+        assert_eq!(
+            r,
+            Err(StatsError::TooFew {
+                what: "jackknife groups",
+                needed: 2,
+                got: 1
+            })
+        );
         let mut calls = 0;
         let r = jackknife_vec(&[1.0, 2.0, 3.0], |g: &[f64]| {
             calls += 1;

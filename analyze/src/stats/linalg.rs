@@ -5,13 +5,20 @@ use super::StatsError;
 /// The inverse of the `n × n` row-major matrix `a`, by Gauss–Jordan elimination with partial pivoting.
 /// A pivot below `1e-13 ×` the largest entry of `a` counts as singular.
 pub(crate) fn invert(a: &[f64], n: usize, what: &'static str) -> Result<Vec<f64>, StatsError> {
-    debug_assert_eq!(a.len(), n * n, "invert: matrix has {} entries, not {n}²", a.len());
+    debug_assert_eq!(
+        a.len(),
+        n * n,
+        "invert: matrix has {} entries, not {n}²",
+        a.len()
+    );
     let scale = a.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
     if !(scale.is_finite() && scale > 0.0) {
         return Err(StatsError::Singular(what));
     }
     let mut m = a.to_vec();
-    let mut inv: Vec<f64> = (0..n * n).map(|i| if i / n == i % n { 1.0 } else { 0.0 }).collect();
+    let mut inv: Vec<f64> = (0..n * n)
+        .map(|i| if i / n == i % n { 1.0 } else { 0.0 })
+        .collect();
     for col in 0..n {
         let pivot = (col..n)
             .max_by(|&i, &j| m[i * n + col].abs().total_cmp(&m[j * n + col].abs()))
@@ -56,6 +63,9 @@ mod tests {
                 assert!((p - if i == j { 1.0 } else { 0.0 }).abs() < 1e-14);
             }
         }
-        assert_eq!(invert(&[1.0, 2.0, 2.0, 4.0], 2, "test"), Err(StatsError::Singular("test")));
+        assert_eq!(
+            invert(&[1.0, 2.0, 2.0, 4.0], 2, "test"),
+            Err(StatsError::Singular("test"))
+        );
     }
 }

@@ -12,7 +12,7 @@
 //! - The order parameter `m` of a frame is per spin (`m_st = (1/N_I) Σ s (−1)^(a+b)`, MODEL.md §4).
 //!
 //! Modules:
-//! - [`jackknife`]: delete-one jackknife of any estimator over groups (independent runs or blocks);
+//! - [`jackknife`](mod@jackknife): delete-one jackknife of any estimator over groups (independent runs or blocks);
 //! - [`autocorrelation`]: integrated autocorrelation time with Sokal's automatic window, blocks;
 //! - [`averages`]: the frame moments and the observables of MODEL.md §5 built from them;
 //! - [`reweighting`]: single- and multi-histogram (Ferrenberg–Swendsen) reweighting in `E`;
@@ -32,9 +32,14 @@ mod testutil;
 pub use autocorrelation::{IntegratedAutocorrelation, block_ranges, integrated_autocorrelation};
 pub use averages::{Averages, Sample};
 pub use curves::{Crossing, Peak, crossings, find_peak, steepest_crossing};
-pub use fit::{LinearFit, PowerLawFit, TcFit, fit_line, fit_power_law, fit_tc_scaling, nu_from_hyperscaling};
+pub use fit::{
+    LinearFit, PowerLawFit, TcFit, fit_line, fit_power_law, fit_tc_scaling, nu_from_hyperscaling,
+};
 pub use jackknife::{JackknifeEstimate, jackknife, jackknife_vec};
-pub use reweighting::{MultiHistogram, Overlap, Reweighted, Run, merge_groups, single_histogram, split_into_blocks, weighted_mean};
+pub use reweighting::{
+    MultiHistogram, Overlap, Reweighted, Run, merge_groups, single_histogram, split_into_blocks,
+    weighted_mean,
+};
 
 use std::fmt;
 
@@ -100,10 +105,18 @@ impl fmt::Display for StatsError {
                 write!(f, "too few {what}: need at least {needed}, got {got}")
             }
             Self::LengthMismatch { what, lengths } => {
-                write!(f, "length mismatch in {what}: {} vs {}", lengths.0, lengths.1)
+                write!(
+                    f,
+                    "length mismatch in {what}: {} vs {}",
+                    lengths.0, lengths.1
+                )
             }
             Self::InvalidValue { what, value } => write!(f, "invalid {what}: {value}"),
-            Self::NotConverged { what, iterations, residual } => write!(
+            Self::NotConverged {
+                what,
+                iterations,
+                residual,
+            } => write!(
                 f,
                 "{what} did not converge after {iterations} iterations (last change {residual:e})"
             ),
@@ -117,7 +130,11 @@ impl std::error::Error for StatsError {}
 
 /// Checks that `value` is finite, naming it in the error.
 pub(crate) fn finite(what: &'static str, value: f64) -> Result<f64, StatsError> {
-    if value.is_finite() { Ok(value) } else { Err(StatsError::InvalidValue { what, value }) }
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(StatsError::InvalidValue { what, value })
+    }
 }
 
 /// `ln Σ exp(x_i)` without overflow: the maximum is factored out. `−∞` for an empty input.

@@ -71,7 +71,11 @@ pub struct Overlap {
 
 /// Reweights `samples` taken at `beta0` to `beta` (single histogram).
 /// Errors: no samples, non-finite energies or β.
-pub fn single_histogram(samples: &[Sample], beta0: f64, beta: f64) -> Result<Reweighted, StatsError> {
+pub fn single_histogram(
+    samples: &[Sample],
+    beta0: f64,
+    beta: f64,
+) -> Result<Reweighted, StatsError> {
     let delta = finite("β", beta)? - finite("β0", beta0)?;
     for s in samples {
         finite("frame energy", s.energy)?;
@@ -79,15 +83,32 @@ pub fn single_histogram(samples: &[Sample], beta0: f64, beta: f64) -> Result<Rew
     weighted(samples, samples.iter().map(|s| -delta * s.energy).collect())
 }
 
-/// Normalises log-weights by log-sum-exp and averages `samples` with them.
-fn weighted(samples: &[Sample], mut log_w: Vec<f64>) -> Result<Reweighted, StatsError> {
-    let norm = log_sum_exp(log_w.iter().copied());
-    finite("log of the sum of weights", norm)?;
+/// Normalises log-weights (the largest is factored out before exponentiating, as in log-sum-exp) and
+/// averages `samples` with them.
+fn weighted(samples: &[Sample], log_w: Vec<f64>) -> Result<Reweighted, StatsError> {
+    let w = normalised(log_w)?;
+    let effective_samples = 1.0 / w.iter().map(|w| w * w).sum::<f64>();
+    Ok(Reweighted {
+        averages: Averages::weighted(samples, &w)?,
+        effective_samples,
+    })
+}
+
+/// `w_i = exp(lw_i − max) / Σ_j exp(lw_j − max)`: weights summing to 1 without overflow.
+fn normalised(mut log_w: Vec<f64>) -> Result<Vec<f64>, StatsError> {
+    let max = finite(
+        "largest log-weight",
+        log_w.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+    )?;
+    let mut sum = 0.0;
     for lw in &mut log_w {
-        *lw = (*lw - norm).exp();
+        *lw = (*lw - max).exp();
+        sum += *lw;
     }
-    let effective_samples = 1.0 / log_w.iter().map(|w| w * w).sum::<f64>();
-    Ok(Reweighted { averages: Averages::weighted(samples, &log_w)?, effective_samples })
+    for w in &mut log_w {
+        *w /= sum;
+    }
+    Ok(log_w)
 }
 
 /// The solved multi-histogram equations for a set of runs of one system size.
@@ -113,13 +134,21 @@ impl MultiHistogram {
     /// Errors: empty input, non-finite values, or no convergence within [`MAX_ITERATIONS`].
     pub fn solve(runs: &[Run]) -> Result<Self, StatsError> {
         if runs.is_empty() {
-            return Err(StatsError::TooFew { what: "runs", needed: 1, got: 0 });
+            return Err(StatsError::TooFew {
+                what: "runs",
+                needed: 1,
+                got: 0,
+            });
         }
         let mut samples = Vec::new();
         for run in runs {
             finite("run β", run.beta)?;
             if run.samples.is_empty() {
-                return Err(StatsError::TooFew { what: "frames in a run", needed: 1, got: 0 });
+                return Err(StatsError::TooFew {
+                    what: "frames in a run",
+                    needed: 1,
+                    got: 0,
+                });
             }
             for s in &run.samples {
                 finite("frame energy", s.energy)?;
@@ -156,7 +185,8 @@ impl MultiHistogram {
     /// The convex objective `F(f) = Σ_i ln D_i − Σ_k n_k f_k` and its `ln D_i`.
     fn objective(&self, f: &[f64]) -> (f64, Vec<f64>) {
         let log_d = self.log_denominators(f);
-        let value = log_d.iter().sum::<f64>() - f.iter().zip(&self.counts).map(|(f, n)| f * n).sum::<f64>();
+        let value =
+            log_d.iter().sum::<f64>() - f.iter().zip(&self.counts).map(|(f, n)| f * n).sum::<f64>();
         (value, log_d)
     }
 
@@ -180,7 +210,10 @@ impl MultiHistogram {
                 }
             }
             let change: Vec<f64> = (0..k_runs).map(|k| (s[k] / self.counts[k]).ln()).collect();
-            let residual = change.iter().map(|c| (c - change[0]).abs()).fold(0.0, f64::max);
+            let residual = change
+                .iter()
+                .map(|c| (c - change[0]).abs())
+                .fold(0.0, f64::max);
             finite("multi-histogram residual", residual)?;
             if residual < FREE_ENERGY_TOLERANCE {
                 self.log_d = log_d;
@@ -192,18 +225,30 @@ impl MultiHistogram {
             let mut reduced = vec![0.0; m * m];
             for a in 0..m {
                 for b in 0..m {
-                    reduced[a * m + b] = hess[(a + 1) * k_runs + b + 1] + if a == b { s[a + 1] } else { 0.0 };
+                    reduced[a * m + b] =
+                        hess[(a + 1) * k_runs + b + 1] + if a == b { s[a + 1] } else { 0.0 };
                 }
             }
             let mut accepted = None;
             if let Ok(inv) = invert(&reduced, m, "multi-histogram Newton step") {
                 let step: Vec<f64> = (0..m)
-                    .map(|a| -(0..m).map(|b| inv[a * m + b] * (s[b + 1] - self.counts[b + 1])).sum::<f64>())
+                    .map(|a| {
+                        -(0..m)
+                            .map(|b| inv[a * m + b] * (s[b + 1] - self.counts[b + 1]))
+                            .sum::<f64>()
+                    })
                     .collect();
                 let mut t = 1.0;
                 for _ in 0..40 {
-                    let trial: Vec<f64> =
-                        (0..k_runs).map(|k| if k == 0 { 0.0 } else { self.f[k] + t * step[k - 1] }).collect();
+                    let trial: Vec<f64> = (0..k_runs)
+                        .map(|k| {
+                            if k == 0 {
+                                0.0
+                            } else {
+                                self.f[k] + t * step[k - 1]
+                            }
+                        })
+                        .collect();
                     let (v, ld) = self.objective(&trial);
                     // Accept a decrease, or no increase beyond rounding of a sum of N terms.
                     if v <= value + 1e-12 * (1.0 + value.abs()) {
@@ -217,7 +262,9 @@ impl MultiHistogram {
                 Some(a) => a,
                 None => {
                     // Self-consistent fallback step, regauged to f_0 = 0.
-                    let trial: Vec<f64> = (0..k_runs).map(|k| self.f[k] - change[k] + change[0]).collect();
+                    let trial: Vec<f64> = (0..k_runs)
+                        .map(|k| self.f[k] - change[k] + change[0])
+                        .collect();
                     let (v, ld) = self.objective(&trial);
                     (trial, v, ld)
                 }
@@ -226,7 +273,11 @@ impl MultiHistogram {
             value = v;
             log_d = ld;
         }
-        Err(StatsError::NotConverged { what: "multi-histogram free energies", iterations: MAX_ITERATIONS, residual: f64::NAN })
+        Err(StatsError::NotConverged {
+            what: "multi-histogram free energies",
+            iterations: MAX_ITERATIONS,
+            residual: f64::NAN,
+        })
     }
 
     /// Averages reweighted to `beta`, with their effective number of frames.
@@ -242,16 +293,15 @@ impl MultiHistogram {
     /// Normalised weights of all frames (runs concatenated in the order given) at `beta`, to reweight
     /// any other per-frame observable (e.g. the projected area) with [`weighted_mean`].
     pub fn weights(&self, beta: f64) -> Result<Vec<f64>, StatsError> {
-        let mut lw = self.log_weights(finite("β", beta)?);
-        let norm = log_sum_exp(lw.iter().copied());
-        for w in &mut lw {
-            *w = (*w - norm).exp();
-        }
-        Ok(lw)
+        normalised(self.log_weights(finite("β", beta)?))
     }
 
     fn log_weights(&self, beta: f64) -> Vec<f64> {
-        self.shifted.iter().zip(&self.log_d).map(|(e, ld)| -beta * e - ld).collect()
+        self.shifted
+            .iter()
+            .zip(&self.log_d)
+            .map(|(e, ld)| -beta * e - ld)
+            .collect()
     }
 
     /// The dimensionless free energy `f(β) = −ln Z(β)` relative to run 0: `f(β_0) = 0`.
@@ -262,7 +312,11 @@ impl MultiHistogram {
 
     /// The solved `f_k = −ln Z(β_k)` of the runs, in the order given, with `f_0 = 0`.
     pub fn free_energies(&self) -> Vec<f64> {
-        self.f.iter().zip(&self.betas).map(|(f, b)| f + (b - self.betas[0]) * self.e_ref).collect()
+        self.f
+            .iter()
+            .zip(&self.betas)
+            .map(|(f, b)| f + (b - self.betas[0]) * self.e_ref)
+            .collect()
     }
 
     /// Newton (or fallback) iterations the solution took.
@@ -284,7 +338,9 @@ impl MultiHistogram {
             .windows(2)
             .map(|pair| {
                 let (k, l) = (pair[0], pair[1]);
-                let w = |k: usize, i: usize| (self.f[k] - self.betas[k] * self.shifted[i] - self.log_d[i]).exp();
+                let w = |k: usize, i: usize| {
+                    (self.f[k] - self.betas[k] * self.shifted[i] - self.log_d[i]).exp()
+                };
                 let cross: f64 = (0..self.shifted.len()).map(|i| w(k, i) * w(l, i)).sum();
                 Overlap {
                     beta_lo: self.betas[k],
@@ -309,7 +365,8 @@ fn initial_free_energies(runs: &[Run], e_ref: f64) -> Vec<f64> {
     let betas: Vec<f64> = runs.iter().map(|r| r.beta).collect();
     let order = sorted_by_beta(&betas);
     let log_mean_exp = |run: &Run, c: f64| {
-        log_sum_exp(run.samples.iter().map(move |s| c * (s.energy - e_ref))) - (run.samples.len() as f64).ln()
+        log_sum_exp(run.samples.iter().map(move |s| c * (s.energy - e_ref)))
+            - (run.samples.len() as f64).ln()
     };
     let mut f = vec![0.0; runs.len()];
     for pair in order.windows(2) {
@@ -326,11 +383,17 @@ fn initial_free_energies(runs: &[Run], e_ref: f64) -> Vec<f64> {
 /// `Σ w_i x_i / Σ w_i` for any per-frame observable `x` with weights from [`MultiHistogram::weights`].
 pub fn weighted_mean(values: &[f64], weights: &[f64]) -> Result<f64, StatsError> {
     if values.len() != weights.len() {
-        return Err(StatsError::LengthMismatch { what: "values and weights", lengths: (values.len(), weights.len()) });
+        return Err(StatsError::LengthMismatch {
+            what: "values and weights",
+            lengths: (values.len(), weights.len()),
+        });
     }
     let w: f64 = weights.iter().sum();
     if !(w > 0.0 && w.is_finite()) {
-        return Err(StatsError::InvalidValue { what: "sum of weights", value: w });
+        return Err(StatsError::InvalidValue {
+            what: "sum of weights",
+            value: w,
+        });
     }
     Ok(values.iter().zip(weights).map(|(x, w)| x * w).sum::<f64>() / w)
 }
@@ -340,8 +403,14 @@ pub fn weighted_mean(values: &[f64], weights: &[f64]) -> Result<f64, StatsError>
 pub fn split_into_blocks(runs: &[Run], n_blocks: usize) -> Result<Vec<Vec<Run>>, StatsError> {
     let mut groups = vec![Vec::with_capacity(runs.len()); n_blocks];
     for run in runs {
-        for (group, range) in groups.iter_mut().zip(block_ranges(run.samples.len(), n_blocks)?) {
-            group.push(Run { beta: run.beta, samples: run.samples[range].to_vec() });
+        for (group, range) in groups
+            .iter_mut()
+            .zip(block_ranges(run.samples.len(), n_blocks)?)
+        {
+            group.push(Run {
+                beta: run.beta,
+                samples: run.samples[range].to_vec(),
+            });
         }
     }
     Ok(groups)
@@ -352,7 +421,10 @@ pub fn split_into_blocks(runs: &[Run], n_blocks: usize) -> Result<Vec<Vec<Run>>,
 pub fn merge_groups(groups: &[&[Run]]) -> Vec<Run> {
     let mut merged: Vec<Run> = Vec::new();
     for run in groups.iter().flat_map(|g| g.iter()) {
-        match merged.iter_mut().find(|m| m.beta.to_bits() == run.beta.to_bits()) {
+        match merged
+            .iter_mut()
+            .find(|m| m.beta.to_bits() == run.beta.to_bits())
+        {
             Some(m) => m.samples.extend_from_slice(&run.samples),
             None => merged.push(run.clone()),
         }
@@ -367,7 +439,13 @@ mod tests {
     use crate::stats::testutil::gaussians;
 
     fn gaussian_energies(seed: u64, n: usize, mean: f64, sigma: f64) -> Vec<Sample> {
-        gaussians(seed, n).iter().map(|g| Sample { energy: mean + sigma * g, m: 0.0 }).collect()
+        gaussians(seed, n)
+            .iter()
+            .map(|g| Sample {
+                energy: mean + sigma * g,
+                m: 0.0,
+            })
+            .collect()
     }
 
     #[test]
@@ -385,8 +463,14 @@ mod tests {
         })
         .unwrap();
         let exact_mean = mu - sigma * sigma * (beta - beta0);
-        assert!((est[0].value - exact_mean).abs() < 4.0 * est[0].error, "{est:?} vs {exact_mean}");
-        assert!((est[1].value - sigma * sigma).abs() < 4.0 * est[1].error, "{est:?}");
+        assert!(
+            (est[0].value - exact_mean).abs() < 4.0 * est[0].error,
+            "{est:?} vs {exact_mean}"
+        );
+        assert!(
+            (est[1].value - sigma * sigma).abs() < 4.0 * est[1].error,
+            "{est:?}"
+        );
         // Zero shift is the identity; Kish's count of equal weights is n.
         let same = single_histogram(&frames, beta0, beta0).unwrap();
         assert!((same.effective_samples - 20_000.0).abs() < 1e-6);
@@ -397,14 +481,22 @@ mod tests {
         // A shift of Δβ σ = 0.5 has n_eff/n = exp(−(Δβ σ)²) = 0.78 for Gaussian energies (±2%, the
         // spread of the weights' second moment at this n).
         let r = single_histogram(&frames, beta0, beta).unwrap();
-        assert!((r.effective_samples / 20_000.0 - (-0.25_f64).exp()).abs() < 0.02, "{}", r.effective_samples);
+        assert!(
+            (r.effective_samples / 20_000.0 - (-0.25_f64).exp()).abs() < 0.02,
+            "{}",
+            r.effective_samples
+        );
     }
 
     #[test]
     fn one_run_multi_histogram_is_the_single_histogram() {
         // With one run D_i ∝ exp(−β0 E_i) and the weights reduce to the single-histogram ones exactly.
         let frames = gaussian_energies(5, 2000, 50.0, 3.0);
-        let mh = MultiHistogram::solve(&[Run { beta: 2.0, samples: frames.clone() }]).unwrap();
+        let mh = MultiHistogram::solve(&[Run {
+            beta: 2.0,
+            samples: frames.clone(),
+        }])
+        .unwrap();
         let a = mh.at_beta(2.1).unwrap();
         let b = single_histogram(&frames, 2.0, 2.1).unwrap();
         assert!((a.averages.energy - b.averages.energy).abs() < 1e-12);
@@ -427,7 +519,10 @@ mod tests {
         let samples = (0..n)
             .map(|_| {
                 let e = (0..units).filter(|_| uniform() < p).count();
-                Sample { energy: e as f64, m: 0.0 }
+                Sample {
+                    energy: e as f64,
+                    m: 0.0,
+                }
             })
             .collect();
         Run { beta, samples }
@@ -439,7 +534,11 @@ mod tests {
         // Each recovered value is within 4 jackknife σ (20 groups of iid frames per run).
         let units = 100;
         let betas = [0.9, 0.5, 1.1, 0.7]; // deliberately unsorted: the gauge is run 0
-        let runs: Vec<Run> = betas.iter().enumerate().map(|(k, &b)| two_level_run(b, units, 4000, 40 + k as u64)).collect();
+        let runs: Vec<Run> = betas
+            .iter()
+            .enumerate()
+            .map(|(k, &b)| two_level_run(b, units, 4000, 40 + k as u64))
+            .collect();
         let groups = split_into_blocks(&runs, 20).unwrap();
         let refs: Vec<&[Run]> = groups.iter().map(Vec::as_slice).collect();
         let probe = 0.8;
@@ -447,42 +546,76 @@ mod tests {
             let mh = MultiHistogram::solve(&merge_groups(g))?;
             let mut out = mh.free_energies();
             let r = mh.at_beta(probe)?;
-            out.extend([mh.free_energy(probe)?, r.averages.energy, r.averages.energy_var]);
+            out.extend([
+                mh.free_energy(probe)?,
+                r.averages.energy,
+                r.averages.energy_var,
+            ]);
             Ok::<_, StatsError>(out)
         })
         .unwrap();
         let ln_z = |b: f64| units as f64 * (1.0 + (-b).exp()).ln();
         let p = (-probe).exp() / (1.0 + (-probe).exp());
         let mut exact: Vec<f64> = betas.iter().map(|&b| -(ln_z(b) - ln_z(betas[0]))).collect();
-        exact.extend([-(ln_z(probe) - ln_z(betas[0])), units as f64 * p, units as f64 * p * (1.0 - p)]);
+        exact.extend([
+            -(ln_z(probe) - ln_z(betas[0])),
+            units as f64 * p,
+            units as f64 * p * (1.0 - p),
+        ]);
         assert_eq!(est[0].value, 0.0, "gauge f_0 = 0");
         for (e, x) in est.iter().zip(&exact).skip(1) {
             assert!((e.value - x).abs() < 4.0 * e.error, "{e:?} vs exact {x}");
             assert!(e.error > 0.0);
         }
         let mh = MultiHistogram::solve(&runs).unwrap();
-        assert!(mh.iterations() < 20, "Newton converges quadratically: {}", mh.iterations());
+        assert!(
+            mh.iterations() < 20,
+            "Newton converges quadratically: {}",
+            mh.iterations()
+        );
         // Self-consistency at the solution: f_k = −ln Σ_i e^{−β_k E_i}/D_i to the tolerance.
         for (k, &b) in betas.iter().enumerate() {
             assert!((mh.free_energy(b).unwrap() - mh.free_energies()[k]).abs() < 1e-8);
         }
         // Overlaps: adjacent runs here overlap well (ΔE between neighbours ≈ 1 std of E).
         let o = mh.neighbour_overlaps();
-        assert_eq!(o.iter().map(|o| o.beta_lo).collect::<Vec<_>>(), vec![0.5, 0.7, 0.9]);
-        assert!(o.iter().all(|o| o.overlap > 0.05 && o.overlap < 0.5), "{o:?}");
+        assert_eq!(
+            o.iter().map(|o| o.beta_lo).collect::<Vec<_>>(),
+            vec![0.5, 0.7, 0.9]
+        );
+        assert!(
+            o.iter().all(|o| o.overlap > 0.05 && o.overlap < 0.5),
+            "{o:?}"
+        );
     }
 
     #[test]
     fn overlap_and_effective_samples_flag_unreliable_regions() {
         // Identical runs overlap by exactly 0.5; runs 40 σ apart in energy by ≈ 0.
         let a = gaussian_energies(1, 1000, 0.0, 1.0);
-        let same = MultiHistogram::solve(&[Run { beta: 1.0, samples: a.clone() }, Run { beta: 1.0, samples: a.clone() }]).unwrap();
+        let same = MultiHistogram::solve(&[
+            Run {
+                beta: 1.0,
+                samples: a.clone(),
+            },
+            Run {
+                beta: 1.0,
+                samples: a.clone(),
+            },
+        ])
+        .unwrap();
         assert!((same.neighbour_overlaps()[0].overlap - 0.5).abs() < 1e-9);
         // Two Gaussian runs with means −20 and +20 (σ = 1) at β = 1 and 2 (consistent with one
         // density of states only approximately; the overlap is what is tested).
         let far = MultiHistogram::solve(&[
-            Run { beta: 1.0, samples: gaussian_energies(2, 1000, 20.0, 1.0) },
-            Run { beta: 2.0, samples: gaussian_energies(3, 1000, -20.0, 1.0) },
+            Run {
+                beta: 1.0,
+                samples: gaussian_energies(2, 1000, 20.0, 1.0),
+            },
+            Run {
+                beta: 2.0,
+                samples: gaussian_energies(3, 1000, -20.0, 1.0),
+            },
         ])
         .unwrap();
         assert!(far.neighbour_overlaps()[0].overlap < 1e-6);
@@ -494,8 +627,14 @@ mod tests {
     #[test]
     fn groups_split_and_merge_back() {
         let runs = vec![
-            Run { beta: 1.0, samples: gaussian_energies(1, 10, 0.0, 1.0) },
-            Run { beta: 2.0, samples: gaussian_energies(2, 7, 0.0, 1.0) },
+            Run {
+                beta: 1.0,
+                samples: gaussian_energies(1, 10, 0.0, 1.0),
+            },
+            Run {
+                beta: 2.0,
+                samples: gaussian_energies(2, 7, 0.0, 1.0),
+            },
         ];
         let groups = split_into_blocks(&runs, 3).unwrap();
         let refs: Vec<&[Run]> = groups.iter().map(Vec::as_slice).collect();
@@ -505,7 +644,13 @@ mod tests {
         assert_eq!(merged[1].samples, runs[1].samples[1..]);
         assert!(split_into_blocks(&runs, 8).is_err());
         assert!(MultiHistogram::solve(&[]).is_err());
-        assert!(MultiHistogram::solve(&[Run { beta: 1.0, samples: vec![] }]).is_err());
+        assert!(
+            MultiHistogram::solve(&[Run {
+                beta: 1.0,
+                samples: vec![]
+            }])
+            .is_err()
+        );
         assert!((weighted_mean(&[1.0, 3.0], &[1.0, 3.0]).unwrap() - 2.5).abs() < 1e-15);
     }
 }
