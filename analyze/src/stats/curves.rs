@@ -1,11 +1,12 @@
-//! The maximum of a continuous curve and the crossings of two curves on an interval.
+//! The maximum of a continuous curve, the crossings of two curves on an interval, and the derivative
+//! of a curve known on a grid.
 //!
 //! Both scan a uniform grid first (so a curve with several local features is not misread), then refine
 //! one bracket: golden-section search for a maximum, the Illinois variant of regula falsi for a root;
 //! both stop when the bracket is narrower than [`X_TOLERANCE`] `×` the interval width.
 //! Errors over groups come from running these inside a [`jackknife`](fn@super::jackknife) estimator.
 
-use super::StatsError;
+use super::{Estimate, StatsError};
 
 /// Relative (to the searched interval) width at which refinement stops.
 pub const X_TOLERANCE: f64 = 1e-9;
@@ -222,6 +223,45 @@ pub fn steepest_crossing(found: &[Crossing], lo: f64, hi: f64) -> Result<Crossin
         .ok_or(StatsError::NoCrossing { lo, hi })
 }
 
+/// `dy/dx` at every grid point of `(x_i, y_i ± σ_i)` (x strictly ascending, ≥ 2 points) by finite
+/// differences: central `(y_{i+1} − y_{i−1})/(x_{i+1} − x_{i−1})` inside the grid, one-sided at its
+/// ends. Errors propagate assuming independent `y_i` (separate runs per temperature):
+/// `σ = √(σ_{i+1}² + σ_{i−1}²)/(x_{i+1} − x_{i−1})`. For `α_T = (1/A0) d⟨A⟩/dT`, divide by `A0`.
+pub fn finite_difference(x: &[f64], y: &[f64], sigma: &[f64]) -> Result<Vec<Estimate>, StatsError> {
+    if x.len() != y.len() || x.len() != sigma.len() {
+        return Err(StatsError::LengthMismatch {
+            what: "finite-difference x, y and σ",
+            lengths: (x.len(), y.len().min(sigma.len())),
+        });
+    }
+    if x.len() < 2 {
+        return Err(StatsError::TooFew {
+            what: "grid points for a derivative",
+            needed: 2,
+            got: x.len(),
+        });
+    }
+    for w in x.windows(2) {
+        if w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater) {
+            return Err(StatsError::InvalidValue {
+                what: "grid step (x must ascend strictly)",
+                value: w[1] - w[0],
+            });
+        }
+    }
+    let n = x.len();
+    Ok((0..n)
+        .map(|i| {
+            let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
+            let h = x[b] - x[a];
+            Estimate {
+                value: (y[b] - y[a]) / h,
+                error: (sigma[a].powi(2) + sigma[b].powi(2)).sqrt() / h,
+            }
+        })
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -286,5 +326,23 @@ mod tests {
             steepest_crossing(&[], 0.0, 1.0),
             Err(StatsError::NoCrossing { lo: 0.0, hi: 1.0 })
         );
+    }
+
+    #[test]
+    fn finite_differences_of_a_quadratic() {
+        // y = x² on a non-uniform grid: a chord of a parabola has slope x_a + x_b, so the central
+        // differences are x_{i−1} + x_{i+1} and the one-sided ends x_0 + x_1, x_{n−2} + x_{n−1};
+        // errors √(2) σ / (x_b − x_a) for σ = 0.1 everywhere.
+        let x = [0.0, 1.0, 3.0, 4.0];
+        let y: Vec<f64> = x.iter().map(|v| v * v).collect();
+        let d = finite_difference(&x, &y, &[0.1; 4]).unwrap();
+        let expected = [1.0, 3.0, 5.0, 7.0];
+        let h = [1.0, 3.0, 3.0, 1.0];
+        for i in 0..4 {
+            assert!((d[i].value - expected[i]).abs() < 1e-14, "{d:?}");
+            assert!((d[i].error - 0.02f64.sqrt() / h[i]).abs() < 1e-15);
+        }
+        assert!(finite_difference(&[0.0, 0.0], &[1.0, 2.0], &[0.1, 0.1]).is_err());
+        assert!(finite_difference(&[0.0], &[1.0], &[0.1]).is_err());
     }
 }

@@ -16,7 +16,7 @@
 //! - [`autocorrelation`]: integrated autocorrelation time with Sokal's automatic window, blocks;
 //! - [`averages`]: the frame moments and the observables of MODEL.md §5 built from them;
 //! - [`reweighting`]: single- and multi-histogram (Ferrenberg–Swendsen) reweighting in `E`;
-//! - [`curves`]: the peak of a continuous curve and the crossing of two curves;
+//! - [`curves`]: the peak of a continuous curve, the crossing of two curves, finite differences;
 //! - [`fit`]: weighted least squares for power laws, the `T_c(L)` fit, hyperscaling.
 
 pub mod autocorrelation;
@@ -31,7 +31,7 @@ mod testutil;
 
 pub use autocorrelation::{IntegratedAutocorrelation, block_ranges, integrated_autocorrelation};
 pub use averages::{Averages, Sample};
-pub use curves::{Crossing, Peak, crossings, find_peak, steepest_crossing};
+pub use curves::{Crossing, Peak, crossings, find_peak, finite_difference, steepest_crossing};
 pub use fit::{
     LinearFit, PowerLawFit, TcFit, fit_line, fit_power_law, fit_tc_scaling, nu_from_hyperscaling,
 };

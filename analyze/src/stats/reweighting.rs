@@ -193,6 +193,7 @@ impl MultiHistogram {
     fn iterate(&mut self) -> Result<(), StatsError> {
         let k_runs = self.f.len();
         let (mut value, mut log_d) = self.objective(&self.f.clone());
+        let mut last_residual = f64::NAN;
         for iteration in 0..MAX_ITERATIONS {
             // p_ik = n_k exp(f_k − β_k ε_i)/D_i; s_k = Σ_i p_ik must equal n_k at the solution.
             let mut s = vec![0.0; k_runs];
@@ -215,6 +216,7 @@ impl MultiHistogram {
                 .map(|c| (c - change[0]).abs())
                 .fold(0.0, f64::max);
             finite("multi-histogram residual", residual)?;
+            last_residual = residual;
             if residual < FREE_ENERGY_TOLERANCE {
                 self.log_d = log_d;
                 self.iterations = iteration;
@@ -276,7 +278,7 @@ impl MultiHistogram {
         Err(StatsError::NotConverged {
             what: "multi-histogram free energies",
             iterations: MAX_ITERATIONS,
-            residual: f64::NAN,
+            residual: last_residual,
         })
     }
 
