@@ -330,7 +330,11 @@ pub fn run_command(cfg: &RunConfig, resume: bool) -> Result<RunSummary, SimError
     if let Err(e) = outcome {
         // Keep every valid record: finish the MCAP inside OUT.partial, but do not present it as complete.
         writer.finish()?;
-        return Err(SimError::Unstable(format!("{e}; the trajectory up to then is kept in {}", partial.display())));
+        let reason = match e {
+            SimError::Unstable(reason) => reason,
+            other => return Err(other),
+        };
+        return Err(SimError::Unstable(format!("{reason}; the trajectory up to then is kept in {}", partial.display())));
     }
     let out = writer.finish_file()?;
     Ok(RunSummary { out: out.display().to_string(), steps: state.step, relaxed_area: a0, resumed: was_resumed })
