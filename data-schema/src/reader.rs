@@ -163,6 +163,13 @@ impl Source {
             let mut len_bytes = [0u8; 8];
             len_bytes.copy_from_slice(&prefix[1..]);
             let len = u64::from_le_bytes(len_bytes);
+            if opcode == op::CHUNK && len == u64::MAX {
+                // mcap's writer puts this placeholder length until the chunk is complete.
+                return Err(self.truncated(
+                    start,
+                    "an unfinished chunk (the writer stopped while writing it)".to_string(),
+                ));
+            }
             if len > remaining - RECORD_PREFIX {
                 return Err(self.truncated(
                     start,

@@ -143,7 +143,14 @@ pub fn resume_into<W: Write + Seek>(
 /// Index (among the file's units, the run-info chunk being 0) of the last chunk that ends with
 /// a checkpoint, before any damage.
 fn find_last_checkpoint(path: &Path) -> Result<usize, SchemaError> {
-    let mut source = Source::open(path)?;
+    let mut source = match Source::open(path) {
+        Ok(source) => source,
+        // Cut inside the magic: certainly no checkpoint.
+        Err(SchemaError::Truncated { .. }) => {
+            return Err(SchemaError::NoCheckpoint { path: path.to_path_buf() });
+        }
+        Err(err) => return Err(err),
+    };
     let mut last = None;
     let mut index = 0;
     loop {
