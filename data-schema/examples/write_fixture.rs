@@ -55,7 +55,10 @@ fn main() -> Result<(), Box<dyn Error>> {
         "thermo": thermo,
         "checkpoints": checkpoints,
     });
-    fs::write(dir.join("trajectory-v1.json"), serde_json::to_string_pretty(&sidecar)? + "\n")?;
+    fs::write(
+        dir.join("trajectory-v1.json"),
+        serde_json::to_string_pretty(&sidecar)? + "\n",
+    )?;
     println!("wrote {}", dir.display());
     Ok(())
 }

@@ -81,20 +81,35 @@ impl SchemaError {
 impl fmt::Display for SchemaError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            SchemaError::Io { path, operation, source } => {
+            SchemaError::Io {
+                path,
+                operation,
+                source,
+            } => {
                 write!(f, "{}: {operation}: {source}", path.display())
             }
             SchemaError::Write { target, source } => write!(f, "{target}: writing MCAP: {source}"),
             SchemaError::Invalid { target, reason } => {
-                write!(f, "{target}: refusing to write an invalid trajectory: {reason}")
+                write!(
+                    f,
+                    "{target}: refusing to write an invalid trajectory: {reason}"
+                )
             }
-            SchemaError::Truncated { path, offset, reason } => write!(
+            SchemaError::Truncated {
+                path,
+                offset,
+                reason,
+            } => write!(
                 f,
                 "{}: truncated at byte {offset}: {reason} (the messages of every complete chunk \
                  before it were read)",
                 path.display()
             ),
-            SchemaError::Corrupt { path, offset, reason } => {
+            SchemaError::Corrupt {
+                path,
+                offset,
+                reason,
+            } => {
                 write!(f, "{}: corrupt at byte {offset}: {reason}", path.display())
             }
             SchemaError::WrongSchema { path, found } => write!(

@@ -54,7 +54,11 @@ impl PartialFile {
             operation: "creating".to_string(),
             source,
         })?;
-        Ok(PartialFile { file: BufWriter::with_capacity(BUFFER_BYTES, file), partial, path })
+        Ok(PartialFile {
+            file: BufWriter::with_capacity(BUFFER_BYTES, file),
+            partial,
+            path,
+        })
     }
 
     /// The name of the file while it is written (`PATH.partial`).
@@ -75,12 +79,14 @@ impl PartialFile {
             operation: operation.to_string(),
             source,
         };
-        let file = self.file.into_inner().map_err(|err| io_error("flushing", err.into_error()))?;
+        let file = self
+            .file
+            .into_inner()
+            .map_err(|err| io_error("flushing", err.into_error()))?;
         file.sync_all().map_err(|err| io_error("syncing", err))?;
         drop(file);
-        std::fs::rename(&self.partial, &self.path).map_err(|err| {
-            io_error(&format!("renaming to {}", self.path.display()), err)
-        })?;
+        std::fs::rename(&self.partial, &self.path)
+            .map_err(|err| io_error(&format!("renaming to {}", self.path.display()), err))?;
         Ok(self.path)
     }
 }

@@ -65,7 +65,8 @@ pub const TOPOLOGY_RULE: &str = "pucker-square-lattice/1";
 
 /// The encoded `google.protobuf.FileDescriptorSet` of the proto file (without comments), as
 /// stored in every channel's MCAP schema record.
-pub const FILE_DESCRIPTOR_SET: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/trajectory_fds.bin"));
+pub const FILE_DESCRIPTOR_SET: &[u8] =
+    include_bytes!(concat!(env!("OUT_DIR"), "/trajectory_fds.bin"));
 
 /// The four channels of a trajectory.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -82,7 +83,12 @@ pub enum Topic {
 
 impl Topic {
     /// All channels, in the order their channel records are written.
-    pub const ALL: [Topic; 4] = [Topic::RunInfo, Topic::Frame, Topic::Thermo, Topic::Checkpoint];
+    pub const ALL: [Topic; 4] = [
+        Topic::RunInfo,
+        Topic::Frame,
+        Topic::Thermo,
+        Topic::Checkpoint,
+    ];
 
     /// The MCAP topic, e.g. `/frame`.
     pub fn name(self) -> &'static str {
@@ -166,7 +172,13 @@ impl Frame {
         positions: &[f64],
         precision: PositionPrecision,
     ) -> Frame {
-        let mut frame = Frame { step, time, lx, ly, ..Frame::default() };
+        let mut frame = Frame {
+            step,
+            time,
+            lx,
+            ly,
+            ..Frame::default()
+        };
         match precision {
             // `as` rounds to nearest, ties to even: the documented f32 rounding.
             PositionPrecision::F32 => {

@@ -95,7 +95,10 @@ impl Source {
             source,
         };
         let file = File::open(path).map_err(|err| io_error("opening", err))?;
-        let file_len = file.metadata().map_err(|err| io_error("reading metadata", err))?.len();
+        let file_len = file
+            .metadata()
+            .map_err(|err| io_error("reading metadata", err))?
+            .len();
         let mut source = Source {
             path: path.to_path_buf(),
             file: BufReader::with_capacity(1 << 20, file),
@@ -155,7 +158,9 @@ impl Source {
                 ));
             }
             if remaining < RECORD_PREFIX {
-                return Err(self.truncated(start, "the file ends inside a record header".to_string()));
+                return Err(
+                    self.truncated(start, "the file ends inside a record header".to_string())
+                );
             }
             let mut prefix = [0u8; RECORD_PREFIX as usize];
             self.read_exact(&mut prefix)?;
@@ -221,7 +226,10 @@ impl Source {
             let magic_len = mcap::MAGIC.len() as u64;
             let remaining = self.file_len - self.offset;
             if remaining < magic_len {
-                return Err(self.truncated(self.offset, "the file ends inside the end magic".to_string()));
+                return Err(self.truncated(
+                    self.offset,
+                    "the file ends inside the end magic".to_string(),
+                ));
             }
             let mut magic = [0u8; 8];
             self.read_exact(&mut magic)?;
@@ -251,13 +259,21 @@ impl Source {
             }
             mcap_records::Record::Chunk { header, data } => {
                 let messages = self.read_chunk(start, &header, &data)?;
-                Ok(Some(Unit { offset: start, compression: Some(header.compression), messages }))
+                Ok(Some(Unit {
+                    offset: start,
+                    compression: Some(header.compression),
+                    messages,
+                }))
             }
             other => {
                 let mut messages = Vec::new();
                 register(&mut self.schemas, &mut self.channels, other, &mut messages)
                     .map_err(|reason| self.corrupt(start, reason))?;
-                Ok((!messages.is_empty()).then_some(Unit { offset: start, compression: None, messages }))
+                Ok((!messages.is_empty()).then_some(Unit {
+                    offset: start,
+                    compression: None,
+                    messages,
+                }))
             }
         }
     }
@@ -289,7 +305,11 @@ impl Source {
         chunk: &mut Vec<u8>,
     ) -> Result<Vec<RawMessage>, SchemaError> {
         self.decompress(start, header, data, uncompressed_size, chunk)?;
-        let records: &[u8] = if header.compression.is_empty() { data } else { chunk };
+        let records: &[u8] = if header.compression.is_empty() {
+            data
+        } else {
+            chunk
+        };
         if records.len() != uncompressed_size {
             return Err(self.corrupt(
                 start,
@@ -311,8 +331,13 @@ impl Source {
             ));
         }
         let mut messages = Vec::new();
-        parse_chunk_records(records, &mut self.schemas, &mut self.channels, &mut messages)
-            .map_err(|reason| self.corrupt(start, format!("inside the chunk: {reason}")))?;
+        parse_chunk_records(
+            records,
+            &mut self.schemas,
+            &mut self.channels,
+            &mut messages,
+        )
+        .map_err(|reason| self.corrupt(start, format!("inside the chunk: {reason}")))?;
         Ok(messages)
     }
 
@@ -342,9 +367,9 @@ impl Source {
                 };
                 let result = decompressor.decompress_to_buffer(data, out);
                 self.decompressor = Some(decompressor);
-                result
-                    .map(|_| ())
-                    .map_err(|err| self.corrupt(start, format!("zstd chunk does not decompress: {err}")))
+                result.map(|_| ()).map_err(|err| {
+                    self.corrupt(start, format!("zstd chunk does not decompress: {err}"))
+                })
             }
             other => Err(self.corrupt(
                 start,
@@ -362,11 +387,19 @@ impl Source {
     }
 
     pub(crate) fn corrupt(&self, offset: u64, reason: String) -> SchemaError {
-        SchemaError::Corrupt { path: self.path.clone(), offset, reason }
+        SchemaError::Corrupt {
+            path: self.path.clone(),
+            offset,
+            reason,
+        }
     }
 
     fn truncated(&self, offset: u64, reason: String) -> SchemaError {
-        SchemaError::Truncated { path: self.path.clone(), offset, reason }
+        SchemaError::Truncated {
+            path: self.path.clone(),
+            offset,
+            reason,
+        }
     }
 }
 
@@ -387,9 +420,13 @@ fn parse_chunk_records(
         let mut len_bytes = [0u8; 8];
         len_bytes.copy_from_slice(&prefix[1..]);
         let len = u64::from_le_bytes(len_bytes);
-        let Some((body, rest)) = usize::try_from(len).ok().and_then(|len| rest.split_at_checked(len))
+        let Some((body, rest)) = usize::try_from(len)
+            .ok()
+            .and_then(|len| rest.split_at_checked(len))
         else {
-            return Err(format!("record of {len} bytes at uncompressed offset {at} overruns the chunk"));
+            return Err(format!(
+                "record of {len} bytes at uncompressed offset {at} overruns the chunk"
+            ));
         };
         let record = mcap::parse_record(opcode, body).map_err(|err| {
             format!("record with opcode {opcode:#04x} at uncompressed offset {at}: {err}")
@@ -556,7 +593,10 @@ impl TrajectoryReader {
                     Some(topic) => {
                         return Err(source.corrupt(
                             unit.offset,
-                            format!("the first message is on {}, expected /run_info", topic.name()),
+                            format!(
+                                "the first message is on {}, expected /run_info",
+                                topic.name()
+                            ),
                         ));
                     }
                 }
@@ -592,7 +632,9 @@ impl TrajectoryReader {
                 check_frame(&frame, self.n_values, self.precision).map_err(corrupt)?;
                 Ok(Record::Frame(frame))
             }
-            Topic::Thermo => Thermo::decode(data).map(Record::Thermo).map_err(undecodable),
+            Topic::Thermo => Thermo::decode(data)
+                .map(Record::Thermo)
+                .map_err(undecodable),
             Topic::Checkpoint => {
                 let checkpoint = Checkpoint::decode(data).map_err(undecodable)?;
                 check_checkpoint(&checkpoint, self.n_values).map_err(corrupt)?;

@@ -75,27 +75,47 @@ pub fn resume_into<W: Write + Seek>(
 
     // The first chunk holds exactly the run info (TrajectoryWriter::create).
     let not_ours = |source: &Source, offset, reason: &str| {
-        source.corrupt(offset, format!("cannot resume a file not laid out by pucker-schema: {reason}"))
+        source.corrupt(
+            offset,
+            format!("cannot resume a file not laid out by pucker-schema: {reason}"),
+        )
     };
     let Some(first) = source.next_unit()? else {
-        return Err(SchemaError::NoCheckpoint { path: source_path.to_path_buf() });
+        return Err(SchemaError::NoCheckpoint {
+            path: source_path.to_path_buf(),
+        });
     };
     let [run_info_message] = first.messages.as_slice() else {
-        return Err(not_ours(&source, first.offset, "the first chunk is not the run info alone"));
+        return Err(not_ours(
+            &source,
+            first.offset,
+            "the first chunk is not the run info alone",
+        ));
     };
     if run_info_message.topic != Some(Topic::RunInfo) {
-        return Err(not_ours(&source, first.offset, "the first message is not /run_info"));
+        return Err(not_ours(
+            &source,
+            first.offset,
+            "the first message is not /run_info",
+        ));
     }
     let (run_info, n_values) = decode_run_info(&source, first.offset, &run_info_message.data)?;
     let compression = first
         .compression
         .as_deref()
         .and_then(Compression::from_mcap_name)
-        .ok_or_else(|| not_ours(&source, first.offset, "unknown or missing chunk compression"))?;
+        .ok_or_else(|| {
+            not_ours(
+                &source,
+                first.offset,
+                "unknown or missing chunk compression",
+            )
+        })?;
     let header = match source.header() {
-        Some(header) => {
-            HeaderFields { profile: header.profile.clone(), library: header.library.clone() }
-        }
+        Some(header) => HeaderFields {
+            profile: header.profile.clone(),
+            library: header.library.clone(),
+        },
         None => HeaderFields::default(),
     };
     let target = source_path.display().to_string();
@@ -112,7 +132,10 @@ pub fn resume_into<W: Write + Seek>(
     let mut checkpoint = None;
     for _ in 1..=last {
         let Some(unit) = source.next_unit()? else {
-            return Err(source.corrupt(source.offset(), "the file changed while being resumed".to_string()));
+            return Err(source.corrupt(
+                source.offset(),
+                "the file changed while being resumed".to_string(),
+            ));
         };
         if unit.compression.is_none() {
             return Err(not_ours(&source, unit.offset, "a message outside chunks"));
@@ -120,24 +143,41 @@ pub fn resume_into<W: Write + Seek>(
         for message in &unit.messages {
             let topic = match message.topic {
                 Some(Topic::RunInfo) | None => {
-                    return Err(not_ours(&source, unit.offset, "a channel this writer does not write"));
+                    return Err(not_ours(
+                        &source,
+                        unit.offset,
+                        "a channel this writer does not write",
+                    ));
                 }
                 Some(topic) => topic,
             };
             let sequence = writer.write_raw(topic, message.log_time, &message.data)?;
             if sequence != message.sequence || message.publish_time != message.log_time {
-                return Err(not_ours(&source, unit.offset, "message sequence or publish time"));
+                return Err(not_ours(
+                    &source,
+                    unit.offset,
+                    "message sequence or publish time",
+                ));
             }
         }
         writer.flush()?;
-        checkpoint = unit.messages.last().map(|message| (unit.offset, message.data.clone()));
+        checkpoint = unit
+            .messages
+            .last()
+            .map(|message| (unit.offset, message.data.clone()));
     }
     let Some((offset, data)) = checkpoint else {
-        return Err(SchemaError::NoCheckpoint { path: source_path.to_path_buf() });
+        return Err(SchemaError::NoCheckpoint {
+            path: source_path.to_path_buf(),
+        });
     };
     let checkpoint = Checkpoint::decode(data.as_slice())
         .map_err(|err| source.corrupt(offset, format!("/checkpoint does not decode: {err}")))?;
-    Ok(Resumed { writer, run_info, checkpoint })
+    Ok(Resumed {
+        writer,
+        run_info,
+        checkpoint,
+    })
 }
 
 /// Index (among the file's units, the run-info chunk being 0) of the last chunk that ends with
@@ -147,7 +187,9 @@ fn find_last_checkpoint(path: &Path) -> Result<usize, SchemaError> {
         Ok(source) => source,
         // Cut inside the magic: certainly no checkpoint.
         Err(SchemaError::Truncated { .. }) => {
-            return Err(SchemaError::NoCheckpoint { path: path.to_path_buf() });
+            return Err(SchemaError::NoCheckpoint {
+                path: path.to_path_buf(),
+            });
         }
         Err(err) => return Err(err),
     };
@@ -157,7 +199,10 @@ fn find_last_checkpoint(path: &Path) -> Result<usize, SchemaError> {
         match source.next_unit() {
             Ok(Some(unit)) => {
                 let ends_with_checkpoint = unit.compression.is_some()
-                    && unit.messages.last().is_some_and(|m| m.topic == Some(Topic::Checkpoint));
+                    && unit
+                        .messages
+                        .last()
+                        .is_some_and(|m| m.topic == Some(Topic::Checkpoint));
                 if ends_with_checkpoint && index > 0 {
                     last = Some(index);
                 }
@@ -169,5 +214,7 @@ fn find_last_checkpoint(path: &Path) -> Result<usize, SchemaError> {
             Err(err) => return Err(err),
         }
     }
-    last.ok_or_else(|| SchemaError::NoCheckpoint { path: path.to_path_buf() })
+    last.ok_or_else(|| SchemaError::NoCheckpoint {
+        path: path.to_path_buf(),
+    })
 }

@@ -21,9 +21,10 @@ pub(crate) const ENCODING: &str = "protobuf";
 
 /// Compression of the MCAP chunks.
 ///
-/// Measured once (see `examples/compression.rs` and the crate README): on thermal frames of
-/// f32 positions zstd saves about a fifth of the size at several hundred MB/s, so it is the
-/// default; `None` is the fastest to write and read.
+/// Measured once (`examples/compression.rs`, numbers in the crate README): on noisy thermal
+/// frames of f32 positions zstd saves about 8 % of the size and costs about a fifth of the
+/// write speed and half the read speed (still hundreds of MB/s); zstd is the default, `None`
+/// is the fastest.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Compression {
     /// zstd at its default level (3), single-threaded so that the bytes do not depend on the
@@ -60,7 +61,10 @@ pub(crate) struct HeaderFields {
 
 impl Default for HeaderFields {
     fn default() -> Self {
-        HeaderFields { profile: String::new(), library: LIBRARY.to_string() }
+        HeaderFields {
+            profile: String::new(),
+            library: LIBRARY.to_string(),
+        }
     }
 }
 
@@ -115,7 +119,12 @@ impl<W: Write + Seek> TrajectoryWriter<W> {
         run_info: &RunInfo,
         options: &WriterOptions,
     ) -> Result<Self, SchemaError> {
-        Self::create_named(writer, run_info, options, "trajectory output stream".to_string())
+        Self::create_named(
+            writer,
+            run_info,
+            options,
+            "trajectory output stream".to_string(),
+        )
     }
 
     /// [`with_options`](Self::with_options), naming the output `target` in error messages.
@@ -133,7 +142,15 @@ impl<W: Write + Seek> TrajectoryWriter<W> {
             reason,
         })?;
         let encoded = info.encode_to_vec();
-        Self::start(writer, &info, n_values, &encoded, options, &HeaderFields::default(), target)
+        Self::start(
+            writer,
+            &info,
+            n_values,
+            &encoded,
+            options,
+            &HeaderFields::default(),
+            target,
+        )
     }
 
     /// Writes header, schemas, channels and the already encoded run info `encoded` (of the
@@ -148,7 +165,10 @@ impl<W: Write + Seek> TrajectoryWriter<W> {
         header: &HeaderFields,
         target: String,
     ) -> Result<Self, SchemaError> {
-        let mcap_error = |source| SchemaError::Write { target: target.clone(), source };
+        let mcap_error = |source| SchemaError::Write {
+            target: target.clone(),
+            source,
+        };
         let compression = match options.compression {
             Compression::Zstd => Some(mcap::Compression::Zstd),
             Compression::None => None,
@@ -172,11 +192,12 @@ impl<W: Write + Seek> TrajectoryWriter<W> {
                 .add_channel(schema_id, topic.name(), ENCODING, &BTreeMap::new())
                 .map_err(mcap_error)?;
         }
-        let precision = PositionPrecision::try_from(info.position_precision)
-            .map_err(|_| SchemaError::Invalid {
+        let precision = PositionPrecision::try_from(info.position_precision).map_err(|_| {
+            SchemaError::Invalid {
                 target: target.clone(),
                 reason: format!("unknown position_precision {}", info.position_precision),
-            })?;
+            }
+        })?;
         let mut writer = TrajectoryWriter {
             mcap,
             target,
@@ -220,14 +241,20 @@ impl<W: Write + Seek> TrajectoryWriter<W> {
     /// simulator that calls this must do so at steps that do not depend on anything but the run
     /// (for instance every `n` frames), or a resumed run will not reproduce the file's bytes.
     pub fn flush(&mut self) -> Result<(), SchemaError> {
-        self.mcap.flush().map_err(|source| SchemaError::Write { target: self.target.clone(), source })
+        self.mcap.flush().map_err(|source| SchemaError::Write {
+            target: self.target.clone(),
+            source,
+        })
     }
 
     /// Ends the last chunk, writes the MCAP summary and footer, and returns the underlying
     /// writer. See [`TrajectoryWriter::finish_file`] for files.
     pub fn finish(self) -> Result<W, SchemaError> {
         let mut mcap = self.mcap;
-        mcap.finish().map_err(|source| SchemaError::Write { target: self.target, source })?;
+        mcap.finish().map_err(|source| SchemaError::Write {
+            target: self.target,
+            source,
+        })?;
         Ok(mcap.into_inner())
     }
 
@@ -240,7 +267,9 @@ impl<W: Write + Seek> TrajectoryWriter<W> {
     ) -> Result<(), SchemaError> {
         let mut buffer = std::mem::take(&mut self.buffer);
         buffer.clear();
-        message.encode(&mut buffer).map_err(|err| self.invalid(err.to_string()))?;
+        message
+            .encode(&mut buffer)
+            .map_err(|err| self.invalid(err.to_string()))?;
         let result = self.write_raw(topic, step, &buffer);
         self.buffer = buffer;
         result.map(|_| ())
@@ -263,13 +292,19 @@ impl<W: Write + Seek> TrajectoryWriter<W> {
         };
         self.mcap
             .write_to_known_channel(&header, data)
-            .map_err(|source| SchemaError::Write { target: self.target.clone(), source })?;
+            .map_err(|source| SchemaError::Write {
+                target: self.target.clone(),
+                source,
+            })?;
         self.sequences[topic.index()] = sequence.wrapping_add(1);
         Ok(sequence)
     }
 
     fn invalid(&self, reason: String) -> SchemaError {
-        SchemaError::Invalid { target: self.target.clone(), reason }
+        SchemaError::Invalid {
+            target: self.target.clone(),
+            reason,
+        }
     }
 }
 
@@ -284,7 +319,10 @@ pub(crate) fn check_run_info(info: &RunInfo) -> Result<usize, String> {
         Err(_) => return Err(format!("run info: unknown layout {}", info.layout)),
     }
     if PositionPrecision::try_from(info.position_precision).is_err() {
-        return Err(format!("run info: unknown position_precision {}", info.position_precision));
+        return Err(format!(
+            "run info: unknown position_precision {}",
+            info.position_precision
+        ));
     }
     if info.topology_rule.is_empty() {
         return Err("run info: topology_rule is empty".to_string());
@@ -298,7 +336,11 @@ pub(crate) fn check_run_info(info: &RunInfo) -> Result<usize, String> {
 
 /// Index and value of the first non-finite entry of `values`.
 fn first_non_finite<T: Copy + Into<f64>>(values: &[T]) -> Option<(usize, f64)> {
-    values.iter().map(|&v| v.into()).enumerate().find(|(_, v)| !v.is_finite())
+    values
+        .iter()
+        .map(|&v| v.into())
+        .enumerate()
+        .find(|(_, v)| !v.is_finite())
 }
 
 /// Checks that named scalars are finite.
@@ -324,9 +366,10 @@ fn check_triples<T: Copy + Into<f64>>(
         ));
     }
     match first_non_finite(values) {
-        Some((index, v)) => {
-            Err(format!("{what} at step {step}: {name}[{index}] (node {}) is {v}", index / 3))
-        }
+        Some((index, v)) => Err(format!(
+            "{what} at step {step}: {name}[{index}] (node {}) is {v}",
+            index / 3
+        )),
         None => Ok(()),
     }
 }
@@ -338,9 +381,16 @@ pub(crate) fn check_frame(
     precision: PositionPrecision,
 ) -> Result<(), String> {
     let step = frame.step;
-    check_finite("frame", step, &[("time", frame.time), ("lx", frame.lx), ("ly", frame.ly)])?;
+    check_finite(
+        "frame",
+        step,
+        &[("time", frame.time), ("lx", frame.lx), ("ly", frame.ly)],
+    )?;
     if frame.lx <= 0.0 || frame.ly <= 0.0 {
-        return Err(format!("frame at step {step}: box {} x {} is not positive", frame.lx, frame.ly));
+        return Err(format!(
+            "frame at step {step}: box {} x {} is not positive",
+            frame.lx, frame.ly
+        ));
     }
     match precision {
         PositionPrecision::F32 => {
@@ -349,7 +399,13 @@ pub(crate) fn check_frame(
                     "frame at step {step}: positions_f64 is filled but the run stores f32"
                 ));
             }
-            check_triples("frame", step, "positions_f32", &frame.positions_f32, n_values)
+            check_triples(
+                "frame",
+                step,
+                "positions_f32",
+                &frame.positions_f32,
+                n_values,
+            )
         }
         PositionPrecision::F64 => {
             if !frame.positions_f32.is_empty() {
@@ -357,7 +413,13 @@ pub(crate) fn check_frame(
                     "frame at step {step}: positions_f32 is filled but the run stores f64"
                 ));
             }
-            check_triples("frame", step, "positions_f64", &frame.positions_f64, n_values)
+            check_triples(
+                "frame",
+                step,
+                "positions_f64",
+                &frame.positions_f64,
+                n_values,
+            )
         }
     }
 }
@@ -387,14 +449,30 @@ pub(crate) fn check_checkpoint(checkpoint: &Checkpoint, n_values: usize) -> Resu
     check_finite(
         "checkpoint",
         step,
-        &[("time", checkpoint.time), ("lx", checkpoint.lx), ("ly", checkpoint.ly)],
+        &[
+            ("time", checkpoint.time),
+            ("lx", checkpoint.lx),
+            ("ly", checkpoint.ly),
+        ],
     )?;
-    check_triples("checkpoint", step, "positions", &checkpoint.positions, n_values)?;
-    check_triples("checkpoint", step, "velocities", &checkpoint.velocities, n_values)?;
+    check_triples(
+        "checkpoint",
+        step,
+        "positions",
+        &checkpoint.positions,
+        n_values,
+    )?;
+    check_triples(
+        "checkpoint",
+        step,
+        "velocities",
+        &checkpoint.velocities,
+        n_values,
+    )?;
     match first_non_finite(&checkpoint.integrator_state) {
-        Some((index, v)) => {
-            Err(format!("checkpoint at step {step}: integrator_state[{index}] is {v}"))
-        }
+        Some((index, v)) => Err(format!(
+            "checkpoint at step {step}: integrator_state[{index}] is {v}"
+        )),
         None => Ok(()),
     }
 }

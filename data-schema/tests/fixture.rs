@@ -8,18 +8,26 @@ use common::fixture;
 use pucker_schema::{Layout, PositionPrecision, Record, TOPOLOGY_RULE, TrajectoryReader};
 
 fn fixture_path(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(name)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures")
+        .join(name)
 }
 
 #[test]
 fn the_v1_fixture_reads_back_with_its_values() {
     let mut reader = TrajectoryReader::open(fixture_path("trajectory-v1.mcap")).unwrap();
     let info = reader.run_info().clone();
-    assert_eq!((info.schema_name.as_str(), info.schema_version), ("pucker.trajectory", 1));
+    assert_eq!(
+        (info.schema_name.as_str(), info.schema_version),
+        ("pucker.trajectory", 1)
+    );
     assert_eq!(info.n_side, 4);
     assert_eq!(info.layout(), Layout::Positive);
     assert_eq!(info.position_precision(), PositionPrecision::F32);
-    assert_eq!((info.eps, info.k, info.kappa, info.temperature), (0.1, 100.0, 1.0, 0.2));
+    assert_eq!(
+        (info.eps, info.k, info.kappa, info.temperature),
+        (0.1, 100.0, 1.0, 0.2)
+    );
     assert_eq!((info.seed, info.frame_every, info.thermo_every), (7, 10, 5));
     assert_eq!(info.topology_rule, TOPOLOGY_RULE);
     assert_eq!(info.ensemble, "npt");
@@ -27,11 +35,18 @@ fn the_v1_fixture_reads_back_with_its_values() {
     let records: Vec<Record> = reader.by_ref().map(Result::unwrap).collect();
     assert!(reader.is_complete());
     let steps = |topic| -> Vec<u64> {
-        records.iter().filter(|r| r.topic() == topic).filter_map(Record::step).collect()
+        records
+            .iter()
+            .filter(|r| r.topic() == topic)
+            .filter_map(Record::step)
+            .collect()
     };
     assert_eq!(steps(pucker_schema::Topic::Frame), fixture::FRAME_STEPS);
     assert_eq!(steps(pucker_schema::Topic::Thermo), fixture::THERMO_STEPS);
-    assert_eq!(steps(pucker_schema::Topic::Checkpoint), fixture::CHECKPOINT_STEPS);
+    assert_eq!(
+        steps(pucker_schema::Topic::Checkpoint),
+        fixture::CHECKPOINT_STEPS
+    );
 
     for record in &records {
         match record {
@@ -39,7 +54,10 @@ fn the_v1_fixture_reads_back_with_its_values() {
             Record::Frame(frame) => {
                 let side = fixture::box_side(frame.step);
                 // Box and time are f64, stored exactly.
-                assert_eq!((frame.lx, frame.ly, frame.time), (side, side, frame.step as f64 * 0.001));
+                assert_eq!(
+                    (frame.lx, frame.ly, frame.time),
+                    (side, side, frame.step as f64 * 0.001)
+                );
                 for n in 0..16 {
                     let stored = frame.positions().node(n).unwrap();
                     let exact = fixture::position(n as u64, frame.step);
@@ -65,7 +83,10 @@ fn the_v1_fixture_reads_back_with_its_values() {
 #[test]
 fn this_build_writes_the_fixture_byte_for_byte() {
     let committed = std::fs::read(fixture_path("trajectory-v1.mcap")).unwrap();
-    assert!(fixture::write().unwrap() == committed, "the v1 layout changed");
+    assert!(
+        fixture::write().unwrap() == committed,
+        "the v1 layout changed"
+    );
 }
 
 #[test]
@@ -78,8 +99,12 @@ fn the_json_sidecar_matches_the_fixture() {
         let frame = fixture::frame(step);
         assert_eq!(json["step"].as_u64(), Some(step));
         assert_eq!(json["lx"].as_f64(), Some(frame.lx));
-        let positions: Vec<f64> =
-            json["positions"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+        let positions: Vec<f64> = json["positions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
         // JSON carries the f32 values widened to f64 exactly (shortest round-trip decimals).
         let widened: Vec<f64> = frame.positions_f32.iter().map(|&v| f64::from(v)).collect();
         assert_eq!(positions, widened);

@@ -44,7 +44,12 @@ fn run(compression: Compression) -> Run {
     }
     let before_finish = out.snapshot();
     writer.finish().unwrap();
-    Run { calls, full: out.snapshot(), safe_points, before_finish }
+    Run {
+        calls,
+        full: out.snapshot(),
+        safe_points,
+        before_finish,
+    }
 }
 
 fn expected_records(calls: &[Call]) -> Vec<Record> {
@@ -52,7 +57,7 @@ fn expected_records(calls: &[Call]) -> Vec<Record> {
         .iter()
         .filter_map(|call| match call {
             Call::Frame(frame) => Some(Record::Frame(frame.clone())),
-            Call::Thermo(thermo) => Some(Record::Thermo(thermo.clone())),
+            Call::Thermo(thermo) => Some(Record::Thermo(*thermo)),
             Call::Checkpoint(checkpoint) => Some(Record::Checkpoint(checkpoint.clone())),
             Call::Flush => None,
         })
@@ -80,12 +85,20 @@ fn a_file_cut_at_any_byte_yields_its_complete_chunks_then_a_truncation_error() {
         let file = std::fs::OpenOptions::new().write(true).open(&path).unwrap();
         for cut in cuts {
             file.set_len(cut as u64).unwrap();
-            let lower = run.safe_points.iter().rev().find(|(len, _)| *len <= cut).map_or(0, |p| p.1);
+            let lower = run
+                .safe_points
+                .iter()
+                .rev()
+                .find(|(len, _)| *len <= cut)
+                .map_or(0, |p| p.1);
             let mut reader = match TrajectoryReader::open(&path) {
                 Ok(reader) => reader,
                 Err(err) => {
                     assert!(err.is_truncation(), "cut {cut}: {err}");
-                    assert_eq!(lower, 0, "cut {cut}: the run info chunk is complete but: {err}");
+                    assert_eq!(
+                        lower, 0,
+                        "cut {cut}: the run info chunk is complete but: {err}"
+                    );
                     continue;
                 }
             };
@@ -101,9 +114,20 @@ fn a_file_cut_at_any_byte_yields_its_complete_chunks_then_a_truncation_error() {
             assert!(error.is_truncation(), "cut {cut}: {error}");
             assert!(!reader.is_complete());
             let message = error.to_string();
-            assert!(message.starts_with(&format!("{}: truncated at byte ", path.display())), "{message}");
-            assert!(records.len() + 1 >= lower, "cut {cut}: {} records, expected ≥ {lower}", records.len() + 1);
-            assert_eq!(records, expected[..records.len()], "cut {cut}: records are a prefix");
+            assert!(
+                message.starts_with(&format!("{}: truncated at byte ", path.display())),
+                "{message}"
+            );
+            assert!(
+                records.len() + 1 >= lower,
+                "cut {cut}: {} records, expected ≥ {lower}",
+                records.len() + 1
+            );
+            assert_eq!(
+                records,
+                expected[..records.len()],
+                "cut {cut}: records are a prefix"
+            );
         }
     }
 }
@@ -143,7 +167,11 @@ fn resume_after_a_kill_anywhere_reproduces_the_uninterrupted_bytes() {
         for cut in cuts.into_iter().filter(|&cut| cut <= run.full.len()) {
             match kill_and_resume(&path, &run.full[..cut], &run.calls) {
                 Ok(bytes) => {
-                    assert!(bytes == run.full, "cut {cut} of {}: resumed bytes differ", run.full.len());
+                    assert!(
+                        bytes == run.full,
+                        "cut {cut} of {}: resumed bytes differ",
+                        run.full.len()
+                    );
                     resumed_count += 1;
                 }
                 Err(SchemaError::NoCheckpoint { .. }) => {
@@ -153,7 +181,10 @@ fn resume_after_a_kill_anywhere_reproduces_the_uninterrupted_bytes() {
                 }
                 Err(err) => panic!("cut {cut}: {err}"),
             }
-            assert!(!dir.path().join("run.mcap.partial.resume").exists(), "scratch file left");
+            assert!(
+                !dir.path().join("run.mcap.partial.resume").exists(),
+                "scratch file left"
+            );
         }
         assert!(resumed_count > 10);
 
@@ -173,12 +204,18 @@ fn resume_without_a_checkpoint_or_file_says_so() {
     assert!(matches!(err, SchemaError::NoCheckpoint { .. }), "{err}");
     assert_eq!(
         err.to_string(),
-        format!("{}: cannot resume: the file holds no complete checkpoint", partial_path(&path).display())
+        format!(
+            "{}: cannot resume: the file holds no complete checkpoint",
+            partial_path(&path).display()
+        )
     );
     let missing = dir.path().join("missing.mcap");
     let err = resume(&missing).err().unwrap();
     assert!(matches!(err, SchemaError::Io { .. }), "{err}");
-    assert!(err.to_string().contains("missing.mcap.partial: opening"), "{err}");
+    assert!(
+        err.to_string().contains("missing.mcap.partial: opening"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -196,11 +233,21 @@ fn a_flipped_byte_inside_a_chunk_is_corruption_at_that_chunk() {
     let items: Vec<_> = reader.collect();
     let (last, good) = items.split_last().unwrap();
     assert!(good.iter().all(Result::is_ok));
-    assert_eq!(good.len(), run.safe_points[2].1, "every record before the damaged chunk");
+    assert_eq!(
+        good.len(),
+        run.safe_points[2].1,
+        "every record before the damaged chunk"
+    );
     match last {
         Err(SchemaError::Corrupt { offset, reason, .. }) => {
-            assert!((start as u64..end as u64).contains(offset), "offset {offset}");
-            assert!(reason.contains("CRC") || reason.contains("zstd"), "{reason}");
+            assert!(
+                (start as u64..end as u64).contains(offset),
+                "offset {offset}"
+            );
+            assert!(
+                reason.contains("CRC") || reason.contains("zstd"),
+                "{reason}"
+            );
         }
         other => panic!("expected Corrupt, got {other:?}"),
     }
@@ -210,7 +257,10 @@ fn a_flipped_byte_inside_a_chunk_is_corruption_at_that_chunk() {
     resumed.writer.flush().unwrap();
 }
 
-fn resume_from_bytes(dir: &Path, bytes: &[u8]) -> pucker_schema::Resumed<pucker_schema::PartialFile> {
+fn resume_from_bytes(
+    dir: &Path,
+    bytes: &[u8],
+) -> pucker_schema::Resumed<pucker_schema::PartialFile> {
     let path = dir.join("damaged.mcap");
     std::fs::write(partial_path(&path), bytes).unwrap();
     resume(&path).unwrap()

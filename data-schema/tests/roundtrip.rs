@@ -18,7 +18,7 @@ fn expected_records(info: &pucker_schema::RunInfo, calls: &[Call]) -> Vec<Record
     let mut records = vec![Record::RunInfo(stored)];
     records.extend(calls.iter().filter_map(|call| match call {
         Call::Frame(frame) => Some(Record::Frame(frame.clone())),
-        Call::Thermo(thermo) => Some(Record::Thermo(thermo.clone())),
+        Call::Thermo(thermo) => Some(Record::Thermo(*thermo)),
         Call::Checkpoint(checkpoint) => Some(Record::Checkpoint(checkpoint.clone())),
         Call::Flush => None,
     }));
@@ -39,14 +39,20 @@ fn write_file(
     assert!(!path.exists(), "PATH appears only on finish");
     play(&mut writer, &calls).unwrap();
     assert_eq!(writer.finish_file().unwrap(), path);
-    assert!(path.exists() && !partial_path(&path).exists(), "finish renames PATH.partial to PATH");
+    assert!(
+        path.exists() && !partial_path(&path).exists(),
+        "finish renames PATH.partial to PATH"
+    );
     (path, expected_records(&info, &calls))
 }
 
 fn read_all(path: &std::path::Path) -> Vec<Record> {
     let mut reader = TrajectoryReader::open(path).unwrap();
     let records: Vec<Record> = reader.by_ref().map(Result::unwrap).collect();
-    assert!(reader.is_complete(), "a finished file reads through its footer");
+    assert!(
+        reader.is_complete(),
+        "a finished file reads through its footer"
+    );
     records
 }
 
@@ -65,9 +71,15 @@ fn f32_run_round_trips_with_f32_rounding_and_everything_else_exact() {
     let frame = Frame::from_positions(0, 0.0, 4.0, 4.0, &exact, PositionPrecision::F32);
     for (&stored, &x) in frame.positions_f32.iter().zip(&exact) {
         let error = (f64::from(stored) - x).abs();
-        assert!(error <= x.abs() * f64::powi(2.0, -24), "{stored} vs {x}: error {error}");
+        assert!(
+            error <= x.abs() * f64::powi(2.0, -24),
+            "{stored} vs {x}: error {error}"
+        );
     }
-    let n_frames = records.iter().filter(|r| matches!(r, Record::Frame(_))).count();
+    let n_frames = records
+        .iter()
+        .filter(|r| matches!(r, Record::Frame(_)))
+        .count();
     assert_eq!(n_frames, 13, "frames at steps 0, 5, …, 60");
 }
 
@@ -77,12 +89,17 @@ fn f64_run_round_trips_exactly_uncompressed() {
     let (path, expected) = write_file(dir.path(), PositionPrecision::F64, Compression::None);
     let records = read_all(&path);
     assert_eq!(records, expected);
-    let Record::Frame(frame) = &records[2] else { panic!("record 2 is the step-0 frame") };
+    let Record::Frame(frame) = &records[2] else {
+        panic!("record 2 is the step-0 frame")
+    };
     assert!(frame.positions_f32.is_empty() && frame.positions_f64.len() == 48);
     let mut widened = Vec::new();
     frame.positions().copy_to_f64(&mut widened);
     assert_eq!(widened, frame.positions_f64);
-    assert_eq!(frame.positions().node(15), Some([widened[45], widened[46], widened[47]]));
+    assert_eq!(
+        frame.positions().node(15),
+        Some([widened[45], widened[46], widened[47]])
+    );
     assert_eq!(frame.positions().node(16), None);
 }
 
@@ -113,7 +130,10 @@ fn same_messages_give_same_bytes() {
     // A file written to disk through PartialFile has the same bytes as one written to memory.
     let dir = tempfile::tempdir().unwrap();
     let (path, _) = write_file(dir.path(), PositionPrecision::F32, Compression::Zstd);
-    assert_eq!(std::fs::read(path).unwrap(), bytes_of(PositionPrecision::F32, Compression::Zstd));
+    assert_eq!(
+        std::fs::read(path).unwrap(),
+        bytes_of(PositionPrecision::F32, Compression::Zstd)
+    );
 }
 
 #[test]
@@ -147,16 +167,27 @@ fn writer_refuses_invalid_messages() {
     let mut flat = good.clone();
     flat.ly = 0.0;
     assert!(reason(writer.write_frame(&flat).unwrap_err()).contains("not positive"));
-    let hot = Thermo { step: 4, kinetic_energy: f64::INFINITY, ..Thermo::default() };
-    assert_eq!(reason(writer.write_thermo(&hot).unwrap_err()), "thermo at step 4: kinetic_energy is inf");
+    let hot = Thermo {
+        step: 4,
+        kinetic_energy: f64::INFINITY,
+        ..Thermo::default()
+    };
+    assert_eq!(
+        reason(writer.write_thermo(&hot).unwrap_err()),
+        "thermo at step 4: kinetic_energy is inf"
+    );
 
     let mut no_layout = info.clone();
     no_layout.layout = 0;
-    let err = TrajectoryWriter::create(Cursor::new(Vec::new()), &no_layout).err().unwrap();
+    let err = TrajectoryWriter::create(Cursor::new(Vec::new()), &no_layout)
+        .err()
+        .unwrap();
     assert_eq!(reason(err), "run info: layout is unspecified");
     let mut no_rule = info.clone();
     no_rule.topology_rule.clear();
-    let err = TrajectoryWriter::create(Cursor::new(Vec::new()), &no_rule).err().unwrap();
+    let err = TrajectoryWriter::create(Cursor::new(Vec::new()), &no_rule)
+        .err()
+        .unwrap();
     assert_eq!(reason(err), "run info: topology_rule is empty");
 
     // The refused messages left no trace: the file holds the run info and the good frame.

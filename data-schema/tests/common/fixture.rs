@@ -5,9 +5,7 @@
 //! Shared by `examples/write_fixture.rs` (which writes the fixture and the sidecar) and
 //! `tests/fixture.rs` (which checks it).
 
-use pucker_schema::{
-    Checkpoint, Frame, Layout, PositionPrecision, RunInfo, TOPOLOGY_RULE, Thermo,
-};
+use pucker_schema::{Checkpoint, Frame, Layout, PositionPrecision, RunInfo, TOPOLOGY_RULE, Thermo};
 
 /// L_N of the fixture.
 pub const N_SIDE: u32 = 4;
@@ -61,7 +59,11 @@ pub fn position(n: u64, step: u64) -> [f64; 3] {
     let (i, j) = ((n % 4) as f64, (n / 4) as f64);
     let x = i + ((7 * n + step) % 11) as f64 / 100.0 - 0.05;
     let y = j + ((3 * n + 2 * step) % 13) as f64 / 100.0 - 0.06;
-    let sign = if (n % 4 + n / 4) % 2 == 0 { 1.0 } else { -1.0 };
+    let sign = if (n % 4 + n / 4).is_multiple_of(2) {
+        1.0
+    } else {
+        -1.0
+    };
     let z = sign * 0.45 + ((n + step) % 5) as f64 / 1000.0;
     [x, y, z]
 }
@@ -73,7 +75,14 @@ pub fn positions(step: u64) -> Vec<f64> {
 
 pub fn frame(step: u64) -> Frame {
     let side = box_side(step);
-    Frame::from_positions(step, step as f64 * DT, side, side, &positions(step), PositionPrecision::F32)
+    Frame::from_positions(
+        step,
+        step as f64 * DT,
+        side,
+        side,
+        &positions(step),
+        PositionPrecision::F32,
+    )
 }
 
 pub fn thermo(step: u64) -> Thermo {
@@ -101,7 +110,9 @@ pub fn checkpoint(step: u64) -> Checkpoint {
         lx: side,
         ly: side,
         positions: positions(step),
-        velocities: (0..n_values).map(|v| ((v + step) % 9) as f64 / 10.0 - 0.4).collect(),
+        velocities: (0..n_values)
+            .map(|v| ((v + step) % 9) as f64 / 10.0 - 0.4)
+            .collect(),
         integrator_state: vec![0.5, -0.25, step as f64],
         rng_state: vec![step, 0xdead_beef, u64::MAX],
     }

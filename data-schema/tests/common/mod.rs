@@ -108,7 +108,14 @@ pub fn script(n_side: u32, precision: PositionPrecision, last_step: u64, seed: u
             }));
         }
         if step % 5 == 0 {
-            let frame = Frame::from_positions(step, time, lx, ly, &positions(n_side, &mut noise), precision);
+            let frame = Frame::from_positions(
+                step,
+                time,
+                lx,
+                ly,
+                &positions(n_side, &mut noise),
+                precision,
+            );
             calls.push(Call::Frame(frame));
         }
         if step % 20 == 0 && step > 0 {
