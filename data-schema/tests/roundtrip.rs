@@ -217,3 +217,11 @@ fn schema_fields_are_set_by_the_writer() {
     assert_eq!(reader.run_info().schema_version, SCHEMA_VERSION);
     assert_eq!(reader.run_info().config_toml, info.config_toml);
 }
+
+#[test]
+fn writer_and_reader_can_move_to_another_thread() {
+    fn assert_send<T: Send>() {}
+    assert_send::<TrajectoryWriter<pucker_schema::PartialFile>>();
+    assert_send::<TrajectoryReader>();
+    assert_send::<pucker_schema::Resumed<pucker_schema::PartialFile>>();
+}
