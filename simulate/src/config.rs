@@ -276,8 +276,10 @@ impl RunConfig {
         })
     }
 
-    /// The resolved configuration as TOML text.
+    /// The resolved configuration as TOML text, without `out`: where a file is written is not part
+    /// of what it contains, so the same configuration gives the same bytes under any name.
     pub fn to_toml(&self) -> String {
-        toml::to_string(&self.resolved).unwrap_or_default()
+        let stored = Settings { out: None, ..self.resolved.clone() };
+        toml::to_string(&stored).unwrap_or_default()
     }
 }

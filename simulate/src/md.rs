@@ -243,9 +243,18 @@ impl Integrator {
         self.evaluation
     }
 
+    /// Barostat mass `W = max((N_f + 2)/2 · T τ_P², 8 k L_N² dt²)`.
+    ///
+    /// The first term is HOOMD-blue's choice. It vanishes as T → 0 while the restoring stiffness of
+    /// the box does not: the barostat's angular frequency is at most `ω = √(2 k A/W)` (the pristine
+    /// bulk modulus λ + μ = k bounds the sheet's), so the floor, with the reference area `A ≈ L_N²`,
+    /// keeps `ω·dt ≲ ½` and near-zero temperatures stable. It depends only on the configuration, so a
+    /// resumed run uses the same mass. The mass shapes the dynamics only, not the sampled ensemble.
     fn barostat_mass(&self) -> f64 {
         let s = &self.settings;
-        (self.dof + 2.0) / 2.0 * s.temperature * s.tau_p * s.tau_p
+        let p = &self.field.lattice().params;
+        let reference_area = (p.n_side * p.n_side) as f64;
+        ((self.dof + 2.0) / 2.0 * s.temperature * s.tau_p * s.tau_p).max(8.0 * p.k * reference_area * s.dt * s.dt)
     }
 
     fn barostat_dof(&self) -> f64 {

@@ -1,0 +1,173 @@
+//! End-to-end tests of the `pucker-simulate` binary: outputs, determinism, kill-and-resume, extremes.
+
+use pucker_schema::{Record, TrajectoryReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn simulate(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_pucker-simulate")).current_dir(dir).args(args).output().expect("binary runs")
+}
+
+fn ok(dir: &Path, args: &[&str]) -> String {
+    let out = simulate(dir, args);
+    assert!(out.status.success(), "{args:?} failed: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn records(path: &Path) -> Vec<Record> {
+    TrajectoryReader::open(path).expect("opens").map(|r| r.expect("valid record")).collect()
+}
+
+#[test]
+fn relax_json_reports_the_ground_state() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let text = ok(dir.path(), &["relax", "--size", "8", "--json", "--out", "r.mcap"]);
+    let v: serde_json::Value = serde_json::from_str(text.trim()).expect("one JSON object");
+    for key in ["energy_per_node", "energy_per_spin", "lx", "ly", "area", "h0", "m_st", "converged", "iterations"] {
+        assert!(v.get(key).is_some(), "missing {key} in {text}");
+    }
+    assert_eq!(v["m_st"].as_f64(), Some(1.0));
+    assert_eq!(v["converged"].as_bool(), Some(true));
+    // Positive dilations add area: A0 > L_N².
+    assert!(v["area"].as_f64().unwrap_or(0.0) > 64.0);
+    let recs = records(&dir.path().join("r.mcap"));
+    assert!(matches!(recs[0], Record::RunInfo(ref i) if i.relaxed_area == v["area"].as_f64().unwrap_or(0.0)));
+}
+
+#[test]
+fn same_seed_gives_same_bytes_whatever_the_thread_count() {
+    // L_N = 64 so that the force loop takes its parallel path.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let common = ["run", "--size", "64", "--steps", "60", "--frame-every", "20", "--thermo-every", "10", "--force-tolerance", "1e-3", "--seed", "9"];
+    ok(dir.path(), &[&common[..], &["--threads", "1", "--out", "one.mcap"]].concat());
+    ok(dir.path(), &[&common[..], &["--threads", "2", "--out", "two.mcap"]].concat());
+    let one = std::fs::read(dir.path().join("one.mcap")).expect("read");
+    let two = std::fs::read(dir.path().join("two.mcap")).expect("read");
+    assert!(one == two, "1-thread and 2-thread trajectories differ");
+}
+
+fn run_args(out: &str) -> Vec<String> {
+    ["run", "--size", "16", "--steps", "30000", "--frame-every", "500", "--thermo-every", "100", "--checkpoint-every", "1000", "--seed", "4", "--out", out]
+        .iter().map(|s| s.to_string()).collect()
+}
+
+#[test]
+fn a_killed_run_resumes_to_the_same_bytes() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    ok(dir.path(), &run_args("whole.mcap").iter().map(String::as_str).collect::<Vec<_>>());
+    let whole = std::fs::read(dir.path().join("whole.mcap")).expect("read");
+
+    let partial: PathBuf = dir.path().join("killed.mcap.partial");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_pucker-simulate"))
+        .current_dir(dir.path()).args(run_args("killed.mcap")).spawn().expect("spawn");
+    // Kill it once a few checkpoints are on disk.
+    let start = std::time::Instant::now();
+    while std::fs::metadata(&partial).map(|m| m.len()).unwrap_or(0) < (whole.len() / 4) as u64 {
+        assert!(start.elapsed().as_secs() < 120, "run made no progress");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().expect("kill");
+    child.wait().expect("wait");
+    let killed = !dir.path().join("killed.mcap").exists();
+    if killed {
+        // What the kill left is readable up to its last complete chunk.
+        let reader = TrajectoryReader::open(&partial).expect("a killed run's file opens");
+        let n = reader.take_while(|r| r.is_ok()).count();
+        assert!(n > 3, "records of the completed chunks read back ({n})");
+        ok(dir.path(), &[&["run", "--resume"][..], &run_args("killed.mcap")[1..].iter().map(String::as_str).collect::<Vec<_>>()].concat());
+    }
+    let resumed = std::fs::read(dir.path().join("killed.mcap")).expect("read");
+    assert!(resumed == whole, "resumed trajectory differs from the uninterrupted one (killed: {killed})");
+    assert!(!partial.exists());
+}
+
+#[test]
+fn near_zero_temperature_stays_at_the_relaxed_state() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    ok(dir.path(), &["run", "--size", "8", "--temperature", "1e-6", "--steps", "2000", "--frame-every", "1000", "--out", "cold.mcap"]);
+    let recs = records(&dir.path().join("cold.mcap"));
+    let Record::RunInfo(info) = &recs[0] else { panic!("run info first") };
+    let (a0, e0) = (info.relaxed_area, info.relaxed_energy);
+    for r in &recs {
+        if let Record::Thermo(t) = r {
+            // Thermal area fluctuations are √(T/(B·A)): with T = 1e-6, A = 66 and the soft bulk modulus of
+            // a puckered sheet (B ≳ 0.5, far below the pristine k = 100) that is ≲ 2e-4; the energy
+            // moves by ~ (3/2) N T ≈ 1e-4.
+            assert!((t.area / a0 - 1.0).abs() < 2e-4, "area {} vs A0 {a0}", t.area);
+            assert!((t.potential_energy - e0).abs() < 64.0 * 1e-5, "energy {} vs {e0}", t.potential_energy);
+        }
+    }
+}
+
+#[test]
+fn hot_sheets_run_and_never_write_nan() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = simulate(dir.path(), &["run", "--size", "12", "--temperature", "2", "--steps", "3000", "--frame-every", "100", "--out", "hot.mcap"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let path = if out.status.success() { dir.path().join("hot.mcap") } else {
+        assert!(stderr.contains("unstable dynamics"), "clear message: {stderr}");
+        dir.path().join("hot.mcap.partial")
+    };
+    for r in TrajectoryReader::open(&path).expect("opens").map_while(Result::ok) {
+        if let Record::Frame(f) = r {
+            assert!(f.positions_f32.iter().all(|x| x.is_finite()));
+        }
+    }
+}
+
+#[test]
+fn an_unstable_time_step_is_reported_and_the_trajectory_kept() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = simulate(dir.path(), &["run", "--size", "8", "--dt", "0.075", "--steps", "2000", "--frame-every", "1", "--out", "blow.mcap"]);
+    assert_eq!(out.status.code(), Some(4));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("unstable dynamics") && stderr.contains("blow.mcap.partial"), "{stderr}");
+    assert!(!dir.path().join("blow.mcap").exists(), "an unstable run is never presented as complete");
+    let frames = TrajectoryReader::open(dir.path().join("blow.mcap.partial")).expect("opens")
+        .map(|r| r.expect("every kept record is valid"))
+        .filter(|r| matches!(r, Record::Frame(_))).count();
+    assert!(frames > 1, "frames before the blow-up are kept ({frames})");
+}
+
+#[test]
+fn smallest_and_largest_sheets_work() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    ok(dir.path(), &["run", "--size", "4", "--steps", "500", "--out", "l4.mcap"]);
+    // L_N = 384: start from the relaxed L_N = 24 ground state tiled 16 × 16 (exactly stationary), so
+    // the test does not spend minutes in FIRE; run a few NPT steps.
+    ok(dir.path(), &["relax", "--size", "24", "--out", "r24.mcap"]);
+    let recs = records(&dir.path().join("r24.mcap"));
+    let (Some(Record::RunInfo(info)), Some(Record::Checkpoint(c))) = (recs.first(), recs.last()) else { panic!("layout") };
+    let mut big_info = info.clone();
+    big_info.n_side = 384;
+    let n = 384usize;
+    let mut pos = Vec::with_capacity(3 * n * n);
+    for node in 0..n * n {
+        let (i, j) = (node % n, node / n);
+        let k = 3 * ((i % 24) + 24 * (j % 24));
+        pos.extend([c.positions[k] + (i / 24) as f64 * c.lx, c.positions[k + 1] + (j / 24) as f64 * c.ly, c.positions[k + 2]]);
+    }
+    big_info.relaxed_area = c.lx * c.ly * 256.0;
+    big_info.relaxed_energy = info.relaxed_energy * 256.0;
+    let mut w = pucker_schema::TrajectoryWriter::create_file(dir.path().join("r384.mcap"), &big_info, &Default::default()).expect("create");
+    w.write_checkpoint(&pucker_schema::Checkpoint { lx: 16.0 * c.lx, ly: 16.0 * c.ly, velocities: vec![0.0; pos.len()], positions: pos, ..Default::default() }).expect("write");
+    w.finish_file().expect("finish");
+    ok(dir.path(), &["run", "--size", "384", "--from", "r384.mcap", "--steps", "10", "--frame-every", "10", "--out", "l384.mcap"]);
+    let frames = records(&dir.path().join("l384.mcap")).into_iter().filter(|r| matches!(r, Record::Frame(_))).count();
+    assert_eq!(frames, 2);
+}
+
+#[test]
+fn bad_configuration_is_named() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    std::fs::write(dir.path().join("bad.toml"), "size = 8\nlayuot = \"positive\"\n").expect("write");
+    let out = simulate(dir.path(), &["run", "--config", "bad.toml"]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("bad.toml: unknown field `layuot`"), "{stderr}");
+    let out = simulate(dir.path(), &["run", "--size", "7"]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("L_N must be even and at least 4, got 7"));
+    let out = simulate(dir.path(), &["run", "--from", "missing.mcap"]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("missing.mcap"));
+}
