@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# The project's test command (README "Run the tests"): installs what the tests need on a fresh
+# Debian machine (HDF5 for the H5MD reader, Python's generic MCAP readers for the decode check),
+# then runs every Rust test and the Python decode test.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+need_apt=()
+dpkg -s libhdf5-dev >/dev/null 2>&1 || need_apt+=(libhdf5-dev)
+dpkg -s pkg-config >/dev/null 2>&1 || need_apt+=(pkg-config)
+if [ ${#need_apt[@]} -gt 0 ]; then
+  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need_apt[@]}" >/dev/null
+fi
+python3 -c "import mcap, mcap_protobuf, pytest" 2>/dev/null \
+  || python3 -m pip install -q mcap mcap-protobuf-support pytest
+
+cargo nextest run --workspace --features pucker-analyze/h5md --no-fail-fast
+python3 -m pytest -q -p no:cacheprovider data-schema/tests/python
