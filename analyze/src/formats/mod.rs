@@ -28,6 +28,7 @@ use std::path::{Path, PathBuf};
 pub mod gsd;
 pub mod h5md;
 pub mod lammps;
+pub mod mcap;
 
 /// One frame of a trajectory, in a buffer owned by the caller and refilled by
 /// [`TrajectoryRead::read_next`].
@@ -109,11 +110,15 @@ pub trait TrajectoryRead: Send {
     /// Number of frames when the format knows it without reading them (GSD index, H5MD
     /// dataset shape); `None` for streamed text formats.
     fn frame_count(&self) -> Option<u64>;
+    /// The run's parameters when the file carries them (our MCAP); external formats carry none.
+    fn run_info(&self) -> Option<&pucker_schema::RunInfo> {
+        None
+    }
 }
 
 /// Every format this crate knows, in the order used for messages.
-pub fn formats() -> [&'static FormatMetadata; 3] {
-    [&gsd::METADATA, &lammps::METADATA, &h5md::METADATA]
+pub fn formats() -> [&'static FormatMetadata; 4] {
+    [&mcap::METADATA, &gsd::METADATA, &lammps::METADATA, &h5md::METADATA]
 }
 
 /// Open a trajectory with default [`OpenOptions`]; see [`open_with`].
@@ -137,6 +142,7 @@ pub fn open_with(
             .map_err(|kind| FormatError::new(path, Position::None, kind))?,
     };
     match metadata.name {
+        "mcap" => Ok(Box::new(mcap::McapReader::open(path, options)?)),
         "gsd" => Ok(Box::new(gsd::GsdReader::open(path, options)?)),
         "lammps" => Ok(Box::new(lammps::LammpsDumpReader::open(path, options)?)),
         _ => h5md::open(path, options),
