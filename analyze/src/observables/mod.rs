@@ -1,0 +1,188 @@
+//! Per-frame reducers of a trajectory (MODEL.md §4–5), written as accumulators.
+//!
+//! Each reducer is configured once, fed one frame at a time with [`FrameView`] (`feed`), and
+//! consumed by `finish()`, which returns its result struct: a result cannot be read before every
+//! frame has been seen, and no reducer holds more than a few frames' worth of data.
+//!
+//! - [`FrameSeries`]: one row per frame (`step, time, m_st, |m_st|, m_uniform, energy, area, ties,
+//!   h0`), the energy taken from the file or recomputed with the model ([`EnergySource`]);
+//! - [`HeightSpectrum`]: the height field's 2D FFT accumulated into `⟨|h(q)|²⟩`, on the full grid
+//!   and radially binned, with the collapse of MODEL.md §5;
+//! - [`Snapshots`]: spin and height maps at requested steps.
+//!
+//! Every `feed` checks the frame first ([`FrameView::check`]): one position per node, all finite,
+//! a finite positive box. Errors name the frame (0-based position in the stream) and its step.
+
+use pucker::geometry::{PeriodicBox, Vec3};
+use std::fmt;
+
+pub mod series;
+pub mod snapshots;
+pub mod spectrum;
+
+pub use series::{EnergySource, FrameSeries, FramesTable};
+pub use snapshots::{Snapshot, Snapshots, SnapshotsResult};
+pub use spectrum::{CollapsePoint, HeightSpectrum, HeightSpectrumResult, RadialBin, ThermalScale, fft_wavenumber};
+
+/// One frame as handed to the reducers: borrowed from the reader's buffer.
+#[derive(Clone, Copy, Debug)]
+pub struct FrameView<'a> {
+    /// Simulation step of the frame.
+    pub step: u64,
+    /// Simulation time, when the file records it (time units of the model).
+    pub time: Option<f64>,
+    /// The frame's periodic box.
+    pub cell: &'a PeriodicBox,
+    /// Node positions in node order `n = i + L_N·j` (a0).
+    pub positions: &'a [Vec3],
+    /// Total potential energy as logged in the file, when it is (energy units of the model).
+    pub logged_energy: Option<f64>,
+}
+
+impl FrameView<'_> {
+    /// Check that the frame fits a lattice of `n_nodes` nodes: one position per node, every
+    /// coordinate finite, box lengths finite and positive. `frame` is the frame's 0-based index in
+    /// the stream, used in the error.
+    pub fn check(&self, n_nodes: usize, frame: u64) -> Result<(), ObservableError> {
+        if self.positions.len() != n_nodes {
+            return Err(ObservableError::NodeCount {
+                frame,
+                step: self.step,
+                expected: n_nodes,
+                found: self.positions.len(),
+            });
+        }
+        let (lx, ly) = (self.cell.lx, self.cell.ly);
+        if !(lx.is_finite() && ly.is_finite() && lx > 0.0 && ly > 0.0) {
+            return Err(ObservableError::InvalidBox { frame, step: self.step, lx, ly });
+        }
+        if let Some(node) = self.positions.iter().position(|r| !r.iter().all(|c| c.is_finite())) {
+            return Err(ObservableError::NonFinitePosition { frame, step: self.step, node });
+        }
+        Ok(())
+    }
+}
+
+/// Why a frame could not be reduced.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ObservableError {
+    /// The frame does not have one position per node.
+    NodeCount {
+        /// 0-based frame index in the stream.
+        frame: u64,
+        /// Step of the frame.
+        step: u64,
+        /// Nodes of the lattice `L_N²`.
+        expected: usize,
+        /// Positions in the frame.
+        found: usize,
+    },
+    /// A coordinate is NaN or infinite.
+    NonFinitePosition {
+        /// 0-based frame index in the stream.
+        frame: u64,
+        /// Step of the frame.
+        step: u64,
+        /// First node with a non-finite coordinate.
+        node: usize,
+    },
+    /// A box length is not finite and positive.
+    InvalidBox {
+        /// 0-based frame index in the stream.
+        frame: u64,
+        /// Step of the frame.
+        step: u64,
+        /// Box length along x.
+        lx: f64,
+        /// Box length along y.
+        ly: f64,
+    },
+    /// The energy source needs a logged energy and the frame has none.
+    EnergyNotLogged {
+        /// 0-based frame index in the stream.
+        frame: u64,
+        /// Step of the frame.
+        step: u64,
+    },
+    /// The logged energy is NaN or infinite.
+    NonFiniteEnergy {
+        /// 0-based frame index in the stream.
+        frame: u64,
+        /// Step of the frame.
+        step: u64,
+        /// The logged value.
+        value: f64,
+    },
+    /// Logged and recomputed energies differ beyond the cross-check tolerance.
+    EnergyMismatch {
+        /// 0-based frame index in the stream.
+        frame: u64,
+        /// Step of the frame.
+        step: u64,
+        /// Energy from the file.
+        logged: f64,
+        /// Energy recomputed from the positions with the model.
+        recomputed: f64,
+        /// The relative tolerance that was exceeded.
+        tolerance: f64,
+    },
+}
+
+impl fmt::Display for ObservableError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ObservableError::NodeCount { frame, step, expected, found } => {
+                write!(f, "frame {frame} (step {step}): {found} positions, the lattice has {expected} nodes")
+            }
+            ObservableError::NonFinitePosition { frame, step, node } => {
+                write!(f, "frame {frame} (step {step}): position of node {node} is not finite")
+            }
+            ObservableError::InvalidBox { frame, step, lx, ly } => {
+                write!(f, "frame {frame} (step {step}): box {lx} x {ly} is not finite and positive")
+            }
+            ObservableError::EnergyNotLogged { frame, step } => {
+                write!(f, "frame {frame} (step {step}): no logged energy (use the recomputed energy source)")
+            }
+            ObservableError::NonFiniteEnergy { frame, step, value } => {
+                write!(f, "frame {frame} (step {step}): logged energy {value} is not finite")
+            }
+            ObservableError::EnergyMismatch { frame, step, logged, recomputed, tolerance } => write!(
+                f,
+                "frame {frame} (step {step}): logged energy {logged} and recomputed energy {recomputed} differ \
+                 by {:e}, beyond the relative tolerance {tolerance:e}",
+                (logged - recomputed).abs()
+            ),
+        }
+    }
+}
+
+impl std::error::Error for ObservableError {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_frames_are_named() {
+        let cell = PeriodicBox::new(2.0, 2.0);
+        let mut pos = vec![[0.0; 3]; 4];
+        let view = |pos: &[Vec3], cell: &PeriodicBox| {
+            FrameView { step: 70, time: None, cell, positions: pos, logged_energy: None }.check(4, 7)
+        };
+        assert_eq!(view(&pos, &cell), Ok(()));
+        assert_eq!(
+            view(&pos[..3], &cell).map_err(|e| e.to_string()),
+            Err("frame 7 (step 70): 3 positions, the lattice has 4 nodes".into())
+        );
+        pos[2][1] = f64::NAN;
+        assert_eq!(
+            view(&pos, &cell).map_err(|e| e.to_string()),
+            Err("frame 7 (step 70): position of node 2 is not finite".into())
+        );
+        pos[2][1] = 0.0;
+        assert_eq!(
+            view(&pos, &PeriodicBox::new(0.0, 2.0)).map_err(|e| e.to_string()),
+            Err("frame 7 (step 70): box 0 x 2 is not finite and positive".into())
+        );
+    }
+}

@@ -1,0 +1,481 @@
+//! Height spectrum `⟨|h(q)|²⟩` of the sheet (MODEL.md §5).
+//!
+//! ## Definition and normalisation
+//!
+//! Per frame, `h_j = z_j − (1/N) Σ_k z_k` on the node grid, node `j = i + L_N·m` at the grid
+//! position `x_j = (i·Lx/L_N, m·Ly/L_N)` (the reference lattice stretched to the frame's box, not the
+//! instantaneous in-plane position), and
+//!
+//! `h(q) = (1/N) Σ_j h_j e^{−i q·x_j}`,  `q = 2π (n_x/Lx, n_y/Ly)`,  so `q·x_j = 2π(n_x i + n_y m)/L_N`.
+//!
+//! With this normalisation `Σ_q |h(q)|² = (1/N) Σ_j h_j²` (Parseval), a single mode
+//! `h = A cos(q·x)` gives `|h(±q)|² = A²/4`, and in the harmonic continuum limit
+//! `⟨|h(q)|²⟩ = k_B T / (A κ q⁴)`, so the collapse `⟨|h(q)|²⟩ A κ q⁴ / (k_B T)` is 1.
+//! It is computed as a 2D real-to-complex FFT (realfft along x, rustfft along y, unnormalised
+//! forward transforms divided by N), with the plans made once per accumulator.
+//!
+//! ## Grid order
+//!
+//! Modes are stored on the full `L_N × L_N` grid at index `k_x + L_N·k_y` (x fastest, like the
+//! nodes), each index in FFT ("fftfreq") order: `n = k` for `k < L_N/2`, `n = k − L_N` for
+//! `k ≥ L_N/2` ([`fft_wavenumber`]), so index `L_N/2` is the Nyquist wavenumber `−L_N/2`.
+//!
+//! ## Averages over frames
+//!
+//! The box fluctuates (NPT), so a mode is labelled by its integer wavenumbers `(n_x, n_y)`, not by
+//! a fixed `q`. For every mode the result holds the running mean over frames of `|h(q)|²` and of the
+//! frame's `|q|`; `q = 0` is kept in the grid (its power is 0 up to rounding) and left out of the
+//! radial bins.
+//!
+//! ## Radial bins
+//!
+//! A mode of a frame falls in bin `b = round(|q|·√A / (2π))` with that frame's `|q|` and
+//! `A = Lx·Ly`: bins of width `2π/√A` centred on multiples of it. For a square box this is
+//! `b = round(√(n_x² + n_y²))`, the same modes in every frame. Every mode of the full grid counts
+//! once (`q` and `−q` both), `b ≥ 1`; bins above `L_N/2` are only partly filled (the corners of the
+//! Brillouin zone). Per bin: the mean `|q|`, the mean `|h(q)|²`, and the mean of
+//! `|h(q)|² · A · q⁴` with the frame's A and the mode's q, which gives the collapse without the bias
+//! of putting a bin-mean q into `q⁴` ([`HeightSpectrumResult::collapse`]).
+
+use super::{FrameView, ObservableError};
+use pucker::lattice::Lattice;
+use realfft::{RealFftPlanner, RealToComplex};
+use rustfft::num_complex::Complex;
+use rustfft::{Fft, FftPlanner};
+use std::f64::consts::{PI, TAU};
+use std::sync::Arc;
+
+/// Signed wavenumber of FFT index `k` on a grid of `n` points, in fftfreq order: `k` for
+/// `k < n/2`, `k − n` otherwise.
+pub fn fft_wavenumber(k: usize, n: usize) -> i64 {
+    if 2 * k < n { k as i64 } else { k as i64 - n as i64 }
+}
+
+/// Running means of one radial bin.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RadialBin {
+    /// Bin index b: modes with `|q|·√A/(2π)` in `[b − ½, b + ½)`.
+    pub bin: u64,
+    /// Mean `|q|` of the bin's mode samples (1/a0).
+    pub q: f64,
+    /// Mean `|h(q)|²` (a0²).
+    pub power: f64,
+    /// Mean `|h(q)|²·A·q⁴` (a0²), the collapse times `k_B T/κ`.
+    pub area_q4_power: f64,
+    /// Mode samples averaged: modes of the bin summed over frames.
+    pub samples: u64,
+}
+
+impl RadialBin {
+    fn add(&mut self, weight: u64, q: f64, power: f64, area_q4_power: f64) {
+        self.samples += weight;
+        let f = weight as f64 / self.samples as f64;
+        self.q += f * (q - self.q);
+        self.power += f * (power - self.power);
+        self.area_q4_power += f * (area_q4_power - self.area_q4_power);
+    }
+}
+
+/// Accumulator of `⟨|h(q)|²⟩` (see the module documentation for the definitions).
+pub struct HeightSpectrum {
+    n_side: usize,
+    rows: Arc<dyn RealToComplex<f64>>,
+    columns: Arc<dyn Fft<f64>>,
+    row_in: Vec<f64>,
+    row_out: Vec<Complex<f64>>,
+    row_scratch: Vec<Complex<f64>>,
+    /// Half plane `k_x ∈ 0..=L/2`, transposed: index `k_x·L + k_y`, so columns are contiguous.
+    half: Vec<Complex<f64>>,
+    column_scratch: Vec<Complex<f64>>,
+    frames: u64,
+    mean_area: f64,
+    /// Running means over frames on the half plane (same index as `half`).
+    mean_power: Vec<f64>,
+    mean_q: Vec<f64>,
+    bins: Vec<RadialBin>,
+}
+
+impl HeightSpectrum {
+    /// A spectrum accumulator for frames of `lattice` (only its size `L_N` matters).
+    pub fn new(lattice: &Lattice) -> HeightSpectrum {
+        let l = lattice.n_side();
+        let rows = RealFftPlanner::<f64>::new().plan_fft_forward(l);
+        let columns = FftPlanner::<f64>::new().plan_fft_forward(l);
+        let half_len = (l / 2 + 1) * l;
+        HeightSpectrum {
+            n_side: l,
+            row_in: rows.make_input_vec(),
+            row_out: rows.make_output_vec(),
+            row_scratch: rows.make_scratch_vec(),
+            column_scratch: vec![Complex::default(); columns.get_inplace_scratch_len()],
+            rows,
+            columns,
+            half: vec![Complex::default(); half_len],
+            frames: 0,
+            mean_area: 0.0,
+            mean_power: vec![0.0; half_len],
+            mean_q: vec![0.0; half_len],
+            bins: Vec::new(),
+        }
+    }
+
+    /// Add one frame's `|h(q)|²` to the averages.
+    pub fn feed(&mut self, frame: &FrameView<'_>) -> Result<(), ObservableError> {
+        let l = self.n_side;
+        let n = l * l;
+        frame.check(n, self.frames)?;
+        let mean_z = frame.positions.iter().map(|r| r[2]).sum::<f64>() / n as f64;
+        for j in 0..l {
+            for (h, r) in self.row_in.iter_mut().zip(&frame.positions[j * l..(j + 1) * l]) {
+                *h = r[2] - mean_z;
+            }
+            self.rows
+                .process_with_scratch(&mut self.row_in, &mut self.row_out, &mut self.row_scratch)
+                .expect("buffers were made by the plan");
+            for (kx, c) in self.row_out.iter().enumerate() {
+                self.half[kx * l + j] = *c;
+            }
+        }
+        self.columns.process_with_scratch(&mut self.half, &mut self.column_scratch);
+
+        self.frames += 1;
+        let (lx, ly) = (frame.cell.lx, frame.cell.ly);
+        let area = lx * ly;
+        let f = 1.0 / self.frames as f64;
+        self.mean_area += f * (area - self.mean_area);
+        let norm = 1.0 / (n as f64 * n as f64);
+        // |q|·√A/(2π) = √(n_x²·Ly/Lx + n_y²·Lx/Ly).
+        let (rx, ry) = (ly / lx, lx / ly);
+        for kx in 0..=l / 2 {
+            // A column strictly inside the half plane stands for itself and its mirror −q.
+            let weight = if kx == 0 || 2 * kx == l { 1 } else { 2 };
+            let nx = kx as f64;
+            for ky in 0..l {
+                let m = kx * l + ky;
+                let ny = fft_wavenumber(ky, l) as f64;
+                let power = self.half[m].norm_sqr() * norm;
+                let q = TAU * ((nx / lx).powi(2) + (ny / ly).powi(2)).sqrt();
+                self.mean_power[m] += f * (power - self.mean_power[m]);
+                self.mean_q[m] += f * (q - self.mean_q[m]);
+                if kx == 0 && ky == 0 {
+                    continue;
+                }
+                let bin = (nx * nx * rx + ny * ny * ry).sqrt().round() as usize;
+                if bin >= self.bins.len() {
+                    self.bins.resize(bin + 1, RadialBin::default());
+                }
+                self.bins[bin].add(weight, q, power, power * area * q.powi(4));
+            }
+        }
+        Ok(())
+    }
+
+    /// Frames fed so far.
+    pub fn frames(&self) -> u64 {
+        self.frames
+    }
+
+    /// The averaged spectrum, expanded to the full grid.
+    pub fn finish(self) -> HeightSpectrumResult {
+        let l = self.n_side;
+        let mut power = vec![0.0; l * l];
+        let mut q = vec![0.0; l * l];
+        for ky in 0..l {
+            for kx in 0..l {
+                // h(−q) = h(q)* for real h: the mirror of (k_x, k_y) is (L − k_x, L − k_y) mod L.
+                let m = if 2 * kx <= l { kx * l + ky } else { (l - kx) * l + (l - ky) % l };
+                power[kx + l * ky] = self.mean_power[m];
+                q[kx + l * ky] = self.mean_q[m];
+            }
+        }
+        let radial = self
+            .bins
+            .into_iter()
+            .enumerate()
+            .filter(|(_, b)| b.samples > 0)
+            .map(|(i, b)| RadialBin { bin: i as u64, ..b })
+            .collect();
+        HeightSpectrumResult { n_side: l, frames: self.frames, mean_area: self.mean_area, power, q, radial }
+    }
+}
+
+/// The averaged height spectrum.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HeightSpectrumResult {
+    /// Nodes per side `L_N`.
+    pub n_side: usize,
+    /// Frames averaged.
+    pub frames: u64,
+    /// Mean projected area `⟨A⟩` over the frames (a0²).
+    pub mean_area: f64,
+    /// `⟨|h(q)|²⟩` (a0²) on the full grid, index `k_x + L_N·k_y` in fftfreq order.
+    pub power: Vec<f64>,
+    /// Mean over frames of `|q|` (1/a0) of every mode, same index as `power`.
+    pub q: Vec<f64>,
+    /// Radial bins with at least one mode, in increasing `b`.
+    pub radial: Vec<RadialBin>,
+}
+
+impl HeightSpectrumResult {
+    /// Grid index of FFT indices `(k_x, k_y)`.
+    pub fn index(&self, kx: usize, ky: usize) -> usize {
+        kx + self.n_side * ky
+    }
+
+    /// Signed wavenumbers `(n_x, n_y)` of grid index `m`.
+    pub fn wavenumbers(&self, m: usize) -> (i64, i64) {
+        let l = self.n_side;
+        (fft_wavenumber(m % l, l), fft_wavenumber(m / l, l))
+    }
+
+    /// The collapse `⟨|h(q)|² A q⁴⟩ κ / (k_B T)` against `q/q_th` for every radial bin.
+    pub fn collapse(&self, scale: &ThermalScale) -> Vec<CollapsePoint> {
+        self.radial
+            .iter()
+            .map(|b| CollapsePoint {
+                bin: b.bin,
+                q_over_qth: b.q / scale.q_th(),
+                collapse: scale.kappa * b.area_q4_power / scale.temperature,
+            })
+            .collect()
+    }
+}
+
+/// One point of the spectrum collapse.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CollapsePoint {
+    /// Radial bin index.
+    pub bin: u64,
+    /// Mean `|q|` of the bin over `q_th`.
+    pub q_over_qth: f64,
+    /// `⟨|h(q)|² A q⁴⟩ κ / (k_B T)`: 1 in the harmonic regime.
+    pub collapse: f64,
+}
+
+/// The thermal length scale of a sheet at temperature T (MODEL.md §5), with `k_B = 1`.
+///
+/// `l_th = √(16π³κ²/(3 Y k_B T)) = π/q_th`, with the pristine lattice's `Y = 4k/3` and `κ = κ̂`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ThermalScale {
+    /// Bending rigidity κ (energy).
+    pub kappa: f64,
+    /// 2D Young's modulus Y (energy/a0²).
+    pub young: f64,
+    /// Temperature `k_B T` (energy).
+    pub temperature: f64,
+}
+
+impl ThermalScale {
+    /// The scale for spring constant `k` and hinge rigidity `κ̂`: `Y = 4k/3`, `κ = κ̂`.
+    pub fn from_lattice_constants(k: f64, kappa_hat: f64, temperature: f64) -> ThermalScale {
+        ThermalScale { kappa: kappa_hat, young: 4.0 * k / 3.0, temperature }
+    }
+
+    /// Thermal length `l_th = √(16π³κ²/(3 Y k_B T))` (a0).
+    pub fn l_th(&self) -> f64 {
+        (16.0 * PI.powi(3) * self.kappa * self.kappa / (3.0 * self.young * self.temperature)).sqrt()
+    }
+
+    /// Thermal wavenumber `q_th = π/l_th` (1/a0).
+    pub fn q_th(&self) -> f64 {
+        PI / self.l_th()
+    }
+
+    /// The collapse of one mode, `|h(q)|²·A·κ·q⁴/(k_B T)`.
+    pub fn collapse(&self, power: f64, q: f64, area: f64) -> f64 {
+        power * area * self.kappa * q.powi(4) / self.temperature
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use pucker::geometry::{PeriodicBox, Vec3};
+    use pucker::init::Rng;
+    use pucker::lattice::{Layout, ModelParams};
+
+    fn lattice(l: usize) -> Lattice {
+        Lattice::new(ModelParams::paper(l, Layout::Positive)).expect("valid")
+    }
+
+    /// Positions on the grid of `cell` with heights `z[n]`.
+    fn sheet(l: usize, cell: &PeriodicBox, z: &[f64]) -> Vec<Vec3> {
+        (0..l * l)
+            .map(|n| [(n % l) as f64 * cell.lx / l as f64, (n / l) as f64 * cell.ly / l as f64, z[n]])
+            .collect()
+    }
+
+    fn feed(spec: &mut HeightSpectrum, cell: &PeriodicBox, pos: &[Vec3]) {
+        let view = FrameView { step: spec.frames(), time: None, cell, positions: pos, logged_energy: None };
+        spec.feed(&view).expect("valid frame");
+    }
+
+    /// `|h(q)|²` by the O(N²) sum over nodes, with q and x from the definition (not from FFT indices).
+    fn naive_power(l: usize, cell: &PeriodicBox, pos: &[Vec3], nx: i64, ny: i64) -> f64 {
+        let n = (l * l) as f64;
+        let mean = pos.iter().map(|r| r[2]).sum::<f64>() / n;
+        let q = [TAU * nx as f64 / cell.lx, TAU * ny as f64 / cell.ly];
+        let (mut re, mut im) = (0.0, 0.0);
+        for (j, r) in pos.iter().enumerate() {
+            let x = [(j % l) as f64 * cell.lx / l as f64, (j / l) as f64 * cell.ly / l as f64];
+            let phase = -(q[0] * x[0] + q[1] * x[1]);
+            re += (r[2] - mean) * phase.cos();
+            im += (r[2] - mean) * phase.sin();
+        }
+        (re * re + im * im) / (n * n)
+    }
+
+    #[test]
+    fn fft_spectrum_equals_naive_dft_on_random_heights() {
+        for l in [6, 8, 10] {
+            let mut rng = Rng::new(42 + l as u64);
+            let mut spec = HeightSpectrum::new(&lattice(l));
+            let cells = [PeriodicBox::new(l as f64 * 1.02, l as f64 * 0.97), PeriodicBox::new(l as f64, l as f64)];
+            let frames: Vec<Vec<Vec3>> = cells
+                .iter()
+                .map(|c| sheet(l, c, &(0..l * l).map(|_| 0.7 + rng.normal()).collect::<Vec<_>>()))
+                .collect();
+            for (c, p) in cells.iter().zip(&frames) {
+                feed(&mut spec, c, p);
+            }
+            let res = spec.finish();
+            assert_eq!(res.frames, 2);
+            let scale = res.power.iter().cloned().fold(0.0, f64::max);
+            for m in 0..l * l {
+                let (nx, ny) = res.wavenumbers(m);
+                let naive: f64 = cells.iter().zip(&frames).map(|(c, p)| naive_power(l, c, p, nx, ny)).sum::<f64>() / 2.0;
+                // Rounding of two O(N) sums: far below 1e-10 of the largest mode.
+                assert!((res.power[m] - naive).abs() <= 1e-10 * scale, "L={l} mode ({nx},{ny}): {} vs {naive}", res.power[m]);
+                let q_naive: f64 = cells
+                    .iter()
+                    .map(|c| TAU * ((nx as f64 / c.lx).powi(2) + (ny as f64 / c.ly).powi(2)).sqrt())
+                    .sum::<f64>()
+                    / 2.0;
+                assert!((res.q[m] - q_naive).abs() <= 1e-14 * q_naive.max(1.0));
+            }
+        }
+    }
+
+    #[test]
+    fn single_fourier_mode_gives_one_peak_pair() {
+        let l = 12;
+        let cell = PeriodicBox::new(12.6, 12.6);
+        let amplitude = 0.37;
+        for (nx, ny) in [(2i64, 3i64), (-5, 1), (6, 0), (0, -4)] {
+            let z: Vec<f64> = (0..l * l)
+                .map(|n| {
+                    let (i, j) = ((n % l) as f64, (n / l) as f64);
+                    amplitude * (TAU * (nx as f64 * i + ny as f64 * j) / l as f64).cos()
+                })
+                .collect();
+            let mut spec = HeightSpectrum::new(&lattice(l));
+            feed(&mut spec, &cell, &sheet(l, &cell, &z));
+            let res = spec.finish();
+            let wrap = |n: i64| n.rem_euclid(l as i64) as usize;
+            let peaks = [res.index(wrap(nx), wrap(ny)), res.index(wrap(-nx), wrap(-ny))];
+            // At the Nyquist wavenumber, q and −q are the same mode: cos carries all of A² there.
+            let expected = if peaks[0] == peaks[1] { amplitude * amplitude } else { amplitude * amplitude / 4.0 };
+            for m in 0..l * l {
+                if peaks.contains(&m) {
+                    // Closed form; rounding of the 144-term sums only.
+                    assert!((res.power[m] - expected).abs() < 1e-14, "({nx},{ny}) peak {}", res.power[m]);
+                } else {
+                    assert!(res.power[m] < 1e-28, "({nx},{ny}) mode {:?}: {}", res.wavenumbers(m), res.power[m]);
+                }
+            }
+            // All of it in the one radial bin round(|n|).
+            let b = ((nx * nx + ny * ny) as f64).sqrt().round() as u64;
+            for bin in &res.radial {
+                let total = bin.power * bin.samples as f64;
+                if bin.bin == b {
+                    let peaks_total = if peaks[0] == peaks[1] { expected } else { 2.0 * expected };
+                    assert!((total - peaks_total).abs() < 1e-14, "bin {b}: {total}");
+                } else {
+                    assert!(total < 1e-27, "bin {}: {total}", bin.bin);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn parseval_holds_per_frame() {
+        let l = 16;
+        let cell = PeriodicBox::new(16.5, 15.8);
+        let mut rng = Rng::new(7);
+        let z: Vec<f64> = (0..l * l).map(|_| rng.normal()).collect();
+        let mut spec = HeightSpectrum::new(&lattice(l));
+        let pos = sheet(l, &cell, &z);
+        feed(&mut spec, &cell, &pos);
+        let res = spec.finish();
+        let mean = z.iter().sum::<f64>() / (l * l) as f64;
+        let real_space = z.iter().map(|h| (h - mean).powi(2)).sum::<f64>() / (l * l) as f64;
+        let fourier: f64 = res.power.iter().sum();
+        // Rounding only.
+        assert!((fourier - real_space).abs() < 1e-13 * real_space, "{fourier} vs {real_space}");
+        // The radial bins hold every mode but q = 0, each counted once.
+        let radial: f64 = res.radial.iter().map(|b| b.power * b.samples as f64).sum();
+        assert!((radial + res.power[0] - real_space).abs() < 1e-13 * real_space);
+        assert_eq!(res.radial.iter().map(|b| b.samples).sum::<u64>(), (l * l - 1) as u64);
+        assert!(res.power[0] < 1e-28, "the mean is subtracted");
+    }
+
+    #[test]
+    fn radial_bins_match_an_independent_binning() {
+        // Anisotropic box, three frames with different boxes: bins from the frame's |q|·√A/2π.
+        let l = 10;
+        let mut rng = Rng::new(99);
+        let mut spec = HeightSpectrum::new(&lattice(l));
+        let mut expected: Vec<(u64, f64, f64, f64)> = Vec::new(); // (samples, Σq, Σpower, ΣAq⁴p)
+        for f in 0..3 {
+            let cell = PeriodicBox::new(10.0 + 0.3 * f as f64, 9.5 - 0.2 * f as f64);
+            let z: Vec<f64> = (0..l * l).map(|_| rng.normal()).collect();
+            let pos = sheet(l, &cell, &z);
+            feed(&mut spec, &cell, &pos);
+            for m in 1..l * l {
+                let (nx, ny) = (fft_wavenumber(m % l, l), fft_wavenumber(m / l, l));
+                let q = TAU * ((nx as f64 / cell.lx).powi(2) + (ny as f64 / cell.ly).powi(2)).sqrt();
+                let b = (q * cell.area().sqrt() / TAU).round() as usize;
+                if b >= expected.len() {
+                    expected.resize(b + 1, (0, 0.0, 0.0, 0.0));
+                }
+                let p = naive_power(l, &cell, &pos, nx, ny);
+                let e = &mut expected[b];
+                *e = (e.0 + 1, e.1 + q, e.2 + p, e.3 + p * cell.area() * q.powi(4));
+            }
+        }
+        let res = spec.finish();
+        let filled: Vec<_> = expected.iter().enumerate().filter(|(_, e)| e.0 > 0).collect();
+        assert_eq!(res.radial.len(), filled.len());
+        for (bin, (b, e)) in res.radial.iter().zip(filled) {
+            let n = e.0 as f64;
+            assert_eq!((bin.bin, bin.samples), (b as u64, e.0));
+            // Running means against plain sums: rounding only.
+            assert!((bin.q - e.1 / n).abs() < 1e-12 * bin.q);
+            assert!((bin.power - e.2 / n).abs() < 1e-10 * bin.power);
+            assert!((bin.area_q4_power - e.3 / n).abs() < 1e-10 * bin.area_q4_power);
+        }
+    }
+
+    #[test]
+    fn thermal_scale_and_collapse_of_a_harmonic_spectrum() {
+        // k = 100, κ̂ = 1, T = 0.2: Y = 400/3, l_th = √(16π³/(3·(400/3)·0.2)) = √(π³/5).
+        let s = ThermalScale::from_lattice_constants(100.0, 1.0, 0.2);
+        assert!((s.l_th() - (PI.powi(3) / 5.0).sqrt()).abs() < 1e-14);
+        assert!((s.q_th() * s.l_th() - PI).abs() < 1e-15);
+        // A spectrum exactly k_B T/(A κ q⁴) collapses to 1.
+        let (q, area) = (0.7, 1300.0);
+        let power = s.temperature / (area * s.kappa * q.powi(4));
+        assert!((s.collapse(power, q, area) - 1.0).abs() < 1e-15);
+        let res = HeightSpectrumResult {
+            n_side: 4,
+            frames: 1,
+            mean_area: area,
+            power: vec![0.0; 16],
+            q: vec![0.0; 16],
+            radial: vec![RadialBin { bin: 1, q, power, area_q4_power: power * area * q.powi(4), samples: 4 }],
+        };
+        let c = res.collapse(&s);
+        assert_eq!(c.len(), 1);
+        assert!((c[0].collapse - 1.0).abs() < 1e-15 && (c[0].q_over_qth - q / s.q_th()).abs() < 1e-15);
+    }
+}

@@ -1,0 +1,957 @@
+//! Tables written by `reduce`: frames, spectrum and snapshots as Parquet and CSV, and the run
+//! metadata as JSON; and readers for them (`summarize` reads the frames table back).
+//!
+//! Every file is written atomically: into `NAME.partial` in the same directory, flushed, fsynced,
+//! renamed to `NAME`, and the directory fsynced, so a file with its final name is always complete.
+//! On an error the partial file is removed. [`write_reduction`] writes the metadata file last: its
+//! presence means every table of the run is there.
+//!
+//! Parquet files use the low-level API of the `parquet` crate (no arrow): one row group, plain
+//! encoding, uncompressed, unsigned columns annotated `INTEGER(64, false)`, nullable columns
+//! `OPTIONAL`, and the key-value metadata `pucker.table = NAME/VERSION`. CSV files have one header
+//! line of column names; floats are written in Rust's shortest round-trip form (`0.1`, `1e-7`,
+//! `NaN`, `inf`), a missing value is an empty field. Both formats read back bit for bit.
+//! Output is deterministic: the same tables give the same bytes.
+
+use crate::observables::{EnergySource, FramesTable, HeightSpectrumResult, RadialBin, SnapshotsResult};
+use parquet::basic::{LogicalType, Repetition, Type as PhysicalType};
+use parquet::column::reader::get_typed_column_reader;
+use parquet::data_type::{DoubleType, Int64Type};
+use parquet::errors::ParquetError;
+use parquet::file::metadata::KeyValue;
+use parquet::file::properties::{EnabledStatistics, WriterProperties};
+use parquet::file::reader::{FileReader, SerializedFileReader};
+use parquet::file::writer::SerializedFileWriter;
+use parquet::schema::types::Type;
+use pucker::lattice::{ModelParams, TOPOLOGY_RULE};
+use pucker::spins::SPIN_RULE;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::fs::{self, File};
+use std::io::{self, BufRead, BufReader, BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// Key of the Parquet key-value metadata entry naming the table and its schema version.
+pub const TABLE_KEY: &str = "pucker.table";
+
+/// Value type of a column.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ColumnKind {
+    /// Unsigned 64-bit integer, never missing.
+    U64,
+    /// Signed 64-bit integer, never missing.
+    I64,
+    /// 64-bit float, never missing.
+    F64,
+    /// 64-bit float that may be missing.
+    OptionalF64,
+}
+
+impl ColumnKind {
+    /// Type name in the run metadata: `uint64`, `int64` or `float64`.
+    pub fn dtype(self) -> &'static str {
+        match self {
+            ColumnKind::U64 => "uint64",
+            ColumnKind::I64 => "int64",
+            ColumnKind::F64 | ColumnKind::OptionalF64 => "float64",
+        }
+    }
+}
+
+/// Name, type, unit and meaning of one column.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ColumnSpec {
+    /// Column name.
+    pub name: &'static str,
+    /// Value type.
+    pub kind: ColumnKind,
+    /// Unit (`1` for dimensionless).
+    pub unit: &'static str,
+    /// What the column holds.
+    pub description: &'static str,
+}
+
+/// The schema of one table; versions only grow by adding columns.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TableSpec {
+    /// Table name (also the Parquet message name).
+    pub name: &'static str,
+    /// Schema version.
+    pub version: u32,
+    /// Columns in file order.
+    pub columns: &'static [ColumnSpec],
+}
+
+const fn col(name: &'static str, kind: ColumnKind, unit: &'static str, description: &'static str) -> ColumnSpec {
+    ColumnSpec { name, kind, unit, description }
+}
+
+/// The frames table: one row per frame.
+pub const FRAMES_TABLE: TableSpec = TableSpec {
+    name: "frames",
+    version: 1,
+    columns: &[
+        col("step", ColumnKind::U64, "step", "simulation step"),
+        col("time", ColumnKind::OptionalF64, "time", "simulation time, empty where the file records none"),
+        col("m_st", ColumnKind::F64, "1", "staggered magnetization per spin (1/N_I) sum s_ab (-1)^(a+b)"),
+        col("abs_m_st", ColumnKind::F64, "1", "|m_st|"),
+        col("m_uniform", ColumnKind::F64, "1", "uniform magnetization per spin (1/N_I) sum s_ab"),
+        col("energy", ColumnKind::F64, "energy", "total potential energy E (source in energy_source)"),
+        col("area", ColumnKind::F64, "a0^2", "projected area A = Lx*Ly"),
+        col("ties", ColumnKind::U64, "1", "spin sites with zero displacement from their local plane"),
+        col("h0", ColumnKind::F64, "a0", "buckling amplitude: mean |(r_site - c).n| over spin sites"),
+    ],
+};
+
+/// The radially binned height spectrum.
+pub const SPECTRUM_TABLE: TableSpec = TableSpec {
+    name: "spectrum",
+    version: 1,
+    columns: &[
+        col("bin", ColumnKind::U64, "1", "bin b: modes with |q| sqrt(A)/(2 pi) in [b - 1/2, b + 1/2)"),
+        col("q", ColumnKind::F64, "1/a0", "mean |q| of the bin's mode samples"),
+        col("power", ColumnKind::F64, "a0^2", "mean |h(q)|^2, h(q) = (1/N) sum_j h_j exp(-i q.x_j)"),
+        col("area_q4_power", ColumnKind::F64, "a0^2", "mean |h(q)|^2 A q^4; times kappa/(k_B T) is the collapse"),
+        col("samples", ColumnKind::U64, "1", "modes of the bin summed over frames"),
+    ],
+};
+
+/// The height spectrum on the full grid of modes.
+pub const SPECTRUM_GRID_TABLE: TableSpec = TableSpec {
+    name: "spectrum_grid",
+    version: 1,
+    columns: &[
+        col("n_x", ColumnKind::I64, "1", "wavenumber along x, q_x = 2 pi n_x / Lx (fftfreq order)"),
+        col("n_y", ColumnKind::I64, "1", "wavenumber along y, q_y = 2 pi n_y / Ly (fftfreq order)"),
+        col("q", ColumnKind::F64, "1/a0", "mean over frames of |q|"),
+        col("power", ColumnKind::F64, "a0^2", "mean over frames of |h(q)|^2"),
+    ],
+};
+
+/// Height maps of the snapshots, long form.
+pub const HEIGHT_MAPS_TABLE: TableSpec = TableSpec {
+    name: "height_maps",
+    version: 1,
+    columns: &[
+        col("step", ColumnKind::U64, "step", "step of the snapshot"),
+        col("i", ColumnKind::U64, "1", "node index along x"),
+        col("j", ColumnKind::U64, "1", "node index along y"),
+        col("h", ColumnKind::F64, "a0", "height minus the frame's mean height"),
+    ],
+};
+
+/// Spin maps of the snapshots, long form.
+pub const SPIN_MAPS_TABLE: TableSpec = TableSpec {
+    name: "spin_maps",
+    version: 1,
+    columns: &[
+        col("step", ColumnKind::U64, "step", "step of the snapshot"),
+        col("a", ColumnKind::U64, "1", "spin index along x"),
+        col("b", ColumnKind::U64, "1", "spin index along y"),
+        col("s", ColumnKind::I64, "1", "spin -1, +1, or 0 for a tie"),
+    ],
+};
+
+/// Column values borrowed for writing.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ColumnRef<'a> {
+    /// Unsigned integers.
+    U64(&'a [u64]),
+    /// Signed integers.
+    I64(&'a [i64]),
+    /// Floats.
+    F64(&'a [f64]),
+    /// Floats that may be missing.
+    OptionalF64(&'a [Option<f64>]),
+}
+
+impl ColumnRef<'_> {
+    fn kind(&self) -> ColumnKind {
+        match self {
+            ColumnRef::U64(_) => ColumnKind::U64,
+            ColumnRef::I64(_) => ColumnKind::I64,
+            ColumnRef::F64(_) => ColumnKind::F64,
+            ColumnRef::OptionalF64(_) => ColumnKind::OptionalF64,
+        }
+    }
+
+    fn len(&self) -> usize {
+        match self {
+            ColumnRef::U64(v) => v.len(),
+            ColumnRef::I64(v) => v.len(),
+            ColumnRef::F64(v) => v.len(),
+            ColumnRef::OptionalF64(v) => v.len(),
+        }
+    }
+
+    fn write_csv_field(&self, row: usize, out: &mut impl Write) -> io::Result<()> {
+        match self {
+            ColumnRef::U64(v) => write!(out, "{}", v[row]),
+            ColumnRef::I64(v) => write!(out, "{}", v[row]),
+            ColumnRef::F64(v) => write!(out, "{:?}", v[row]),
+            ColumnRef::OptionalF64(v) => match v[row] {
+                Some(x) => write!(out, "{x:?}"),
+                None => Ok(()),
+            },
+        }
+    }
+}
+
+/// Column values read back.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ColumnData {
+    /// Unsigned integers.
+    U64(Vec<u64>),
+    /// Signed integers.
+    I64(Vec<i64>),
+    /// Floats.
+    F64(Vec<f64>),
+    /// Floats that may be missing.
+    OptionalF64(Vec<Option<f64>>),
+}
+
+impl ColumnData {
+    fn empty(kind: ColumnKind) -> ColumnData {
+        match kind {
+            ColumnKind::U64 => ColumnData::U64(Vec::new()),
+            ColumnKind::I64 => ColumnData::I64(Vec::new()),
+            ColumnKind::F64 => ColumnData::F64(Vec::new()),
+            ColumnKind::OptionalF64 => ColumnData::OptionalF64(Vec::new()),
+        }
+    }
+}
+
+/// A table read back: the columns of its spec, in spec order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TableData {
+    /// Rows.
+    pub rows: usize,
+    /// Columns in the order of the spec.
+    pub columns: Vec<ColumnData>,
+}
+
+/// Why a table could not be written or read. Every variant names the file.
+#[derive(Debug)]
+pub enum TableError {
+    /// An operating-system error.
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What was being done: `create`, `write`, `sync`, `rename`, `open`, `read`.
+        action: &'static str,
+        /// The error.
+        source: io::Error,
+    },
+    /// The Parquet library rejected the file or the data.
+    Parquet {
+        /// The file.
+        path: PathBuf,
+        /// The error.
+        source: ParquetError,
+    },
+    /// A CSV line that does not parse.
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// The file is readable but is not the expected table (missing column, wrong type, …).
+    Schema {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// JSON that does not (de)serialize.
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// The error.
+        source: serde_json::Error,
+    },
+}
+
+impl fmt::Display for TableError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            TableError::Io { path, action, source } => write!(f, "{}: cannot {action}: {source}", path.display()),
+            TableError::Parquet { path, source } => write!(f, "{}: {source}", path.display()),
+            TableError::Csv { path, line, message } => write!(f, "{}:{line}: {message}", path.display()),
+            TableError::Schema { path, message } => write!(f, "{}: {message}", path.display()),
+            TableError::Json { path, source } => write!(f, "{}: {source}", path.display()),
+        }
+    }
+}
+
+impl std::error::Error for TableError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            TableError::Io { source, .. } => Some(source),
+            TableError::Parquet { source, .. } => Some(source),
+            TableError::Json { source, .. } => Some(source),
+            TableError::Csv { .. } | TableError::Schema { .. } => None,
+        }
+    }
+}
+
+fn io_error<'a>(path: &'a Path, action: &'static str) -> impl FnOnce(io::Error) -> TableError + 'a {
+    move |source| TableError::Io { path: path.to_path_buf(), action, source }
+}
+
+fn parquet_error(path: &Path) -> impl FnOnce(ParquetError) -> TableError + '_ {
+    move |source| TableError::Parquet { path: path.to_path_buf(), source }
+}
+
+fn schema_error(path: &Path, message: String) -> TableError {
+    TableError::Schema { path: path.to_path_buf(), message }
+}
+
+/// The name of the partial file that becomes `path`: `path` with `.partial` appended.
+pub fn partial_path(path: &Path) -> PathBuf {
+    let mut name = path.as_os_str().to_os_string();
+    name.push(".partial");
+    PathBuf::from(name)
+}
+
+/// Write `path` atomically: `write` fills `NAME.partial` in the same directory, which is then
+/// flushed, fsynced and renamed to `NAME`, and the directory fsynced. On any error the partial
+/// file is removed and `path` is left as it was.
+pub fn write_atomic<F>(path: &Path, write: F) -> Result<(), TableError>
+where
+    F: FnOnce(&mut BufWriter<File>) -> Result<(), TableError>,
+{
+    let partial = partial_path(path);
+    let file = File::create(&partial).map_err(io_error(&partial, "create"))?;
+    let mut out = BufWriter::new(file);
+    let written = write(&mut out).and_then(|()| {
+        let file = out.into_inner().map_err(|e| io_error(&partial, "write")(e.into_error()))?;
+        file.sync_all().map_err(io_error(&partial, "sync"))
+    });
+    if let Err(e) = written {
+        // The write already failed; a failure to remove the partial file adds nothing to report.
+        let _ = fs::remove_file(&partial);
+        return Err(e);
+    }
+    if let Err(e) = fs::rename(&partial, path) {
+        let _ = fs::remove_file(&partial);
+        return Err(io_error(path, "rename")(e));
+    }
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    File::open(dir).and_then(|d| d.sync_all()).map_err(io_error(dir, "sync"))
+}
+
+fn check_columns(path: &Path, spec: &TableSpec, columns: &[ColumnRef<'_>]) -> Result<usize, TableError> {
+    if columns.len() != spec.columns.len() {
+        return Err(schema_error(path, format!("{} columns given for table {} of {}", columns.len(), spec.name, spec.columns.len())));
+    }
+    let rows = columns.first().map_or(0, |c| c.len());
+    for (c, s) in columns.iter().zip(spec.columns) {
+        if c.kind() != s.kind || c.len() != rows {
+            return Err(schema_error(path, format!("column {} is not {} rows of {}", s.name, rows, s.kind.dtype())));
+        }
+    }
+    Ok(rows)
+}
+
+fn parquet_schema(spec: &TableSpec) -> Result<Type, ParquetError> {
+    let fields = spec
+        .columns
+        .iter()
+        .map(|c| {
+            let (physical, logical, repetition) = match c.kind {
+                ColumnKind::U64 => (PhysicalType::INT64, Some(LogicalType::integer(64, false)), Repetition::REQUIRED),
+                ColumnKind::I64 => (PhysicalType::INT64, Some(LogicalType::integer(64, true)), Repetition::REQUIRED),
+                ColumnKind::F64 => (PhysicalType::DOUBLE, None, Repetition::REQUIRED),
+                ColumnKind::OptionalF64 => (PhysicalType::DOUBLE, None, Repetition::OPTIONAL),
+            };
+            Type::primitive_type_builder(c.name, physical)
+                .with_logical_type(logical)
+                .with_repetition(repetition)
+                .build()
+                .map(Arc::new)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Type::group_type_builder(spec.name).with_fields(fields).build()
+}
+
+fn encode_parquet(out: &mut BufWriter<File>, spec: &TableSpec, columns: &[ColumnRef<'_>]) -> Result<(), ParquetError> {
+    let props = WriterProperties::builder()
+        .set_dictionary_enabled(false)
+        .set_statistics_enabled(EnabledStatistics::Chunk)
+        .set_key_value_metadata(Some(vec![KeyValue::new(TABLE_KEY.to_string(), format!("{}/{}", spec.name, spec.version))]))
+        .build();
+    let mut writer = SerializedFileWriter::new(out, Arc::new(parquet_schema(spec)?), Arc::new(props))?;
+    let mut group = writer.next_row_group()?;
+    for column in columns {
+        let mut cw = group.next_column()?.ok_or_else(|| ParquetError::General("fewer columns in schema than data".into()))?;
+        match column {
+            ColumnRef::U64(v) => {
+                // Parquet stores unsigned 64-bit integers in INT64 bit for bit.
+                let bits: Vec<i64> = v.iter().map(|&x| x as i64).collect();
+                cw.typed::<Int64Type>().write_batch(&bits, None, None)?;
+            }
+            ColumnRef::I64(v) => {
+                cw.typed::<Int64Type>().write_batch(v, None, None)?;
+            }
+            ColumnRef::F64(v) => {
+                cw.typed::<DoubleType>().write_batch(v, None, None)?;
+            }
+            ColumnRef::OptionalF64(v) => {
+                let defs: Vec<i16> = v.iter().map(|x| i16::from(x.is_some())).collect();
+                let values: Vec<f64> = v.iter().flatten().copied().collect();
+                cw.typed::<DoubleType>().write_batch(&values, Some(&defs), None)?;
+            }
+        }
+        cw.close()?;
+    }
+    group.close()?;
+    writer.close()?;
+    Ok(())
+}
+
+/// Write a table as Parquet, atomically. `columns` are in spec order, all of the same length.
+pub fn write_parquet(path: &Path, spec: &TableSpec, columns: &[ColumnRef<'_>]) -> Result<(), TableError> {
+    check_columns(path, spec, columns)?;
+    let partial = partial_path(path);
+    write_atomic(path, |out| encode_parquet(out, spec, columns).map_err(parquet_error(&partial)))
+}
+
+/// Write a table as CSV, atomically: a header line, then one line per row.
+pub fn write_csv(path: &Path, spec: &TableSpec, columns: &[ColumnRef<'_>]) -> Result<(), TableError> {
+    let rows = check_columns(path, spec, columns)?;
+    let partial = partial_path(path);
+    write_atomic(path, |out| {
+        let mut body = || -> io::Result<()> {
+            let names: Vec<&str> = spec.columns.iter().map(|c| c.name).collect();
+            writeln!(out, "{}", names.join(","))?;
+            for row in 0..rows {
+                for (i, c) in columns.iter().enumerate() {
+                    if i > 0 {
+                        out.write_all(b",")?;
+                    }
+                    c.write_csv_field(row, out)?;
+                }
+                out.write_all(b"\n")?;
+            }
+            Ok(())
+        };
+        body().map_err(io_error(&partial, "write"))
+    })
+}
+
+/// Read a Parquet table written by [`write_parquet`] with this spec: the key-value entry must name
+/// the table, and every column of the spec must be there with its type (columns are found by name;
+/// extra columns are ignored).
+pub fn read_parquet(path: &Path, spec: &TableSpec) -> Result<TableData, TableError> {
+    let file = File::open(path).map_err(io_error(path, "open"))?;
+    let reader = SerializedFileReader::new(file).map_err(parquet_error(path))?;
+    let meta = reader.metadata();
+    let tag = meta
+        .file_metadata()
+        .key_value_metadata()
+        .and_then(|kv| kv.iter().find(|e| e.key == TABLE_KEY))
+        .and_then(|e| e.value.clone());
+    let expected_tag = format!("{}/{}", spec.name, spec.version);
+    match tag {
+        Some(t) if t == expected_tag => {}
+        Some(t) => return Err(schema_error(path, format!("holds table {t}, expected {expected_tag}"))),
+        None => return Err(schema_error(path, format!("not a pucker table (no {TABLE_KEY} entry)"))),
+    }
+    let schema = meta.file_metadata().schema_descr();
+    let mut indices = Vec::with_capacity(spec.columns.len());
+    for c in spec.columns {
+        let i = (0..schema.num_columns())
+            .find(|&i| schema.column(i).name() == c.name)
+            .ok_or_else(|| schema_error(path, format!("column {} is missing", c.name)))?;
+        let d = schema.column(i);
+        let physical = if c.kind == ColumnKind::F64 || c.kind == ColumnKind::OptionalF64 {
+            PhysicalType::DOUBLE
+        } else {
+            PhysicalType::INT64
+        };
+        let max_def = i16::from(c.kind == ColumnKind::OptionalF64);
+        if d.physical_type() != physical || d.max_def_level() != max_def || d.max_rep_level() != 0 {
+            return Err(schema_error(path, format!("column {} is not {}", c.name, c.kind.dtype())));
+        }
+        indices.push(i);
+    }
+    let mut columns: Vec<ColumnData> = spec.columns.iter().map(|c| ColumnData::empty(c.kind)).collect();
+    let mut rows = 0usize;
+    for g in 0..reader.num_row_groups() {
+        let group = reader.get_row_group(g).map_err(parquet_error(path))?;
+        let n = usize::try_from(group.metadata().num_rows())
+            .map_err(|_| schema_error(path, format!("row group {g} has a negative row count")))?;
+        for (&i, data) in indices.iter().zip(columns.iter_mut()) {
+            let reader = group.get_column_reader(i).map_err(parquet_error(path))?;
+            let name = schema.column(i).name().to_string();
+            read_column(reader, n, data).map_err(|e| match e {
+                ReadFailure::Parquet(source) => TableError::Parquet { path: path.to_path_buf(), source },
+                ReadFailure::Short(got) => schema_error(path, format!("column {name}: {got} of {n} rows in row group {g}")),
+            })?;
+        }
+        rows += n;
+    }
+    Ok(TableData { rows, columns })
+}
+
+enum ReadFailure {
+    Parquet(ParquetError),
+    Short(usize),
+}
+
+impl From<ParquetError> for ReadFailure {
+    fn from(e: ParquetError) -> ReadFailure {
+        ReadFailure::Parquet(e)
+    }
+}
+
+fn read_column(reader: parquet::column::reader::ColumnReader, rows: usize, data: &mut ColumnData) -> Result<(), ReadFailure> {
+    match data {
+        ColumnData::U64(out) => {
+            let mut bits = Vec::with_capacity(rows);
+            read_required::<Int64Type>(reader, rows, &mut bits)?;
+            out.extend(bits.into_iter().map(|x| x as u64));
+        }
+        ColumnData::I64(out) => read_required::<Int64Type>(reader, rows, out)?,
+        ColumnData::F64(out) => read_required::<DoubleType>(reader, rows, out)?,
+        ColumnData::OptionalF64(out) => {
+            let mut r = get_typed_column_reader::<DoubleType>(reader);
+            let (mut defs, mut values) = (Vec::with_capacity(rows), Vec::with_capacity(rows));
+            let mut got = 0;
+            while got < rows {
+                let (records, _, _) = r.read_records(rows - got, Some(&mut defs), None, &mut values)?;
+                if records == 0 {
+                    return Err(ReadFailure::Short(got));
+                }
+                got += records;
+            }
+            let mut values = values.into_iter();
+            for d in defs {
+                out.push(if d == 1 { Some(values.next().ok_or(ReadFailure::Short(got))?) } else { None });
+            }
+        }
+    }
+    Ok(())
+}
+
+fn read_required<T: parquet::data_type::DataType>(
+    reader: parquet::column::reader::ColumnReader,
+    rows: usize,
+    out: &mut Vec<T::T>,
+) -> Result<(), ReadFailure>
+where
+    T::T: Default,
+{
+    let mut r = get_typed_column_reader::<T>(reader);
+    let start = out.len();
+    let mut got = 0;
+    while got < rows {
+        let (records, _, _) = r.read_records(rows - got, None, None, out)?;
+        if records == 0 {
+            return Err(ReadFailure::Short(got));
+        }
+        got += records;
+    }
+    debug_assert_eq!(out.len() - start, rows);
+    Ok(())
+}
+
+/// Read a CSV table written by [`write_csv`] with this spec (columns found by name in the header;
+/// extra columns are ignored).
+pub fn read_csv(path: &Path, spec: &TableSpec) -> Result<TableData, TableError> {
+    let file = File::open(path).map_err(io_error(path, "open"))?;
+    let csv_error = |line: usize, message: String| TableError::Csv { path: path.to_path_buf(), line, message };
+    let mut lines = BufReader::new(file).lines();
+    let header = match lines.next() {
+        Some(h) => h.map_err(io_error(path, "read"))?,
+        None => return Err(csv_error(1, "empty file, expected a header line".into())),
+    };
+    let names: Vec<&str> = header.split(',').collect();
+    let mut positions = Vec::with_capacity(spec.columns.len());
+    for c in spec.columns {
+        let p = names.iter().position(|n| *n == c.name).ok_or_else(|| csv_error(1, format!("column {} is missing", c.name)))?;
+        positions.push(p);
+    }
+    let mut columns: Vec<ColumnData> = spec.columns.iter().map(|c| ColumnData::empty(c.kind)).collect();
+    let mut rows = 0;
+    for (n, line) in lines.enumerate() {
+        let line_no = n + 2;
+        let line = line.map_err(io_error(path, "read"))?;
+        let fields: Vec<&str> = line.split(',').collect();
+        if fields.len() != names.len() {
+            return Err(csv_error(line_no, format!("{} fields, the header has {}", fields.len(), names.len())));
+        }
+        for ((&p, data), c) in positions.iter().zip(columns.iter_mut()).zip(spec.columns) {
+            let field = fields[p];
+            let bad = || csv_error(line_no, format!("column {}: cannot parse {field:?} as {}", c.name, c.kind.dtype()));
+            match data {
+                ColumnData::U64(v) => v.push(field.parse().map_err(|_| bad())?),
+                ColumnData::I64(v) => v.push(field.parse().map_err(|_| bad())?),
+                ColumnData::F64(v) => v.push(field.parse().map_err(|_| bad())?),
+                ColumnData::OptionalF64(v) => {
+                    v.push(if field.is_empty() { None } else { Some(field.parse().map_err(|_| bad())?) })
+                }
+            }
+        }
+        rows += 1;
+    }
+    Ok(TableData { rows, columns })
+}
+
+fn frames_columns(t: &FramesTable) -> [ColumnRef<'_>; 9] {
+    [
+        ColumnRef::U64(&t.step),
+        ColumnRef::OptionalF64(&t.time),
+        ColumnRef::F64(&t.m_st),
+        ColumnRef::F64(&t.abs_m_st),
+        ColumnRef::F64(&t.m_uniform),
+        ColumnRef::F64(&t.energy),
+        ColumnRef::F64(&t.area),
+        ColumnRef::U64(&t.ties),
+        ColumnRef::F64(&t.h0),
+    ]
+}
+
+fn frames_from(path: &Path, data: TableData) -> Result<FramesTable, TableError> {
+    let wrong = || schema_error(path, "column types differ from the frames schema".into());
+    let mut it = data.columns.into_iter();
+    let u64s = |it: &mut std::vec::IntoIter<ColumnData>| match it.next() {
+        Some(ColumnData::U64(v)) => Ok(v),
+        _ => Err(wrong()),
+    };
+    let f64s = |it: &mut std::vec::IntoIter<ColumnData>| match it.next() {
+        Some(ColumnData::F64(v)) => Ok(v),
+        _ => Err(wrong()),
+    };
+    let step = u64s(&mut it)?;
+    let time = match it.next() {
+        Some(ColumnData::OptionalF64(v)) => v,
+        _ => return Err(wrong()),
+    };
+    let (m_st, abs_m_st, m_uniform, energy, area) =
+        (f64s(&mut it)?, f64s(&mut it)?, f64s(&mut it)?, f64s(&mut it)?, f64s(&mut it)?);
+    let ties = u64s(&mut it)?;
+    let h0 = f64s(&mut it)?;
+    Ok(FramesTable { step, time, m_st, abs_m_st, m_uniform, energy, area, ties, h0 })
+}
+
+/// Write the frames table as Parquet, atomically.
+pub fn write_frames_parquet(path: &Path, frames: &FramesTable) -> Result<(), TableError> {
+    write_parquet(path, &FRAMES_TABLE, &frames_columns(frames))
+}
+
+/// Write the frames table as CSV, atomically.
+pub fn write_frames_csv(path: &Path, frames: &FramesTable) -> Result<(), TableError> {
+    write_csv(path, &FRAMES_TABLE, &frames_columns(frames))
+}
+
+/// Read a frames table written by [`write_frames_parquet`].
+pub fn read_frames_table(path: &Path) -> Result<FramesTable, TableError> {
+    frames_from(path, read_parquet(path, &FRAMES_TABLE)?)
+}
+
+/// Read a frames table written by [`write_frames_csv`].
+pub fn read_frames_csv(path: &Path) -> Result<FramesTable, TableError> {
+    frames_from(path, read_csv(path, &FRAMES_TABLE)?)
+}
+
+/// The radial spectrum's columns, in [`SPECTRUM_TABLE`] order.
+struct SpectrumColumns {
+    bin: Vec<u64>,
+    q: Vec<f64>,
+    power: Vec<f64>,
+    area_q4_power: Vec<f64>,
+    samples: Vec<u64>,
+}
+
+impl SpectrumColumns {
+    fn new(radial: &[RadialBin]) -> SpectrumColumns {
+        SpectrumColumns {
+            bin: radial.iter().map(|b| b.bin).collect(),
+            q: radial.iter().map(|b| b.q).collect(),
+            power: radial.iter().map(|b| b.power).collect(),
+            area_q4_power: radial.iter().map(|b| b.area_q4_power).collect(),
+            samples: radial.iter().map(|b| b.samples).collect(),
+        }
+    }
+
+    fn refs(&self) -> [ColumnRef<'_>; 5] {
+        [
+            ColumnRef::U64(&self.bin),
+            ColumnRef::F64(&self.q),
+            ColumnRef::F64(&self.power),
+            ColumnRef::F64(&self.area_q4_power),
+            ColumnRef::U64(&self.samples),
+        ]
+    }
+}
+
+/// Read a radial spectrum table written by [`write_reduction`] (Parquet).
+pub fn read_spectrum_table(path: &Path) -> Result<Vec<RadialBin>, TableError> {
+    let data = read_parquet(path, &SPECTRUM_TABLE)?;
+    match <[ColumnData; 5]>::try_from(data.columns) {
+        Ok([ColumnData::U64(bin), ColumnData::F64(q), ColumnData::F64(power), ColumnData::F64(aq4), ColumnData::U64(samples)]) => {
+            Ok((0..data.rows)
+                .map(|r| RadialBin { bin: bin[r], q: q[r], power: power[r], area_q4_power: aq4[r], samples: samples[r] })
+                .collect())
+        }
+        _ => Err(schema_error(path, "column types differ from the spectrum schema".into())),
+    }
+}
+
+/// Schema of one column as recorded in the run metadata.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ColumnSchema {
+    /// Column name.
+    pub name: String,
+    /// `uint64`, `int64` or `float64`.
+    pub dtype: String,
+    /// Whether values may be missing.
+    pub nullable: bool,
+    /// Unit.
+    pub unit: String,
+    /// Meaning.
+    pub description: String,
+}
+
+/// A table written for the run, as recorded in the run metadata.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct TableRecord {
+    /// Table name.
+    pub name: String,
+    /// Schema version.
+    pub version: u32,
+    /// File names (relative to the metadata file's directory).
+    pub files: Vec<String>,
+    /// Rows.
+    pub rows: u64,
+    /// Columns in file order.
+    pub columns: Vec<ColumnSchema>,
+}
+
+impl TableRecord {
+    fn new(spec: &TableSpec, files: Vec<String>, rows: usize) -> TableRecord {
+        let columns = spec
+            .columns
+            .iter()
+            .map(|c| ColumnSchema {
+                name: c.name.into(),
+                dtype: c.kind.dtype().into(),
+                nullable: c.kind == ColumnKind::OptionalF64,
+                unit: c.unit.into(),
+                description: c.description.into(),
+            })
+            .collect();
+        TableRecord { name: spec.name.into(), version: spec.version, files, rows: rows as u64, columns }
+    }
+}
+
+/// Conventions of the height spectrum, recorded in the run metadata.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SpectrumConventions {
+    /// Frames averaged.
+    pub frames: u64,
+    /// Definition and normalisation of h(q).
+    pub normalisation: String,
+    /// Order of the grid.
+    pub q_order: String,
+    /// Radial binning.
+    pub binning: String,
+}
+
+/// Everything about one reduced run that downstream steps need, written as JSON.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunMetadata {
+    /// Tool that wrote the files.
+    pub tool: String,
+    /// Its version.
+    pub tool_version: String,
+    /// Run identifier.
+    pub run_id: String,
+    /// Input trajectory.
+    pub source_file: String,
+    /// Its format name (`mcap`, `gsd`, `lammps-dump`, `h5md`).
+    pub format: String,
+    /// Dilation layout (`pristine`, `positive`, `negative`).
+    pub layout: String,
+    /// Nodes per side.
+    #[serde(rename = "L_N")]
+    pub n_side: usize,
+    /// Dilation strain ε.
+    pub eps: f64,
+    /// Spring constant k.
+    pub k: f64,
+    /// Hinge bending rigidity κ̂.
+    pub kappa: f64,
+    /// Temperature `k_B T`, where known.
+    pub temperature: Option<f64>,
+    /// Frames reduced.
+    pub frames_read: u64,
+    /// Spin rule name/version ([`SPIN_RULE`]).
+    pub spin_rule: String,
+    /// Topology rule name/version ([`TOPOLOGY_RULE`]).
+    pub topology_rule: String,
+    /// Energy source: `logged`, `recomputed` or `cross-check`.
+    pub energy_source: String,
+    /// Relative tolerance of the cross-check, when there was one.
+    pub energy_tolerance: Option<f64>,
+    /// Frames with at least one tied spin.
+    pub tie_frames: u64,
+    /// The spectrum's conventions, when a spectrum was written.
+    pub spectrum: Option<SpectrumConventions>,
+    /// Tables written, with their schemas.
+    pub tables: Vec<TableRecord>,
+}
+
+/// Where a run came from, given by the caller (reader and flags or manifest).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunSource {
+    /// Run identifier.
+    pub run_id: String,
+    /// Input trajectory path as given.
+    pub source_file: String,
+    /// Format name.
+    pub format: String,
+    /// Temperature `k_B T`, where known.
+    pub temperature: Option<f64>,
+}
+
+/// Which optional tables [`write_reduction`] writes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct OutputOptions {
+    /// CSV copies of every table beside the Parquet files.
+    pub csv: bool,
+    /// The full-grid spectrum table (`L_N²` rows).
+    pub spectrum_grid: bool,
+}
+
+/// The results of reducing one run.
+#[derive(Clone, Copy, Debug)]
+pub struct Reduction<'a> {
+    /// Model parameters the frames were reduced with.
+    pub params: &'a ModelParams,
+    /// Energy source of the frames table.
+    pub energy_source: EnergySource,
+    /// The frames table.
+    pub frames: &'a FramesTable,
+    /// The height spectrum, if computed.
+    pub spectrum: Option<&'a HeightSpectrumResult>,
+    /// Snapshots, if any were requested.
+    pub snapshots: Option<&'a SnapshotsResult>,
+}
+
+fn write_both(dir: &Path, stem: &str, spec: &TableSpec, columns: &[ColumnRef<'_>], csv: bool) -> Result<TableRecord, TableError> {
+    let rows = columns.first().map_or(0, |c| c.len());
+    let mut files = vec![format!("{stem}.{}.parquet", spec.name)];
+    write_parquet(&dir.join(&files[0]), spec, columns)?;
+    if csv {
+        files.push(format!("{stem}.{}.csv", spec.name));
+        write_csv(&dir.join(&files[1]), spec, columns)?;
+    }
+    Ok(TableRecord::new(spec, files, rows))
+}
+
+/// Write every table of one run into `dir` as `STEM.TABLE.parquet` (and `.csv`), then the run
+/// metadata `STEM.meta.json`, each atomically. Returns the metadata it wrote.
+///
+/// Tables: `frames`; with a spectrum, `spectrum` (radial) and, if asked, `spectrum_grid`; with
+/// snapshots, `height_maps` and `spin_maps`.
+pub fn write_reduction(
+    dir: &Path,
+    stem: &str,
+    source: &RunSource,
+    reduction: &Reduction<'_>,
+    options: OutputOptions,
+) -> Result<RunMetadata, TableError> {
+    let mut tables = vec![write_both(dir, stem, &FRAMES_TABLE, &frames_columns(reduction.frames), options.csv)?];
+    if let Some(spectrum) = reduction.spectrum {
+        let radial = SpectrumColumns::new(&spectrum.radial);
+        tables.push(write_both(dir, stem, &SPECTRUM_TABLE, &radial.refs(), options.csv)?);
+        if options.spectrum_grid {
+            let (nx, ny): (Vec<i64>, Vec<i64>) = (0..spectrum.power.len()).map(|m| spectrum.wavenumbers(m)).unzip();
+            let columns =
+                [ColumnRef::I64(&nx), ColumnRef::I64(&ny), ColumnRef::F64(&spectrum.q), ColumnRef::F64(&spectrum.power)];
+            tables.push(write_both(dir, stem, &SPECTRUM_GRID_TABLE, &columns, options.csv)?);
+        }
+    }
+    if let Some(snapshots) = reduction.snapshots {
+        let (mut step, mut i, mut j, mut h) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let (mut s_step, mut a, mut b, mut s) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for snap in &snapshots.snapshots {
+            let l = snap.heights.len().isqrt();
+            for (n, &height) in snap.heights.iter().enumerate() {
+                step.push(snap.step);
+                i.push((n % l) as u64);
+                j.push((n / l) as u64);
+                h.push(height);
+            }
+            let half = snap.spins_per_side();
+            for (n, &spin) in snap.spins.iter().enumerate() {
+                s_step.push(snap.step);
+                a.push((n % half) as u64);
+                b.push((n / half) as u64);
+                s.push(i64::from(spin));
+            }
+        }
+        let heights = [ColumnRef::U64(&step), ColumnRef::U64(&i), ColumnRef::U64(&j), ColumnRef::F64(&h)];
+        tables.push(write_both(dir, stem, &HEIGHT_MAPS_TABLE, &heights, options.csv)?);
+        let spins = [ColumnRef::U64(&s_step), ColumnRef::U64(&a), ColumnRef::U64(&b), ColumnRef::I64(&s)];
+        tables.push(write_both(dir, stem, &SPIN_MAPS_TABLE, &spins, options.csv)?);
+    }
+    let p = reduction.params;
+    let meta = RunMetadata {
+        tool: env!("CARGO_PKG_NAME").into(),
+        tool_version: env!("CARGO_PKG_VERSION").into(),
+        run_id: source.run_id.clone(),
+        source_file: source.source_file.clone(),
+        format: source.format.clone(),
+        layout: p.layout.name().into(),
+        n_side: p.n_side,
+        eps: p.effective_eps(),
+        k: p.k,
+        kappa: p.kappa,
+        temperature: source.temperature,
+        frames_read: reduction.frames.len() as u64,
+        spin_rule: SPIN_RULE.into(),
+        topology_rule: TOPOLOGY_RULE.into(),
+        energy_source: reduction.energy_source.name().into(),
+        energy_tolerance: reduction.energy_source.tolerance(),
+        tie_frames: reduction.frames.tie_frames(),
+        spectrum: reduction.spectrum.map(|s| SpectrumConventions {
+            frames: s.frames,
+            normalisation: "h(q) = (1/N) sum_j h_j exp(-i q.x_j), h_j = z_j - mean z, x_j = (i Lx/L_N, j Ly/L_N); \
+                            sum_q |h(q)|^2 = (1/N) sum_j h_j^2"
+                .into(),
+            q_order: "q = 2 pi (n_x/Lx, n_y/Ly), grid index k_x + L_N k_y, n = k for k < L_N/2 else k - L_N (fftfreq)"
+                .into(),
+            binning: "bin b = round(|q| sqrt(A)/(2 pi)) with each frame's |q| and A; q = 0 excluded; \
+                      q and -q both counted"
+                .into(),
+        }),
+        tables,
+    };
+    write_run_metadata(&dir.join(format!("{stem}.meta.json")), &meta)?;
+    Ok(meta)
+}
+
+/// Write run metadata as pretty-printed JSON (fields in declaration order), atomically.
+pub fn write_run_metadata(path: &Path, meta: &RunMetadata) -> Result<(), TableError> {
+    let partial = partial_path(path);
+    write_atomic(path, |out| {
+        serde_json::to_writer_pretty(&mut *out, meta).map_err(|source| TableError::Json { path: partial.clone(), source })?;
+        out.write_all(b"\n").map_err(io_error(&partial, "write"))
+    })
+}
+
+/// Read run metadata written by [`write_run_metadata`].
+pub fn read_run_metadata(path: &Path) -> Result<RunMetadata, TableError> {
+    let file = File::open(path).map_err(io_error(path, "open"))?;
+    serde_json::from_reader(BufReader::new(file)).map_err(|source| TableError::Json { path: path.to_path_buf(), source })
+}
