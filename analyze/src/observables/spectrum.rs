@@ -463,7 +463,7 @@ mod tests {
         assert!((s.l_th() - (PI.powi(3) / 5.0).sqrt()).abs() < 1e-14);
         assert!((s.q_th() * s.l_th() - PI).abs() < 1e-15);
         // A spectrum exactly k_B T/(A κ q⁴) collapses to 1.
-        let (q, area) = (0.7, 1300.0);
+        let (q, area): (f64, f64) = (0.7, 1300.0);
         let power = s.temperature / (area * s.kappa * q.powi(4));
         assert!((s.collapse(power, q, area) - 1.0).abs() < 1e-15);
         let res = HeightSpectrumResult {
