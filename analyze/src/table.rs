@@ -955,3 +955,182 @@ pub fn read_run_metadata(path: &Path) -> Result<RunMetadata, TableError> {
     let file = File::open(path).map_err(io_error(path, "open"))?;
     serde_json::from_reader(BufReader::new(file)).map_err(|source| TableError::Json { path: path.to_path_buf(), source })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::observables::{FrameSeries, FrameView, HeightSpectrum, Snapshots};
+    use pucker::geometry::PeriodicBox;
+    use pucker::init::{InitialState, Rng, initial_positions};
+    use pucker::lattice::{Lattice, Layout};
+
+    /// A fresh, empty directory under the system temp dir, unique per test and process.
+    fn scratch_dir(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("pucker-table-{name}-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(&dir).expect("temp dir is writable");
+        dir
+    }
+
+    fn dir_listing(dir: &Path) -> Vec<String> {
+        let mut names: Vec<String> = fs::read_dir(dir)
+            .expect("readable")
+            .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        names
+    }
+
+    /// A frames table with the values that break naive float formatting.
+    fn awkward_frames() -> FramesTable {
+        let floats = [0.1, -0.0, 1e-310, 1e300, -2.5e-7, f64::INFINITY, f64::NAN, 1.0 / 3.0, 123456789.125];
+        let n = floats.len();
+        let rot = |k: usize| (0..n).map(|i| floats[(i + k) % n]).collect::<Vec<f64>>();
+        FramesTable {
+            step: (0..n as u64).map(|i| if i == 3 { u64::MAX } else { i * 10_000 }).collect(),
+            time: (0..n).map(|i| if i % 3 == 1 { None } else { Some(floats[i]) }).collect(),
+            m_st: rot(1),
+            abs_m_st: rot(2),
+            m_uniform: rot(3),
+            energy: rot(4),
+            area: rot(5),
+            ties: (0..n as u64).map(|i| i * i).collect(),
+            h0: rot(6),
+        }
+    }
+
+    /// Bitwise equality of two frames tables (NaN equals NaN, −0 differs from +0).
+    fn assert_same_bits(a: &FramesTable, b: &FramesTable) {
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let time_bits = |v: &[Option<f64>]| v.iter().map(|x| x.map(f64::to_bits)).collect::<Vec<_>>();
+        assert_eq!(a.step, b.step);
+        assert_eq!(time_bits(&a.time), time_bits(&b.time));
+        for (x, y) in [(&a.m_st, &b.m_st), (&a.abs_m_st, &b.abs_m_st), (&a.m_uniform, &b.m_uniform), (&a.energy, &b.energy), (&a.area, &b.area), (&a.h0, &b.h0)] {
+            assert_eq!(bits(x), bits(y));
+        }
+        assert_eq!(a.ties, b.ties);
+    }
+
+    #[test]
+    fn frames_round_trip_exactly_through_parquet_and_csv() {
+        let dir = scratch_dir("round-trip");
+        let frames = awkward_frames();
+        let (pq, csv) = (dir.join("f.frames.parquet"), dir.join("f.frames.csv"));
+        write_frames_parquet(&pq, &frames).expect("writes");
+        write_frames_csv(&csv, &frames).expect("writes");
+        assert_same_bits(&read_frames_table(&pq).expect("reads"), &frames);
+        assert_same_bits(&read_frames_csv(&csv).expect("reads"), &frames);
+        // Deterministic bytes.
+        let first = (fs::read(&pq).expect("readable"), fs::read(&csv).expect("readable"));
+        write_frames_parquet(&pq, &frames).expect("writes");
+        write_frames_csv(&csv, &frames).expect("writes");
+        assert_eq!(first, (fs::read(&pq).expect("readable"), fs::read(&csv).expect("readable")));
+        let text = String::from_utf8(first.1).expect("utf-8");
+        assert_eq!(text.lines().next(), Some("step,time,m_st,abs_m_st,m_uniform,energy,area,ties,h0"));
+        assert_eq!(text.lines().nth(2).map(|l| l.split(',').nth(1)), Some(Some("")), "a missing time is empty");
+        // An empty table round-trips too.
+        write_frames_parquet(&pq, &FramesTable::default()).expect("writes");
+        assert_eq!(read_frames_table(&pq).expect("reads"), FramesTable::default());
+        assert_eq!(dir_listing(&dir), vec!["f.frames.csv", "f.frames.parquet"], "no partial files left");
+        let _ = fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn atomic_write_leaves_no_partial_file_on_error() {
+        let dir = scratch_dir("atomic");
+        let target = dir.join("t.csv");
+        fs::write(&target, "old contents\n").expect("writable");
+        let err = write_atomic(&target, |out| {
+            out.write_all(&vec![b'x'; 100_000]).map_err(io_error(&target, "write"))?;
+            Err(schema_error(&target, "failed half way".into()))
+        })
+        .expect_err("the closure fails");
+        assert!(err.to_string().ends_with("t.csv: failed half way"), "{err}");
+        assert_eq!(dir_listing(&dir), vec!["t.csv"]);
+        assert_eq!(fs::read_to_string(&target).expect("readable"), "old contents\n", "the old file is untouched");
+        // A table the schema rejects is refused before any file is made.
+        let short = [ColumnRef::U64(&[1, 2]), ColumnRef::F64(&[0.5])];
+        let spec = TableSpec { name: "pair", version: 1, columns: &SPIN_MAPS_TABLE.columns[..2] };
+        assert!(write_parquet(&dir.join("p.parquet"), &spec, &short).is_err());
+        assert_eq!(dir_listing(&dir), vec!["t.csv"]);
+        // A directory that does not exist: the error names the partial file.
+        let missing = dir.join("no-such-dir").join("f.parquet");
+        let err = write_frames_parquet(&missing, &awkward_frames()).expect_err("no directory");
+        assert!(err.to_string().contains("no-such-dir/f.parquet.partial: cannot create"), "{err}");
+        let _ = fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn readers_name_the_file_and_the_problem() {
+        let dir = scratch_dir("errors");
+        let garbage = dir.join("garbage.parquet");
+        fs::write(&garbage, b"PAR1 this is not a parquet file").expect("writable");
+        let err = read_frames_table(&garbage).expect_err("garbage");
+        assert!(matches!(err, TableError::Parquet { .. }) && err.to_string().starts_with(&garbage.display().to_string()), "{err}");
+        let spectrum = dir.join("s.parquet");
+        write_parquet(&spectrum, &SPECTRUM_TABLE, &SpectrumColumns::new(&[]).refs()).expect("writes");
+        let err = read_frames_table(&spectrum).expect_err("wrong table");
+        assert_eq!(err.to_string(), format!("{}: holds table spectrum/1, expected frames/1", spectrum.display()));
+        let csv = dir.join("bad.csv");
+        fs::write(&csv, "step,time,m_st,abs_m_st,m_uniform,energy,area,ties,h0\n1,,0,0,0,0,1,0,0\n2,,0,0,zero,0,1,0,0\n").expect("writable");
+        let err = read_frames_csv(&csv).expect_err("bad field");
+        assert_eq!(err.to_string(), format!("{}:3: column m_uniform: cannot parse \"zero\" as float64", csv.display()));
+        fs::write(&csv, "step,time\n").expect("writable");
+        let err = read_frames_csv(&csv).expect_err("missing column");
+        assert_eq!(err.to_string(), format!("{}:1: column m_st is missing", csv.display()));
+        let err = read_frames_table(&dir.join("absent.parquet")).expect_err("absent");
+        assert!(err.to_string().contains("absent.parquet: cannot open"), "{err}");
+        let _ = fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn reduction_writes_every_table_and_metadata_last() {
+        let params = ModelParams::paper(8, Layout::Positive);
+        let lat = Lattice::new(params).expect("valid");
+        let mut rng = Rng::new(8);
+        let mut series = FrameSeries::new(lat.clone(), EnergySource::Recomputed);
+        let mut spectrum = HeightSpectrum::new(&lat);
+        let mut snapshots = Snapshots::new(lat.clone(), &[2000]);
+        for step in [0, 1000, 2000] {
+            let pos = initial_positions(&lat, InitialState::Random, 0.05, &mut rng);
+            let cell = PeriodicBox::new(8.1, 8.1);
+            let view = FrameView { step, time: Some(step as f64 * 1e-3), cell: &cell, positions: &pos, logged_energy: None };
+            series.feed(&view).expect("valid");
+            spectrum.feed(&view).expect("valid");
+            snapshots.feed(&view).expect("valid");
+        }
+        let (frames, spectrum, snapshots) = (series.finish(), spectrum.finish(), snapshots.finish());
+        let source = RunSource { run_id: "r7".into(), source_file: "in/r7.mcap".into(), format: "mcap".into(), temperature: Some(0.2) };
+        let reduction = Reduction {
+            params: &params,
+            energy_source: EnergySource::Recomputed,
+            frames: &frames,
+            spectrum: Some(&spectrum),
+            snapshots: Some(&snapshots),
+        };
+        let dir = scratch_dir("reduction");
+        let meta = write_reduction(&dir, "r7", &source, &reduction, OutputOptions { csv: true, spectrum_grid: true }).expect("writes");
+        let tables = ["frames", "height_maps", "spectrum", "spectrum_grid", "spin_maps"];
+        let mut expected: Vec<String> = tables.iter().flat_map(|t| [format!("r7.{t}.csv"), format!("r7.{t}.parquet")]).collect();
+        expected.push("r7.meta.json".into());
+        expected.sort();
+        assert_eq!(dir_listing(&dir), expected);
+        assert_same_bits(&read_frames_table(&dir.join("r7.frames.parquet")).expect("reads"), &frames);
+        assert_eq!(read_spectrum_table(&dir.join("r7.spectrum.parquet")).expect("reads"), spectrum.radial);
+        let grid = read_parquet(&dir.join("r7.spectrum_grid.parquet"), &SPECTRUM_GRID_TABLE).expect("reads");
+        assert_eq!(grid.rows, 64);
+        assert_eq!(grid.columns[3], ColumnData::F64(spectrum.power.clone()));
+        let spins = read_csv(&dir.join("r7.spin_maps.csv"), &SPIN_MAPS_TABLE).expect("reads");
+        let planted: Vec<i64> = snapshots.snapshots[0].spins.iter().map(|&s| i64::from(s)).collect();
+        assert_eq!(spins.columns[3], ColumnData::I64(planted));
+        // The metadata reads back as written and carries what summarize needs.
+        let back = read_run_metadata(&dir.join("r7.meta.json")).expect("reads");
+        assert_eq!(back, meta);
+        assert_eq!((back.n_side, back.layout.as_str(), back.eps, back.temperature), (8, "positive", 0.1, Some(0.2)));
+        assert_eq!((back.frames_read, back.spin_rule.as_str(), back.energy_source.as_str()), (3, SPIN_RULE, "recomputed"));
+        assert_eq!(back.tables[0].columns.iter().map(|c| c.name.as_str()).collect::<Vec<_>>(), FRAMES_TABLE.columns.iter().map(|c| c.name).collect::<Vec<_>>());
+        let json = fs::read_to_string(dir.join("r7.meta.json")).expect("readable");
+        assert!(json.contains("\"L_N\": 8"), "{json}");
+        let _ = fs::remove_dir_all(&dir);
+    }
+}
