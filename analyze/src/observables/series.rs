@@ -132,8 +132,9 @@ impl FrameSeries {
             EnergySource::CrossCheck { tolerance } => {
                 let logged = logged.ok_or(not_logged)?;
                 let recomputed = recompute();
-                // NaN-safe: a non-finite recomputed energy fails the check.
-                if !((logged - recomputed).abs() <= tolerance * recomputed.abs().max(1.0)) {
+                let within = (logged - recomputed).abs() <= tolerance * recomputed.abs().max(1.0);
+                // `within` is false for a NaN recomputed energy, so that fails the check too.
+                if !within {
                     return Err(ObservableError::EnergyMismatch {
                         frame: index,
                         step: frame.step,

@@ -32,7 +32,7 @@ impl Snapshot {
     /// checkerboard with `m_st = 1`.
     pub fn staggered_spins(&self) -> Vec<i8> {
         let half = self.spins_per_side();
-        self.spins.iter().enumerate().map(|(n, &s)| if (n % half + n / half) % 2 == 0 { s } else { -s }).collect()
+        self.spins.iter().enumerate().map(|(n, &s)| if (n % half + n / half).is_multiple_of(2) { s } else { -s }).collect()
     }
 }
 
