@@ -1,6 +1,14 @@
-//! pucker-analyze (work in progress).
+//! pucker-analyze: streaming analysis of puckered-sheet trajectories.
+//!
+//! - [`formats`]: readers (MCAP, HOOMD GSD, LAMMPS dump, H5MD) behind one trait;
+//! - [`observables`]: per-frame reducers (frames series, height spectrum, snapshots);
+//! - [`table`]: the tables `reduce` writes (Parquet, CSV, JSON run metadata) and their readers;
+//! - [`stats`]: jackknife, autocorrelation, histogram reweighting and finite-size-scaling fits;
+//! - [`figures`]: deterministic SVG figures with their data, and the figure diff.
 #![deny(missing_docs)]
 
 pub mod figures;
 pub mod formats;
+pub mod observables;
 pub mod stats;
+pub mod table;
