@@ -67,12 +67,14 @@ pub struct RadialBin {
 }
 
 impl RadialBin {
-    fn add(&mut self, weight: u64, q: f64, power: f64, area_q4_power: f64) {
-        self.samples += weight;
-        let f = weight as f64 / self.samples as f64;
-        self.q += f * (q - self.q);
-        self.power += f * (power - self.power);
-        self.area_q4_power += f * (area_q4_power - self.area_q4_power);
+    /// Fold one frame's sums into the running means: in `sums`, `q`, `power` and `area_q4_power`
+    /// are sums over its `samples` modes. New mean = old mean + (sum − w·old mean)/(n + w).
+    fn merge_sums(&mut self, sums: &RadialBin) {
+        self.samples += sums.samples;
+        let (w, inv) = (sums.samples as f64, 1.0 / self.samples as f64);
+        self.q += (sums.q - w * self.q) * inv;
+        self.power += (sums.power - w * self.power) * inv;
+        self.area_q4_power += (sums.area_q4_power - w * self.area_q4_power) * inv;
     }
 }
 
@@ -93,6 +95,8 @@ pub struct HeightSpectrum {
     mean_power: Vec<f64>,
     mean_q: Vec<f64>,
     bins: Vec<RadialBin>,
+    /// Per-frame sums per bin, folded into `bins` at the end of each frame.
+    frame_sums: Vec<RadialBin>,
 }
 
 impl HeightSpectrum {
@@ -116,6 +120,7 @@ impl HeightSpectrum {
             mean_power: vec![0.0; half_len],
             mean_q: vec![0.0; half_len],
             bins: Vec::new(),
+            frame_sums: Vec::new(),
         }
     }
 
@@ -144,27 +149,39 @@ impl HeightSpectrum {
         let f = 1.0 / self.frames as f64;
         self.mean_area += f * (area - self.mean_area);
         let norm = 1.0 / (n as f64 * n as f64);
-        // |q|·√A/(2π) = √(n_x²·Ly/Lx + n_y²·Lx/Ly).
-        let (rx, ry) = (ly / lx, lx / ly);
+        let root_area = area.sqrt();
+        self.frame_sums.iter_mut().for_each(|b| *b = RadialBin::default());
         for kx in 0..=l / 2 {
             // A column strictly inside the half plane stands for itself and its mirror −q.
             let weight = if kx == 0 || 2 * kx == l { 1 } else { 2 };
-            let nx = kx as f64;
+            let qx2 = (TAU * kx as f64 / lx).powi(2);
             for ky in 0..l {
                 let m = kx * l + ky;
-                let ny = fft_wavenumber(ky, l) as f64;
+                let q2 = qx2 + (TAU * fft_wavenumber(ky, l) as f64 / ly).powi(2);
+                let q = q2.sqrt();
                 let power = self.half[m].norm_sqr() * norm;
-                let q = TAU * ((nx / lx).powi(2) + (ny / ly).powi(2)).sqrt();
                 self.mean_power[m] += f * (power - self.mean_power[m]);
                 self.mean_q[m] += f * (q - self.mean_q[m]);
-                if kx == 0 && ky == 0 {
+                if m == 0 {
                     continue;
                 }
-                let bin = (nx * nx * rx + ny * ny * ry).sqrt().round() as usize;
-                if bin >= self.bins.len() {
-                    self.bins.resize(bin + 1, RadialBin::default());
+                let bin = (q * root_area / TAU).round() as usize;
+                if bin >= self.frame_sums.len() {
+                    self.frame_sums.resize(bin + 1, RadialBin::default());
                 }
-                self.bins[bin].add(weight, q, power, power * area * q.powi(4));
+                let (s, w) = (&mut self.frame_sums[bin], weight as f64);
+                s.samples += weight;
+                s.q += w * q;
+                s.power += w * power;
+                s.area_q4_power += w * power * area * q2 * q2;
+            }
+        }
+        if self.bins.len() < self.frame_sums.len() {
+            self.bins.resize(self.frame_sums.len(), RadialBin::default());
+        }
+        for (bin, sums) in self.bins.iter_mut().zip(&self.frame_sums) {
+            if sums.samples > 0 {
+                bin.merge_sums(sums);
             }
         }
         Ok(())
