@@ -792,6 +792,15 @@ pub struct RunMetadata {
     pub kappa: f64,
     /// Temperature `k_B T`, where known.
     pub temperature: Option<f64>,
+    /// Projected area `A0` of the relaxed T = 0 state, where known (our MCAP run info, or a flag).
+    #[serde(default)]
+    pub relaxed_area: Option<f64>,
+    /// Initial state of the run (`afm`, `fm`, `random`, `file`), where known.
+    #[serde(default)]
+    pub init_state: Option<String>,
+    /// Seed of the run, where known.
+    #[serde(default)]
+    pub seed: Option<u64>,
     /// Frames reduced.
     pub frames_read: u64,
     /// Spin rule name/version ([`SPIN_RULE`]).
@@ -821,6 +830,12 @@ pub struct RunSource {
     pub format: String,
     /// Temperature `k_B T`, where known.
     pub temperature: Option<f64>,
+    /// Relaxed area A0, where known.
+    pub relaxed_area: Option<f64>,
+    /// Initial state, where known.
+    pub init_state: Option<String>,
+    /// Seed, where known.
+    pub seed: Option<u64>,
 }
 
 /// Which optional tables [`write_reduction`] writes.
@@ -918,6 +933,9 @@ pub fn write_reduction(
         k: p.k,
         kappa: p.kappa,
         temperature: source.temperature,
+        relaxed_area: source.relaxed_area,
+        init_state: source.init_state.clone(),
+        seed: source.seed,
         frames_read: reduction.frames.len() as u64,
         spin_rule: SPIN_RULE.into(),
         topology_rule: TOPOLOGY_RULE.into(),
@@ -1100,7 +1118,7 @@ mod tests {
             snapshots.feed(&view).expect("valid");
         }
         let (frames, spectrum, snapshots) = (series.finish(), spectrum.finish(), snapshots.finish());
-        let source = RunSource { run_id: "r7".into(), source_file: "in/r7.mcap".into(), format: "mcap".into(), temperature: Some(0.2) };
+        let source = RunSource { run_id: "r7".into(), source_file: "in/r7.mcap".into(), format: "mcap".into(), temperature: Some(0.2), relaxed_area: None, init_state: None, seed: None };
         let reduction = Reduction {
             params: &params,
             energy_source: EnergySource::Recomputed,
