@@ -2,6 +2,11 @@
 //!
 //! `E = (k/2) Σ_bonds (|r_i − r_j| − a_ij)² + κ̂ Σ_hinges (1 − n_α·n_β)`
 //!
+//! Two implementations of the same sums: [`ForceField::evaluate_reference`], a clear loop over the
+//! index lists of [`Lattice`] (the reference, used by the tests), and [`ForceField::evaluate`], the
+//! lattice-structured, vectorized kernel of the private `kernel` module (see its documentation),
+//! which agrees with it to rounding. Both use the evaluators below.
+//!
 //! The bending term is evaluated triangle by triangle. With `N_t = (r_b − r_a) × (r_c − r_a)` and
 //! `n_t = N_t/|N_t|`, the sum over hinges is `Σ_h n_α·n_β = ½ Σ_t n_t·M_t` with `M_t` the sum of the
 //! unit normals of the three edge neighbours of t. Its gradient is `Σ_t G_t·∂N_t/∂r` with
@@ -16,6 +21,8 @@
 use crate::geometry::{PeriodicBox, Vec3, add, cross, dot, norm, scale, sub};
 use crate::lattice::Lattice;
 use rayon::prelude::*;
+
+mod kernel;
 
 /// Stretching energy `(k/2)(l − a)²` of one bond with separation `d = r_j − r_i`, and the force on
 /// node i, `+k (l − a) d/l` (the force on j is its negative).
@@ -41,6 +48,38 @@ pub fn triangle_normal(e1: Vec3, e2: Vec3) -> (Vec3, f64) {
 pub fn hinge_energy(n_alpha: Vec3, n_beta: Vec3, kappa: f64) -> f64 {
     let d = sub(n_alpha, n_beta);
     0.5 * kappa * dot(d, d)
+}
+
+/// Bending forces `[f_a, f_b, f_c]` on the vertices of triangle `(a, b, c)` with unit normal `n`,
+/// `inv_len = 1/|N|`, edges `e1 = r_b − r_a`, `e2 = r_c − r_a`, and `m` the sum of the unit normals of
+/// its three edge neighbours: with `G = κ̂ (m − (m·n) n)/|N|`, `f_b = e2 × G`, `f_c = −(e1 × G)`,
+/// `f_a = −(f_b + f_c)`. (These are `−∂/∂r` of `−κ̂ Σ_β n·n_β` with the neighbours held fixed; summed
+/// over all triangles they give the forces of the bending energy.)
+#[inline(always)]
+pub fn triangle_bending_forces(n: Vec3, inv_len: f64, m: Vec3, e1: Vec3, e2: Vec3, kappa: f64) -> [Vec3; 3] {
+    let g = scale(kappa * inv_len, sub(m, scale(dot(m, n), n)));
+    let fb = cross(e2, g);
+    let fc = scale(-1.0, cross(e1, g));
+    let fa = scale(-1.0, add(fb, fc));
+    [fa, fb, fc]
+}
+
+/// In-plane virial `[W_xx, W_yy, W_xy]` of the forces `f_b`, `f_c` at relative positions `e1`, `e2`
+/// from vertex a (`f_a + f_b + f_c = 0`); `W_xy` is symmetrised.
+#[inline(always)]
+pub fn triangle_virial(fb: Vec3, fc: Vec3, e1: Vec3, e2: Vec3) -> [f64; 3] {
+    [
+        fb[0] * e1[0] + fc[0] * e2[0],
+        fb[1] * e1[1] + fc[1] * e2[1],
+        0.5 * (fb[0] * e1[1] + fc[0] * e2[1] + fb[1] * e1[0] + fc[1] * e2[0]),
+    ]
+}
+
+/// In-plane virial of a bond with force `f` on its first node and separation `d = r_j − r_i`: the
+/// force on j is `−f` at relative position d, so `W = [−f_x d_x, −f_y d_y, −f_x d_y]`.
+#[inline(always)]
+pub fn bond_virial(f: Vec3, d: Vec3) -> [f64; 3] {
+    [-f[0] * d[0], -f[1] * d[1], -f[0] * d[1]]
 }
 
 /// What one evaluation returns besides the forces.
@@ -89,23 +128,24 @@ const PARALLEL_NODES: usize = 4096;
 pub struct ForceField {
     lattice: Lattice,
     frames: Vec<TriangleFrame>,
-    /// Force contribution of each triangle's bending on its vertex slots 0, 1, 2.
+    /// Reference scratch: per-triangle frames, force contribution of each triangle's bending on its vertex slots 0, 1, 2.
     slot_forces: Vec<[Vec3; 3]>,
     bond_forces: Vec<Vec3>,
     partials: Vec<Evaluation>,
+    kernel: kernel::Kernel,
 }
 
 impl ForceField {
     /// An evaluator for this lattice.
     pub fn new(lattice: Lattice) -> ForceField {
-        let (nt, nb) = (lattice.triangles.len(), lattice.bonds.len());
-        let n_blocks = nt.div_ceil(BLOCK) + nb.div_ceil(BLOCK);
         ForceField {
+            kernel: kernel::Kernel::new(&lattice),
             lattice,
-            frames: vec![TriangleFrame::default(); nt],
-            slot_forces: vec![[[0.0; 3]; 3]; nt],
-            bond_forces: vec![[0.0; 3]; nb],
-            partials: vec![Evaluation::default(); n_blocks],
+            // The reference's scratch is allocated on its first use.
+            frames: Vec::new(),
+            slot_forces: Vec::new(),
+            bond_forces: Vec::new(),
+            partials: Vec::new(),
         }
     }
 
@@ -114,12 +154,32 @@ impl ForceField {
         &self.lattice
     }
 
-    /// Energy, forces `F = −∇E` (written into `forces`, length N) and virial of `positions` in `cell`.
+    /// Energy, forces `F = −∇E` (written into `forces`, length N) and virial of `positions` in `cell`,
+    /// by the lattice-structured kernel. Positions may be wrapped or not, inside the box or not.
+    /// The result is the same, bit for bit, for any number of threads.
     ///
     /// Panics only if `positions` or `forces` do not have one entry per node (a programming error).
     pub fn evaluate(&mut self, positions: &[Vec3], cell: &PeriodicBox, forces: &mut [Vec3]) -> Evaluation {
         let n = self.lattice.n_nodes();
         assert!(positions.len() == n && forces.len() == n, "positions and forces need one entry per node");
+        let mut total = self.kernel.evaluate(positions, cell, forces);
+        total.energy = total.stretching_energy + total.bending_energy;
+        total
+    }
+
+    /// The same as [`ForceField::evaluate`] by the reference loop over the lattice's index lists:
+    /// triangle normals, then per-triangle bending forces and per-bond forces, then a gather node by
+    /// node. Slower; it is the definition the fast kernel is tested against.
+    pub fn evaluate_reference(&mut self, positions: &[Vec3], cell: &PeriodicBox, forces: &mut [Vec3]) -> Evaluation {
+        let n = self.lattice.n_nodes();
+        assert!(positions.len() == n && forces.len() == n, "positions and forces need one entry per node");
+        let (nt, nb) = (self.lattice.triangles.len(), self.lattice.bonds.len());
+        if self.frames.len() != nt {
+            self.frames = vec![TriangleFrame::default(); nt];
+            self.slot_forces = vec![[[0.0; 3]; 3]; nt];
+            self.bond_forces = vec![[0.0; 3]; nb];
+            self.partials = vec![Evaluation::default(); nt.div_ceil(BLOCK) + nb.div_ceil(BLOCK)];
+        }
         let parallel = n >= PARALLEL_NODES;
         let lat = &self.lattice;
         let (k, kappa) = (lat.params.k, lat.params.kappa);
@@ -157,16 +217,12 @@ impl ForceField {
                     m = add(m, nn);
                     e += hinge_energy(f.normal, nn, kappa);
                 }
-                let g = scale(kappa * f.inv_len, sub(m, scale(dot(m, f.normal), f.normal)));
-                let fb = cross(f.e2, g);
-                let fc = scale(-1.0, cross(f.e1, g));
-                let fa = scale(-1.0, add(fb, fc));
+                let [fa, fb, fc] = triangle_bending_forces(f.normal, f.inv_len, m, f.e1, f.e2, kappa);
                 *out = [fa, fb, fc];
                 // Each hinge is visited from both of its triangles.
                 acc.bending_energy += 0.5 * e;
-                acc.virial[0] += fb[0] * f.e1[0] + fc[0] * f.e2[0];
-                acc.virial[1] += fb[1] * f.e1[1] + fc[1] * f.e2[1];
-                acc.virial[2] += 0.5 * (fb[0] * f.e1[1] + fc[0] * f.e2[1] + fb[1] * f.e1[0] + fc[1] * f.e2[0]);
+                let w = triangle_virial(fb, fc, f.e1, f.e2);
+                acc.virial = add(acc.virial, w);
             }
             acc
         };
@@ -179,10 +235,7 @@ impl ForceField {
                 let (e, f) = bond_term(d, bond.rest, k);
                 *out = f;
                 acc.stretching_energy += e;
-                // Force on j is −f at separation d from i.
-                acc.virial[0] -= f[0] * d[0];
-                acc.virial[1] -= f[1] * d[1];
-                acc.virial[2] -= f[0] * d[1];
+                acc.virial = add(acc.virial, bond_virial(f, d));
             }
             acc
         };
@@ -412,6 +465,97 @@ mod tests {
             let ev = ff.evaluate(&pos, &cell, &mut forces);
             let kappa = ev.bending_energy / (amp * amp * q.powi(4) * l * l / 4.0);
             assert!((kappa - 1.0).abs() < 0.01, "axis {axis}: κ = {kappa}");
+        }
+    }
+
+    /// Like [`perturbed`] in a box with `Lx ≠ Ly`, with each node then moved by a random whole
+    /// number (−2..=2) of box lengths in x and y, so that positions lie far outside the box.
+    fn perturbed_unwrapped(ff: &ForceField, amp: f64, seed: u64) -> (Vec<Vec3>, PeriodicBox) {
+        let (pos, _) = perturbed(ff, amp, seed);
+        let l = ff.lattice().n_side() as f64;
+        let cell = PeriodicBox::new(l * 1.07, l * 0.96);
+        let mut rng = Rng::new(seed ^ 0x5eed);
+        let mut jump = || (5.0 * rng.uniform()).floor() - 2.0;
+        let pos = pos.iter().map(|r| {
+            // Rescale the (wrapped) reference-box positions into this box, then jump.
+            let (x, y) = (r[0] / (l * 1.01) * cell.lx, r[1] / (l * 0.99) * cell.ly);
+            [x + jump() * cell.lx, y + jump() * cell.ly, r[2]]
+        }).collect();
+        (pos, cell)
+    }
+
+    fn max_abs(forces: &[Vec3]) -> f64 {
+        forces.iter().flatten().fold(0.0f64, |m, f| m.max(f.abs()))
+    }
+
+    #[test]
+    fn fast_kernel_agrees_with_reference() {
+        for layout in LAYOUTS {
+            for (n, seed) in [(4, 21), (6, 22), (8, 23), (10, 24), (12, 25), (96, 26)] {
+                let mut ff = field(n, layout);
+                let (wrapped, cell_a) = perturbed(&ff, 0.15, seed);
+                let (unwrapped, cell_b) = perturbed_unwrapped(&ff, 0.15, seed);
+                for (what, pos, cell) in [("wrapped", wrapped, cell_a), ("outside the box", unwrapped, cell_b)] {
+                    let mut fast = vec![[0.0; 3]; pos.len()];
+                    let mut reference = fast.clone();
+                    let ev = ff.evaluate(&pos, &cell, &mut fast);
+                    let er = ff.evaluate_reference(&pos, &cell, &mut reference);
+                    // Same terms summed in another order: rounding, ~1e-15 relative per term.
+                    let close = |a: f64, b: f64, scale: f64| (a - b).abs() <= 1e-12 * scale;
+                    let tag = format!("{layout} L={n} {what}");
+                    assert!(close(ev.stretching_energy, er.stretching_energy, er.energy), "{tag}: {ev:?} vs {er:?}");
+                    assert!(close(ev.bending_energy, er.bending_energy, er.energy), "{tag}: {ev:?} vs {er:?}");
+                    assert!(close(ev.energy, er.energy, er.energy), "{tag}");
+                    for a in 0..3 {
+                        assert!(close(ev.virial[a], er.virial[a], er.energy), "{tag}: {ev:?} vs {er:?}");
+                    }
+                    let scale_f = max_abs(&reference);
+                    for (node, (f, g)) in fast.iter().zip(&reference).enumerate() {
+                        for c in 0..3 {
+                            assert!(close(f[c], g[c], scale_f), "{tag} node {node} comp {c}: {} vs {}", f[c], g[c]);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn fast_kernel_keeps_a_flat_pristine_sheet_force_free() {
+        // The flat lattice in a stretched, non-square box and shifted by whole box lengths: forces
+        // are exactly what the reference gives for the same uniform stretch.
+        for n in [4, 6, 10] {
+            let mut ff = field(n, Layout::Pristine);
+            let cell = PeriodicBox::new(n as f64 * 1.02, n as f64 * 0.97);
+            let pos: Vec<Vec3> = ff.lattice().reference_positions().into_iter()
+                .map(|r| [r[0] * 1.02 + 3.0 * cell.lx, r[1] * 0.97 - 2.0 * cell.ly, 0.0]).collect();
+            let mut fast = vec![[0.0; 3]; pos.len()];
+            let mut reference = fast.clone();
+            let ev = ff.evaluate(&pos, &cell, &mut fast);
+            let er = ff.evaluate_reference(&pos, &cell, &mut reference);
+            // Every node is an inversion centre, so forces cancel up to the rounding of the
+            // coordinates (|r| ≤ 4 L_N here): a few k·ulp(|r|) per term.
+            let coordinate = pos.iter().flatten().fold(0.0f64, |m, r| m.max(r.abs()));
+            let bound = 10.0 * 100.0 * f64::EPSILON * coordinate;
+            assert!(max_abs(&fast) < bound && max_abs(&reference) < bound, "L={n}: {} {}", max_abs(&fast), max_abs(&reference));
+            assert!((ev.energy - er.energy).abs() <= 1e-12 * er.energy, "L={n}: {ev:?} vs {er:?}");
+            assert!(ev.bending_energy.abs() < 1e-24);
+        }
+    }
+
+    #[test]
+    fn vector_and_portable_kernels_agree_bit_for_bit() {
+        // No fused multiply–add anywhere, so every instruction set computes the same roundings.
+        for layout in LAYOUTS {
+            let lattice = Lattice::new(ModelParams::paper(10, layout)).expect("valid parameters");
+            let mut vector = kernel::Kernel::new(&lattice);
+            let mut portable = kernel::Kernel::new(&lattice).portable();
+            let ff = ForceField::new(lattice);
+            let (pos, cell) = perturbed_unwrapped(&ff, 0.15, 31);
+            let mut f1 = vec![[0.0; 3]; pos.len()];
+            let mut f2 = f1.clone();
+            assert_eq!(vector.evaluate(&pos, &cell, &mut f1), portable.evaluate(&pos, &cell, &mut f2));
+            assert_eq!(f1, f2);
         }
     }
 

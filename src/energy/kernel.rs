@@ -1,0 +1,713 @@
+//! The lattice-structured force kernel: the same energy, forces and virial as the triangle-list
+//! reference in [`super`], evaluated row by row on the regular lattice so that the compiler can
+//! vectorize it (no index lists, no gathers: every neighbour is a fixed offset in a row array).
+//!
+//! ## Cells and their two kinds
+//!
+//! Cell `(i, j)` has corners `00 = (i, j)`, `10 = (i+1, j)`, `01 = (i, j+1)`, `11 = (i+1, j+1)` and owns
+//! three bonds — bottom `00–10`, left `00–01` and its diagonal — and three hinges — its diagonal, its
+//! bottom edge (shared with the cell below) and its left edge (shared with the cell to the left).
+//! That is 3 bonds and 3 hinges per node, each counted once. With `i + j` even ("E" cells) the
+//! diagonal is `00–11` and the triangles are `T0 = [00, 10, 11]`, `T1 = [00, 11, 01]`; with `i + j`
+//! odd ("O" cells) it is `10–01` and `T0 = [00, 10, 01]`, `T1 = [10, 11, 01]` (MODEL.md §1). In both
+//! kinds T0 holds the bottom edge and T1 the top edge, so the neighbours of a cell's triangles are
+//!
+//! ```text
+//! E:  T0 ~ T1(i,j), T1(i,j−1), T0(i+1,j)      T1 ~ T0(i,j), T0(i,j+1), T1(i−1,j)
+//! O:  T0 ~ T1(i,j), T1(i,j−1), T0(i−1,j)      T1 ~ T0(i,j), T0(i,j+1), T1(i+1,j)
+//! ```
+//!
+//! and the owned left hinge is `T1–T1(i−1,j)` for E cells, `T0–T0(i−1,j)` for O cells.
+//!
+//! ## Data layout
+//!
+//! Columns are split by parity: lane `m` of a row holds the even column `i = 2m` ("A", an E cell on
+//! even rows) and the odd column `i = 2m+1` ("B"). Per node row, positions are stored as six planes
+//! `x, y, z` of A and of B (structure of arrays), extended periodically past `m = L_N/2 − 1` and with
+//! a ghost row `L_N` = row 0, so that the cell loops read `r(i+1)` at a fixed offset and never wrap.
+//! Separations are still taken by minimum image (`d − L·roundeven(d/L)`, one rounding instruction
+//! per component), so positions may be wrapped or unwrapped, inside or outside the box.
+//! Unit normals and `1/|N|` of both triangles of every cell are stored the same way, with one ghost
+//! row below and above and one ghost lane on each side.
+//!
+//! ## Passes
+//!
+//! 1. pack positions into the planes;
+//! 2. triangle normals `n = N/|N|`, `N = e1 × e2`, cell by cell;
+//! 3. per cell: the three bond forces and, per triangle, the bending forces `f_b = e2 × G`,
+//!    `f_c = G × e1`, `f_a = −f_b − f_c` with `G = κ̂ (M − (M·n) n)/|N|`, M the sum of the three
+//!    neighbouring unit normals (the same evaluators as the reference); these go to the four corners,
+//!    and node row j sums, in a fixed order, the corners of cell rows j and j − 1.
+//!
+//! Passes 2 and 3 run in blocks of [`BLOCK_ROWS`] cell rows, in parallel. A block's first node row
+//! lacks the top-corner forces of the row below it, which the block before it leaves in its scratch;
+//! they are added after the parallel pass in the same order as everywhere else. Energy and virial are
+//! summed per lane within a block and then over lanes and blocks in index order, so the result does
+//! not depend on the number of threads — nor on the instruction set, since no fused multiply–add is
+//! used and vector lanes compute exactly what a scalar loop would.
+
+use super::{Evaluation, bond_term, bond_virial, hinge_energy, triangle_bending_forces, triangle_normal, triangle_virial};
+use crate::geometry::{PeriodicBox, Vec3, add, sub};
+use crate::lattice::Lattice;
+use rayon::prelude::*;
+
+/// Lanes per vector group: one 512-bit register of f64. Row arrays are padded to a multiple of it.
+const LANES: usize = 8;
+/// One lane group of a plane.
+type Lane = [f64; LANES];
+/// Cell rows per parallel block: fixed, so partial sums do not depend on the thread count.
+const BLOCK_ROWS: usize = 8;
+/// Below this many nodes the blocks run on the calling thread (same results, no scheduling cost).
+const PARALLEL_NODES: usize = 4096;
+/// Position planes per row: x, y, z of column A, then of column B.
+const POSITION_PLANES: usize = 6;
+/// Normal planes per row: for column A then B, for T0 then T1: n_x, n_y, n_z, 1/|N|.
+const NORMAL_PLANES: usize = 16;
+/// Corner-force planes per column: corners 00, 10, 01, 11, each x, y, z.
+const CORNER_PLANES: usize = 12;
+/// Per-lane sums: stretching energy, bending energy, W_xx, W_yy, W_xy.
+const SUMS: usize = 5;
+
+/// Which vector instructions the hot loops are compiled for, chosen once at run time.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Isa {
+    /// x86-64 with AVX-512F (8 f64 lanes).
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
+    /// x86-64 with AVX2 (4 f64 lanes).
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+    /// Whatever the crate is compiled for.
+    Portable,
+}
+
+impl Isa {
+    fn detect() -> Isa {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return Isa::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                return Isa::Avx2;
+            }
+        }
+        Isa::Portable
+    }
+}
+
+/// Minimum image in x and y, `d − L·roundeven(d/L)`, with the inverse lengths precomputed.
+#[derive(Clone, Copy)]
+struct MinImage {
+    lx: f64,
+    ly: f64,
+    inv_lx: f64,
+    inv_ly: f64,
+}
+
+impl MinImage {
+    fn new(cell: &PeriodicBox) -> MinImage {
+        MinImage { lx: cell.lx, ly: cell.ly, inv_lx: 1.0 / cell.lx, inv_ly: 1.0 / cell.ly }
+    }
+
+    /// Minimum-image separation `r_b − r_a`.
+    #[inline(always)]
+    fn sep(self, a: Vec3, b: Vec3) -> Vec3 {
+        let d = sub(b, a);
+        [
+            d[0] - self.lx * (d[0] * self.inv_lx).round_ties_even(),
+            d[1] - self.ly * (d[1] * self.inv_ly).round_ties_even(),
+            d[2],
+        ]
+    }
+}
+
+/// Constants of one evaluation.
+#[derive(Clone, Copy)]
+struct Setup {
+    /// Nodes per side L_N.
+    n_side: usize,
+    /// Cells of each column parity per row, `L_N/2`.
+    half: usize,
+    /// Lane groups per row, `⌈half / LANES⌉`.
+    chunks: usize,
+    /// Position plane length: `chunks·LANES + 1` (one lane of periodic extension).
+    pos_width: usize,
+    /// Normal plane length: `chunks·LANES + 2` (a ghost lane on each side).
+    normal_width: usize,
+    k: f64,
+    kappa: f64,
+    /// Rest lengths `[bottom, left, diagonal]` by `[j mod 2][i mod 2]`.
+    rest: [[[f64; 3]; 2]; 2],
+    image: MinImage,
+}
+
+impl Setup {
+    fn padded(&self) -> usize {
+        self.chunks * LANES
+    }
+}
+
+/// Three planes (x, y, z) viewed as lane groups.
+#[derive(Clone, Copy)]
+struct Planes<'a> {
+    x: &'a [Lane],
+    y: &'a [Lane],
+    z: &'a [Lane],
+}
+
+/// One lane group of three planes.
+#[derive(Clone, Copy)]
+struct Group3<'a> {
+    x: &'a Lane,
+    y: &'a Lane,
+    z: &'a Lane,
+}
+
+impl<'a> Planes<'a> {
+    /// Planes `first, first+1, first+2` of a row with plane length `width`, from slot `offset`,
+    /// `chunks` lane groups long.
+    fn window(row: &'a [f64], width: usize, first: usize, offset: usize, chunks: usize) -> Planes<'a> {
+        Planes {
+            x: lanes(row, width, first, offset, chunks),
+            y: lanes(row, width, first + 1, offset, chunks),
+            z: lanes(row, width, first + 2, offset, chunks),
+        }
+    }
+
+    #[inline(always)]
+    fn group(&self, c: usize) -> Group3<'a> {
+        Group3 { x: &self.x[c], y: &self.y[c], z: &self.z[c] }
+    }
+}
+
+impl Group3<'_> {
+    #[inline(always)]
+    fn at(&self, l: usize) -> Vec3 {
+        [self.x[l], self.y[l], self.z[l]]
+    }
+}
+
+/// Plane `plane` of a row (plane length `width`) from slot `offset`, as `chunks` lane groups.
+fn lanes(row: &[f64], width: usize, plane: usize, offset: usize, chunks: usize) -> &[Lane] {
+    let start = plane * width + offset;
+    row[start..start + chunks * LANES].as_chunks::<LANES>().0
+}
+
+/// `P` consecutive planes of a row (plane length `width`) from slot `offset`, mutable.
+fn lanes_mut<const P: usize>(row: &mut [f64], width: usize, offset: usize, chunks: usize) -> [&mut [Lane]; P] {
+    let mut planes = row.chunks_exact_mut(width);
+    std::array::from_fn(|_| {
+        let plane = planes.next().expect("row holds P planes");
+        plane[offset..offset + chunks * LANES].as_chunks_mut::<LANES>().0
+    })
+}
+
+/// Edge vectors of one cell (minimum image): its three bonds and the edges `(e1, e2)` of T0 and T1
+/// from their first vertex.
+struct CellEdges {
+    bottom: Vec3,
+    left: Vec3,
+    diagonal: Vec3,
+    t0: [Vec3; 2],
+    t1: [Vec3; 2],
+}
+
+/// Edges of an E cell (`EVEN = true`: diagonal `00–11`) or an O cell (diagonal `10–01`).
+#[inline(always)]
+fn cell_edges<const EVEN: bool>(image: MinImage, p00: Vec3, p10: Vec3, p01: Vec3, p11: Vec3) -> CellEdges {
+    let bottom = image.sep(p00, p10);
+    let left = image.sep(p00, p01);
+    if EVEN {
+        let diagonal = image.sep(p00, p11);
+        CellEdges { bottom, left, diagonal, t0: [bottom, diagonal], t1: [diagonal, left] }
+    } else {
+        let diagonal = image.sep(p10, p01);
+        let right = image.sep(p10, p11);
+        CellEdges { bottom, left, diagonal, t0: [bottom, left], t1: [right, diagonal] }
+    }
+}
+
+/// Corner positions of the cells of one column parity in one cell row.
+#[derive(Clone, Copy)]
+struct CellCorners<'a> {
+    p00: Planes<'a>,
+    p10: Planes<'a>,
+    p01: Planes<'a>,
+    p11: Planes<'a>,
+}
+
+impl<'a> CellCorners<'a> {
+    /// Corners of column `column` (0 = A, 1 = B) of the cell row between node rows `lower`, `upper`.
+    fn new(s: &Setup, lower: &'a [f64], upper: &'a [f64], column: usize) -> CellCorners<'a> {
+        let (w, c) = (s.pos_width, s.chunks);
+        // A: 00 = A(m), 10 = B(m). B: 00 = B(m), 10 = A(m+1).
+        let (first0, first1, offset1) = if column == 0 { (0, 3, 0) } else { (3, 0, 1) };
+        CellCorners {
+            p00: Planes::window(lower, w, first0, 0, c),
+            p10: Planes::window(lower, w, first1, offset1, c),
+            p01: Planes::window(upper, w, first0, 0, c),
+            p11: Planes::window(upper, w, first1, offset1, c),
+        }
+    }
+}
+
+/// Pass 2 for the cells of one column parity in one row: unit normals and `1/|N|` of T0 and T1.
+#[inline(always)]
+fn cell_normals<const EVEN: bool>(s: &Setup, corners: CellCorners<'_>, out: [&mut [Lane]; 8]) {
+    let [n0x, n0y, n0z, inv0, n1x, n1y, n1z, inv1] = out;
+    for c in 0..s.chunks {
+        let (q00, q10, q01, q11) =
+            (corners.p00.group(c), corners.p10.group(c), corners.p01.group(c), corners.p11.group(c));
+        let mut o = [[0.0; LANES]; 8];
+        for l in 0..LANES {
+            let e = cell_edges::<EVEN>(s.image, q00.at(l), q10.at(l), q01.at(l), q11.at(l));
+            let (n0, i0) = triangle_normal(e.t0[0], e.t0[1]);
+            let (n1, i1) = triangle_normal(e.t1[0], e.t1[1]);
+            [o[0][l], o[1][l], o[2][l], o[3][l]] = [n0[0], n0[1], n0[2], i0];
+            [o[4][l], o[5][l], o[6][l], o[7][l]] = [n1[0], n1[1], n1[2], i1];
+        }
+        n0x[c] = o[0];
+        n0y[c] = o[1];
+        n0z[c] = o[2];
+        inv0[c] = o[3];
+        n1x[c] = o[4];
+        n1y[c] = o[5];
+        n1z[c] = o[6];
+        inv1[c] = o[7];
+    }
+}
+
+/// Pass 2 for cell rows `rows` (a block): normals into `out`, which holds exactly those rows of the
+/// normal array; the ghost lanes of each row are filled here, the ghost rows by the caller.
+#[inline(always)]
+fn normals_block(s: &Setup, packed: &[f64], rows: std::ops::Range<usize>, out: &mut [f64]) {
+    let row_len = POSITION_PLANES * s.pos_width;
+    let (width, padded) = (s.normal_width, s.padded());
+    for (j, row) in rows.zip(out.chunks_exact_mut(NORMAL_PLANES * width)) {
+        let (lower, upper) = (&packed[j * row_len..][..row_len], &packed[(j + 1) * row_len..][..row_len]);
+        let (a, b) = row.split_at_mut(8 * width);
+        let (ca, cb) = (CellCorners::new(s, lower, upper, 0), CellCorners::new(s, lower, upper, 1));
+        if j % 2 == 0 {
+            cell_normals::<true>(s, ca, lanes_mut(a, width, 1, s.chunks));
+            cell_normals::<false>(s, cb, lanes_mut(b, width, 1, s.chunks));
+        } else {
+            cell_normals::<false>(s, ca, lanes_mut(a, width, 1, s.chunks));
+            cell_normals::<true>(s, cb, lanes_mut(b, width, 1, s.chunks));
+        }
+        // Ghost lanes: slot m + 1 holds lane m; slot 0 is lane half − 1, and slots past the padded
+        // lanes continue the row periodically.
+        for plane in row.chunks_exact_mut(width) {
+            plane[0] = plane[s.half];
+            for slot in padded + 1..width {
+                plane[slot] = plane[slot - s.half];
+            }
+        }
+    }
+}
+
+/// The normal planes one cell column reads in pass 3.
+struct CellNormals<'a> {
+    /// Own T0 and T1: n_x, n_y, n_z and 1/|N|.
+    t0: Planes<'a>,
+    inv0: &'a [Lane],
+    t1: Planes<'a>,
+    inv1: &'a [Lane],
+    /// T1 of the cell below and T0 of the cell above.
+    below1: Planes<'a>,
+    above0: Planes<'a>,
+    /// The in-row neighbours: of T0 (E: T0 of the cell to the right; O: to the left) and of T1
+    /// (E: T1 of the cell to the left; O: to the right).
+    side0: Planes<'a>,
+    side1: Planes<'a>,
+}
+
+impl<'a> CellNormals<'a> {
+    /// Normals seen by column `column` (0 = A, 1 = B) of a cell row whose kind is E if `even`.
+    fn new(s: &Setup, below: &'a [f64], own: &'a [f64], above: &'a [f64], column: usize, even: bool) -> CellNormals<'a> {
+        let (w, c) = (s.normal_width, s.chunks);
+        let own_base = column * 8;
+        let other_base = 8 - own_base;
+        // Slot m + 1 is lane m. A(m) has neighbours B(m − 1) (left) and B(m) (right);
+        // B(m) has A(m) (left) and A(m + 1) (right).
+        let (left, right) = if column == 0 { (0, 1) } else { (1, 2) };
+        let (side0_offset, side1_offset) = if even { (right, left) } else { (left, right) };
+        CellNormals {
+            t0: Planes::window(own, w, own_base, 1, c),
+            inv0: lanes(own, w, own_base + 3, 1, c),
+            t1: Planes::window(own, w, own_base + 4, 1, c),
+            inv1: lanes(own, w, own_base + 7, 1, c),
+            below1: Planes::window(below, w, own_base + 4, 1, c),
+            above0: Planes::window(above, w, own_base, 1, c),
+            side0: Planes::window(own, w, other_base, side0_offset, c),
+            side1: Planes::window(own, w, other_base + 4, side1_offset, c),
+        }
+    }
+}
+
+/// Pass 3 for the cells of one column parity in one row: bond and bending forces on the four
+/// corners (`corners`: 00, 10, 01, 11, each x, y, z) and the per-lane energy and virial sums.
+#[inline(always)]
+fn cell_forces<const EVEN: bool>(
+    s: &Setup,
+    rest: [f64; 3],
+    pos: CellCorners<'_>,
+    nrm: CellNormals<'_>,
+    corners: [&mut [Lane]; CORNER_PLANES],
+    sums: &mut [[Lane; SUMS]],
+) {
+    let (k, kappa) = (s.k, s.kappa);
+    let mut corners = corners;
+    for c in 0..s.chunks {
+        let (q00, q10, q01, q11) = (pos.p00.group(c), pos.p10.group(c), pos.p01.group(c), pos.p11.group(c));
+        let (t0, t1, below1, above0) = (nrm.t0.group(c), nrm.t1.group(c), nrm.below1.group(c), nrm.above0.group(c));
+        let (side0, side1, inv0, inv1) = (nrm.side0.group(c), nrm.side1.group(c), &nrm.inv0[c], &nrm.inv1[c]);
+        let mut o = [[0.0; LANES]; CORNER_PLANES];
+        let mut acc = sums[c];
+        for l in 0..LANES {
+            let e = cell_edges::<EVEN>(s.image, q00.at(l), q10.at(l), q01.at(l), q11.at(l));
+            // Bonds: force on the first node, its negative on the second.
+            let (es_b, fb) = bond_term(e.bottom, rest[0], k);
+            let (es_l, fl) = bond_term(e.left, rest[1], k);
+            let (es_d, fd) = bond_term(e.diagonal, rest[2], k);
+            // Bending: M = sum of the three neighbouring unit normals of each triangle.
+            let (n0, n1, nb, na, s0, s1) = (t0.at(l), t1.at(l), below1.at(l), above0.at(l), side0.at(l), side1.at(l));
+            let m0 = add(add(n1, nb), s0);
+            let m1 = add(add(n0, na), s1);
+            let [a0, b0, c0] = triangle_bending_forces(n0, inv0[l], m0, e.t0[0], e.t0[1], kappa);
+            let [a1, b1, c1] = triangle_bending_forces(n1, inv1[l], m1, e.t1[0], e.t1[1], kappa);
+            let own_left = if EVEN { hinge_energy(n1, s1, kappa) } else { hinge_energy(n0, s0, kappa) };
+            let bend = hinge_energy(n0, n1, kappa) + hinge_energy(n0, nb, kappa) + own_left;
+            // Corners. E: T0 = [00, 10, 11], T1 = [00, 11, 01], diagonal 00–11.
+            //          O: T0 = [00, 10, 01], T1 = [10, 11, 01], diagonal 10–01.
+            let (f00, f10, f01, f11) = if EVEN {
+                (
+                    add(add(add(fb, fl), fd), add(a0, a1)),
+                    sub(b0, fb),
+                    sub(c1, fl),
+                    add(sub(c0, fd), b1),
+                )
+            } else {
+                (add(add(fb, fl), a0), add(sub(fd, fb), add(b0, a1)), sub(add(c0, c1), add(fl, fd)), b1)
+            };
+            for (q, v) in [f00, f10, f01, f11].into_iter().enumerate() {
+                o[3 * q][l] = v[0];
+                o[3 * q + 1][l] = v[1];
+                o[3 * q + 2][l] = v[2];
+            }
+            // Energy and virial (bonds: force −f on the second node at separation d).
+            let wb = add(add(bond_virial(fb, e.bottom), bond_virial(fl, e.left)), bond_virial(fd, e.diagonal));
+            let wt = add(triangle_virial(b0, c0, e.t0[0], e.t0[1]), triangle_virial(b1, c1, e.t1[0], e.t1[1]));
+            acc[0][l] += es_b + es_l + es_d;
+            acc[1][l] += bend;
+            acc[2][l] += wb[0] + wt[0];
+            acc[3][l] += wb[1] + wt[1];
+            acc[4][l] += wb[2] + wt[2];
+        }
+        sums[c] = acc;
+        for (dst, src) in corners.iter_mut().zip(&o) {
+            dst[c] = *src;
+        }
+    }
+}
+
+/// Scratch of one block of pass 3.
+#[derive(Clone)]
+struct BlockScratch {
+    /// Corner forces of column A (slot m) and of column B (slot m + 1; slot 0 is lane half − 1).
+    corners_a: Vec<f64>,
+    corners_b: Vec<f64>,
+    /// Top-corner forces of the last cell row, per node of the row above: A x, y, z, then B.
+    top: Vec<f64>,
+    /// Per-lane sums of the block.
+    sums: Vec<[Lane; SUMS]>,
+}
+
+impl BlockScratch {
+    fn new(s: &Setup) -> BlockScratch {
+        let width = s.padded() + 1;
+        BlockScratch {
+            corners_a: vec![0.0; CORNER_PLANES * width],
+            corners_b: vec![0.0; CORNER_PLANES * width],
+            top: vec![0.0; 6 * s.padded()],
+            sums: vec![[[0.0; LANES]; SUMS]; s.chunks],
+        }
+    }
+}
+
+/// Pass 3 for cell rows `rows`: forces on node rows `rows` into `out` (their `L_N` nodes each, the
+/// first row without the top corners of the cell row below), energy and virial of the block.
+#[inline(always)]
+fn forces_block(
+    s: &Setup,
+    packed: &[f64],
+    normals: &[f64],
+    rows: std::ops::Range<usize>,
+    scratch: &mut BlockScratch,
+    out: &mut [Vec3],
+) -> Evaluation {
+    let pos_row = POSITION_PLANES * s.pos_width;
+    let nrm_row = NORMAL_PLANES * s.normal_width;
+    let (padded, width) = (s.padded(), s.padded() + 1);
+    let first = rows.start;
+    for lane in scratch.sums.iter_mut() {
+        *lane = [[0.0; LANES]; SUMS];
+    }
+    for (j, out_row) in rows.zip(out.chunks_exact_mut(s.n_side)) {
+        let (lower, upper) = (&packed[j * pos_row..][..pos_row], &packed[(j + 1) * pos_row..][..pos_row]);
+        // Normal row j is stored at index j + 1, below it the ghost or previous row.
+        let below = &normals[j * nrm_row..][..nrm_row];
+        let own = &normals[(j + 1) * nrm_row..][..nrm_row];
+        let above = &normals[(j + 2) * nrm_row..][..nrm_row];
+        let even_a = j % 2 == 0;
+        let rest = s.rest[j % 2];
+        let pa = CellCorners::new(s, lower, upper, 0);
+        let pb = CellCorners::new(s, lower, upper, 1);
+        let na = CellNormals::new(s, below, own, above, 0, even_a);
+        let nb = CellNormals::new(s, below, own, above, 1, !even_a);
+        let ca = lanes_mut(&mut scratch.corners_a, width, 0, s.chunks);
+        let cb = lanes_mut(&mut scratch.corners_b, width, 1, s.chunks);
+        if even_a {
+            cell_forces::<true>(s, rest[0], pa, na, ca, &mut scratch.sums);
+            cell_forces::<false>(s, rest[1], pb, nb, cb, &mut scratch.sums);
+        } else {
+            cell_forces::<false>(s, rest[0], pa, na, ca, &mut scratch.sums);
+            cell_forces::<true>(s, rest[1], pb, nb, cb, &mut scratch.sums);
+        }
+        for plane in scratch.corners_b.chunks_exact_mut(width) {
+            plane[0] = plane[s.half];
+        }
+        // Node (2m, j) is corner 00 of A(m) and 10 of B(m − 1); node (2m + 1, j) is 10 of A(m) and
+        // 00 of B(m); the top corners 01, 11 go to row j + 1 the same way.
+        let (a, b) = (&scratch.corners_a, &scratch.corners_b);
+        let corner = |buf: &[f64], q: usize, comp: usize, slot: usize| buf[(3 * q + comp) * width + slot];
+        for m in 0..s.half {
+            let mut node_even = [0.0; 3];
+            let mut node_odd = [0.0; 3];
+            for comp in 0..3 {
+                let bottom_even = corner(a, 0, comp, m) + corner(b, 1, comp, m);
+                let bottom_odd = corner(a, 1, comp, m) + corner(b, 0, comp, m + 1);
+                let top_even = corner(a, 2, comp, m) + corner(b, 3, comp, m);
+                let top_odd = corner(a, 3, comp, m) + corner(b, 2, comp, m + 1);
+                let (i_even, i_odd) = (comp * padded + m, (3 + comp) * padded + m);
+                if j == first {
+                    node_even[comp] = bottom_even;
+                    node_odd[comp] = bottom_odd;
+                } else {
+                    node_even[comp] = bottom_even + scratch.top[i_even];
+                    node_odd[comp] = bottom_odd + scratch.top[i_odd];
+                }
+                scratch.top[i_even] = top_even;
+                scratch.top[i_odd] = top_odd;
+            }
+            out_row[2 * m] = node_even;
+            out_row[2 * m + 1] = node_odd;
+        }
+    }
+    let mut total = Evaluation::default();
+    for (c, group) in scratch.sums.iter().enumerate() {
+        for l in 0..LANES.min(s.half.saturating_sub(c * LANES)) {
+            total.stretching_energy += group[0][l];
+            total.bending_energy += group[1][l];
+            total.virial[0] += group[2][l];
+            total.virial[1] += group[3][l];
+            total.virial[2] += group[4][l];
+        }
+    }
+    total
+}
+
+/// Copies of [`normals_block`] and [`forces_block`] compiled for each instruction set.
+mod compiled {
+    use super::*;
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn normals_avx512(s: &Setup, packed: &[f64], rows: std::ops::Range<usize>, out: &mut [f64]) {
+        normals_block(s, packed, rows, out)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    pub(super) fn normals_avx2(s: &Setup, packed: &[f64], rows: std::ops::Range<usize>, out: &mut [f64]) {
+        normals_block(s, packed, rows, out)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn forces_avx512(
+        s: &Setup, packed: &[f64], normals: &[f64], rows: std::ops::Range<usize>, scratch: &mut BlockScratch, out: &mut [Vec3],
+    ) -> Evaluation {
+        forces_block(s, packed, normals, rows, scratch, out)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    pub(super) fn forces_avx2(
+        s: &Setup, packed: &[f64], normals: &[f64], rows: std::ops::Range<usize>, scratch: &mut BlockScratch, out: &mut [Vec3],
+    ) -> Evaluation {
+        forces_block(s, packed, normals, rows, scratch, out)
+    }
+}
+
+impl Isa {
+    fn normals(self, s: &Setup, packed: &[f64], rows: std::ops::Range<usize>, out: &mut [f64]) {
+        match self {
+            // SAFETY: these variants are only constructed by `Isa::detect` after
+            // `is_x86_feature_detected!` confirmed the instruction set on this CPU.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => unsafe { compiled::normals_avx512(s, packed, rows, out) },
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { compiled::normals_avx2(s, packed, rows, out) },
+            Isa::Portable => normals_block(s, packed, rows, out),
+        }
+    }
+
+    fn forces(
+        self, s: &Setup, packed: &[f64], normals: &[f64], rows: std::ops::Range<usize>, scratch: &mut BlockScratch, out: &mut [Vec3],
+    ) -> Evaluation {
+        match self {
+            // SAFETY: as in `normals`.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => unsafe { compiled::forces_avx512(s, packed, normals, rows, scratch, out) },
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { compiled::forces_avx2(s, packed, normals, rows, scratch, out) },
+            Isa::Portable => forces_block(s, packed, normals, rows, scratch, out),
+        }
+    }
+}
+
+/// The structured evaluator of one lattice and its scratch (allocated once).
+pub(super) struct Kernel {
+    setup: Setup,
+    isa: Isa,
+    /// Positions: node rows 0..=L_N (row L_N = row 0), six planes each.
+    packed: Vec<f64>,
+    /// Normals: cell rows −1..=L_N (the first and last are ghosts), sixteen planes each.
+    normals: Vec<f64>,
+    blocks: Vec<BlockScratch>,
+    partials: Vec<Evaluation>,
+}
+
+impl Kernel {
+    /// A kernel for this lattice. Rest lengths are read from its bonds, which the lattice lists cell
+    /// by cell (row-major) as bottom, left, diagonal.
+    pub(super) fn new(lattice: &Lattice) -> Kernel {
+        let n_side = lattice.n_side();
+        let half = n_side / 2;
+        let chunks = half.div_ceil(LANES);
+        let mut rest = [[[0.0; 3]; 2]; 2];
+        for (pj, by_column) in rest.iter_mut().enumerate() {
+            for (pi, r) in by_column.iter_mut().enumerate() {
+                for (q, value) in r.iter_mut().enumerate() {
+                    *value = lattice.bonds[3 * (pi + n_side * pj) + q].rest;
+                }
+            }
+        }
+        let setup = Setup {
+            n_side,
+            half,
+            chunks,
+            pos_width: chunks * LANES + 1,
+            normal_width: chunks * LANES + 2,
+            k: lattice.params.k,
+            kappa: lattice.params.kappa,
+            rest,
+            image: MinImage::new(&PeriodicBox::new(1.0, 1.0)),
+        };
+        let n_blocks = n_side.div_ceil(BLOCK_ROWS);
+        Kernel {
+            setup,
+            isa: Isa::detect(),
+            packed: vec![0.0; (n_side + 1) * POSITION_PLANES * setup.pos_width],
+            normals: vec![0.0; (n_side + 2) * NORMAL_PLANES * setup.normal_width],
+            blocks: vec![BlockScratch::new(&setup); n_blocks],
+            partials: vec![Evaluation::default(); n_blocks],
+        }
+    }
+
+    /// The same kernel restricted to the instructions the crate is compiled for.
+    #[cfg(test)]
+    pub(super) fn portable(mut self) -> Kernel {
+        self.isa = Isa::Portable;
+        self
+    }
+
+    /// Energy parts, forces (into `forces`) and virial; `energy` is left for the caller to total.
+    pub(super) fn evaluate(&mut self, positions: &[Vec3], cell: &PeriodicBox, forces: &mut [Vec3]) -> Evaluation {
+        self.setup.image = MinImage::new(cell);
+        let s = self.setup;
+        let isa = self.isa;
+        let l = s.n_side;
+        let parallel = l * l >= PARALLEL_NODES;
+        let pos_row = POSITION_PLANES * s.pos_width;
+        let nrm_row = NORMAL_PLANES * s.normal_width;
+
+        // Pass 1: pack positions (the last row is the ghost copy of row 0).
+        let pack = |(rows_out, rows_in): (&mut [f64], &[Vec3])| {
+            for (row, nodes) in rows_out.chunks_exact_mut(pos_row).zip(rows_in.chunks_exact(l)) {
+                for (m, pair) in nodes.chunks_exact(2).enumerate() {
+                    for comp in 0..3 {
+                        row[comp * s.pos_width + m] = pair[0][comp];
+                        row[(3 + comp) * s.pos_width + m] = pair[1][comp];
+                    }
+                }
+                for plane in row.chunks_exact_mut(s.pos_width) {
+                    for slot in s.half..s.pos_width {
+                        plane[slot] = plane[slot - s.half];
+                    }
+                }
+            }
+        };
+        let (body, ghost) = self.packed.split_at_mut(l * pos_row);
+        if parallel {
+            body.par_chunks_mut(BLOCK_ROWS * pos_row).zip(positions.par_chunks(BLOCK_ROWS * l)).for_each(pack);
+        } else {
+            body.chunks_mut(BLOCK_ROWS * pos_row).zip(positions.chunks(BLOCK_ROWS * l)).for_each(pack);
+        }
+        ghost.copy_from_slice(&body[..pos_row]);
+
+        // Pass 2: normals of cell rows 0..L_N (stored at 1..=L_N), then the ghost rows.
+        let packed = &self.packed;
+        let normals_of = |(b, out): (usize, &mut [f64])| {
+            let rows = b * BLOCK_ROWS..((b + 1) * BLOCK_ROWS).min(l);
+            isa.normals(&s, packed, rows, out);
+        };
+        let body = &mut self.normals[nrm_row..(l + 1) * nrm_row];
+        if parallel {
+            body.par_chunks_mut(BLOCK_ROWS * nrm_row).enumerate().for_each(normals_of);
+        } else {
+            body.chunks_mut(BLOCK_ROWS * nrm_row).enumerate().for_each(normals_of);
+        }
+        self.normals.copy_within(l * nrm_row..(l + 1) * nrm_row, 0);
+        self.normals.copy_within(nrm_row..2 * nrm_row, (l + 1) * nrm_row);
+
+        // Pass 3: forces, energy and virial by block.
+        let normals = &self.normals;
+        let forces_of = |(b, ((scratch, out), partial)): (usize, ((&mut BlockScratch, &mut [Vec3]), &mut Evaluation))| {
+            let rows = b * BLOCK_ROWS..((b + 1) * BLOCK_ROWS).min(l);
+            *partial = isa.forces(&s, packed, normals, rows, scratch, out);
+        };
+        if parallel {
+            self.blocks.par_iter_mut().zip(forces.par_chunks_mut(BLOCK_ROWS * l)).zip(self.partials.par_iter_mut())
+                .enumerate().for_each(forces_of);
+        } else {
+            self.blocks.iter_mut().zip(forces.chunks_mut(BLOCK_ROWS * l)).zip(self.partials.iter_mut())
+                .enumerate().for_each(forces_of);
+        }
+
+        // Seams: the first node row of each block receives the top corners of the block below.
+        let n_blocks = self.blocks.len();
+        for b in 0..n_blocks {
+            let below = &self.blocks[(b + n_blocks - 1) % n_blocks].top;
+            let row = &mut forces[b * BLOCK_ROWS * l..][..l];
+            for m in 0..s.half {
+                for comp in 0..3 {
+                    row[2 * m][comp] += below[comp * s.padded() + m];
+                    row[2 * m + 1][comp] += below[(3 + comp) * s.padded() + m];
+                }
+            }
+        }
+        self.partials.iter().fold(Evaluation::default(), |a, &b| a.accumulate(b))
+    }
+}
