@@ -46,6 +46,10 @@
 //! not depend on the number of threads — nor on the instruction set, since no fused multiply–add is
 //! used and vector lanes compute exactly what a scalar loop would.
 
+// Lane loops (`for l in 0..LANES`) index several lane arrays at once: that is the shape the
+// compiler turns into one vector instruction per statement.
+#![allow(clippy::needless_range_loop)]
+
 use super::{Evaluation, bond_term, bond_virial, hinge_energy, triangle_bending_forces, triangle_normal, triangle_virial};
 use crate::geometry::{PeriodicBox, Vec3, add, sub};
 use crate::lattice::Lattice;
@@ -192,6 +196,12 @@ impl Group3<'_> {
 fn lanes(row: &[f64], width: usize, plane: usize, offset: usize, chunks: usize) -> &[Lane] {
     let start = plane * width + offset;
     row[start..start + chunks * LANES].as_chunks::<LANES>().0
+}
+
+/// The first `P` planes (length `width`) of a row, mutable.
+fn planes_mut<const P: usize>(row: &mut [f64], width: usize) -> [&mut [f64]; P] {
+    let mut planes = row.chunks_exact_mut(width);
+    std::array::from_fn(|_| planes.next().expect("row holds P planes"))
 }
 
 /// `P` consecutive planes of a row (plane length `width`) from slot `offset`, mutable.
@@ -417,8 +427,9 @@ struct BlockScratch {
     /// Corner forces of column A (slot m) and of column B (slot m + 1; slot 0 is lane half − 1).
     corners_a: Vec<f64>,
     corners_b: Vec<f64>,
-    /// Top-corner forces of the last cell row, per node of the row above: A x, y, z, then B.
-    top: Vec<f64>,
+    /// Top-corner forces of the last cell row, per lane group, for the nodes of the row above:
+    /// column A x, y, z, then column B.
+    top: Vec<[Lane; 6]>,
     /// Per-lane sums of the block.
     sums: Vec<[Lane; SUMS]>,
 }
@@ -429,8 +440,45 @@ impl BlockScratch {
         BlockScratch {
             corners_a: vec![0.0; CORNER_PLANES * width],
             corners_b: vec![0.0; CORNER_PLANES * width],
-            top: vec![0.0; 6 * s.padded()],
+            top: vec![[[0.0; LANES]; 6]; s.chunks],
             sums: vec![[[0.0; LANES]; SUMS]; s.chunks],
+        }
+    }
+}
+
+/// Node forces of one row from the corner forces of the cell row above it (bottom corners) and of
+/// the cell row below it (top corners, kept in `scratch.top` from the previous call; missing for the
+/// first row of a block, `first`): node `(2m, j)` is corner 00 of A(m) and 10 of B(m − 1), node
+/// `(2m + 1, j)` is 10 of A(m) and 00 of B(m); the top corners 01, 11 go to row j + 1 the same way.
+/// Summation order, the same for every node: `(bottom pair) + (top pair)`.
+#[inline(always)]
+fn combine_row(s: &Setup, scratch: &mut BlockScratch, first: bool, out_row: &mut [Vec3]) {
+    let width = s.padded() + 1;
+    let (a, b) = (&scratch.corners_a, &scratch.corners_b);
+    // Per component: A00, B10(m − 1), A10, B00, A01, B11(m − 1), A11, B01. Slot m + 1 of B is B(m).
+    let planes: [[&[Lane]; 8]; 3] = std::array::from_fn(|comp| {
+        let pa = |q: usize| lanes(a, width, 3 * q + comp, 0, s.chunks);
+        let pb = |q: usize, offset: usize| lanes(b, width, 3 * q + comp, offset, s.chunks);
+        [pa(0), pb(1, 0), pa(1), pb(0, 1), pa(2), pb(3, 0), pa(3), pb(2, 1)]
+    });
+    for c in 0..s.chunks {
+        let below = if first { [[0.0; LANES]; 6] } else { scratch.top[c] };
+        let mut node = [[0.0; LANES]; 6];
+        let mut top = [[0.0; LANES]; 6];
+        for (comp, p) in planes.iter().enumerate() {
+            let [a00, b10, a10, b00, a01, b11, a11, b01] = p.map(|plane| &plane[c]);
+            for l in 0..LANES {
+                node[comp][l] = (a00[l] + b10[l]) + below[comp][l];
+                node[3 + comp][l] = (a10[l] + b00[l]) + below[3 + comp][l];
+                top[comp][l] = a01[l] + b11[l];
+                top[3 + comp][l] = a11[l] + b01[l];
+            }
+        }
+        scratch.top[c] = top;
+        let base = c * LANES;
+        for l in 0..LANES.min(s.half.saturating_sub(base)) {
+            out_row[2 * (base + l)] = [node[0][l], node[1][l], node[2][l]];
+            out_row[2 * (base + l) + 1] = [node[3][l], node[4][l], node[5][l]];
         }
     }
 }
@@ -448,7 +496,7 @@ fn forces_block(
 ) -> Evaluation {
     let pos_row = POSITION_PLANES * s.pos_width;
     let nrm_row = NORMAL_PLANES * s.normal_width;
-    let (padded, width) = (s.padded(), s.padded() + 1);
+    let width = s.padded() + 1;
     let first = rows.start;
     for lane in scratch.sums.iter_mut() {
         *lane = [[0.0; LANES]; SUMS];
@@ -477,32 +525,7 @@ fn forces_block(
         for plane in scratch.corners_b.chunks_exact_mut(width) {
             plane[0] = plane[s.half];
         }
-        // Node (2m, j) is corner 00 of A(m) and 10 of B(m − 1); node (2m + 1, j) is 10 of A(m) and
-        // 00 of B(m); the top corners 01, 11 go to row j + 1 the same way.
-        let (a, b) = (&scratch.corners_a, &scratch.corners_b);
-        let corner = |buf: &[f64], q: usize, comp: usize, slot: usize| buf[(3 * q + comp) * width + slot];
-        for m in 0..s.half {
-            let mut node_even = [0.0; 3];
-            let mut node_odd = [0.0; 3];
-            for comp in 0..3 {
-                let bottom_even = corner(a, 0, comp, m) + corner(b, 1, comp, m);
-                let bottom_odd = corner(a, 1, comp, m) + corner(b, 0, comp, m + 1);
-                let top_even = corner(a, 2, comp, m) + corner(b, 3, comp, m);
-                let top_odd = corner(a, 3, comp, m) + corner(b, 2, comp, m + 1);
-                let (i_even, i_odd) = (comp * padded + m, (3 + comp) * padded + m);
-                if j == first {
-                    node_even[comp] = bottom_even;
-                    node_odd[comp] = bottom_odd;
-                } else {
-                    node_even[comp] = bottom_even + scratch.top[i_even];
-                    node_odd[comp] = bottom_odd + scratch.top[i_odd];
-                }
-                scratch.top[i_even] = top_even;
-                scratch.top[i_odd] = top_odd;
-            }
-            out_row[2 * m] = node_even;
-            out_row[2 * m + 1] = node_odd;
-        }
+        combine_row(s, scratch, j == first, out_row);
     }
     let mut total = Evaluation::default();
     for (c, group) in scratch.sums.iter().enumerate() {
@@ -646,11 +669,14 @@ impl Kernel {
         // Pass 1: pack positions (the last row is the ghost copy of row 0).
         let pack = |(rows_out, rows_in): (&mut [f64], &[Vec3])| {
             for (row, nodes) in rows_out.chunks_exact_mut(pos_row).zip(rows_in.chunks_exact(l)) {
-                for (m, pair) in nodes.chunks_exact(2).enumerate() {
-                    for comp in 0..3 {
-                        row[comp * s.pos_width + m] = pair[0][comp];
-                        row[(3 + comp) * s.pos_width + m] = pair[1][comp];
-                    }
+                let [xa, ya, za, xb, yb, zb] = planes_mut::<6>(row, s.pos_width);
+                let (xa, ya, za) = (&mut xa[..s.half], &mut ya[..s.half], &mut za[..s.half]);
+                let (xb, yb, zb) = (&mut xb[..s.half], &mut yb[..s.half], &mut zb[..s.half]);
+                let nodes = &nodes[..2 * s.half];
+                for m in 0..s.half {
+                    let (a, b) = (nodes[2 * m], nodes[2 * m + 1]);
+                    (xa[m], ya[m], za[m]) = (a[0], a[1], a[2]);
+                    (xb[m], yb[m], zb[m]) = (b[0], b[1], b[2]);
                 }
                 for plane in row.chunks_exact_mut(s.pos_width) {
                     for slot in s.half..s.pos_width {
@@ -702,9 +728,10 @@ impl Kernel {
             let below = &self.blocks[(b + n_blocks - 1) % n_blocks].top;
             let row = &mut forces[b * BLOCK_ROWS * l..][..l];
             for m in 0..s.half {
+                let (group, l) = (&below[m / LANES], m % LANES);
                 for comp in 0..3 {
-                    row[2 * m][comp] += below[comp * s.padded() + m];
-                    row[2 * m + 1][comp] += below[(3 + comp) * s.padded() + m];
+                    row[2 * m][comp] += group[comp][l];
+                    row[2 * m + 1][comp] += group[3 + comp][l];
                 }
             }
         }

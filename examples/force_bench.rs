@@ -1,0 +1,67 @@
+//! Throughput of one energy + force + virial evaluation: the lattice-structured kernel
+//! (`ForceField::evaluate`) beside the triangle-list reference (`evaluate_reference`), for
+//! L_N = 48, 96, 192, pristine and ε = +0.1, on 1 thread and on 2.
+//!
+//! `cargo run --release --example force_bench [seconds per case]` (default 0.5 s). The machine may be
+//! shared and noisy: compare the ratios printed on one line, measured back to back.
+
+use pucker::energy::ForceField;
+use pucker::geometry::{PeriodicBox, Vec3};
+use pucker::init::Rng;
+use pucker::lattice::{Lattice, Layout, ModelParams};
+use std::time::Instant;
+
+/// Evaluations per second of `eval`, repeated for at least `seconds` (best of three rounds).
+fn rate(seconds: f64, mut eval: impl FnMut()) -> f64 {
+    eval();
+    let mut best = 0.0f64;
+    for _ in 0..3 {
+        let start = Instant::now();
+        let mut count = 0u64;
+        while start.elapsed().as_secs_f64() < seconds / 3.0 {
+            eval();
+            count += 1;
+        }
+        best = best.max(count as f64 / start.elapsed().as_secs_f64());
+    }
+    best
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let seconds: f64 = match std::env::args().nth(1) {
+        Some(arg) => arg.parse().map_err(|e| format!("seconds per case {arg:?}: {e}"))?,
+        None => 0.5,
+    };
+    println!("{:>4} {:>9} {:>7} | {:>12} {:>14} | {:>12} {:>14} | {:>6}", "L_N", "layout", "threads",
+        "ref eval/s", "ref node/s", "fast eval/s", "fast node/s", "ratio");
+    for n in [48, 96, 192] {
+        for layout in [Layout::Pristine, Layout::Positive] {
+            let lattice = Lattice::new(ModelParams::paper(n, layout))?;
+            // A thermal-looking sheet: reference lattice with ±0.05 noise, heights ±0.2.
+            let mut rng = Rng::new(12345);
+            let positions: Vec<Vec3> = lattice.reference_positions().into_iter().map(|r| {
+                [r[0] + 0.05 * (2.0 * rng.uniform() - 1.0), r[1] + 0.05 * (2.0 * rng.uniform() - 1.0),
+                 0.2 * (2.0 * rng.uniform() - 1.0)]
+            }).collect();
+            let cell = PeriodicBox::new(n as f64, n as f64);
+            let mut field = ForceField::new(lattice);
+            let mut forces = vec![[0.0; 3]; positions.len()];
+            for threads in [1, 2] {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+                let (reference, fast) = pool.install(|| {
+                    let reference = rate(seconds, || {
+                        field.evaluate_reference(&positions, &cell, &mut forces);
+                    });
+                    let fast = rate(seconds, || {
+                        field.evaluate(&positions, &cell, &mut forces);
+                    });
+                    (reference, fast)
+                });
+                let nodes = (n * n) as f64;
+                println!("{n:>4} {:>9} {threads:>7} | {reference:>12.0} {:>12.2} M | {fast:>12.0} {:>12.2} M | {:>6.2}",
+                    layout.name(), reference * nodes / 1e6, fast * nodes / 1e6, fast / reference);
+            }
+        }
+    }
+    Ok(())
+}
