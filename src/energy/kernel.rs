@@ -174,6 +174,7 @@ struct Group3<'a> {
 impl<'a> Planes<'a> {
     /// Planes `first, first+1, first+2` of a row with plane length `width`, from slot `offset`,
     /// `chunks` lane groups long.
+    #[inline(always)]
     fn window(row: &'a [f64], width: usize, first: usize, offset: usize, chunks: usize) -> Planes<'a> {
         Planes {
             x: lanes(row, width, first, offset, chunks),
@@ -196,18 +197,21 @@ impl Group3<'_> {
 }
 
 /// Plane `plane` of a row (plane length `width`) from slot `offset`, as `chunks` lane groups.
+#[inline(always)]
 fn lanes(row: &[f64], width: usize, plane: usize, offset: usize, chunks: usize) -> &[Lane] {
     let start = plane * width + offset;
     row[start..start + chunks * LANES].as_chunks::<LANES>().0
 }
 
 /// The first `P` planes (length `width`) of a row, mutable.
+#[inline(always)]
 fn planes_mut<const P: usize>(row: &mut [f64], width: usize) -> [&mut [f64]; P] {
     let mut planes = row.chunks_exact_mut(width);
     std::array::from_fn(|_| planes.next().expect("row holds P planes"))
 }
 
 /// `P` consecutive planes of a row (plane length `width`) from slot `offset`, mutable.
+#[inline(always)]
 fn lanes_mut<const P: usize>(row: &mut [f64], width: usize, offset: usize, chunks: usize) -> [&mut [Lane]; P] {
     let mut planes = row.chunks_exact_mut(width);
     std::array::from_fn(|_| {
@@ -281,6 +285,7 @@ struct CellCorners<'a> {
 
 impl<'a> CellCorners<'a> {
     /// Corners of column `column` (0 = A, 1 = B) of the cell row between node rows `lower`, `upper`.
+    #[inline(always)]
     fn new(s: &Setup, lower: &'a [f64], upper: &'a [f64], column: usize) -> CellCorners<'a> {
         let (w, c) = (s.pos_width, s.chunks);
         // A: 00 = A(m), 10 = B(m). B: 00 = B(m), 10 = A(m+1).
@@ -380,6 +385,7 @@ struct CellNormals<'a> {
 
 impl<'a> CellNormals<'a> {
     /// Normals seen by column `column` (0 = A, 1 = B) of a cell row whose kind is E if `even`.
+    #[inline(always)]
     fn new(s: &Setup, below: &'a [f64], own: &'a [f64], above: &'a [f64], column: usize, even: bool) -> CellNormals<'a> {
         let (w, c) = (s.normal_width, s.chunks);
         let own_base = column * 8;
