@@ -543,6 +543,46 @@ mod tests {
         }
     }
 
+    /// Counts heap allocations made by the current thread (the whole test binary uses it).
+    struct CountingAllocator;
+
+    thread_local! {
+        static ALLOCATIONS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+    }
+
+    // SAFETY: forwards every call unchanged to the system allocator; the counter is a const
+    // thread-local `Cell`, which neither allocates nor unwinds.
+    unsafe impl std::alloc::GlobalAlloc for CountingAllocator {
+        unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {
+            let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
+            // SAFETY: same contract as the caller's.
+            unsafe { std::alloc::System.alloc(layout) }
+        }
+        unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
+            // SAFETY: same contract as the caller's.
+            unsafe { std::alloc::System.dealloc(ptr, layout) }
+        }
+    }
+
+    #[global_allocator]
+    static ALLOCATOR: CountingAllocator = CountingAllocator;
+
+    #[test]
+    fn evaluation_does_not_allocate() {
+        // Sizes below the parallel threshold run on this thread, where the counter sees them.
+        for n in [4, 10, 48] {
+            let mut ff = field(n, Layout::Positive);
+            let (pos, cell) = perturbed(&ff, 0.1, 41);
+            let mut forces = vec![[0.0; 3]; pos.len()];
+            ff.evaluate(&pos, &cell, &mut forces);
+            let before = ALLOCATIONS.with(|c| c.get());
+            for _ in 0..3 {
+                ff.evaluate(&pos, &cell, &mut forces);
+            }
+            assert_eq!(ALLOCATIONS.with(|c| c.get()), before, "L={n}: evaluate allocated");
+        }
+    }
+
     #[test]
     fn vector_and_portable_kernels_agree_bit_for_bit() {
         // No fused multiply–add anywhere, so every instruction set computes the same roundings.

@@ -23,12 +23,21 @@
 //!
 //! Columns are split by parity: lane `m` of a row holds the even column `i = 2m` ("A", an E cell on
 //! even rows) and the odd column `i = 2m+1` ("B"). Per node row, positions are stored as six planes
-//! `x, y, z` of A and of B (structure of arrays), extended periodically past `m = L_N/2 − 1` and with
-//! a ghost row `L_N` = row 0, so that the cell loops read `r(i+1)` at a fixed offset and never wrap.
+//! `x, y, z` of A and of B (structure of arrays), extended periodically past `m = L_N/2 − 1`, and a
+//! block holds the node rows it needs in periodic order, so that the cell loops read `r(i+1)` and
+//! `r(j+1)` at fixed offsets and never wrap. Rows are padded to whole groups of [`LANES`] lanes.
 //! Separations are still taken by minimum image (`d − L·roundeven(d/L)`, one rounding instruction
 //! per component), so positions may be wrapped or unwrapped, inside or outside the box.
 //! Unit normals and `1/|N|` of both triangles of every cell are stored the same way, with one ghost
-//! row below and above and one ghost lane on each side.
+//! lane on each side. The square roots and divisions (5 and 2 per node, one division per cell for
+//! the three `1/l` of its bonds and one for its two `1/|N|`) are the costliest instructions.
+//!
+//! ## Instruction sets
+//!
+//! The loops are written over lane groups (`for l in 0..LANES` on fixed-size arrays), which the
+//! compiler vectorizes; each block is compiled for AVX-512F, for AVX2 and for the crate's baseline,
+//! and the widest the CPU supports is chosen at run time (the one `unsafe` call; at L_N = 96 on one
+//! core of the development machine AVX-512 gave 51 M node-evaluations/s, AVX2 35 M, baseline 12 M).
 //!
 //! ## Passes
 //!
