@@ -570,7 +570,7 @@ mod tests {
     #[test]
     fn evaluation_does_not_allocate() {
         // Sizes below the parallel threshold run on this thread, where the counter sees them.
-        for n in [4, 10, 48] {
+        for n in [4, 10, 30] {
             let mut ff = field(n, Layout::Positive);
             let (pos, cell) = perturbed(&ff, 0.1, 41);
             let mut forces = vec![[0.0; 3]; pos.len()];

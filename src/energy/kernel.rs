@@ -74,7 +74,7 @@ type Lane = [f64; LANES];
 /// Fewest cell rows per parallel block (see [`block_rows`]).
 const MIN_BLOCK_ROWS: usize = 8;
 /// Below this many nodes the blocks run on the calling thread (same results, no scheduling cost).
-const PARALLEL_NODES: usize = 4096;
+const PARALLEL_NODES: usize = 1024;
 /// Position planes per row: x, y, z of column A, then of column B.
 const POSITION_PLANES: usize = 6;
 /// Normal planes per row: for column A then B, for T0 then T1: n_x, n_y, n_z, 1/|N|.
