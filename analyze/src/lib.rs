@@ -4,11 +4,18 @@
 //! - [`observables`]: per-frame reducers (frames series, height spectrum, snapshots);
 //! - [`table`]: the tables `reduce` writes (Parquet, CSV, JSON run metadata) and their readers;
 //! - [`stats`]: jackknife, autocorrelation, histogram reweighting and finite-size-scaling fits;
-//! - [`figures`]: deterministic SVG figures with their data, and the figure diff.
+//! - [`figures`]: deterministic SVG figures with their data, and the figure diff;
+//! - [`reduce`], [`summarize`], [`fss`]: the commands, wired by [`cli`].
 #![deny(missing_docs)]
 
+pub mod cli;
+pub mod csv;
+pub mod error;
 pub mod figures;
 pub mod formats;
+pub mod fss;
 pub mod observables;
+pub mod reduce;
 pub mod stats;
+pub mod summarize;
 pub mod table;

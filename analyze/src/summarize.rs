@@ -20,7 +20,8 @@ use crate::stats::{
     Averages, MultiHistogram, Run, Sample, StatsError, crossings, find_peak, finite_difference,
     integrated_autocorrelation, jackknife_vec, merge_groups, split_into_blocks, steepest_crossing,
 };
-use crate::table::{self, FramesTable, RunMetadata};
+use crate::observables::FramesTable;
+use crate::table::{self, RunMetadata};
 
 /// Reweighted points carried by fewer effective frames than this are marked unreliable.
 pub const MIN_EFFECTIVE_FRAMES: f64 = 100.0;

@@ -274,7 +274,8 @@ pub fn run_command(cfg: &RunConfig, resume: bool) -> Result<RunSummary, SimError
             )));
         }
         let time = step as f64 * cfg.integrator.dt;
-        if thermo_due {
+        // Every frame gets the thermo sample of its step, so its energy is known to the analysis.
+        if thermo_due || frame_due {
             writer.write_thermo(&pucker_schema::Thermo {
                 step,
                 time,

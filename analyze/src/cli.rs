@@ -1,0 +1,152 @@
+//! Command-line interface of `pucker-analyze`.
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+use crate::error::AnalyzeError;
+use crate::fss::{FssOptions, fss};
+use crate::reduce::{EnergyChoice, ReduceOptions, RunParams, reduce};
+use crate::summarize::{SummarizeOptions, summarize};
+
+/// Streaming analysis of puckered-sheet trajectories: observables, statistics, figures.
+#[derive(Debug, Parser)]
+#[command(name = "pucker-analyze", version, about)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Sub-commands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Stream trajectories (MCAP, GSD, LAMMPS dump, H5MD) into per-frame tables and spectra.
+    Reduce {
+        /// Trajectory files.
+        files: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Format name when the extension does not tell (mcap, gsd, lammps, h5md).
+        #[arg(long)]
+        format: Option<String>,
+        /// Manifest (CSV or TOML) with columns file, L_N, layout, eps, T, run (and k, kappa, a0).
+        #[arg(long)]
+        manifest: Option<PathBuf>,
+        /// L_N for external files (checked against the particle count).
+        #[arg(long)]
+        size: Option<usize>,
+        /// Layout for external files: pristine, positive or negative.
+        #[arg(long)]
+        layout: Option<String>,
+        /// Dilation strain for external files [default: ±0.1 by layout].
+        #[arg(long, allow_hyphen_values = true)]
+        eps: Option<f64>,
+        /// Spring constant for external files [default: 100].
+        #[arg(long)]
+        k: Option<f64>,
+        /// Bending rigidity for external files [default: 1].
+        #[arg(long)]
+        kappa: Option<f64>,
+        /// Temperature for external files.
+        #[arg(long)]
+        temperature: Option<f64>,
+        /// Run id (output file stem) [default: the input's file stem].
+        #[arg(long)]
+        run: Option<String>,
+        /// Relaxed area A0 for external files.
+        #[arg(long)]
+        a0: Option<f64>,
+        /// Energy source: auto, logged, recompute or cross-check.
+        #[arg(long, default_value = "auto")]
+        energy: String,
+        /// Relative tolerance of --energy cross-check.
+        #[arg(long, default_value_t = 1e-6)]
+        energy_tolerance: f64,
+        /// Also write CSV copies of every table.
+        #[arg(long)]
+        csv: bool,
+        /// Also write the full-grid spectrum.
+        #[arg(long)]
+        spectrum_grid: bool,
+        /// Extra snapshot steps (first and last frames are always kept).
+        #[arg(long, value_delimiter = ',')]
+        snapshot_steps: Vec<u64>,
+        /// Time step, for formats that store only steps.
+        #[arg(long)]
+        dt: Option<f64>,
+    },
+    /// Ensemble averages with jackknife errors, α_T, reweighted curves, peaks and Binder crossings.
+    Summarize {
+        /// Folders written by `reduce`.
+        dirs: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Fraction of each run discarded as equilibration.
+        #[arg(long, default_value_t = 0.5)]
+        discard: f64,
+        /// A0 for runs whose metadata has none.
+        #[arg(long)]
+        a0: Option<f64>,
+        /// Jackknife blocks (single runs; reweighted peaks).
+        #[arg(long, default_value_t = 10)]
+        blocks: usize,
+    },
+    /// Finite-size scaling fits: γ/ν, α/ν, β/ν, ν, T_c(∞) beside 2D Ising.
+    Fss {
+        /// Folder written by `summarize`.
+        summary: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Sizes L_N to fit (default: all).
+        #[arg(long, value_delimiter = ',')]
+        sizes: Vec<usize>,
+        /// Leave out this many of the smallest sizes (the original study left out 2).
+        #[arg(long, default_value_t = 0)]
+        exclude_smallest: usize,
+    },
+}
+
+/// Run the command line; returns what to print on success.
+pub fn run(cli: Cli) -> Result<String, AnalyzeError> {
+    match cli.command {
+        Command::Reduce { files, out, format, manifest, size, layout, eps, k, kappa, temperature, run, a0, energy, energy_tolerance, csv, spectrum_grid, snapshot_steps, dt } => {
+            let energy = match energy.as_str() {
+                "auto" => EnergyChoice::Auto,
+                "logged" => EnergyChoice::Logged,
+                "recompute" => EnergyChoice::Recompute,
+                "cross-check" => EnergyChoice::CrossCheck(energy_tolerance),
+                other => return Err(AnalyzeError::Usage(format!("--energy {other}: expected auto, logged, recompute or cross-check"))),
+            };
+            if run.is_some() && files.len() > 1 {
+                return Err(AnalyzeError::Usage("--run names one run; with several files use a manifest".into()));
+            }
+            let flags = RunParams { file: None, n_side: size, layout, eps, k, kappa, temperature, run, a0 };
+            let opts = ReduceOptions { out: out.clone(), format, flags, manifest, energy, csv, spectrum_grid, snapshot_steps, dt };
+            let metas = reduce(&files, &opts)?;
+            let frames: u64 = metas.iter().map(|m| m.frames_read).sum();
+            Ok(format!("reduced {} runs, {frames} frames\nwrote {}", metas.len(), out.display()))
+        }
+        Command::Summarize { dirs, out, discard, a0, blocks } => {
+            let r = summarize(&dirs, &out, &SummarizeOptions { discard, a0, blocks, ..SummarizeOptions::default() })?;
+            let mut text = format!("summarized {} runs in {} (layout, L_N, T) groups\nwrote {}", r.runs, r.groups, out.display());
+            for n in r.notes {
+                text += &format!("\nnote: {n}");
+            }
+            Ok(text)
+        }
+        Command::Fss { summary, out, sizes, exclude_smallest } => {
+            let ex = fss(&summary, &out, &FssOptions { sizes, exclude_smallest })?;
+            let mut text = String::from("layout    sizes         γ/ν             α/ν             β/ν             ν (T_c fit)     T_c(∞)\n");
+            for e in &ex {
+                text += &format!("{:<9} {:<13} {:.3} ± {:.3}   {:.3} ± {:.3}   {:.3} ± {:.3}   {:.3} ± {:.3}   {:.4} ± {:.4}\n",
+                    e.layout, e.sizes.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(","), e.gamma_over_nu, e.gamma_over_nu_err,
+                    e.alpha_over_nu, e.alpha_over_nu_err, e.beta_over_nu, e.beta_over_nu_err, e.nu, e.nu_err, e.tc_infinity, e.tc_infinity_err);
+            }
+            text += "2D Ising  γ/ν = 1.75, α/ν = 0, β/ν = 0.125, ν = 1\n";
+            Ok(text + &format!("wrote {}", out.display()))
+        }
+    }
+}
