@@ -80,7 +80,7 @@ impl ModelParams {
     /// Check the parameters, with a message naming the offending one.
     pub fn validate(&self) -> Result<(), ModelError> {
         let bad = |what: String| Err(ModelError(what));
-        if self.n_side < 4 || self.n_side % 2 != 0 {
+        if self.n_side < 4 || !self.n_side.is_multiple_of(2) {
             return bad(format!("L_N must be even and at least 4, got {}", self.n_side));
         }
         if self.n_side > 1 << 15 {
@@ -209,7 +209,7 @@ impl Lattice {
                 let (n00, n10, n01, n11) = (idx(i, j), idx(i + 1, j), idx(i, j + 1), idx(i + 1, j + 1));
                 bonds.push(Bond { i: n00, j: n10, rest: rest_nearest(n00, n10) });
                 bonds.push(Bond { i: n00, j: n01, rest: rest_nearest(n00, n01) });
-                if (i + j) % 2 == 0 {
+                if (i + j).is_multiple_of(2) {
                     bonds.push(Bond { i: n00, j: n11, rest: rest_diagonal(n00, n11) });
                     triangles.push([n00, n10, n11]);
                     triangles.push([n00, n11, n01]);
@@ -285,7 +285,7 @@ impl Lattice {
 
 /// Whether node n carries a dilation: `i` and `j` both even (the "(0,2)" tiling).
 pub fn is_dilation_site(n: usize, n_side: usize) -> bool {
-    (n % n_side) % 2 == 0 && (n / n_side) % 2 == 0
+    (n % n_side).is_multiple_of(2) && (n / n_side).is_multiple_of(2)
 }
 
 /// Group `(node, item)` pairs by node into CSR form, keeping the input order within a node.
@@ -313,7 +313,7 @@ fn spin_sites(layout: Layout, l: usize) -> Vec<SpinSite> {
     let mut sites = Vec::with_capacity(half * half);
     for b in 0..half {
         for a in 0..half {
-            let stagger = if (a + b) % 2 == 0 { 1 } else { -1 };
+            let stagger = if (a + b).is_multiple_of(2) { 1 } else { -1 };
             let (node, neighbours) = match layout {
                 Layout::Pristine | Layout::Positive => {
                     let (i, j) = (2 * a, 2 * b);

@@ -66,6 +66,9 @@ pub enum Command {
         /// Also write CSV copies of every table.
         #[arg(long)]
         csv: bool,
+        /// Skip the height spectrum (no FFT per frame).
+        #[arg(long)]
+        no_spectrum: bool,
         /// Also write the full-grid spectrum.
         #[arg(long)]
         spectrum_grid: bool,
@@ -107,12 +110,48 @@ pub enum Command {
         #[arg(long, default_value_t = 0)]
         exclude_smallest: usize,
     },
+    /// Every figure of MODEL.md §8 as SVG, with its data as CSV beside it.
+    Figures(FiguresArgs),
+    /// Compare two figure sets through their data, in units of the error bars; exit 1 if any moved.
+    Diff {
+        /// Baseline figure folder.
+        old: PathBuf,
+        /// New figure folder.
+        new: PathBuf,
+        /// Points with error bars move when |Δy| > k·√(σ_old² + σ_new²).
+        #[arg(long, default_value_t = 3.0)]
+        k: f64,
+        /// Relative tolerance for points without error bars.
+        #[arg(long, default_value_t = 1e-9)]
+        rel_tol: f64,
+        /// Write old-vs-new overlay SVGs of moved figures here.
+        #[arg(long)]
+        overlay: Option<PathBuf>,
+    },
+    /// Reduce, summarize, fit and draw a whole study (after `pucker-simulate study FILE`).
+    Study {
+        /// Study file (TOML), e.g. studies/quick.toml.
+        file: PathBuf,
+    },
+}
+
+/// Figure commands (part of [`Command`]).
+#[derive(Debug, clap::Args)]
+pub struct FiguresArgs {
+    /// Folder written by `summarize`.
+    pub summary: PathBuf,
+    /// Folder written by `fss` (for the scaling figures and the exponent table).
+    #[arg(long)]
+    pub fss: Option<PathBuf>,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 /// Run the command line; returns what to print on success.
 pub fn run(cli: Cli) -> Result<String, AnalyzeError> {
     match cli.command {
-        Command::Reduce { files, out, format, manifest, size, layout, eps, k, kappa, temperature, run, a0, energy, energy_tolerance, csv, spectrum_grid, snapshot_steps, dt } => {
+        Command::Reduce { files, out, format, manifest, size, layout, eps, k, kappa, temperature, run, a0, energy, energy_tolerance, csv, no_spectrum, spectrum_grid, snapshot_steps, dt } => {
             let energy = match energy.as_str() {
                 "auto" => EnergyChoice::Auto,
                 "logged" => EnergyChoice::Logged,
@@ -124,7 +163,7 @@ pub fn run(cli: Cli) -> Result<String, AnalyzeError> {
                 return Err(AnalyzeError::Usage("--run names one run; with several files use a manifest".into()));
             }
             let flags = RunParams { file: None, n_side: size, layout, eps, k, kappa, temperature, run, a0 };
-            let opts = ReduceOptions { out: out.clone(), format, flags, manifest, energy, csv, spectrum_grid, snapshot_steps, dt };
+            let opts = ReduceOptions { out: out.clone(), format, flags, manifest, energy, csv, spectrum: !no_spectrum, spectrum_grid, snapshot_steps, dt };
             let metas = reduce(&files, &opts)?;
             let frames: u64 = metas.iter().map(|m| m.frames_read).sum();
             Ok(format!("reduced {} runs, {frames} frames\nwrote {}", metas.len(), out.display()))
@@ -147,6 +186,38 @@ pub fn run(cli: Cli) -> Result<String, AnalyzeError> {
             }
             text += "2D Ising  γ/ν = 1.75, α/ν = 0, β/ν = 0.125, ν = 1\n";
             Ok(text + &format!("wrote {}", out.display()))
+        }
+        Command::Figures(FiguresArgs { summary, fss, out }) => {
+            let outcomes = crate::figure_set::render_all(&summary, fss.as_deref(), &out).map_err(|e| AnalyzeError::Data(e.to_string()))?;
+            let mut text = String::new();
+            let mut written = 0;
+            for o in &outcomes {
+                match o {
+                    crate::figures::FigureOutcome::Written { .. } => written += 1,
+                    skipped => text += &format!("{skipped}\n"),
+                }
+            }
+            Ok(text + &format!("{written} figures\nwrote {}", out.display()))
+        }
+        Command::Diff { old, new, k, rel_tol, overlay } => {
+            let opts = crate::figures::DiffOptions { k_sigma: k, rel_tol, overlay_dir: overlay, ..crate::figures::DiffOptions::default() };
+            let report = crate::figures::diff(&old, &new, &opts)?;
+            if report.is_clean() {
+                Ok(format!("{report}\nno figure moved beyond tolerance"))
+            } else {
+                Err(AnalyzeError::FiguresMoved(format!("{report}\nfigures moved beyond tolerance ({} vs {})", old.display(), new.display())))
+            }
+        }
+        Command::Study { file } => {
+            let r = crate::study::run_study(&file)?;
+            let mut text = format!("reduced {} runs; {} figures", r.reduced, r.figures);
+            for s in &r.skipped {
+                text += &format!("\n{s}");
+            }
+            for n in &r.notes {
+                text += &format!("\nnote: {n}");
+            }
+            Ok(text + &format!("\nwrote {}/{{reduced,summary,fss,figures}}", r.out.display()))
         }
     }
 }

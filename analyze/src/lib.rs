@@ -11,11 +11,13 @@
 pub mod cli;
 pub mod csv;
 pub mod error;
+pub mod figure_set;
 pub mod figures;
 pub mod formats;
 pub mod fss;
 pub mod observables;
 pub mod reduce;
 pub mod stats;
+pub mod study;
 pub mod summarize;
 pub mod table;

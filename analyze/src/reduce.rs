@@ -96,6 +96,8 @@ pub struct ReduceOptions {
     pub energy: EnergyChoice,
     /// CSV copies of every table.
     pub csv: bool,
+    /// Accumulate the height spectrum (one FFT per frame).
+    pub spectrum: bool,
     /// Write the full-grid spectrum too.
     pub spectrum_grid: bool,
     /// Extra snapshot steps (the first and last frames are always kept).
@@ -210,7 +212,7 @@ pub fn reduce_file(path: &Path, given: &RunParams, opts: &ReduceOptions) -> Resu
         EnergyChoice::CrossCheck(tolerance) => EnergySource::CrossCheck { tolerance },
     };
     let mut series = FrameSeries::new(lattice.clone(), source);
-    let mut spectrum = HeightSpectrum::new(&lattice);
+    let mut spectrum = opts.spectrum.then(|| HeightSpectrum::new(&lattice));
     let mut steps = vec![frame.step];
     steps.extend(&opts.snapshot_steps);
     let mut snapshots = Snapshots::new(lattice.clone(), &steps);
@@ -220,7 +222,9 @@ pub fn reduce_file(path: &Path, given: &RunParams, opts: &ReduceOptions) -> Resu
         let cell = PeriodicBox::new(frame.lx, frame.ly);
         let view = FrameView { step: frame.step, time: frame.time, cell: &cell, positions: &frame.positions, logged_energy: frame.potential_energy };
         series.feed(&view).map_err(observe)?;
-        spectrum.feed(&view).map_err(observe)?;
+        if let Some(s) = spectrum.as_mut() {
+            s.feed(&view).map_err(observe)?;
+        }
         snapshots.feed(&view).map_err(observe)?;
         std::mem::swap(&mut last, &mut frame);
         if !reader.read_next(&mut frame)? {
@@ -236,7 +240,7 @@ pub fn reduce_file(path: &Path, given: &RunParams, opts: &ReduceOptions) -> Resu
         snaps.snapshots.extend(final_snap.finish().snapshots);
     }
     let frames = series.finish();
-    let spectrum = spectrum.finish();
+    let spectrum = spectrum.map(HeightSpectrum::finish);
     let stem = p.run.clone().unwrap_or_else(|| path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into()));
     let run_source = RunSource {
         run_id: stem.clone(),
@@ -247,13 +251,12 @@ pub fn reduce_file(path: &Path, given: &RunParams, opts: &ReduceOptions) -> Resu
         init_state,
         seed,
     };
-    let reduction = Reduction { params: &params, energy_source: source, frames: &frames, spectrum: Some(&spectrum), snapshots: Some(&snaps) };
+    let reduction = Reduction { params: &params, energy_source: source, frames: &frames, spectrum: spectrum.as_ref(), snapshots: Some(&snaps) };
     Ok(table::write_reduction(&opts.out, &stem, &run_source, &reduction, OutputOptions { csv: opts.csv, spectrum_grid: opts.spectrum_grid })?)
 }
 
-/// Reduce every file (in parallel), in input order; stops at the first error after all finish.
+/// Reduce every file (and every manifest row) in parallel, in input order.
 pub fn reduce(files: &[PathBuf], opts: &ReduceOptions) -> Result<Vec<RunMetadata>, AnalyzeError> {
-    std::fs::create_dir_all(&opts.out).map_err(|e| AnalyzeError::Usage(format!("{}: {e}", opts.out.display())))?;
     let mut jobs: Vec<(PathBuf, RunParams)> = files.iter().map(|f| (f.clone(), opts.flags.clone())).collect();
     if let Some(m) = &opts.manifest {
         for row in read_manifest(m)? {
@@ -261,6 +264,13 @@ pub fn reduce(files: &[PathBuf], opts: &ReduceOptions) -> Result<Vec<RunMetadata
             jobs.push((file, row.or(&opts.flags)));
         }
     }
+    reduce_jobs(jobs, opts)
+}
+
+/// Reduce `(file, parameters)` jobs in parallel; the first error (in input order) is returned after
+/// all finish.
+pub fn reduce_jobs(jobs: Vec<(PathBuf, RunParams)>, opts: &ReduceOptions) -> Result<Vec<RunMetadata>, AnalyzeError> {
+    std::fs::create_dir_all(&opts.out).map_err(|e| AnalyzeError::Usage(format!("{}: {e}", opts.out.display())))?;
     if jobs.is_empty() {
         return Err(AnalyzeError::Usage("no input files: give trajectories or --manifest".into()));
     }

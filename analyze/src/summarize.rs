@@ -161,7 +161,9 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
     std::fs::create_dir_all(out).map_err(|e| AnalyzeError::Usage(format!("{}: {e}", out.display())))?;
     let mut report = SummaryReport::default();
     let mut groups: BTreeMap<Key, Vec<RunData>> = BTreeMap::new();
+    let mut exported = Vec::new();
     for meta_path in find_runs(dirs)? {
+        export_snapshots(&meta_path, &out.join("snapshots"), &mut exported)?;
         if let Some(run) = load_run(&meta_path, opts)? {
             report.runs += 1;
             groups.entry(Key(run.meta.layout.clone(), run.meta.n_side, run.temperature)).or_default().push(run);
@@ -245,6 +247,43 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
     spectrum_table(&groups, out)?;
     traces_table(&groups, out)?;
     Ok(report)
+}
+
+/// Copy the last snapshot of the first run of each (layout, L_N, T) into `dir` as
+/// `LAYOUT_L{L_N}_T{T}_{kind}.csv` with a `# layout=…,n_side=…,temperature=…,step=…,kind=…` line and
+/// `ix,iy,value` rows: kind `relaxed_height` (T = 0 states) or `height`, and `spin`.
+fn export_snapshots(meta_path: &Path, dir: &Path, exported: &mut Vec<(String, usize, u64)>) -> Result<(), AnalyzeError> {
+    let meta = table::read_run_metadata(meta_path)?;
+    let t = meta.temperature.unwrap_or(f64::NAN);
+    let key = (meta.layout.clone(), meta.n_side, t.to_bits());
+    let base = meta_path.parent().unwrap_or(Path::new("."));
+    let heights = base.join(format!("{}.height_maps.parquet", meta.run_id));
+    let spins = base.join(format!("{}.spin_maps.parquet", meta.run_id));
+    if exported.contains(&key) || !heights.exists() || !spins.exists() {
+        return Ok(());
+    }
+    exported.push(key);
+    std::fs::create_dir_all(dir).map_err(|e| AnalyzeError::Usage(format!("{}: {e}", dir.display())))?;
+    let as_u64 = |c: &table::ColumnData| match c { table::ColumnData::U64(v) => v.clone(), _ => Vec::new() };
+    let as_f64 = |c: &table::ColumnData| match c {
+        table::ColumnData::F64(v) => v.clone(),
+        table::ColumnData::I64(v) => v.iter().map(|&x| x as f64).collect(),
+        _ => Vec::new(),
+    };
+    let relaxed = t == 0.0;
+    for (path, spec, kind) in [(&heights, &table::HEIGHT_MAPS_TABLE, if relaxed { "relaxed_height" } else { "height" }), (&spins, &table::SPIN_MAPS_TABLE, "spin")] {
+        let data = table::read_parquet(path, spec)?;
+        let (step, ix, iy, value) = (as_u64(&data.columns[0]), as_u64(&data.columns[1]), as_u64(&data.columns[2]), as_f64(&data.columns[3]));
+        let Some(&last) = step.iter().max() else { continue };
+        let mut text = format!("# layout={},n_side={},temperature={t},step={last},kind={kind}\nix,iy,value\n", meta.layout, meta.n_side);
+        for r in (0..step.len()).filter(|&r| step[r] == last) {
+            text += &format!("{},{},{:e}\n", ix[r], iy[r], value[r]);
+        }
+        let name = format!("{}_L{}_T{t}_{kind}.csv", meta.layout, meta.n_side);
+        let target = dir.join(name);
+        table::write_atomic(&target, |w| std::io::Write::write_all(w, text.as_bytes()).map_err(|source| table::TableError::Io { path: target.clone(), action: "write", source }))?;
+    }
+    Ok(())
 }
 
 /// Pristine α_T ≈ −(1/(4πκ)) [ln(l_th/a0) + 1/η − 1/2] with `l_th = √(16π³κ²/(3 Y T))`, `Y = 4k/3`,
@@ -365,12 +404,13 @@ fn spectrum_table(groups: &BTreeMap<Key, Vec<RunData>>, out: &Path) -> Result<()
     Ok(())
 }
 
-/// Every frame (before the discard) of the first run of each group and initial state.
+/// Every frame (before the discard) of the first run of each group and initial state; `run` is the
+/// run's index within its group.
 fn traces_table(groups: &BTreeMap<Key, Vec<RunData>>, out: &Path) -> Result<(), AnalyzeError> {
     let mut rows = Vec::new();
     for (Key(layout, n_side, t), runs) in groups {
         let mut seen = Vec::new();
-        for r in runs {
+        for (k, r) in runs.iter().enumerate() {
             let init = r.meta.init_state.clone().unwrap_or_else(|| "unknown".into());
             if seen.contains(&init) {
                 continue;
@@ -378,7 +418,7 @@ fn traces_table(groups: &BTreeMap<Key, Vec<RunData>>, out: &Path) -> Result<(), 
             seen.push(init.clone());
             let n = (n_side * n_side) as f64;
             for i in 0..r.frames.len() {
-                rows.push(vec![layout.as_str().into(), (*n_side).into(), (*t).into(), r.meta.run_id.as_str().into(), init.as_str().into(),
+                rows.push(vec![layout.as_str().into(), (*n_side).into(), (*t).into(), k.into(), init.as_str().into(),
                     r.frames.step[i].into(), (r.frames.energy[i] / n).into(), r.frames.m_st[i].into()]);
             }
         }

@@ -45,6 +45,11 @@ pub enum Command {
         #[command(flatten)]
         settings: Settings,
     },
+    /// Run every simulation of a study file (skips complete runs, resumes killed ones).
+    Study {
+        /// Study file (TOML), e.g. studies/quick.toml.
+        file: PathBuf,
+    },
     /// Print force-evaluation and MD throughput (node-steps/s) and peak memory.
     Bench {
         /// Sizes L_N to measure.
@@ -90,6 +95,11 @@ pub fn run(cli: Cli) -> Result<String, SimError> {
                 None => go()?,
             };
             Ok(format!("{} {} steps, A0 = {:.6}\nwrote {}", if s.resumed { "resumed;" } else { "ran" }, s.steps, s.relaxed_area, s.out))
+        }
+        Command::Study { file } => {
+            let study = crate::study::Study::from_file(&file)?;
+            let computed = crate::study::run_study(&study)?;
+            Ok(format!("study {}: {} runs computed, {} in all\nwrote {}", study.name, computed, study.runs().len(), study.out_dir().join("runs").display()))
         }
         Command::Bench { sizes, seconds } => {
             let rows = crate::bench::bench(&sizes, seconds).map_err(SimError::Config)?;

@@ -5,6 +5,7 @@
 //! - [`md`]: NVE and MTK NPT integrators;
 //! - [`config`]: settings from defaults, TOML files and flags;
 //! - [`run`]: the `relax` and `run` commands with streamed, resumable output;
+//! - [`study`]: every simulation of a study file;
 //! - [`bench`]: throughput measurement.
 #![deny(missing_docs)]
 
@@ -15,3 +16,4 @@ pub mod error;
 pub mod md;
 pub mod relax;
 pub mod run;
+pub mod study;

@@ -205,8 +205,24 @@ pub struct RunSummary {
     pub resumed: bool,
 }
 
-/// `pucker-simulate run`: relax (or read `--from`), then NPT/NVE with streamed output.
+/// `pucker-simulate run`: relax (or read `--from`), then NPT/NVE with streamed output; a progress
+/// bar on a terminal.
 pub fn run_command(cfg: &RunConfig, resume: bool) -> Result<RunSummary, SimError> {
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let bar = indicatif::ProgressBar::new(cfg.steps);
+        bar.set_style(indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps  {per_sec}  ETA {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
+        bar
+    });
+    let summary = run_with_progress(cfg, resume, bar.as_ref());
+    if let Some(bar) = bar {
+        bar.finish_and_clear();
+    }
+    summary
+}
+
+/// [`run_command`] advancing `progress` by the steps it computes.
+pub fn run_with_progress(cfg: &RunConfig, resume: bool, progress: Option<&indicatif::ProgressBar>) -> Result<RunSummary, SimError> {
     let partial = pucker_schema::partial_path(&cfg.out);
     create_parent(&cfg.out)?;
     let (mut state, mut writer, a0, was_resumed) = if resume && partial.exists() {
@@ -252,13 +268,9 @@ pub fn run_command(cfg: &RunConfig, resume: bool) -> Result<RunSummary, SimError
     let reference = md.thermo(&state).conserved;
     // A run whose conserved quantity moves by more than the whole thermal energy N_f·T has blown up.
     let blow_up = md.dof() * cfg.temperature;
-    let progress = std::io::stderr().is_terminal().then(|| {
-        let bar = indicatif::ProgressBar::new(cfg.steps);
-        bar.set_style(indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps  {per_sec}  ETA {eta}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
-        bar.set_position(state.step);
-        bar
-    });
+    if let Some(bar) = progress {
+        bar.inc(state.step);
+    }
     let write_due = |step: u64, writer: &mut TrajectoryWriter<_>, state: &State, md: &Integrator| -> Result<(), SimError> {
         let thermo_due = step % cfg.thermo_every == 0;
         let frame_due = step % cfg.frame_every == 0;
@@ -319,14 +331,11 @@ pub fn run_command(cfg: &RunConfig, resume: bool) -> Result<RunSummary, SimError
             break;
         }
         outcome = write_due(state.step, &mut writer, &state, &md);
-        if let Some(bar) = &progress {
+        if let Some(bar) = progress {
             if state.step % 1000 == 0 {
-                bar.set_position(state.step);
+                bar.inc(1000);
             }
         }
-    }
-    if let Some(bar) = progress {
-        bar.finish_and_clear();
     }
     if let Err(e) = outcome {
         // Keep every valid record: finish the MCAP inside OUT.partial, but do not present it as complete.

@@ -1,0 +1,164 @@
+//! `pucker-simulate study FILE`: every simulation of a study file.
+//!
+//! A study file (TOML, kept in `studies/`) names the layouts, sizes, temperatures and independent runs
+//! of a study and where its outputs go; its `[simulate]` table holds run settings (the keys of
+//! `pucker-simulate run`, e.g. `steps`, `dt`, `frame_every`), its `[analyze]` table is read by
+//! `pucker-analyze study`. Layout of the output folder `out/<name>/runs/`:
+//! `<layout>_L<L_N>/relaxed.mcap` (the T = 0 state every run starts from, as in the original study),
+//! `<layout>_L<L_N>/T<T>_r<k>.mcap` (run k, seed `seed + k`) and `<layout>_L<L_N>/T<T>_random.mcap`
+//! (a disordered start, for the equilibration figure). Complete runs are skipped, killed ones resumed,
+//! independent runs go in parallel, and one progress bar counts all steps.
+
+use rayon::prelude::*;
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+use crate::config::{RunConfig, Settings};
+use crate::error::SimError;
+
+/// The part of a study file both binaries read.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Study {
+    /// Study name; outputs go to `out/<name>/` unless `out` is given.
+    pub name: String,
+    /// Output folder.
+    #[serde(default)]
+    pub out: Option<PathBuf>,
+    /// Layouts (`pristine`, `positive`, `negative`).
+    pub layouts: Vec<String>,
+    /// Sizes L_N.
+    pub sizes: Vec<usize>,
+    /// Temperatures.
+    pub temperatures: Vec<f64>,
+    /// Independent runs per (layout, L_N, T).
+    #[serde(default = "one")]
+    pub runs: usize,
+    /// Seed of run 0 (run k uses seed + k).
+    #[serde(default = "one_u64")]
+    pub seed: u64,
+    /// Temperatures at which one extra run starts from a disordered (random) relaxed state.
+    #[serde(default)]
+    pub random_start: Vec<f64>,
+    /// Settings of every run (keys of `pucker-simulate run`).
+    #[serde(default)]
+    pub simulate: Settings,
+    /// Analysis settings, read by `pucker-analyze study`.
+    #[serde(default)]
+    pub analyze: Option<toml::Value>,
+}
+
+fn one() -> usize {
+    1
+}
+
+fn one_u64() -> u64 {
+    1
+}
+
+/// One simulation of a study.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StudyRun {
+    /// Layout.
+    pub layout: String,
+    /// L_N.
+    pub n_side: usize,
+    /// Temperature.
+    pub temperature: f64,
+    /// Run id within the study (file stem).
+    pub run_id: String,
+    /// Trajectory path.
+    pub path: PathBuf,
+    /// Relaxed state it starts from (None: it relaxes from a random state itself).
+    pub from: Option<PathBuf>,
+    /// Seed.
+    pub seed: u64,
+}
+
+impl Study {
+    /// Read a study file.
+    pub fn from_file(path: &Path) -> Result<Study, SimError> {
+        let text = std::fs::read_to_string(path).map_err(|e| SimError::Config(format!("{}: {e}", path.display())))?;
+        let study: Study = toml::from_str(&text).map_err(|e| SimError::Config(format!("{}: {}", path.display(), e.message().trim())))?;
+        if study.layouts.is_empty() || study.sizes.is_empty() || study.temperatures.is_empty() || study.runs == 0 {
+            return Err(SimError::Config(format!("{}: layouts, sizes, temperatures and runs must not be empty", path.display())));
+        }
+        Ok(study)
+    }
+
+    /// The output folder.
+    pub fn out_dir(&self) -> PathBuf {
+        self.out.clone().unwrap_or_else(|| Path::new("out").join(&self.name))
+    }
+
+    /// Folder of one (layout, L_N).
+    pub fn size_dir(&self, layout: &str, n_side: usize) -> PathBuf {
+        self.out_dir().join("runs").join(format!("{layout}_L{n_side}"))
+    }
+
+    /// The relaxed-state files, one per (layout, L_N).
+    pub fn relaxed_states(&self) -> Vec<(String, usize, PathBuf)> {
+        let mut v = Vec::new();
+        for layout in &self.layouts {
+            for &n in &self.sizes {
+                v.push((layout.clone(), n, self.size_dir(layout, n).join("relaxed.mcap")));
+            }
+        }
+        v
+    }
+
+    /// Every finite-temperature run, in a fixed order.
+    pub fn runs(&self) -> Vec<StudyRun> {
+        let mut v = Vec::new();
+        for (layout, n, relaxed) in self.relaxed_states() {
+            let dir = self.size_dir(&layout, n);
+            for &t in &self.temperatures {
+                for k in 0..self.runs {
+                    let run_id = format!("{layout}_L{n}_T{t}_r{k}");
+                    v.push(StudyRun { layout: layout.clone(), n_side: n, temperature: t, path: dir.join(format!("T{t}_r{k}.mcap")), run_id, from: Some(relaxed.clone()), seed: self.seed + k as u64 });
+                }
+            }
+            for &t in &self.random_start {
+                let run_id = format!("{layout}_L{n}_T{t}_random");
+                v.push(StudyRun { layout: layout.clone(), n_side: n, temperature: t, path: dir.join(format!("T{t}_random.mcap")), run_id, from: None, seed: self.seed });
+            }
+        }
+        v
+    }
+
+    fn settings(&self, layout: &str, n: usize) -> Settings {
+        Settings { size: Some(n), layout: Some(layout.to_string()), ..self.simulate.clone() }
+    }
+}
+
+/// Run every simulation of `study`; returns how many runs were computed (not skipped).
+pub fn run_study(study: &Study) -> Result<usize, SimError> {
+    // T = 0 states first: every run of a size starts from the same relaxed AFM state.
+    study.relaxed_states().par_iter().try_for_each(|(layout, n, path)| {
+        if path.exists() {
+            return Ok(());
+        }
+        let s = Settings { out: Some(path.clone()), init: Some("afm".into()), ..study.settings(layout, *n) };
+        crate::run::relax_command(&RunConfig::resolve(s, true)?).map(|_| ())
+    })?;
+    let runs = study.runs();
+    let configs: Vec<RunConfig> = runs.iter().map(|r| {
+        let mut s = Settings { out: Some(r.path.clone()), temperature: Some(r.temperature), seed: Some(r.seed), from: r.from.clone(), ..study.settings(&r.layout, r.n_side) };
+        if r.from.is_none() {
+            s.init = Some("random".into());
+        }
+        RunConfig::resolve(s, false)
+    }).collect::<Result<_, _>>()?;
+    let todo: Vec<&RunConfig> = configs.iter().filter(|c| !c.out.exists()).collect();
+    let total: u64 = todo.iter().map(|c| c.steps).sum();
+    let bar = std::io::IsTerminal::is_terminal(&std::io::stderr()).then(|| {
+        let b = indicatif::ProgressBar::new(total);
+        b.set_style(indicatif::ProgressStyle::with_template("study: {bar:40} {percent}%  {per_sec} steps  ETA {eta}").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
+        b
+    });
+    todo.par_iter().try_for_each(|cfg| crate::run::run_with_progress(cfg, true, bar.as_ref()).map(|_| ()))?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    Ok(todo.len())
+}
