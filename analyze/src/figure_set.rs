@@ -51,8 +51,8 @@ use std::io;
 use std::path::{Path, PathBuf};
 
 use crate::figures::{
-    Figure, FigureError, FigureOutcome, MapFigure, MapKind, Scale, Series, notation,
-    render_figure, render_map,
+    Figure, FigureError, FigureOutcome, MapFigure, MapKind, Scale, Series, notation, render_figure,
+    render_map,
 };
 
 /// Errors of building and drawing the figure set.
@@ -579,8 +579,14 @@ impl Slot {
     }
 }
 
-/// Points `(T, values…)` of one (layout, L_N), sorted by T.
-type Curves = BTreeMap<(Layout, u32), Vec<(f64, Vec<f64>)>>;
+/// One point `(T, values…)` of a curve.
+type Point = (f64, Vec<f64>);
+
+/// Points of each (layout, L_N), sorted by T.
+type Curves = BTreeMap<(Layout, u32), Vec<Point>>;
+
+/// The points of one (layout, L_N).
+type SizeCurve<'a> = (Layout, u32, &'a [Point]);
 
 /// How to read one value column.
 #[derive(Clone, Copy)]
@@ -618,7 +624,9 @@ fn curves(slot: &Slot, values: &[Value]) -> Result<std::result::Result<Curves, S
             return Err(table.error(
                 row,
                 idx[2],
-                format!("second row for this layout, n_side and temperature (first at line {first})"),
+                format!(
+                    "second row for this layout, n_side and temperature (first at line {first})"
+                ),
             ));
         }
         let mut v = Vec::with_capacity(values.len());
@@ -637,7 +645,7 @@ fn curves(slot: &Slot, values: &[Value]) -> Result<std::result::Result<Curves, S
 }
 
 /// The points series of column pair `(k, k+1)` (value, error) of a curve, labelled `label`.
-fn points_of(label: String, pts: &[(f64, Vec<f64>)], k: usize) -> Series {
+fn points_of(label: String, pts: &[Point], k: usize) -> Series {
     Series::points(
         label,
         pts.iter().map(|p| p.0).collect(),
@@ -720,7 +728,8 @@ fn parse_snapshot(path: &Path, text: &str) -> Result<Snapshot> {
             return Err(err(
                 1,
                 None,
-                "expected a header line `# layout=..,n_side=..,temperature=..,step=..,kind=..`".into(),
+                "expected a header line `# layout=..,n_side=..,temperature=..,step=..,kind=..`"
+                    .into(),
             ));
         }
     };
@@ -748,7 +757,13 @@ fn parse_snapshot(path: &Path, text: &str) -> Result<Snapshot> {
         .parse()
         .ok()
         .filter(|n| *n >= 2 && n % 2 == 0)
-        .ok_or_else(|| err(1, None, format!("n_side {n_s:?} is not an even integer ≥ 2")))?;
+        .ok_or_else(|| {
+            err(
+                1,
+                None,
+                format!("n_side {n_s:?} is not an even integer ≥ 2"),
+            )
+        })?;
     let kind = match get("kind")? {
         "spin" => SnapKind::Spin,
         "height" => SnapKind::Height,
@@ -806,7 +821,10 @@ fn parse_snapshot(path: &Path, text: &str) -> Result<Snapshot> {
                     err(
                         line,
                         Some(c + 1),
-                        format!("column {name}: {:?} is not an index in 0..{side}", fields[c]),
+                        format!(
+                            "column {name}: {:?} is not an index in 0..{side}",
+                            fields[c]
+                        ),
                     )
                 })
         };
@@ -830,7 +848,10 @@ fn parse_snapshot(path: &Path, text: &str) -> Result<Snapshot> {
             return Err(err(
                 line,
                 None,
-                format!("cell ({ix}, {iy}) given twice (first at line {})", seen[cell]),
+                format!(
+                    "cell ({ix}, {iy}) given twice (first at line {})",
+                    seen[cell]
+                ),
             ));
         }
         seen[cell] = line;
@@ -934,7 +955,7 @@ impl Snapshot {
 
     fn describe(&self) -> String {
         let mut s = format!("{}, {}", self.layout.describe(), size_label(self.n_side));
-        if self.temperature.is_finite() {
+        if self.temperature.is_finite() && self.kind != SnapKind::RelaxedHeight {
             s.push_str(&format!(", T = {}", fmt_t(self.temperature)));
         }
         if let Some(step) = self.step {
@@ -1200,13 +1221,11 @@ fn per_size(inp: &Inputs, layout: Layout, spec: &PerSize) -> Result<Planned> {
         name
     );
     // The reweighted curve is optional: without it the points are drawn alone.
-    let reweighted = match curves(
+    let reweighted = curves(
         &inp.reweighted,
         &[Value::Num(spec.column), Value::Num("reliable")],
-    )? {
-        Ok(c) => c,
-        Err(_) => Curves::new(),
-    };
+    )?
+    .unwrap_or_default();
     let mut fig = Figure::new(
         name,
         format!("{} — {}", spec.title, layout.describe()),
@@ -1276,12 +1295,7 @@ fn tc_estimate(inp: &Inputs, layout: Layout) -> Result<Option<f64>> {
 
 /// The snapshot of `kind` and `layout` nearest to `tc` in T; ties go to the larger L_N, then the later
 /// step, then the later file name.
-fn nearest<'a>(
-    inp: &'a Inputs,
-    layout: Layout,
-    kind: SnapKind,
-    tc: f64,
-) -> Option<&'a Snapshot> {
+fn nearest(inp: &Inputs, layout: Layout, kind: SnapKind, tc: f64) -> Option<&Snapshot> {
     inp.snaps(layout, kind)
         .filter(|s| s.temperature.is_finite())
         .min_by(|a, b| {
@@ -1307,12 +1321,11 @@ fn fig3_snapshots(inp: &Inputs, layout: Layout) -> Result<[Planned; 2]> {
             Planned::skip(spin_name, needs),
         ]);
     };
-    let near = format!("near T_c ≈ {}", fmt_t(tc));
+    let near = format!("near T_{{c}}(L) ≈ {}", fmt_t(tc));
     let height = match nearest(inp, layout, SnapKind::Height, tc) {
-        Some(s) => Planned::Map(s.height_map(
-            height_name,
-            format!("Height {near} — {}", s.describe()),
-        )),
+        Some(s) => {
+            Planned::Map(s.height_map(height_name, format!("Height {near} — {}", s.describe())))
+        }
         None => Planned::skip(height_name, inp.no_snapshot(layout, "height")),
     };
     let spin = match nearest(inp, layout, SnapKind::Spin, tc) {
@@ -1326,7 +1339,7 @@ fn fig3_snapshots(inp: &Inputs, layout: Layout) -> Result<[Planned; 2]> {
 }
 
 /// The largest size of each layout in `data`, in layout order.
-fn largest_per_layout(data: &Curves) -> Vec<(Layout, u32, &[(f64, Vec<f64>)])> {
+fn largest_per_layout(data: &Curves) -> Vec<SizeCurve<'_>> {
     Layout::ALL
         .into_iter()
         .filter_map(|l| {
@@ -1338,6 +1351,24 @@ fn largest_per_layout(data: &Curves) -> Vec<(Layout, u32, &[(f64, Vec<f64>)])> {
         .collect()
 }
 
+/// Adds one points series per entry of `largest` (labelled by what varies of layout and size) and
+/// returns the title: `title`, the common parts, and a note that each layout shows its largest size.
+fn per_layout_series(fig: &mut Figure, largest: &[SizeCurve], title: &str) -> String {
+    let parts: Vec<Vec<String>> = largest
+        .iter()
+        .map(|(l, n, _)| vec![l.name().to_string(), size_label(*n)])
+        .collect();
+    let (labels, common) = compact(&parts);
+    for (label, (_, _, pts)) in labels.into_iter().zip(largest) {
+        fig.series.push(points_of(label, pts, 0));
+    }
+    if largest.len() > 1 && !common.contains("L_{N}") {
+        format!("{title} (largest size of each layout)")
+    } else {
+        with_common(title, &common)
+    }
+}
+
 fn fig4_area(inp: &Inputs) -> Result<Planned> {
     let name = "fig4_area_vs_T";
     let data = need!(
@@ -1347,17 +1378,16 @@ fn fig4_area(inp: &Inputs) -> Result<Planned> {
         ),
         name
     );
-    let mut fig = Figure::new(
-        name,
-        "Projected area ⟨A⟩/A_{0} vs T (largest size of each layout)",
-        notation::TEMPERATURE,
-        notation::AREA_RATIO,
+    let mut fig = Figure::new(name, "", notation::TEMPERATURE, notation::AREA_RATIO);
+    fig.title = per_layout_series(
+        &mut fig,
+        &largest_per_layout(&data),
+        "Projected area ⟨A⟩/A_{0} vs T",
     );
-    for (l, n, pts) in largest_per_layout(&data) {
-        fig.series
-            .push(points_of(format!("{}, {}", l.name(), size_label(n)), pts, 0));
-    }
-    Ok(Planned::plot(fig, "values in column area_ratio of observables.csv"))
+    Ok(Planned::plot(
+        fig,
+        "values in column area_ratio of observables.csv",
+    ))
 }
 
 fn fig4_alpha(inp: &Inputs) -> Result<Planned> {
@@ -1369,18 +1399,17 @@ fn fig4_alpha(inp: &Inputs) -> Result<Planned> {
         ),
         name
     );
-    let mut fig = Figure::new(
-        name,
-        "Thermal expansion α_{T} = (1/A_{0}) d⟨A⟩/dT (largest size of each layout)",
-        notation::TEMPERATURE,
-        notation::ALPHA_T,
+    let mut fig = Figure::new(name, "", notation::TEMPERATURE, notation::ALPHA_T);
+    fig.title = per_layout_series(
+        &mut fig,
+        &largest_per_layout(&data),
+        "Thermal expansion α_{T} = (1/A_{0}) d⟨A⟩/dT",
     );
-    for (l, n, pts) in largest_per_layout(&data) {
-        fig.series
-            .push(points_of(format!("{}, {}", l.name(), size_label(n)), pts, 0));
-    }
     if fig.series.is_empty() {
-        return Ok(Planned::skip(name, "values in column alpha_t of alpha_t.csv"));
+        return Ok(Planned::skip(
+            name,
+            "values in column alpha_t of alpha_t.csv",
+        ));
     }
     if let Ok((t, idx)) = inp.theory_alpha_t.need(&["temperature", "alpha_t"]) {
         let mut pts = Vec::with_capacity(t.rows.len());
@@ -1394,7 +1423,10 @@ fn fig4_alpha(inp: &Inputs) -> Result<Planned> {
             pts.iter().map(|p| p.1).collect(),
         ));
     }
-    Ok(Planned::plot(fig, "values in column alpha_t of alpha_t.csv"))
+    Ok(Planned::plot(
+        fig,
+        "values in column alpha_t of alpha_t.csv",
+    ))
 }
 
 #[derive(Clone, Copy)]
@@ -1443,7 +1475,11 @@ fn traces(inp: &Inputs, q: TraceQuantity) -> Result<Planned> {
         );
         let step = &row.fields[idx[5]];
         let step: u64 = step.parse().map_err(|_| {
-            t.error(row, idx[5], format!("{step:?} is not a non-negative integer"))
+            t.error(
+                row,
+                idx[5],
+                format!("{step:?} is not a non-negative integer"),
+            )
         })?;
         by_trace
             .entry(key)
@@ -1457,7 +1493,10 @@ fn traces(inp: &Inputs, q: TraceQuantity) -> Result<Planned> {
                 path: t.path.clone(),
                 line: w[1].2,
                 column: Some(idx[5] + 1),
-                message: format!("column step: step {} of this trace twice (first at line {})", w[1].0, w[0].2),
+                message: format!(
+                    "column step: step {} of this trace twice (first at line {})",
+                    w[1].0, w[0].2
+                ),
             });
         }
     }
@@ -1468,7 +1507,7 @@ fn traces(inp: &Inputs, q: TraceQuantity) -> Result<Planned> {
                 l.name().to_string(),
                 size_label(*n),
                 format!("T = {}", fmt_t(temp.0)),
-                format!("{init} start"),
+                format!("{} start", init_name(init)),
                 format!("run {run}"),
             ]
         })
@@ -1482,7 +1521,18 @@ fn traces(inp: &Inputs, q: TraceQuantity) -> Result<Planned> {
             points.iter().map(|p| p.1).collect(),
         ));
     }
-    Ok(Planned::plot(fig, format!("values in column {column} of traces.csv")))
+    Ok(Planned::plot(
+        fig,
+        format!("values in column {column} of traces.csv"),
+    ))
+}
+
+/// The initial state of a trace as MODEL.md §3 names it (AFM, FM, disordered).
+fn init_name(init: &str) -> String {
+    match init {
+        "afm" | "fm" => init.to_ascii_uppercase(),
+        other => other.to_string(),
+    }
 }
 
 fn chi_vs_chi_prime(inp: &Inputs, layout: Layout) -> Result<Planned> {
@@ -1531,7 +1581,10 @@ fn chi_vs_chi_prime(inp: &Inputs, layout: Layout) -> Result<Planned> {
         err.iter_mut().for_each(|e| *e *= factor);
     }
     fig.series.push(scaled);
-    Ok(Planned::plot(fig, "values in columns chi, chi_prime of observables.csv"))
+    Ok(Planned::plot(
+        fig,
+        "values in columns chi, chi_prime of observables.csv",
+    ))
 }
 
 /// A finite-size-scaling fit figure from fits.csv.
@@ -1608,7 +1661,9 @@ fn fss_fit(inp: &Inputs, spec: &FssFit) -> Result<Planned> {
         Ok(v) => v,
         Err(needs) => return Ok(Planned::skip(spec.name, needs)),
     };
-    let mut by_layout: BTreeMap<Layout, Vec<(u32, f64, f64, f64, usize)>> = BTreeMap::new();
+    // Per layout: (L_N, value, value_err, fit_value, line).
+    type FitRow = (u32, f64, f64, f64, usize);
+    let mut by_layout: BTreeMap<Layout, Vec<FitRow>> = BTreeMap::new();
     for row in t.rows.iter().filter(|r| r.fields[idx[1]] == spec.quantity) {
         by_layout.entry(t.layout(row, idx[0])?).or_default().push((
             t.int(row, idx[2])?,
@@ -1704,7 +1759,8 @@ fn spectrum_collapse(inp: &Inputs, layout: Layout) -> Result<Planned> {
         Err(needs) => return Ok(Planned::skip(name, needs)),
     };
     // (L_N, T) → points (q/q_th, collapse, error of collapse), of this layout.
-    let mut data: BTreeMap<(u32, Ordered), Vec<(f64, f64, f64)>> = BTreeMap::new();
+    type SpectrumPoint = (f64, f64, f64);
+    let mut data: BTreeMap<(u32, Ordered), Vec<SpectrumPoint>> = BTreeMap::new();
     for row in &t.rows {
         if t.layout(row, idx[0])? != layout {
             continue;
@@ -1857,7 +1913,10 @@ fn exponents(inp: &Inputs) -> Result<(Planned, Option<String>)> {
         }
         md.push('\n');
     }
-    if let Ok((t2, i2)) = inp.exponents.need(&["layout", "tc_infinity", "tc_infinity_err"]) {
+    if let Ok((t2, i2)) = inp
+        .exponents
+        .need(&["layout", "tc_infinity", "tc_infinity_err"])
+    {
         md.push_str("| T_c(∞) | — |");
         for layout in rows.keys() {
             let mut cell = String::from("—");
@@ -1882,8 +1941,61 @@ fn exponents(inp: &Inputs) -> Result<(Planned, Option<String>)> {
         }
         md.push('\n');
     }
-    Ok((
-        Planned::plot(fig, "values in fss/exponents.csv"),
-        Some(md),
-    ))
+    Ok((Planned::plot(fig, "values in fss/exponents.csv"), Some(md)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_fields_split_on_commas_with_rfc4180_quotes() {
+        assert_eq!(
+            split_fields(r#"a, "b,""c""" ,,d "#).unwrap(),
+            ["a", r#"b,"c""#, "", "d"]
+        );
+        assert_eq!(split_fields("").unwrap(), [""]);
+        assert_eq!(
+            split_fields(r#"x,"open"#).unwrap_err(),
+            (2, "unterminated quoted field".to_string())
+        );
+        assert_eq!(split_fields(r#""a"b"#).unwrap_err().0, 1);
+    }
+
+    #[test]
+    fn labels_keep_only_what_varies() {
+        let parts = |v: &[[&str; 3]]| -> Vec<Vec<String>> {
+            v.iter()
+                .map(|p| p.iter().map(|s| s.to_string()).collect())
+                .collect()
+        };
+        let (labels, common) = compact(&parts(&[
+            ["positive", "L 8", "T 1"],
+            ["positive", "L 12", "T 1"],
+        ]));
+        assert_eq!(labels, ["L 8", "L 12"]);
+        assert_eq!(common, "positive, T 1");
+        let (labels, common) = compact(&parts(&[["a", "b", "c"]]));
+        assert_eq!(labels, [""]);
+        assert_eq!(common, "a, b, c");
+    }
+
+    #[test]
+    fn spread_keeps_both_ends_and_even_spacing() {
+        let v: Vec<u32> = (0..11).collect();
+        assert_eq!(spread(&v, 6), [0, 2, 4, 6, 8, 10]);
+        assert_eq!(spread(&v, 3), [0, 5, 10]);
+        assert_eq!(spread(&v[..4], 6), [0, 1, 2, 3]);
+        assert_eq!(spread(&v, 1), [0]);
+    }
+
+    #[test]
+    fn temperatures_print_with_at_most_three_decimals() {
+        assert_eq!(fmt_t(0.2), "0.2");
+        assert_eq!(fmt_t(0.21000000000000002), "0.21");
+        assert_eq!(fmt_t(0.2155), "0.215");
+        assert_eq!(fmt_t(0.0), "0");
+        assert_eq!(fmt_t(10.0), "10");
+        assert_eq!(fmt_t(2e-4), "2.00e-4");
+    }
 }

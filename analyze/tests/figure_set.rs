@@ -112,7 +112,10 @@ fn full_fixture_writes_every_figure_it_has_data_for() {
 }
 
 /// The m² of observables.csv, read independently of the crate: (layout, n_side) → [(T, m2, m2_err)].
-fn m2_from_table(path: &Path) -> BTreeMap<(String, u32), Vec<(f64, f64, f64)>> {
+/// (T, m², error of m²).
+type M2Row = (f64, f64, f64);
+
+fn m2_from_table(path: &Path) -> BTreeMap<(String, u32), Vec<M2Row>> {
     let text = std::fs::read_to_string(path).unwrap();
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
@@ -195,7 +198,12 @@ fn chi_prime_is_rescaled_by_one_minus_two_over_pi_and_reweighted_gaps_where_unre
     // The fixture's χ′ above T_c (T = 0.25, L_N = 12) is χ(1 − 2/π) to its 6 printed digits.
     let k = raw.x.iter().position(|t| *t == 0.25).unwrap();
     let rel = (scaled.y[k] - raw.y[k]).abs() / raw.y[k];
-    assert!(rel < 1e-5, "χ′/(1 − 2/π) = {} vs χ = {}", scaled.y[k], raw.y[k]);
+    assert!(
+        rel < 1e-5,
+        "χ′/(1 − 2/π) = {} vs χ = {}",
+        scaled.y[k],
+        raw.y[k]
+    );
 
     let cp = read("fig3_chi_prime_vs_T_positive");
     let line = cp
@@ -278,8 +286,18 @@ fn a_rerun_without_a_table_removes_the_stale_figures() {
     std::fs::remove_file(summary.join("alpha_t.csv")).unwrap();
     std::fs::remove_file(fss.join("exponents.csv")).unwrap();
     let got = by_name(&render_all(&summary, Some(&fss), out.path()).unwrap());
-    assert!(got["fig4_alpha_T"].as_ref().unwrap_err().contains("alpha_t.csv"));
-    for stale in ["fig4_alpha_T.svg", "fig4_alpha_T.csv", "tableS_exponents.svg", "exponents.md"] {
+    assert!(
+        got["fig4_alpha_T"]
+            .as_ref()
+            .unwrap_err()
+            .contains("alpha_t.csv")
+    );
+    for stale in [
+        "fig4_alpha_T.svg",
+        "fig4_alpha_T.csv",
+        "tableS_exponents.svg",
+        "exponents.md",
+    ] {
         assert!(!out.path().join(stale).exists(), "{stale} left behind");
     }
 }
@@ -292,7 +310,11 @@ fn edit_line(path: &Path, line: usize, from: &str, to: &str) {
         .enumerate()
         .map(|(k, l)| {
             if k + 1 == line {
-                assert!(l.contains(from), "line {line} of {} lacks {from:?}", path.display());
+                assert!(
+                    l.contains(from),
+                    "line {line} of {} lacks {from:?}",
+                    path.display()
+                );
                 l.replacen(from, to, 1)
             } else {
                 l.to_string()
@@ -308,17 +330,32 @@ fn a_malformed_number_names_file_line_and_column_and_nothing_is_written() {
     let summary = dir.path().join("summary");
     let obs = summary.join("observables.csv");
     // Line 9 is positive, L_N = 8, T = 0.2; column 6 is m2.
-    let line9 = std::fs::read_to_string(&obs).unwrap().lines().nth(8).unwrap().to_string();
+    let line9 = std::fs::read_to_string(&obs)
+        .unwrap()
+        .lines()
+        .nth(8)
+        .unwrap()
+        .to_string();
     let m2 = line9.split(',').nth(5).unwrap().to_string();
     edit_line(&obs, 9, &format!(",{m2},"), ",0.5x,");
     let out = dir.path().join("figures");
     let err = render_all(&summary, None, &out).unwrap_err();
-    assert!(matches!(err, FigureSetError::Parse { line: 9, column: Some(6), .. }));
+    assert!(matches!(
+        err,
+        FigureSetError::Parse {
+            line: 9,
+            column: Some(6),
+            ..
+        }
+    ));
     assert_eq!(
         err.to_string(),
         format!("{}:9:6: column m2: \"0.5x\" is not a number", obs.display())
     );
-    assert!(!out.exists(), "the output directory was created before the tables were checked");
+    assert!(
+        !out.exists(),
+        "the output directory was created before the tables were checked"
+    );
 }
 
 #[test]
@@ -365,7 +402,11 @@ fn bad_values_in_other_tables_are_errors_with_their_position() {
             out.path(),
         )
         .unwrap_err();
-        assert_eq!(err.to_string(), format!("{}:{expected}", path.display()), "{file}");
+        assert_eq!(
+            err.to_string(),
+            format!("{}:{expected}", path.display()),
+            "{file}"
+        );
     }
 }
 
