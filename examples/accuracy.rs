@@ -4,15 +4,17 @@
 //! For each temperature and time step dt, one run of `L_N` = 24, ε = +0.1 (paper parameters), started
 //! like `pucker-simulate run` from the relaxed AFM state (FIRE with box relaxation, study tolerances)
 //! with Maxwell–Boltzmann velocities, NPT at zero in-plane pressure, τ = 0.2, τ_P = 1, chains of 3.
-//! Every run covers the same simulated time (`EQUILIBRATION + PRODUCTION`), not the same number of
-//! steps, and samples at the same time interval, so that the error bars are comparable across dt.
+//! Every run covers the same simulated time (`EQUILIBRATION` plus the production time), not the same
+//! number of steps, and samples at the same time interval, so that the error bars are comparable.
 //!
 //! Measured per run: throughput (node-steps per wall second of `Integrator::step` alone, one thread);
 //! the drift of the conserved quantity H' (slope of a least-squares line through H'(t) and its largest
 //! excursion from its first production value, both in units of N_f·T); and ⟨E_pot⟩/N, ⟨A⟩/A0,
 //! ⟨m_st²⟩ with block-jackknife errors (`BLOCKS` blocks, each flagged if shorter than 10 τ_int), their
 //! τ_int (Sokal window), and their difference from the dt = 0.001 run in units of the combined error.
-//! A second table shows the error bar of ⟨m_st²⟩ from every s-th step of one run.
+//! A weighted fit ⟨O⟩(dt) = ⟨O⟩₀ + c·dt² through the four runs gives the time-step bias of each
+//! average. A further table shows the error bar of ⟨m_st²⟩ from every s-th step of the dt = 0.005 runs,
+//! and the page ends with the largest dt that passes the criteria `AGREEMENT_SIGMA`, `EXCURSION_BOUND`.
 //!
 //! Usage: `accuracy [PRODUCTION_TIME]` (default 1000 time units). Progress goes to stderr.
 
@@ -355,6 +357,14 @@ fn main() -> Result<(), Error> {
         time per temperature has √M-times smaller errors; since the bias grows as dt², keeping the same \
         bias-to-error ratio needs a dt about M^(1/4) times smaller. The original study sampled \
         {STUDY_SAMPLED_TIME} time units per temperature (≥ 10 runs × the second half of 10⁷ steps of 0.001), \
-        M = {study:.0} against this page, M^(1/4) = {:.1}.", study.powf(0.25));
+        M = {study:.0} against this page, M^(1/4) = {:.1}. At that precision the largest fitted biases \
+        become {} of its errors.", study.powf(0.25),
+        DTS.iter().zip(&worst_bias).map(|(dt, b)| format!("{:.1} σ at dt = {dt}", b * study.sqrt())).collect::<Vec<_>>().join(", "));
+    match (0..DTS.len()).take_while(|&i| worst_bias[i] * study.sqrt() < 1.0).last() {
+        Some(i) => println!("Runs meant to match the original study's precision should therefore use dt ≤ {}; \
+            the default above is for exploring a parameter before spending cluster time.", DTS[i]),
+        None => println!("Even dt = {} is biased at the original study's precision; use a smaller step \
+            for such runs.", DTS[0]),
+    }
     Ok(())
 }
