@@ -326,7 +326,7 @@ fn open_reports_unknown_formats_with_the_file() {
     assert_eq!(
         err,
         Some(format!(
-            "{}: unknown format 'gds' (did you mean 'gsd'?); known formats: gsd (.gsd), lammps \
+            "{}: unknown format 'gds' (did you mean 'gsd'?); known formats: mcap (.mcap), gsd (.gsd), lammps \
              (.lammpstrj, .dump, .lammpsdump), h5md (.h5md, .h5)",
             path.display()
         ))
