@@ -518,7 +518,7 @@ mod tests {
         assert_eq!(
             err.as_deref(),
             Some(
-                "unknown format 'lamps' (did you mean 'lammps'?); known formats: gsd (.gsd), \
+                "unknown format 'lamps' (did you mean 'lammps'?); known formats: mcap (.mcap), gsd (.gsd), \
                  lammps (.lammpstrj, .dump, .lammpsdump), h5md (.h5md, .h5)"
             )
         );
