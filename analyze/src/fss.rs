@@ -11,6 +11,31 @@ use std::path::Path;
 use crate::csv::{Cell, CsvTable, write_table};
 use crate::error::AnalyzeError;
 use crate::stats::{Estimate, fit_power_law, fit_tc_scaling, nu_from_hyperscaling};
+use crate::table::{ColumnKind, ColumnRef, TableSpec, col, write_parquet};
+
+/// The exponent table as Parquet (`exponents.parquet`); Parquet columns are numeric, so the layout is
+/// a code and the sizes are the smallest and largest L_N fitted.
+pub const EXPONENTS_TABLE: TableSpec = TableSpec {
+    name: "exponents",
+    version: 1,
+    columns: &[
+        col("layout_code", ColumnKind::I64, "1", "0 pristine, 1 positive, 2 negative"),
+        col("smallest_size", ColumnKind::U64, "1", "smallest L_N fitted"),
+        col("largest_size", ColumnKind::U64, "1", "largest L_N fitted"),
+        col("gamma_over_nu", ColumnKind::F64, "1", "γ/ν from χ'_max ∝ L^(γ/ν)"),
+        col("gamma_over_nu_err", ColumnKind::F64, "1", "its error"),
+        col("alpha_over_nu", ColumnKind::F64, "1", "α/ν from C_max ∝ L^(α/ν)"),
+        col("alpha_over_nu_err", ColumnKind::F64, "1", "its error"),
+        col("beta_over_nu", ColumnKind::F64, "1", "β/ν from ⟨|m|⟩(T_c(L)) ∝ L^(−β/ν)"),
+        col("beta_over_nu_err", ColumnKind::F64, "1", "its error"),
+        col("nu", ColumnKind::F64, "1", "ν from T_c(L) = T_c(∞) + s L^(−1/ν) (NaN below 4 sizes)"),
+        col("nu_err", ColumnKind::F64, "1", "its error"),
+        col("nu_hyperscaling", ColumnKind::F64, "1", "ν = 1/(1 + (α/ν)/2)"),
+        col("nu_hyperscaling_err", ColumnKind::F64, "1", "its error"),
+        col("tc_infinity", ColumnKind::F64, "temperature", "T_c(∞)"),
+        col("tc_infinity_err", ColumnKind::F64, "temperature", "its error"),
+    ],
+};
 
 /// 2D Ising exponents for comparison: γ/ν, α/ν, β/ν, ν.
 pub const ISING_2D: [(&str, f64); 4] = [("gamma_over_nu", 1.75), ("alpha_over_nu", 0.0), ("beta_over_nu", 0.125), ("nu", 1.0)];
@@ -149,6 +174,15 @@ pub fn fss(summary_dir: &Path, out: &Path, opts: &FssOptions) -> Result<Vec<Expo
         e.nu.into(), e.nu_err.into(), e.nu_hyperscaling.into(), e.nu_hyperscaling_err.into(), e.tc_infinity.into(), e.tc_infinity_err.into(),
     ]).collect();
     write_table(&out.join("exponents.csv"), &header, &rows)?;
+    let code: Vec<i64> = results.iter().map(|e| match e.layout.as_str() { "pristine" => 0, "positive" => 1, _ => 2 }).collect();
+    let smallest: Vec<u64> = results.iter().map(|e| e.sizes.first().copied().unwrap_or(0) as u64).collect();
+    let largest: Vec<u64> = results.iter().map(|e| e.sizes.last().copied().unwrap_or(0) as u64).collect();
+    let f = |g: fn(&Exponents) -> f64| results.iter().map(g).collect::<Vec<f64>>();
+    let cols = [f(|e| e.gamma_over_nu), f(|e| e.gamma_over_nu_err), f(|e| e.alpha_over_nu), f(|e| e.alpha_over_nu_err), f(|e| e.beta_over_nu), f(|e| e.beta_over_nu_err),
+        f(|e| e.nu), f(|e| e.nu_err), f(|e| e.nu_hyperscaling), f(|e| e.nu_hyperscaling_err), f(|e| e.tc_infinity), f(|e| e.tc_infinity_err)];
+    let mut refs = vec![ColumnRef::I64(&code), ColumnRef::U64(&smallest), ColumnRef::U64(&largest)];
+    refs.extend(cols.iter().map(|c| ColumnRef::F64(c)));
+    write_parquet(&out.join("exponents.parquet"), &EXPONENTS_TABLE, &refs)?;
     let json = serde_json::json!({ "exponents": results, "ising_2d": ISING_2D.iter().map(|(k, v)| (k.to_string(), *v)).collect::<std::collections::BTreeMap<_, _>>() });
     let text = serde_json::to_string_pretty(&json).unwrap_or_default() + "\n";
     crate::table::write_atomic(&out.join("exponents.json"), |w| {

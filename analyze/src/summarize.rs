@@ -275,8 +275,10 @@ fn export_snapshots(meta_path: &Path, dir: &Path, exported: &mut Vec<(String, us
         let data = table::read_parquet(path, spec)?;
         let (step, ix, iy, value) = (as_u64(&data.columns[0]), as_u64(&data.columns[1]), as_u64(&data.columns[2]), as_f64(&data.columns[3]));
         let Some(&last) = step.iter().max() else { continue };
-        if kind == "spin" && (0..step.len()).any(|r| step[r] == last && value[r] == 0.0) {
-            continue; // a tied spin has no colour on a ±1 map; the tie count is in the frames table
+        // No spin maps of pristine sheets (no puckers) or of T = 0 states (fig. 1 shows their heights);
+        // a tied spin has no colour on a ±1 map (the tie count is in the frames table).
+        if kind == "spin" && (meta.layout == "pristine" || relaxed || (0..step.len()).any(|r| step[r] == last && value[r] == 0.0)) {
+            continue;
         }
         let mut text = format!("# layout={},n_side={},temperature={t},step={last},kind={kind}\nix,iy,value\n", meta.layout, meta.n_side);
         for r in (0..step.len()).filter(|&r| step[r] == last) {

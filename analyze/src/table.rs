@@ -83,7 +83,8 @@ pub struct TableSpec {
     pub columns: &'static [ColumnSpec],
 }
 
-const fn col(name: &'static str, kind: ColumnKind, unit: &'static str, description: &'static str) -> ColumnSpec {
+/// A column specification (for table definitions elsewhere in the crate).
+pub const fn col(name: &'static str, kind: ColumnKind, unit: &'static str, description: &'static str) -> ColumnSpec {
     ColumnSpec { name, kind, unit, description }
 }
 

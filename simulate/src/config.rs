@@ -38,7 +38,7 @@ pub struct Settings {
     /// MD steps after the start [default: 100000].
     #[arg(long)]
     pub steps: Option<u64>,
-    /// MD time step [default: 0.005].
+    /// MD time step [default: 0.002, the largest within 3σ of dt = 0.001 in docs/accuracy.md].
     #[arg(long)]
     pub dt: Option<f64>,
     /// Random seed for the jitter and the velocities [default: 1].
@@ -169,7 +169,7 @@ impl RunConfig {
             kappa: Some(1.0),
             temperature: Some(0.2),
             steps: Some(100_000),
-            dt: Some(0.005),
+            dt: Some(0.002),
             seed: Some(1),
             init: Some("afm".into()),
             from: None,
