@@ -22,9 +22,17 @@
 //!
 //! One step: thermostat chains ½dt → barostat kick ½dt → velocities ½dt (exact for the linear
 //! friction) → positions and box dt → forces → velocities ½dt → barostat kick ½dt → chains ½dt.
+//! The chains' velocity scaling is folded into the neighbouring passes and the kinetic energy the
+//! barostat and chains need is carried along, so a step makes four passes over the nodes.
 
 use pucker::energy::{Evaluation, ForceField};
 use pucker::geometry::{PeriodicBox, Vec3};
+use rayon::prelude::*;
+
+/// Nodes per block of the parallel passes; fixed, so that sums do not depend on the thread count.
+const BLOCK: usize = 4096;
+/// Below this many nodes the passes run on one thread.
+const PARALLEL_NODES: usize = 8192;
 
 /// Which ensemble a run samples.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -264,13 +272,15 @@ impl Integrator {
         }
     }
 
-    /// `[Σ v_x², Σ v_y², Σ v_z²]` (m = 1).
+    /// `[Σ v_x², Σ v_y², Σ v_z²]` (m = 1), summed over fixed blocks in order (as in [`Self::kick`]).
     fn kinetic_tensor(v: &[Vec3]) -> [f64; 3] {
-        v.iter().fold([0.0; 3], |a, v| [a[0] + v[0] * v[0], a[1] + v[1] * v[1], a[2] + v[2] * v[2]])
+        v.chunks(BLOCK)
+            .map(|b| b.iter().fold([0.0; 3], |a, v| [a[0] + v[0] * v[0], a[1] + v[1] * v[1], a[2] + v[2] * v[2]]))
+            .fold([0.0; 3], |a, k| [a[0] + k[0], a[1] + k[1], a[2] + k[2]])
     }
 
-    fn barostat_kick(&self, state: &mut State, h: f64) {
-        let kt = Self::kinetic_tensor(&state.velocities);
+    /// Barostat velocity over `h`, from the kinetic tensor `kt` of the current velocities.
+    fn barostat_kick(&self, state: &mut State, h: f64, kt: &[f64; 3]) {
         let k2 = kt[0] + kt[1] + kt[2];
         let area = state.cell.area();
         let w = self.evaluation.virial;
@@ -291,28 +301,27 @@ impl Integrator {
         }
     }
 
-    fn thermostat_half(&self, state: &mut State, h: f64) {
+    /// Both thermostat chains over `h`; returns the factor the particle velocities are to be scaled
+    /// by, and scales `kt` (their kinetic tensor) by its square. The barostat velocity is scaled here.
+    fn thermostat_half(&self, state: &mut State, h: f64, kt: &mut [f64; 3]) -> f64 {
         let s = &self.settings;
-        let k2 = Self::kinetic_tensor(&state.velocities).iter().sum::<f64>();
-        let scale = state.thermostat.propagate(k2, self.dof, s.temperature, s.tau, h);
-        for v in &mut state.velocities {
-            *v = [v[0] * scale, v[1] * scale, v[2] * scale];
-        }
-        if s.ensemble == Ensemble::Npt {
-            let mass = self.barostat_mass();
-            let nb = self.barostat_dof();
-            let k2b = mass * match s.coupling {
-                // One degree of freedom of mass 2W when Lx = Ly are coupled.
-                Coupling::Coupled => 2.0 * state.nu[0] * state.nu[0],
-                Coupling::Independent => state.nu[0] * state.nu[0] + state.nu[1] * state.nu[1],
-            };
-            let scale = state.barostat_chain.propagate(k2b, nb, s.temperature, s.tau, h);
-            state.nu = [state.nu[0] * scale, state.nu[1] * scale];
-        }
+        let scale = state.thermostat.propagate(kt[0] + kt[1] + kt[2], self.dof, s.temperature, s.tau, h);
+        *kt = kt.map(|k| k * scale * scale);
+        let mass = self.barostat_mass();
+        let nb = self.barostat_dof();
+        let k2b = mass * match s.coupling {
+            // One degree of freedom of mass 2W when Lx = Ly are coupled.
+            Coupling::Coupled => 2.0 * state.nu[0] * state.nu[0],
+            Coupling::Independent => state.nu[0] * state.nu[0] + state.nu[1] * state.nu[1],
+        };
+        let b = state.barostat_chain.propagate(k2b, nb, s.temperature, s.tau, h);
+        state.nu = [state.nu[0] * b, state.nu[1] * b];
+        scale
     }
 
-    /// Velocities over `h` under `v̇ = F − γ v`, solved exactly per component.
-    fn kick(&self, state: &mut State, h: f64) {
+    /// Friction rates `γ` of the velocity components and the damping and gain factors over `h` of
+    /// the exact solution `v(h) = v e^{−γh} + F (1 − e^{−γh})/γ`.
+    fn kick_factors(&self, state: &State, h: f64) -> ([f64; 3], [f64; 3]) {
         let trace = match self.settings.coupling {
             Coupling::Coupled => 2.0 * state.nu[0],
             Coupling::Independent => state.nu[0] + state.nu[1],
@@ -321,41 +330,80 @@ impl Integrator {
         let damp = gamma.map(|g| (-g * h).exp());
         // (1 − e^{−γh})/γ = h e^{−γh/2} sinhc(γh/2)
         let gain = gamma.map(|g| h * (-g * h / 2.0).exp() * sinhc(g * h / 2.0));
-        for (v, f) in state.velocities.iter_mut().zip(&self.forces) {
-            for c in 0..3 {
-                v[c] = v[c] * damp[c] + f[c] * gain[c];
-            }
-        }
+        (damp, gain)
     }
 
-    fn drift(&self, state: &mut State, h: f64) {
+    /// One pass over the nodes: velocities scaled by `pre` then kicked over `h`, then positions and
+    /// box drifted over `dt` (`ṙ_a = v_a + ν_a r_a`, exact).
+    fn kick_and_drift(&self, state: &mut State, h: f64, dt: f64, pre: f64) {
+        let (damp, gain) = self.kick_factors(state, h);
+        let damp = damp.map(|d| d * pre);
         let nu = [state.nu[0], state.nu[1], 0.0];
-        let grow = nu.map(|n| (n * h).exp());
-        let gain = nu.map(|n| h * (n * h / 2.0).exp() * sinhc(n * h / 2.0));
-        for (r, v) in state.positions.iter_mut().zip(&state.velocities) {
-            for c in 0..3 {
-                r[c] = r[c] * grow[c] + v[c] * gain[c];
+        let grow = nu.map(|n| (n * dt).exp());
+        let gain_r = nu.map(|n| dt * (n * dt / 2.0).exp() * sinhc(n * dt / 2.0));
+        let pass = |(r, v, f): (&mut [Vec3], &mut [Vec3], &[Vec3])| {
+            for ((r, v), f) in r.iter_mut().zip(v.iter_mut()).zip(f) {
+                for c in 0..3 {
+                    v[c] = v[c] * damp[c] + f[c] * gain[c];
+                    r[c] = r[c] * grow[c] + v[c] * gain_r[c];
+                }
             }
+        };
+        let blocks = state.positions.par_chunks_mut(BLOCK).zip(state.velocities.par_chunks_mut(BLOCK)).zip(self.forces.par_chunks(BLOCK));
+        if self.forces.len() >= PARALLEL_NODES {
+            blocks.for_each(|((r, v), f)| pass((r, v, f)));
+        } else {
+            pass((&mut state.positions, &mut state.velocities, &self.forces));
         }
         state.cell.lx *= grow[0];
         state.cell.ly *= grow[1];
     }
 
-    /// Advance `state` by one time step.
+    /// Velocities kicked over `h`; returns their new kinetic tensor.
+    fn kick(&self, state: &mut State, h: f64) -> [f64; 3] {
+        let (damp, gain) = self.kick_factors(state, h);
+        let pass = |(v, f): (&mut [Vec3], &[Vec3])| {
+            let mut kt = [0.0; 3];
+            for (v, f) in v.iter_mut().zip(f) {
+                for c in 0..3 {
+                    v[c] = v[c] * damp[c] + f[c] * gain[c];
+                    kt[c] += v[c] * v[c];
+                }
+            }
+            kt
+        };
+        // Partial sums over fixed blocks, added in block order: the same bits for any thread count.
+        let partials: Vec<[f64; 3]> = if self.forces.len() >= PARALLEL_NODES {
+            state.velocities.par_chunks_mut(BLOCK).zip(self.forces.par_chunks(BLOCK)).map(pass).collect()
+        } else {
+            state.velocities.chunks_mut(BLOCK).zip(self.forces.chunks(BLOCK)).map(pass).collect()
+        };
+        partials.iter().fold([0.0; 3], |a, k| [a[0] + k[0], a[1] + k[1], a[2] + k[2]])
+    }
+
+    /// Advance `state` by one time step (four passes over the nodes plus the force evaluation).
     pub fn step(&mut self, state: &mut State) {
         let s = self.settings;
         let h = 0.5 * s.dt;
-        if s.ensemble == Ensemble::Npt {
-            self.thermostat_half(state, h);
-            self.barostat_kick(state, h);
+        let npt = s.ensemble == Ensemble::Npt;
+        let mut pre = 1.0;
+        if npt {
+            let mut kt = Self::kinetic_tensor(&state.velocities);
+            pre = self.thermostat_half(state, h, &mut kt);
+            self.barostat_kick(state, h, &kt);
         }
-        self.kick(state, h);
-        self.drift(state, s.dt);
+        self.kick_and_drift(state, h, s.dt, pre);
         self.evaluation = self.field.evaluate(&state.positions, &state.cell, &mut self.forces);
-        self.kick(state, h);
-        if s.ensemble == Ensemble::Npt {
-            self.barostat_kick(state, h);
-            self.thermostat_half(state, h);
+        let mut kt = self.kick(state, h);
+        if npt {
+            self.barostat_kick(state, h, &kt);
+            let post = self.thermostat_half(state, h, &mut kt);
+            let scale = |v: &mut [Vec3]| v.iter_mut().for_each(|v| *v = [v[0] * post, v[1] * post, v[2] * post]);
+            if state.velocities.len() >= PARALLEL_NODES {
+                state.velocities.par_chunks_mut(BLOCK).for_each(scale);
+            } else {
+                scale(&mut state.velocities);
+            }
         }
         state.step += 1;
     }
