@@ -1,0 +1,60 @@
+//! The `pucker-analyze` binary on bad input: the exact message, a non-zero exit, and no output
+//! presented as complete (tests/bad/README.md lists the files and messages).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn repo(relative: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(relative)
+}
+
+/// Run `reduce` on `args` into a fresh folder; returns (exit code, stderr, files left in the folder).
+fn reduce(args: &[&str]) -> (Option<i32>, String, Vec<String>) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out");
+    let o = Command::new(env!("CARGO_BIN_EXE_pucker-analyze"))
+        .arg("reduce").args(args).args(["--layout", "positive", "--temperature", "0.2", "--out"]).arg(&out)
+        .output().expect("binary runs");
+    let mut left: Vec<String> = std::fs::read_dir(&out).map(|d| d.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect()).unwrap_or_default();
+    left.sort();
+    (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned(), left)
+}
+
+#[test]
+fn bad_trajectories_fail_with_their_message_and_leave_no_output() {
+    let cases = [
+        ("tests/bad/truncated.gsd", 3, "byte 672: file is truncated: chunk 'particles/position' of frame 3 (64 x 3 float at byte 7296) extends past the end of the file (7864 bytes)"),
+        ("tests/bad/garbage.gsd", 3, "byte 0: not a GSD file: magic number 0xa00641a9f1e54a8b, expected 0x65df65df65df65df"),
+        ("tests/bad/wrong_n.gsd", 3, "frame 0: 50 particles cannot be a sheet: N must be L_N² with L_N even and at least 4 (nearest sizes: 36 = 6² and 64 = 8²)"),
+        ("tests/bad/nan_position.gsd", 3, "byte 6676: frame 1: particle 17 has a non-finite position (NaN, -2.0762908458709717, -0.2918592095375061)"),
+        ("tests/bad/tilted_box.gsd", 3, "frame 0: unsupported: tilted box (xy, xz, yz) = (0.10000000149011612, 0, 0); the sheet needs an orthorhombic box"),
+        ("tests/bad/truncated.lammpstrj", 3, "line 269: file is truncated: the file ends after 40 of the 64 atom lines of frame 3 (step 3000)"),
+        ("tests/bad/missing_id.lammpstrj", 3, "line 9: the ATOMS columns 'type x y z' have no 'id' column, so atoms cannot be matched to nodes; dump with `dump custom ... id x y z`"),
+    ];
+    for (file, code, message) in cases {
+        let path = repo(file);
+        let (status, stderr, left) = reduce(&[path.to_str().expect("utf-8 path")]);
+        let expected = format!("pucker-analyze: {}: {message}\n", path.display());
+        assert_eq!(stderr, expected, "{file}");
+        assert_eq!(status, Some(code), "{file}");
+        assert!(left.iter().all(|f| f.ends_with(".partial")) && !left.iter().any(|f| f.ends_with(".meta.json")), "{file}: left {left:?}");
+        assert!(left.is_empty(), "{file}: nothing is written before the whole file has been read: {left:?}");
+    }
+}
+
+#[test]
+fn a_manifest_naming_a_missing_file_is_refused() {
+    let manifest = repo("tests/bad/missing_file_manifest.csv");
+    let (status, stderr, left) = reduce(&["--manifest", manifest.to_str().expect("utf-8 path")]);
+    let missing = manifest.parent().expect("dir").join("no_such_run.gsd");
+    assert_eq!(stderr, format!("pucker-analyze: manifest {}: entry 1: file {} does not exist\n", manifest.display(), missing.display()));
+    assert_eq!(status, Some(2));
+    assert!(left.is_empty());
+}
+
+#[test]
+fn a_misspelt_format_gets_a_suggestion() {
+    let (status, stderr, _) = reduce(&[repo("tests/fixtures/gsd/sheet.gsd").to_str().expect("utf-8"), "--format", "gds"]);
+    assert_eq!(status, Some(3));
+    assert!(stderr.contains("unknown format 'gds' (did you mean 'gsd'?)"), "{stderr}");
+}
