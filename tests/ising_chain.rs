@@ -8,7 +8,6 @@
 //! works). Opt-in: `cargo test --release --test ising_chain -- --ignored` (a few minutes).
 
 #[path = "support/ising.rs"]
-#[allow(dead_code)]
 mod ising;
 
 use ising::{Ising, Schedule, critical_temperature, staggered};
@@ -48,7 +47,7 @@ fn write_run(path: &Path, l: usize, t: f64, seed: u64, schedule: Schedule) {
         w.write_thermo(&Thermo { step, potential_energy: energy, area: (n * n) as f64, ..Thermo::default() }).expect("thermo");
         w.write_frame(&Frame::from_positions(step, step as f64, n as f64, n as f64, &positions, PositionPrecision::F32)).expect("frame");
         step += 1;
-        if step % 500 == 0 {
+        if step.is_multiple_of(500) {
             w.flush().expect("flush");
         }
     });

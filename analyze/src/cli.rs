@@ -18,6 +18,8 @@ pub struct Cli {
 }
 
 /// Sub-commands.
+// `reduce` has many flags; the enum is parsed once per process, so its size does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Stream trajectories (MCAP, GSD, LAMMPS dump, H5MD) into per-frame tables and spectra.

@@ -61,7 +61,7 @@ struct RunData {
 }
 
 /// Group key: layout, L_N and T (ordered by T's value).
-#[derive(Clone, Debug, PartialEq, PartialOrd)]
+#[derive(Clone, Debug, PartialEq)]
 struct Key(String, usize, f64);
 
 impl Eq for Key {}
@@ -70,6 +70,16 @@ impl Ord for Key {
         (&self.0, self.1).cmp(&(&other.0, other.1)).then(self.2.total_cmp(&other.2))
     }
 }
+impl PartialOrd for Key {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+/// One jackknife group: frames and their areas.
+type Group<'a> = (&'a [Sample], &'a [f64]);
+/// Blocks of two sizes' runs, paired for a joint jackknife.
+type PairedBlocks = (Vec<Run>, Vec<Run>);
 
 /// What `summarize` did, for the command to print.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -125,7 +135,7 @@ fn load_run(meta_path: &Path, opts: &SummarizeOptions) -> Result<Option<RunData>
 }
 
 /// Per-group observables in a fixed order (see [`OBSERVABLES`]).
-fn observables(groups: &[(&[Sample], &[f64])], n_spins: f64, n_nodes: f64, t: f64, a0: Option<f64>) -> Result<Vec<f64>, StatsError> {
+fn observables(groups: &[Group<'_>], n_spins: f64, n_nodes: f64, t: f64, a0: Option<f64>) -> Result<Vec<f64>, StatsError> {
     let samples: Vec<&[Sample]> = groups.iter().map(|g| g.0).collect();
     let avg = Averages::of_groups(&samples)?;
     let (sum_a, count): (f64, usize) = groups.iter().fold((0.0, 0), |(s, c), g| (s + g.1.iter().sum::<f64>(), c + g.1.len()));
@@ -146,7 +156,7 @@ fn observables(groups: &[(&[Sample], &[f64])], n_spins: f64, n_nodes: f64, t: f6
 const OBSERVABLES: [&str; 9] = ["m2", "abs_m", "m4", "chi", "chi_prime", "heat_capacity", "binder", "area_ratio", "energy_per_node"];
 
 /// Contiguous blocks of one run, each longer than its autocorrelation time where possible.
-fn blocks_of(run: &RunData, wanted: usize) -> Vec<(&[Sample], &[f64])> {
+fn blocks_of(run: &RunData, wanted: usize) -> Vec<Group<'_>> {
     let m2: Vec<f64> = run.samples.iter().map(|s| s.m * s.m).collect();
     let n_blocks = integrated_autocorrelation(&m2).map(|t| t.max_blocks()).unwrap_or(wanted).clamp(2, wanted.max(2));
     let len = run.samples.len() / n_blocks;
@@ -183,16 +193,17 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
     }
     header.extend(["tau_int_m2", "tau_int_energy", "a0"]);
     let mut rows = Vec::new();
-    let mut area_series: BTreeMap<(String, usize), Vec<(f64, f64, f64)>> = BTreeMap::new();
+    // (layout, L_N) → (T, ⟨A⟩/A0, error) points.
+    let mut area_series: BTreeMap<(String, usize), Vec<[f64; 3]>> = BTreeMap::new();
     for (Key(layout, n_side, t), runs) in &groups {
         let (n_spins, n_nodes) = ((n_side * n_side) as f64 / 4.0, (n_side * n_side) as f64);
         let a0 = runs[0].a0;
-        let jk_groups: Vec<(&[Sample], &[f64])> = if runs.len() >= 2 {
+        let jk_groups: Vec<Group<'_>> = if runs.len() >= 2 {
             runs.iter().map(|r| (r.samples.as_slice(), r.area.as_slice())).collect()
         } else {
             blocks_of(&runs[0], opts.blocks)
         };
-        let est = jackknife_vec(&jk_groups, |g: &[(&[Sample], &[f64])]| observables(g, n_spins, n_nodes, *t, a0))?;
+        let est = jackknife_vec(&jk_groups, |g: &[Group<'_>]| observables(g, n_spins, n_nodes, *t, a0))?;
         let tau = |f: &dyn Fn(&Sample) -> f64| {
             let taus: Vec<f64> = runs.iter().filter_map(|r| integrated_autocorrelation(&r.samples.iter().map(f).collect::<Vec<_>>()).ok().map(|a| a.tau_int)).collect();
             (!taus.is_empty()).then(|| taus.iter().sum::<f64>() / taus.len() as f64)
@@ -207,7 +218,7 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
         row.push(a0.into());
         rows.push(row);
         if a0.is_some() {
-            area_series.entry((layout.clone(), *n_side)).or_default().push((*t, est[7].value, est[7].error));
+            area_series.entry((layout.clone(), *n_side)).or_default().push([*t, est[7].value, est[7].error]);
         }
     }
     write_table(&out.join("observables.csv"), &header, &rows)?;
@@ -220,9 +231,9 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
             continue;
         }
         let (t, y, s): (Vec<f64>, Vec<f64>, Vec<f64>) = pts.iter().fold((vec![], vec![], vec![]), |mut acc, p| {
-            acc.0.push(p.0);
-            acc.1.push(p.1);
-            acc.2.push(p.2.max(f64::MIN_POSITIVE));
+            acc.0.push(p[0]);
+            acc.1.push(p[1]);
+            acc.2.push(p[2].max(f64::MIN_POSITIVE));
             acc
         });
         for (ti, d) in t.iter().zip(finite_difference(&t, &y, &s)?) {
@@ -369,9 +380,9 @@ fn reweighted_tables(groups: &BTreeMap<Key, Vec<RunData>>, out: &Path, opts: &Su
         let (rb, lo_b, hi_b) = &solved[b];
         let (lo, hi) = (lo_a.max(*lo_b), hi_a.min(*hi_b));
         let (ba, bb) = (split_into_blocks(ra, opts.blocks)?, split_into_blocks(rb, opts.blocks)?);
-        let joint: Vec<(Vec<Run>, Vec<Run>)> = ba.into_iter().zip(bb).collect();
-        let est = jackknife_vec(&joint, |g: &[(Vec<Run>, Vec<Run>)]| {
-            let pick = |f: &dyn Fn(&(Vec<Run>, Vec<Run>)) -> &Vec<Run>| g.iter().map(|x| f(x).as_slice()).collect::<Vec<_>>();
+        let joint: Vec<PairedBlocks> = ba.into_iter().zip(bb).collect();
+        let est = jackknife_vec(&joint, |g: &[PairedBlocks]| {
+            let pick = |f: &dyn Fn(&PairedBlocks) -> &Vec<Run>| g.iter().map(|x| f(x).as_slice()).collect::<Vec<_>>();
             let mha = MultiHistogram::solve(&merge_groups(&pick(&|x| &x.0)))?;
             let mhb = MultiHistogram::solve(&merge_groups(&pick(&|x| &x.1)))?;
             let u = |mh: &MultiHistogram, t: f64| mh.at_temperature(t).map(|r| r.averages.binder());

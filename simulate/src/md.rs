@@ -294,8 +294,8 @@ impl Integrator {
                 state.nu[1] = state.nu[0];
             }
             Coupling::Independent => {
-                for a in 0..2 {
-                    state.nu[a] += h * (area * (p[a] - p_ext) + k2 / self.dof) / mass;
+                for (nu, p) in state.nu.iter_mut().zip(p) {
+                    *nu += h * (area * (p - p_ext) + k2 / self.dof) / mass;
                 }
             }
         }

@@ -272,9 +272,9 @@ pub fn run_with_progress(cfg: &RunConfig, resume: bool, progress: Option<&indica
         bar.inc(state.step);
     }
     let write_due = |step: u64, writer: &mut TrajectoryWriter<_>, state: &State, md: &Integrator| -> Result<(), SimError> {
-        let thermo_due = step % cfg.thermo_every == 0;
-        let frame_due = step % cfg.frame_every == 0;
-        let checkpoint_due = step % cfg.checkpoint_every == 0 || step == cfg.steps;
+        let thermo_due = step.is_multiple_of(cfg.thermo_every);
+        let frame_due = step.is_multiple_of(cfg.frame_every);
+        let checkpoint_due = step.is_multiple_of(cfg.checkpoint_every) || step == cfg.steps;
         if !(thermo_due || frame_due || checkpoint_due) {
             return Ok(());
         }
@@ -331,10 +331,8 @@ pub fn run_with_progress(cfg: &RunConfig, resume: bool, progress: Option<&indica
             break;
         }
         outcome = write_due(state.step, &mut writer, &state, &md);
-        if let Some(bar) = progress {
-            if state.step % 1000 == 0 {
-                bar.inc(1000);
-            }
+        if let Some(bar) = progress.filter(|_| state.step.is_multiple_of(1000)) {
+            bar.inc(1000);
         }
     }
     if let Err(e) = outcome {
