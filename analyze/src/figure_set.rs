@@ -158,7 +158,7 @@ pub fn render_all(
             if svg.file_stem().is_some_and(|s| s == EXPONENTS_FIGURE))
     });
     match markdown {
-        Some(md) if table_written => write_atomic(&md_path, md.as_bytes())?,
+        Some(md) if table_written => crate::figures::write_atomic(&md_path, md.as_bytes())?,
         _ => match std::fs::remove_file(&md_path) {
             Ok(()) => {}
             Err(e) if e.kind() == io::ErrorKind::NotFound => {}
@@ -170,28 +170,6 @@ pub fn render_all(
 
 /// Name of the exponent figure, beside which `exponents.md` is written.
 const EXPONENTS_FIGURE: &str = "tableS_exponents";
-
-/// Writes `bytes` to `path` through a temporary file in the same directory and a rename.
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    use std::io::Write;
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    let result = (|| {
-        let mut file = std::fs::File::create(&tmp)?;
-        file.write_all(bytes)?;
-        file.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    result.map_err(|e| {
-        // Best effort: the temporary file is ours and useless after a failure.
-        let _ = std::fs::remove_file(&tmp);
-        io_err(path, e)
-    })
-}
 
 // ---------------------------------------------------------------------------------------------------
 // Layouts and small formatting helpers

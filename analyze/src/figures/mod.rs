@@ -342,7 +342,7 @@ fn check_name(name: &str) -> Result<(), FigureError> {
 
 /// Writes `bytes` to `path` atomically: to `.FILE.tmpPID` in the same directory, flushed to disk, then
 /// renamed over `path`.
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FigureError> {
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FigureError> {
     use std::io::Write;
     let dir = path.parent().unwrap_or(Path::new("."));
     let file_name = path
