@@ -29,7 +29,7 @@ impl PeriodicBox {
     /// Minimum-image separation: `d − L·round(d/L)` in x and y, z unchanged.
     #[inline(always)]
     pub fn minimum_image(&self, d: Vec3) -> Vec3 {
-        [d[0] - self.lx * (d[0] / self.lx).round(), d[1] - self.ly * (d[1] / self.ly).round(), d[2]]
+        [d[0] - self.lx * round_nearest(d[0] / self.lx), d[1] - self.ly * round_nearest(d[1] / self.ly), d[2]]
     }
 
     /// Minimum-image separation `r_b − r_a`.
@@ -37,6 +37,16 @@ impl PeriodicBox {
     pub fn separation(&self, a: Vec3, b: Vec3) -> Vec3 {
         self.minimum_image(sub(b, a))
     }
+}
+
+/// `x` rounded to the nearest integer (ties to even) for `|x| < 2⁵¹`, by adding and subtracting
+/// 1.5·2⁵²: two additions instead of a call to libm's `round`, which the baseline x86-64 target
+/// cannot inline (measured: `round` was 11 % of a `reduce` profile). Larger `|x|` (a particle
+/// 2⁵¹ boxes away) is returned unrounded; NaN stays NaN.
+#[inline(always)]
+pub fn round_nearest(x: f64) -> f64 {
+    const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5 · 2⁵²
+    if x.abs() < 2_251_799_813_685_248.0 { (x + MAGIC) - MAGIC } else { x }
 }
 
 /// `a − b`.
@@ -73,4 +83,29 @@ pub fn cross(a: Vec3, b: Vec3) -> Vec3 {
 #[inline(always)]
 pub fn norm(a: Vec3) -> f64 {
     dot(a, a).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_nearest_matches_round_away_from_ties() {
+        // Seeded values over many scales; exact half-integers (where ties-to-even and round() differ
+        // by design) are excluded.
+        let mut x = 0.123_456_789_f64;
+        for _ in 0..100_000 {
+            x = (x * 7919.0 + 0.618_033_988_7).fract() * 2.0 - 1.0;
+            for scale in [1e-3, 0.7, 3.0, 1e3, 1e9, 1e15] {
+                let v = x * scale;
+                if v.fract().abs() != 0.5 {
+                    assert_eq!(round_nearest(v), v.round(), "{v}");
+                }
+            }
+        }
+        assert_eq!(round_nearest(2.5), 2.0);
+        assert_eq!(round_nearest(-3.5), -4.0);
+        assert!(round_nearest(f64::NAN).is_nan());
+        assert_eq!(round_nearest(1e300), 1e300);
+    }
 }

@@ -8,6 +8,7 @@
 
 use crate::geometry::{PeriodicBox, Vec3, cross, dot, norm, scale, sub};
 use crate::lattice::{Lattice, SpinSite};
+use rayon::prelude::*;
 
 /// Name and version of the spin rule, recorded in every result.
 pub const SPIN_RULE: &str = "local-plane-4/1";
@@ -44,19 +45,34 @@ pub fn local_displacement(site: &SpinSite, positions: &[Vec3], cell: &PeriodicBo
     -dot(centroid, n) / len
 }
 
+/// Sites per block of the parallel spin pass; fixed, so the sums do not depend on the thread count.
+const BLOCK: usize = 2048;
+
 /// Assign every spin of one frame into `spins` (length `N_I`, values −1, 0, +1) and summarise them.
+/// Large sheets are split into fixed blocks done in parallel; integer counts are exact and the
+/// amplitude is summed block by block in order, so the result does not depend on the thread count.
 pub fn assign_spins(lattice: &Lattice, positions: &[Vec3], cell: &PeriodicBox, spins: &mut [i8]) -> SpinSummary {
     let sites = &lattice.spin_sites;
     debug_assert_eq!(spins.len(), sites.len());
-    let (mut stag, mut uniform, mut ties, mut amplitude) = (0i64, 0i64, 0usize, 0.0);
-    for (site, s) in sites.iter().zip(spins.iter_mut()) {
-        let h = local_displacement(site, positions, cell);
-        *s = if h > 0.0 { 1 } else if h < 0.0 { -1 } else { 0 };
-        ties += usize::from(*s == 0);
-        stag += i64::from(*s) * i64::from(site.stagger);
-        uniform += i64::from(*s);
-        amplitude += h.abs();
-    }
+    let block = |(sites, spins): (&[SpinSite], &mut [i8])| {
+        let (mut stag, mut uniform, mut ties, mut amplitude) = (0i64, 0i64, 0usize, 0.0);
+        for (site, s) in sites.iter().zip(spins.iter_mut()) {
+            let h = local_displacement(site, positions, cell);
+            *s = if h > 0.0 { 1 } else if h < 0.0 { -1 } else { 0 };
+            ties += usize::from(*s == 0);
+            stag += i64::from(*s) * i64::from(site.stagger);
+            uniform += i64::from(*s);
+            amplitude += h.abs();
+        }
+        (stag, uniform, ties, amplitude)
+    };
+    let partials: Vec<(i64, i64, usize, f64)> = if sites.len() > BLOCK {
+        sites.par_chunks(BLOCK).zip(spins.par_chunks_mut(BLOCK)).map(block).collect()
+    } else {
+        vec![block((sites, spins))]
+    };
+    let (stag, uniform, ties, amplitude) =
+        partials.iter().fold((0, 0, 0, 0.0), |a, p| (a.0 + p.0, a.1 + p.1, a.2 + p.2, a.3 + p.3));
     let n = sites.len() as f64;
     SpinSummary {
         staggered_magnetization: stag as f64 / n,

@@ -216,21 +216,45 @@ pub fn reduce_file(path: &Path, given: &RunParams, opts: &ReduceOptions) -> Resu
     let mut steps = vec![frame.step];
     steps.extend(&opts.snapshot_steps);
     let mut snapshots = Snapshots::new(lattice.clone(), &steps);
-    let mut last = Frame::new();
     let observe = |e: crate::observables::ObservableError| AnalyzeError::Observable(format!("{}: {e}", path.display()));
-    loop {
-        let cell = PeriodicBox::new(frame.lx, frame.ly);
-        let view = FrameView { step: frame.step, time: frame.time, cell: &cell, positions: &frame.positions, logged_energy: frame.potential_energy };
-        series.feed(&view).map_err(observe)?;
-        if let Some(s) = spectrum.as_mut() {
-            s.feed(&view).map_err(observe)?;
+    let format_name = reader.metadata().name;
+    // A reader thread decodes frame k+1 while this one reduces frame k (at most two frames queue);
+    // the frames series and the spectrum of one frame are computed side by side.
+    let (to_reducer, frames_in) = std::sync::mpsc::sync_channel::<Frame>(2);
+    let mut last = Frame::new();
+    let consumed = std::thread::scope(|scope| {
+        let producer = scope.spawn(move || -> Result<(), AnalyzeError> {
+            loop {
+                let mut next = Frame::new();
+                if !reader.read_next(&mut next)? || to_reducer.send(next).is_err() {
+                    return Ok(());
+                }
+            }
+        });
+        let mut reduce_one = |frame: &Frame| -> Result<(), AnalyzeError> {
+            let cell = PeriodicBox::new(frame.lx, frame.ly);
+            let view = FrameView { step: frame.step, time: frame.time, cell: &cell, positions: &frame.positions, logged_energy: frame.potential_energy };
+            let (a, b) = rayon::join(|| series.feed(&view), || spectrum.as_mut().map_or(Ok(()), |s| s.feed(&view)));
+            a.map_err(observe)?;
+            b.map_err(observe)?;
+            snapshots.feed(&view).map_err(observe)
+        };
+        let mut result = reduce_one(&frame);
+        if result.is_ok() {
+            last = std::mem::take(&mut frame);
+            for next in &frames_in {
+                result = reduce_one(&next);
+                last = next;
+                if result.is_err() {
+                    break;
+                }
+            }
         }
-        snapshots.feed(&view).map_err(observe)?;
-        std::mem::swap(&mut last, &mut frame);
-        if !reader.read_next(&mut frame)? {
-            break;
-        }
-    }
+        drop(frames_in);
+        let produced = producer.join().unwrap_or_else(|_| Err(AnalyzeError::Data(format!("{}: the reader thread failed", path.display()))));
+        result.and(produced)
+    });
+    consumed?;
     // The last frame (now in `last`) is always a snapshot: the most equilibrated picture.
     let mut snaps = snapshots.finish();
     if !snaps.snapshots.iter().any(|s| s.step == last.step) {
@@ -245,7 +269,7 @@ pub fn reduce_file(path: &Path, given: &RunParams, opts: &ReduceOptions) -> Resu
     let run_source = RunSource {
         run_id: stem.clone(),
         source_file: path.display().to_string(),
-        format: reader.metadata().name.to_string(),
+        format: format_name.to_string(),
         temperature: p.temperature,
         relaxed_area: p.a0,
         init_state,

@@ -151,13 +151,15 @@ impl HeightSpectrum {
         let norm = 1.0 / (n as f64 * n as f64);
         let root_area = area.sqrt();
         self.frame_sums.iter_mut().for_each(|b| *b = RadialBin::default());
+        let (dqx, dqy) = (TAU / lx, TAU / ly);
+        let bin_scale = root_area / TAU;
         for kx in 0..=l / 2 {
             // A column strictly inside the half plane stands for itself and its mirror −q.
             let weight = if kx == 0 || 2 * kx == l { 1 } else { 2 };
-            let qx2 = (TAU * kx as f64 / lx).powi(2);
+            let qx2 = (dqx * kx as f64).powi(2);
             for ky in 0..l {
                 let m = kx * l + ky;
-                let q2 = qx2 + (TAU * fft_wavenumber(ky, l) as f64 / ly).powi(2);
+                let q2 = qx2 + (dqy * fft_wavenumber(ky, l) as f64).powi(2);
                 let q = q2.sqrt();
                 let power = self.half[m].norm_sqr() * norm;
                 self.mean_power[m] += f * (power - self.mean_power[m]);
@@ -165,7 +167,8 @@ impl HeightSpectrum {
                 if m == 0 {
                     continue;
                 }
-                let bin = (q * root_area / TAU).round() as usize;
+                // Ties to even at exact half-integers, where the binning is arbitrary anyway.
+                let bin = pucker::geometry::round_nearest(q * bin_scale) as usize;
                 if bin >= self.frame_sums.len() {
                     self.frame_sums.resize(bin + 1, RadialBin::default());
                 }
