@@ -202,6 +202,9 @@ pub fn run(cli: Cli) -> Result<String, AnalyzeError> {
             Ok(text + &format!("{written} figures\nwrote {}", out.display()))
         }
         Command::Diff { old, new, k, rel_tol, overlay } => {
+            if let Some(dir) = &overlay {
+                std::fs::create_dir_all(dir).map_err(|e| AnalyzeError::Usage(format!("--overlay {}: {e}", dir.display())))?;
+            }
             let opts = crate::figures::DiffOptions { k_sigma: k, rel_tol, overlay_dir: overlay, ..crate::figures::DiffOptions::default() };
             let report = crate::figures::diff(&old, &new, &opts)?;
             if report.is_clean() {

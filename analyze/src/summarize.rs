@@ -171,12 +171,20 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
     std::fs::create_dir_all(out).map_err(|e| AnalyzeError::Usage(format!("{}: {e}", out.display())))?;
     let mut report = SummaryReport::default();
     let mut groups: BTreeMap<Key, Vec<RunData>> = BTreeMap::new();
+    let mut disordered: BTreeMap<Key, Vec<RunData>> = BTreeMap::new();
     let mut exported = Vec::new();
     for meta_path in find_runs(dirs)? {
         export_snapshots(&meta_path, &out.join("snapshots"), &mut exported)?;
         if let Some(run) = load_run(&meta_path, opts)? {
             report.runs += 1;
-            groups.entry(Key(run.meta.layout.clone(), run.meta.n_side, run.temperature)).or_default().push(run);
+            let key = Key(run.meta.layout.clone(), run.meta.n_side, run.temperature);
+            // A disordered start below T_c does not equilibrate in a run's time (domains): such runs
+            // feed the equilibration traces only, not the ensemble averages.
+            if run.meta.init_state.as_deref() == Some("random") {
+                disordered.entry(key).or_default().push(run);
+            } else {
+                groups.entry(key).or_default().push(run);
+            }
         }
     }
     if groups.is_empty() {
@@ -256,7 +264,7 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
 
     reweighted_tables(&groups, out, opts, &mut report)?;
     spectrum_table(&groups, out)?;
-    traces_table(&groups, out)?;
+    traces_table(&groups, &disordered, out)?;
     Ok(report)
 }
 
@@ -334,6 +342,9 @@ fn reweighted_tables(groups: &BTreeMap<Key, Vec<RunData>>, out: &Path, opts: &Su
     let (mut curve_rows, mut peak_rows) = (Vec::new(), Vec::new());
     let mut solved: BTreeMap<(String, usize), (Vec<Run>, f64, f64)> = BTreeMap::new();
     for ((layout, n_side), data) in &by_size {
+        if layout == "pristine" {
+            continue; // no puckers, no spins: nothing to reweight for χ′ or U_L
+        }
         let temps: Vec<f64> = data.iter().map(|r| r.temperature).collect();
         let (lo, hi) = temps.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &t| (a.min(t), b.max(t)));
         if lo == hi {
@@ -422,9 +433,13 @@ fn spectrum_table(groups: &BTreeMap<Key, Vec<RunData>>, out: &Path) -> Result<()
 
 /// Every frame (before the discard) of the first run of each group and initial state; `run` is the
 /// run's index within its group.
-fn traces_table(groups: &BTreeMap<Key, Vec<RunData>>, out: &Path) -> Result<(), AnalyzeError> {
+fn traces_table(groups: &BTreeMap<Key, Vec<RunData>>, disordered: &BTreeMap<Key, Vec<RunData>>, out: &Path) -> Result<(), AnalyzeError> {
     let mut rows = Vec::new();
-    for (Key(layout, n_side, t), runs) in groups {
+    let mut all: BTreeMap<&Key, Vec<&RunData>> = BTreeMap::new();
+    for (k, runs) in groups.iter().chain(disordered) {
+        all.entry(k).or_default().extend(runs);
+    }
+    for (Key(layout, n_side, t), runs) in all {
         let mut seen = Vec::new();
         for (k, r) in runs.iter().enumerate() {
             let init = r.meta.init_state.clone().unwrap_or_else(|| "unknown".into());
