@@ -51,7 +51,7 @@ const STRIDES: [usize; 5] = [2, 10, 100, 1000, 2000];
 /// Sampled time per temperature of the original study: ≥ 10 runs × the second half of 10⁷ steps of 0.001.
 const STUDY_SAMPLED_TIME: f64 = 5e4;
 /// `pucker-simulate run`'s default time step.
-const SIMULATOR_DEFAULT_DT: f64 = 0.005;
+const SIMULATOR_DEFAULT_DT: f64 = 0.002;
 /// A dt is acceptable when every observable agrees with the reference within this many combined σ …
 const AGREEMENT_SIGMA: f64 = 3.0;
 /// … and H' never strays further than this fraction of N_f·T (the bound of `simulate/tests/dynamics.rs`).

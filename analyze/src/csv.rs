@@ -1,6 +1,6 @@
-//! Small CSV tables for the summary and FSS outputs (`/work/spec` contract in
-//! docs/summary-format.md): a header row, then one record per line; floats in shortest round-trip
-//! `{:e}` form, missing values empty. Written atomically.
+//! Small CSV tables for the summary and FSS outputs (their columns: docs/summary-format.md): a header
+//! row, then one record per line; floats in shortest round-trip `{:e}` form, missing values empty.
+//! Written atomically.
 
 use std::io::Write;
 use std::path::Path;

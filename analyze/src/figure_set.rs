@@ -25,7 +25,7 @@
 //! | `fig3_heat_capacity_vs_T_{p}` | `observables.csv` heat_capacity, `reweighted.csv` | C per size, as above |
 //! | `fig3_snapshot_height_{p}`, `fig3_snapshot_staggered_{p}` | `snapshots/` kind=height / spin; T_c from `peaks.csv` (else the χ′ maximum) | height and staggered spin map of the snapshot nearest T_c(L) of the largest size |
 //! | `fig4_area_vs_T` | `observables.csv` area_ratio | ⟨A⟩/A0 per layout, largest size of each |
-//! | `fig4_alpha_T` | `alpha_t.csv`, `theory_alpha_t.csv` | α_T per layout (largest size) and the pristine theory line (MODEL.md §6) |
+//! | `fig4_alpha_T` | `alpha_t.csv`, `theory_alpha_t.csv` | α_T per layout and size, and the pristine theory line (MODEL.md §6) |
 //! | `figS_equilibration_energy`, `figS_equilibration_mst` | `traces.csv` | E/N and m_st vs step, one line per trace (AFM vs disordered starts) |
 //! | `figS_chi_vs_chi_prime_{p}` | `observables.csv` chi, chi_prime | χ and χ′/(1 − 2/π) vs T, largest size (equal above T_c, MODEL.md §5) |
 //! | `figS_binder_{p}` | `observables.csv` binder, `reweighted.csv` | U_L vs T per size |
@@ -1378,11 +1378,11 @@ fn fig4_alpha(inp: &Inputs) -> Result<Planned> {
         name
     );
     let mut fig = Figure::new(name, "", notation::TEMPERATURE, notation::ALPHA_T);
-    fig.title = per_layout_series(
-        &mut fig,
-        &largest_per_layout(&data),
-        "Thermal expansion α_{T} = (1/A_{0}) d⟨A⟩/dT",
-    );
+    // Every size: the positive peak near T_c is narrow and the finite differences of the largest
+    // sheet alone can miss it on a coarse temperature grid.
+    let every_size: Vec<SizeCurve<'_>> = data.iter().map(|((l, n), pts)| (*l, *n, pts.as_slice())).collect();
+    per_layout_series(&mut fig, &every_size, "");
+    fig.title = "Thermal expansion α_{T} = (1/A_{0}) d⟨A⟩/dT".to_string();
     if fig.series.is_empty() {
         return Ok(Planned::skip(
             name,
