@@ -2,10 +2,9 @@
 //! row, then one record per line; floats in shortest round-trip `{:e}` form, missing values empty.
 //! Written atomically.
 
-use std::io::Write;
 use std::path::Path;
 
-use crate::table::{TableError, write_atomic};
+use crate::table::{TableError, write_bytes_atomic};
 
 /// One cell.
 #[derive(Clone, Debug, PartialEq)]
@@ -70,9 +69,7 @@ pub fn write_table(path: &Path, header: &[&str], rows: &[Vec<Cell>]) -> Result<(
         .collect::<Vec<_>>()
         .join("\n")
         + "\n";
-    write_atomic(path, |out| {
-        out.write_all(text.as_bytes()).map_err(|source| TableError::Io { path: path.to_path_buf(), action: "write", source })
-    })
+    write_bytes_atomic(path, text.as_bytes())
 }
 
 /// A CSV table read back: header and rows of strings.

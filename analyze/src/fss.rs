@@ -185,9 +185,7 @@ pub fn fss(summary_dir: &Path, out: &Path, opts: &FssOptions) -> Result<Vec<Expo
     write_parquet(&out.join("exponents.parquet"), &EXPONENTS_TABLE, &refs)?;
     let json = serde_json::json!({ "exponents": results, "ising_2d": ISING_2D.iter().map(|(k, v)| (k.to_string(), *v)).collect::<std::collections::BTreeMap<_, _>>() });
     let text = serde_json::to_string_pretty(&json).unwrap_or_default() + "\n";
-    crate::table::write_atomic(&out.join("exponents.json"), |w| {
-        std::io::Write::write_all(w, text.as_bytes()).map_err(|source| crate::table::TableError::Io { path: out.join("exponents.json"), action: "write", source })
-    })?;
+    crate::table::write_bytes_atomic(&out.join("exponents.json"), text.as_bytes())?;
     write_table(&out.join("fits.csv"), &["layout", "n_side", "quantity", "value", "value_err", "fit_value"], &fit_rows)?;
     Ok(results)
 }

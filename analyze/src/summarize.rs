@@ -304,8 +304,7 @@ fn export_snapshots(meta_path: &Path, dir: &Path, exported: &mut Vec<(String, us
             text += &format!("{},{},{:e}\n", ix[r], iy[r], value[r]);
         }
         let name = format!("{}_L{}_T{t}_{kind}.csv", meta.layout, meta.n_side);
-        let target = dir.join(name);
-        table::write_atomic(&target, |w| std::io::Write::write_all(w, text.as_bytes()).map_err(|source| table::TableError::Io { path: target.clone(), action: "write", source }))?;
+        table::write_bytes_atomic(&dir.join(name), text.as_bytes())?;
     }
     Ok(())
 }

@@ -960,6 +960,12 @@ pub fn write_reduction(
     Ok(meta)
 }
 
+/// Write `bytes` to `path` atomically (see [`write_atomic`]).
+pub fn write_bytes_atomic(path: &Path, bytes: &[u8]) -> Result<(), TableError> {
+    let partial = partial_path(path);
+    write_atomic(path, |out| out.write_all(bytes).map_err(io_error(&partial, "write")))
+}
+
 /// Write run metadata as pretty-printed JSON (fields in declaration order), atomically.
 pub fn write_run_metadata(path: &Path, meta: &RunMetadata) -> Result<(), TableError> {
     let partial = partial_path(path);

@@ -340,26 +340,12 @@ fn check_name(name: &str) -> Result<(), FigureError> {
     }
 }
 
-/// Writes `bytes` to `path` atomically: to `.FILE.tmpPID` in the same directory, flushed to disk, then
-/// renamed over `path`.
+/// Writes `bytes` to `path` atomically, through the crate's one atomic writer
+/// ([`crate::table::write_bytes_atomic`]: `NAME.partial`, fsync, rename).
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FigureError> {
-    use std::io::Write;
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let file_name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(".{file_name}.tmp{}", std::process::id()));
-    let result = (|| {
-        let mut file = std::fs::File::create(&tmp)?;
-        file.write_all(bytes)?;
-        file.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    result.map_err(|e| {
-        // Best effort: the temporary file is ours and useless after a failure.
-        let _ = std::fs::remove_file(&tmp);
-        FigureError::io(path, e)
+    crate::table::write_bytes_atomic(path, bytes).map_err(|e| match e {
+        crate::table::TableError::Io { path, source, .. } => FigureError::io(&path, source),
+        other => FigureError::io(path, io::Error::other(other.to_string())),
     })
 }
 

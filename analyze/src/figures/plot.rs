@@ -4,7 +4,7 @@ use plotters::prelude::{BLACK, RGBColor};
 use plotters::style::text_anchor::{HPos, VPos};
 
 use super::render::{
-    AxisMap, Canvas, LABEL_PX, LEGEND_PX, OUTER, Px, TICK_PX, TITLE_PX, draw_axes, svg_document,
+    AxisMap, Canvas, LABEL_PX, LEGEND_PX, OUTER, Px, TICK_PX, TITLE_PX, axis_labels, draw_axes, svg_document,
     widest,
 };
 use super::text::width_px;
@@ -230,24 +230,7 @@ pub(crate) fn plot_svg(fig: &Figure, old: Option<&Figure>) -> Result<String, Str
         }
         c.rect((left, top), (right, bottom), BLACK, false)?;
         draw_axes(c, (&xm, &ym), (&x_ticks, &y_ticks), true, true)?;
-        let x_label_y = bottom + 8 + (1.2 * TICK_PX) as i32 + 12;
-        c.text(
-            &fig.x_label,
-            ((left + right) / 2, x_label_y),
-            LABEL_PX,
-            HPos::Center,
-            VPos::Top,
-            false,
-        )?;
-        let y_label_x = OUTER + (0.6 * LABEL_PX) as i32;
-        c.text(
-            &fig.y_label,
-            (y_label_x, (top + bottom) / 2),
-            LABEL_PX,
-            HPos::Center,
-            VPos::Center,
-            true,
-        )?;
+        axis_labels(c, (&fig.x_label, &fig.y_label), bottom + 8 + (1.2 * TICK_PX) as i32 + 12, (left, right, top, bottom))?;
         if !entries.is_empty() {
             let (lx, ly) = (right + 16, top);
             let box_h = row_h * entries.len() as i32 + 12;

@@ -185,6 +185,19 @@ pub(crate) fn widest(ticks: &Ticks) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// The x label centred under the frame at height `x_label_y`, and the y label rotated beside it at
+/// the left margin; `(left, right, top, bottom)` are the frame's pixel edges.
+pub(crate) fn axis_labels(
+    canvas: &Canvas,
+    (x_label, y_label): (&str, &str),
+    x_label_y: i32,
+    (left, right, top, bottom): (i32, i32, i32, i32),
+) -> Result<(), String> {
+    canvas.text(x_label, ((left + right) / 2, x_label_y), LABEL_PX, HPos::Center, VPos::Top, false)?;
+    let y_label_x = OUTER + (0.6 * LABEL_PX) as i32;
+    canvas.text(y_label, (y_label_x, (top + bottom) / 2), LABEL_PX, HPos::Center, VPos::Center, true)
+}
+
 /// Ticks and tick labels of a frame: x ticks on the bottom and y ticks on the left edge (labelled),
 /// mirrored unlabelled on top and right when `mirror`; `inward` ticks point into the plot.
 pub(crate) fn draw_axes(
@@ -572,24 +585,7 @@ fn map_svg(map: &MapFigure) -> Result<String, String> {
             p_hi: top,
         };
         draw_axes(c, (&xm, &ym), (&x_ticks, &y_ticks), false, false)?;
-        let x_label_y = bottom + 14 + (1.2 * TICK_PX) as i32 + 10;
-        c.text(
-            &map.x_label,
-            ((left + right) / 2, x_label_y),
-            LABEL_PX,
-            HPos::Center,
-            VPos::Top,
-            false,
-        )?;
-        let y_label_x = OUTER + (0.6 * LABEL_PX) as i32;
-        c.text(
-            &map.y_label,
-            (y_label_x, (top + bottom) / 2),
-            LABEL_PX,
-            HPos::Center,
-            VPos::Center,
-            true,
-        )?;
+        axis_labels(c, (&map.x_label, &map.y_label), bottom + 14 + (1.2 * TICK_PX) as i32 + 10, (left, right, top, bottom))?;
         match &map.kind {
             MapKind::Height { colorbar_label } => {
                 let (bl, br) = (right + 24, right + 24 + 22);
