@@ -39,6 +39,24 @@ impl PeriodicBox {
     }
 }
 
+/// Index of the first position with a NaN or infinite coordinate, if any.
+///
+/// The scan is branch-free: `c·0` is 0 for a finite coordinate and NaN otherwise, and NaN
+/// survives addition, so eight lane sums of `c·0` are all finite exactly when every coordinate
+/// is (independent lanes vectorise on the baseline x86-64 target, where a per-coordinate test
+/// and branch ran at ~3 ns per position). The index is searched for only on failure.
+pub fn first_non_finite(positions: &[Vec3]) -> Option<usize> {
+    let coordinates = positions.as_flattened();
+    let chunks = coordinates.chunks_exact(8);
+    let rest = chunks.remainder().iter().fold(0.0, |s, &c| s + c * 0.0);
+    let lanes = chunks.fold([0.0; 8], |s, c| std::array::from_fn(|k| s[k] + c[k] * 0.0));
+    if lanes.iter().sum::<f64>() + rest == 0.0 {
+        None
+    } else {
+        positions.iter().position(|r| !r.iter().all(|c| c.is_finite()))
+    }
+}
+
 /// `x` rounded to the nearest integer (ties to even) for `|x| < 2⁵¹`, by adding and subtracting
 /// 1.5·2⁵²: two additions instead of a call to libm's `round`, which the baseline x86-64 target
 /// cannot inline (measured: `round` was 11 % of a `reduce` profile). Larger `|x|` (a particle
@@ -88,6 +106,21 @@ pub fn norm(a: Vec3) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn first_non_finite_finds_the_first_bad_coordinate() {
+        let mut pos = vec![[0.5, -1.0, 2.0]; 37];
+        assert_eq!(first_non_finite(&pos), None);
+        assert_eq!(first_non_finite(&[]), None);
+        pos[30][0] = f64::INFINITY;
+        pos[12][2] = f64::NAN;
+        assert_eq!(first_non_finite(&pos), Some(12));
+        pos[12][2] = 0.0;
+        assert_eq!(first_non_finite(&pos), Some(30));
+        pos[30][0] = 0.0;
+        pos[36][1] = f64::NEG_INFINITY;
+        assert_eq!(first_non_finite(&pos), Some(36));
+    }
 
     #[test]
     fn round_nearest_matches_round_away_from_ties() {

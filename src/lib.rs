@@ -13,6 +13,7 @@ pub mod energy;
 pub mod geometry;
 pub mod init;
 pub mod lattice;
+mod simd;
 pub mod spins;
 
 pub use energy::{Evaluation, ForceField};

@@ -6,7 +6,8 @@
 //! minimum image. The staggered magnetization per spin is `m_st = (1/N_I) Σ s_ab (−1)^(a+b)`.
 //! A displacement of exactly zero is a tie: its spin is 0 and it is counted.
 
-use crate::geometry::{PeriodicBox, Vec3, cross, dot, norm, scale, sub};
+use crate::geometry::{PeriodicBox, Vec3, add, cross, dot, norm, scale, sub};
+use crate::simd::{Isa, MinImage};
 use crate::lattice::{Lattice, SpinSite};
 use rayon::prelude::*;
 
@@ -27,49 +28,140 @@ pub struct SpinSummary {
 }
 
 /// Signed displacement `(r_site − c)·n̂` of one spin site from its local plane (a0).
-#[inline]
+///
+/// The definition, one site at a time; [`assign_spins`] computes the same numbers, bit for bit,
+/// with the sites in vector lanes.
 pub fn local_displacement(site: &SpinSite, positions: &[Vec3], cell: &PeriodicBox) -> f64 {
+    let image = MinImage::new(cell);
     let r0 = positions[site.node as usize];
-    let d = site.neighbours.map(|nb| cell.separation(r0, positions[nb as usize]));
-    // Site relative to the centroid: −(d0 + d1 + d2 + d3)/4.
-    let centroid = scale(0.25, [
-        d[0][0] + d[1][0] + d[2][0] + d[3][0],
-        d[0][1] + d[1][1] + d[2][1] + d[3][1],
-        d[0][2] + d[1][2] + d[2][2] + d[3][2],
-    ]);
-    let n = cross(sub(d[0], d[1]), sub(d[2], d[3]));
-    let len = norm(n);
-    if len == 0.0 {
-        return 0.0;
-    }
-    -dot(centroid, n) / len
+    let [p0, p1, q0, q1] = site.neighbours.map(|nb| image.sep(r0, positions[nb as usize]));
+    plane_displacement(p0, p1, q0, q1)
 }
 
-/// Sites per block of the parallel spin pass; fixed, so the sums do not depend on the thread count.
+/// `(r_site − c)·n̂` from the minimum-image separations `d_k = r_k − r_site` of the four
+/// reference neighbours `[p0, p1, q0, q1]`: the site relative to the centroid is
+/// `−(d0 + d1 + d2 + d3)/4` and `n ∝ (d0 − d1) × (d2 − d3)`; 0 when the neighbours are degenerate
+/// (`n = 0`).
+#[inline(always)]
+fn plane_displacement(d0: Vec3, d1: Vec3, d2: Vec3, d3: Vec3) -> f64 {
+    let centroid = scale(0.25, add(add(add(d0, d1), d2), d3));
+    let n = cross(sub(d0, d1), sub(d2, d3));
+    let len = norm(n);
+    if len == 0.0 { 0.0 } else { -dot(centroid, n) / len }
+}
+
+/// Sites per block of the spin pass; fixed, so the sums do not depend on the thread count.
 const BLOCK: usize = 2048;
 
+/// Sites from which the blocks are done in parallel (L_N ≥ 256). A smaller sheet is faster on the
+/// calling thread: its pass takes ~0.1 ms, and handing the frame to another core costs about as
+/// much again in cache transfers (measured in `pucker-analyze reduce` at L_N = 192).
+const PARALLEL_SITES: usize = 8 * BLOCK;
+
+/// Sites per lane group of the vector pass (fixed, whatever the instruction set).
+const LANES: usize = 8;
+
+/// Lane groups per chunk: a chunk's separations (24 KiB) stay in L1.
+const GROUPS: usize = 32;
+
+/// Separations `r_k − r_site` (before the minimum image) of a group's sites to their reference
+/// neighbours: `[3k + c][lane]` is component c for neighbour k.
+type Group = [[f64; LANES]; 12];
+
+/// Gather the separations of `sites` into groups of [`LANES`]; lanes past the last site are
+/// zero (and ignored by the caller).
+fn gather(sites: &[SpinSite], positions: &[Vec3], groups: &mut [Group]) {
+    for (group, sites) in groups.iter_mut().zip(sites.chunks(LANES)) {
+        if sites.len() < LANES {
+            *group = [[0.0; LANES]; 12];
+        }
+        for (lane, site) in sites.iter().enumerate() {
+            let r0 = positions[site.node as usize];
+            for (k, &nb) in site.neighbours.iter().enumerate() {
+                let d = sub(positions[nb as usize], r0);
+                for (c, dc) in d.into_iter().enumerate() {
+                    group[3 * k + c][lane] = dc;
+                }
+            }
+        }
+    }
+}
+
+/// Displacements of every lane of `groups` from its local plane.
+#[inline(always)]
+fn displacements(image: MinImage, groups: &[Group], h: &mut [[f64; LANES]]) {
+    for (g, h) in groups.iter().zip(h.iter_mut()) {
+        for (lane, h) in h.iter_mut().enumerate() {
+            let d = |k: usize| image.image([g[3 * k][lane], g[3 * k + 1][lane], g[3 * k + 2][lane]]);
+            *h = plane_displacement(d(0), d(1), d(2), d(3));
+        }
+    }
+}
+
+/// Copies of [`displacements`] compiled for each instruction set.
+mod compiled {
+    use super::*;
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn displacements_avx512(image: MinImage, groups: &[Group], h: &mut [[f64; LANES]]) {
+        displacements(image, groups, h)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    pub(super) fn displacements_avx2(image: MinImage, groups: &[Group], h: &mut [[f64; LANES]]) {
+        displacements(image, groups, h)
+    }
+}
+
+impl Isa {
+    fn displacements(self, image: MinImage, groups: &[Group], h: &mut [[f64; LANES]]) {
+        match self {
+            // SAFETY: these variants are only constructed by `Isa::detect`, after
+            // `is_x86_feature_detected!` confirmed the instruction set on this CPU.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => unsafe { compiled::displacements_avx512(image, groups, h) },
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { compiled::displacements_avx2(image, groups, h) },
+            Isa::Portable => displacements(image, groups, h),
+        }
+    }
+}
+
 /// Assign every spin of one frame into `spins` (length `N_I`, values −1, 0, +1) and summarise them.
-/// Large sheets are split into fixed blocks done in parallel; integer counts are exact and the
-/// amplitude is summed block by block in order, so the result does not depend on the thread count.
+///
+/// Sites are taken in chunks: their neighbour separations are gathered into planes and the
+/// displacements computed in vector lanes ([`local_displacement`]'s arithmetic). Sites are summed
+/// in fixed blocks, done in parallel on large sheets; integer counts are exact and the amplitude
+/// is summed site by site in order within a block and then block by block, so the result does
+/// not depend on the thread count or the instruction set.
 pub fn assign_spins(lattice: &Lattice, positions: &[Vec3], cell: &PeriodicBox, spins: &mut [i8]) -> SpinSummary {
     let sites = &lattice.spin_sites;
     debug_assert_eq!(spins.len(), sites.len());
+    let (isa, image) = (Isa::detect(), MinImage::new(cell));
     let block = |(sites, spins): (&[SpinSite], &mut [i8])| {
         let (mut stag, mut uniform, mut ties, mut amplitude) = (0i64, 0i64, 0usize, 0.0);
-        for (site, s) in sites.iter().zip(spins.iter_mut()) {
-            let h = local_displacement(site, positions, cell);
-            *s = if h > 0.0 { 1 } else if h < 0.0 { -1 } else { 0 };
-            ties += usize::from(*s == 0);
-            stag += i64::from(*s) * i64::from(site.stagger);
-            uniform += i64::from(*s);
-            amplitude += h.abs();
+        let mut groups = [[[0.0; LANES]; 12]; GROUPS];
+        let mut h = [[0.0; LANES]; GROUPS];
+        for (sites, spins) in sites.chunks(GROUPS * LANES).zip(spins.chunks_mut(GROUPS * LANES)) {
+            let used = sites.len().div_ceil(LANES);
+            gather(sites, positions, &mut groups[..used]);
+            isa.displacements(image, &groups[..used], &mut h[..used]);
+            for ((s, &h), site) in spins.iter_mut().zip(h.as_flattened()).zip(sites) {
+                *s = i8::from(h > 0.0) - i8::from(h < 0.0);
+                ties += usize::from(*s == 0);
+                stag += i64::from(*s) * i64::from(site.stagger);
+                uniform += i64::from(*s);
+                amplitude += h.abs();
+            }
         }
         (stag, uniform, ties, amplitude)
     };
-    let partials: Vec<(i64, i64, usize, f64)> = if sites.len() > BLOCK {
+    let partials: Vec<(i64, i64, usize, f64)> = if sites.len() >= PARALLEL_SITES {
         sites.par_chunks(BLOCK).zip(spins.par_chunks_mut(BLOCK)).map(block).collect()
     } else {
-        vec![block((sites, spins))]
+        sites.chunks(BLOCK).zip(spins.chunks_mut(BLOCK)).map(block).collect()
     };
     let (stag, uniform, ties, amplitude) =
         partials.iter().fold((0, 0, 0, 0.0), |a, p| (a.0 + p.0, a.1 + p.1, a.2 + p.2, a.3 + p.3));
@@ -146,6 +238,53 @@ mod tests {
         let sum = assign_spins(&lat, &pos, &PeriodicBox::new(8.0, 8.0), &mut spins);
         assert_eq!(sum.ties, 16);
         assert!(spins.iter().all(|&s| s == 0));
+    }
+
+    /// A jittered, buckled sheet shifted by half a box (so neighbours straddle the boundary).
+    fn rough_sheet(lat: &Lattice, seed: u64) -> (Vec<Vec3>, PeriodicBox) {
+        let mut rng = crate::init::Rng::new(seed);
+        let l = lat.n_side() as f64;
+        let pos = lat
+            .reference_positions()
+            .into_iter()
+            .map(|r| [r[0] + 0.5 * l + 0.1 * rng.normal(), r[1] - 0.5 * l + 0.1 * rng.normal(), 0.3 * rng.normal()])
+            .collect();
+        (pos, PeriodicBox::new(l * 1.01, l * 0.99))
+    }
+
+    #[test]
+    fn vector_pass_equals_the_site_by_site_definition() {
+        // 9 and 25 sites (part of one lane group), 1225 (several chunks, a partial group),
+        // 16384 (the parallel path); both layouts.
+        for l in [6, 10, 70, 256] {
+            for layout in [Layout::Positive, Layout::Negative] {
+                let lat = Lattice::new(ModelParams::paper(l, layout)).expect("valid");
+                let (pos, cell) = rough_sheet(&lat, l as u64);
+                let mut spins = vec![9; lat.spin_sites.len()];
+                let sum = assign_spins(&lat, &pos, &cell, &mut spins);
+                let h: Vec<f64> = lat.spin_sites.iter().map(|s| local_displacement(s, &pos, &cell)).collect();
+                let expected: Vec<i8> = h.iter().map(|&h| if h > 0.0 { 1 } else if h < 0.0 { -1 } else { 0 }).collect();
+                assert_eq!(spins, expected, "L_N = {l}, {layout}");
+                // The amplitude summed in the documented order: in order within blocks, then blocks.
+                let amplitude = h.chunks(BLOCK).map(|b| b.iter().fold(0.0, |a, h| a + h.abs())).fold(0.0, |a, b| a + b);
+                assert_eq!(sum.mean_abs_displacement, amplitude / h.len() as f64, "L_N = {l}, {layout}");
+                assert_eq!(sum.staggered_magnetization, staggered_magnetization(&lat, &spins));
+            }
+        }
+    }
+
+    #[test]
+    fn every_instruction_set_computes_the_same_displacements() {
+        let lat = Lattice::new(ModelParams::paper(40, Layout::Negative)).expect("valid");
+        let (pos, cell) = rough_sheet(&lat, 5);
+        let sites = &lat.spin_sites[..GROUPS * LANES - 3];
+        let mut groups = [[[0.0; LANES]; 12]; GROUPS];
+        gather(sites, &pos, &mut groups);
+        let (mut portable, mut detected) = ([[0.0; LANES]; GROUPS], [[0.0; LANES]; GROUPS]);
+        Isa::Portable.displacements(MinImage::new(&cell), &groups, &mut portable);
+        Isa::detect().displacements(MinImage::new(&cell), &groups, &mut detected);
+        assert_eq!(portable, detected);
+        assert!(portable.as_flattened()[..sites.len()].iter().all(|h| h.abs() > 0.0));
     }
 
     #[test]

@@ -218,41 +218,48 @@ pub fn reduce_file(path: &Path, given: &RunParams, opts: &ReduceOptions) -> Resu
     let mut snapshots = Snapshots::new(lattice.clone(), &steps);
     let observe = |e: crate::observables::ObservableError| AnalyzeError::Observable(format!("{}: {e}", path.display()));
     let format_name = reader.metadata().name;
-    // A reader thread decodes frame k+1 while this one reduces frame k (at most two frames queue);
-    // the frames series and the spectrum of one frame are computed side by side.
-    let (to_reducer, frames_in) = std::sync::mpsc::sync_channel::<Frame>(2);
+    // Two stages, one frame apart: a reader thread decodes a frame and feeds the series and the
+    // snapshots while it is still in that core's cache; this thread then feeds the spectrum. At
+    // most two frames queue between them, and frames come back to the reader to be refilled (no
+    // allocation per frame). A frame's data crosses between cores once; splitting each frame's
+    // series and spectrum between two threads instead moved it twice and was slower (issue 4 notes).
+    let (to_spectrum, frames_in) = std::sync::mpsc::sync_channel::<Frame>(2);
+    let (recycle, recycled) = std::sync::mpsc::channel::<Frame>();
     let mut last = Frame::new();
     let consumed = std::thread::scope(|scope| {
+        let (series, snapshots) = (&mut series, &mut snapshots);
         let producer = scope.spawn(move || -> Result<(), AnalyzeError> {
             loop {
-                let mut next = Frame::new();
-                if !reader.read_next(&mut next)? || to_reducer.send(next).is_err() {
+                let cell = PeriodicBox::new(frame.lx, frame.ly);
+                let view = FrameView { step: frame.step, time: frame.time, cell: &cell, positions: &frame.positions, logged_energy: frame.potential_energy };
+                series.feed(&view).map_err(observe)?;
+                snapshots.feed(&view).map_err(observe)?;
+                // A send fails only once the spectrum stage has stopped on an error of its own.
+                if to_spectrum.send(frame).is_err() {
+                    return Ok(());
+                }
+                frame = recycled.try_recv().unwrap_or_default();
+                if !reader.read_next(&mut frame)? {
                     return Ok(());
                 }
             }
         });
-        let mut reduce_one = |frame: &Frame| -> Result<(), AnalyzeError> {
-            let cell = PeriodicBox::new(frame.lx, frame.ly);
-            let view = FrameView { step: frame.step, time: frame.time, cell: &cell, positions: &frame.positions, logged_energy: frame.potential_energy };
-            let (a, b) = rayon::join(|| series.feed(&view), || spectrum.as_mut().map_or(Ok(()), |s| s.feed(&view)));
-            a.map_err(observe)?;
-            b.map_err(observe)?;
-            snapshots.feed(&view).map_err(observe)
-        };
-        let mut result = reduce_one(&frame);
-        if result.is_ok() {
-            last = std::mem::take(&mut frame);
-            for next in &frames_in {
-                result = reduce_one(&next);
-                last = next;
-                if result.is_err() {
-                    break;
-                }
+        let mut result = Ok(());
+        for next in &frames_in {
+            if let Some(s) = spectrum.as_mut() {
+                let cell = PeriodicBox::new(next.lx, next.ly);
+                let view = FrameView { step: next.step, time: next.time, cell: &cell, positions: &next.positions, logged_energy: next.potential_energy };
+                result = s.feed(&view).map_err(observe);
+            }
+            // A send fails only once the reader has stopped, and then the frame is not needed.
+            let _ = recycle.send(std::mem::replace(&mut last, next));
+            if result.is_err() {
+                break;
             }
         }
         drop(frames_in);
         let produced = producer.join().unwrap_or_else(|_| Err(AnalyzeError::Data(format!("{}: the reader thread failed", path.display()))));
-        result.and(produced)
+        produced.and(result)
     });
     consumed?;
     // The last frame (now in `last`) is always a snapshot: the most equilibrated picture.

@@ -64,6 +64,7 @@
 
 use super::{Evaluation, bond_virial, hinge_energy, triangle_bending_forces, triangle_virial};
 use crate::geometry::{PeriodicBox, Vec3, add, cross, dot, scale, sub};
+use crate::simd::{Isa, MinImage};
 use crate::lattice::Lattice;
 use rayon::prelude::*;
 
@@ -83,60 +84,6 @@ const NORMAL_PLANES: usize = 16;
 const CORNER_PLANES: usize = 12;
 /// Per-lane sums: stretching energy, bending energy, W_xx, W_yy, W_xy.
 const SUMS: usize = 5;
-
-/// Which vector instructions the hot loops are compiled for, chosen once at run time.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Isa {
-    /// x86-64 with AVX-512F (8 f64 lanes).
-    #[cfg(target_arch = "x86_64")]
-    Avx512,
-    /// x86-64 with AVX2 (4 f64 lanes).
-    #[cfg(target_arch = "x86_64")]
-    Avx2,
-    /// Whatever the crate is compiled for.
-    Portable,
-}
-
-impl Isa {
-    fn detect() -> Isa {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                return Isa::Avx512;
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                return Isa::Avx2;
-            }
-        }
-        Isa::Portable
-    }
-}
-
-/// Minimum image in x and y, `d − L·roundeven(d/L)`, with the inverse lengths precomputed.
-#[derive(Clone, Copy)]
-struct MinImage {
-    lx: f64,
-    ly: f64,
-    inv_lx: f64,
-    inv_ly: f64,
-}
-
-impl MinImage {
-    fn new(cell: &PeriodicBox) -> MinImage {
-        MinImage { lx: cell.lx, ly: cell.ly, inv_lx: 1.0 / cell.lx, inv_ly: 1.0 / cell.ly }
-    }
-
-    /// Minimum-image separation `r_b − r_a`.
-    #[inline(always)]
-    fn sep(self, a: Vec3, b: Vec3) -> Vec3 {
-        let d = sub(b, a);
-        [
-            d[0] - self.lx * (d[0] * self.inv_lx).round_ties_even(),
-            d[1] - self.ly * (d[1] * self.inv_ly).round_ties_even(),
-            d[2],
-        ]
-    }
-}
 
 /// Constants of one evaluation.
 #[derive(Clone, Copy)]

@@ -699,21 +699,20 @@ impl TrajectoryRead for GsdReader {
             ));
         }
         self.file.read_chunk(&position, &mut self.buf)?;
-        frame.positions.clear();
+        // Every coordinate is overwritten: a recycled frame of the same N is not cleared first.
+        frame.positions.resize(n as usize, [0.0; 3]);
+        let coordinates = frame.positions.as_flattened_mut();
         match position.ty {
-            ChunkType::F32 => frame.positions.extend(self.buf.chunks_exact(12).map(|c| {
-                let v =
-                    |k: usize| f64::from(f32::from_le_bytes([c[k], c[k + 1], c[k + 2], c[k + 3]]));
-                [v(0), v(4), v(8)]
-            })),
-            _ => frame.positions.extend(self.buf.chunks_exact(24).map(|c| {
-                let v = |k: usize| {
-                    let mut a = [0u8; 8];
-                    a.copy_from_slice(&c[k..k + 8]);
-                    f64::from_le_bytes(a)
-                };
-                [v(0), v(8), v(16)]
-            })),
+            ChunkType::F32 => {
+                for (x, c) in coordinates.iter_mut().zip(self.buf.chunks_exact(4)) {
+                    *x = f64::from(f32::from_le_bytes([c[0], c[1], c[2], c[3]]));
+                }
+            }
+            _ => {
+                for (x, c) in coordinates.iter_mut().zip(self.buf.chunks_exact(8)) {
+                    *x = f64::from_le_bytes([c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]]);
+                }
+            }
         }
         frame.index = f;
         let element = 3 * position.ty.size();

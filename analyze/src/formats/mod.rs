@@ -479,11 +479,7 @@ fn check_finite(
     frame: &Frame,
     position_of: impl Fn(usize) -> Position,
 ) -> Result<(), FormatError> {
-    match frame
-        .positions
-        .iter()
-        .position(|r| !r.iter().all(|c| c.is_finite()))
-    {
+    match pucker::geometry::first_non_finite(&frame.positions) {
         None => Ok(()),
         Some(particle) => Err(FormatError::new(
             path,

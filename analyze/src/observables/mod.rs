@@ -56,11 +56,20 @@ impl FrameView<'_> {
         if !(lx.is_finite() && ly.is_finite() && lx > 0.0 && ly > 0.0) {
             return Err(ObservableError::InvalidBox { frame, step: self.step, lx, ly });
         }
-        if let Some(node) = self.positions.iter().position(|r| !r.iter().all(|c| c.is_finite())) {
+        if let Some(node) = pucker::geometry::first_non_finite(self.positions) {
             return Err(ObservableError::NonFinitePosition { frame, step: self.step, node });
         }
         Ok(())
     }
+}
+
+/// Mean height `(1/N) Σ_j z_j` of the nodes (a0), summed in four interleaved partial sums (a
+/// quarter of the dependency chain of one running sum).
+pub(crate) fn mean_height(positions: &[Vec3]) -> f64 {
+    let chunks = positions.chunks_exact(4);
+    let rest: f64 = chunks.remainder().iter().map(|r| r[2]).sum();
+    let partial = chunks.fold([0.0; 4], |s, c| [s[0] + c[0][2], s[1] + c[1][2], s[2] + c[2][2], s[3] + c[3][2]]);
+    (partial.iter().sum::<f64>() + rest) / positions.len() as f64
 }
 
 /// Why a frame could not be reduced.

@@ -65,7 +65,7 @@ impl Snapshots {
         frame.check(self.lattice.n_nodes(), index)?;
         let mut spins = vec![0; self.lattice.spin_sites.len()];
         let summary = assign_spins(&self.lattice, frame.positions, frame.cell, &mut spins);
-        let mean_z = frame.positions.iter().map(|r| r[2]).sum::<f64>() / frame.positions.len() as f64;
+        let mean_z = super::mean_height(frame.positions);
         let heights = frame.positions.iter().map(|r| r[2] - mean_z).collect();
         self.taken.push(Snapshot { step: frame.step, time: frame.time, cell: *frame.cell, spins, heights, summary });
         Ok(())

@@ -23,7 +23,7 @@
 //! ## Averages over frames
 //!
 //! The box fluctuates (NPT), so a mode is labelled by its integer wavenumbers `(n_x, n_y)`, not by
-//! a fixed `q`. For every mode the result holds the running mean over frames of `|h(q)|²` and of the
+//! a fixed `q`. For every mode the result holds the mean over frames of `|h(q)|²` and of the
 //! frame's `|q|`; `q = 0` is kept in the grid (its power is 0 up to rounding) and left out of the
 //! radial bins.
 //!
@@ -66,19 +66,23 @@ pub struct RadialBin {
     pub samples: u64,
 }
 
-impl RadialBin {
-    /// Fold one frame's sums into the running means: in `sums`, `q`, `power` and `area_q4_power`
-    /// are sums over its `samples` modes. New mean = old mean + (sum − w·old mean)/(n + w).
-    fn merge_sums(&mut self, sums: &RadialBin) {
-        self.samples += sums.samples;
-        let (w, inv) = (sums.samples as f64, 1.0 / self.samples as f64);
-        self.q += (sums.q - w * self.q) * inv;
-        self.power += (sums.power - w * self.power) * inv;
-        self.area_q4_power += (sums.area_q4_power - w * self.area_q4_power) * inv;
-    }
+/// Radial bin `round(x)` of a mode with `x = |q|·√A/(2π) ≥ 0`, ties to even: adding 2⁵² leaves
+/// the rounded integer in the low mantissa bits (exact for `x < 2³¹`; a branch-free form that
+/// vectorises, where a float-to-integer cast does not).
+#[inline(always)]
+fn radial_bin(x: f64) -> u32 {
+    (x + 4_503_599_627_370_496.0).to_bits() as u32
 }
 
 /// Accumulator of `⟨|h(q)|²⟩` (see the module documentation for the definitions).
+///
+/// Modes are kept on the half plane `k_x ∈ 0..=L/2` (the other half is the mirror `−q`),
+/// transposed: index `k_x·L + k_y`, so the column FFTs run on contiguous memory. Per mode, sums
+/// over frames of `|q|`, `|h(q)|²` and `|h(q)|²·A·q⁴` are *pending* while every frame puts every
+/// mode in the same radial bin (always, for a square box); when a frame's box moves some mode to
+/// another bin, the pending sums are first added into the bins (a flush). So the per-frame work is
+/// vectorisable arithmetic on a few arrays, and the scatter into bins runs once per change of
+/// binning.
 pub struct HeightSpectrum {
     n_side: usize,
     rows: Arc<dyn RealToComplex<f64>>,
@@ -86,17 +90,25 @@ pub struct HeightSpectrum {
     row_in: Vec<f64>,
     row_out: Vec<Complex<f64>>,
     row_scratch: Vec<Complex<f64>>,
-    /// Half plane `k_x ∈ 0..=L/2`, transposed: index `k_x·L + k_y`, so columns are contiguous.
+    /// This frame's transform on the half plane.
     half: Vec<Complex<f64>>,
     column_scratch: Vec<Complex<f64>>,
     frames: u64,
     mean_area: f64,
-    /// Running means over frames on the half plane (same index as `half`).
-    mean_power: Vec<f64>,
-    mean_q: Vec<f64>,
-    bins: Vec<RadialBin>,
-    /// Per-frame sums per bin, folded into `bins` at the end of each frame.
-    frame_sums: Vec<RadialBin>,
+    /// This frame's `|q|` and radial bin per mode.
+    frame_q: Vec<f64>,
+    frame_bin: Vec<u32>,
+    /// Radial bin of every mode in the pending frames.
+    mode_bin: Vec<u32>,
+    pending_frames: u64,
+    pending_q: Vec<f64>,
+    pending_power: Vec<f64>,
+    pending_area_q4_power: Vec<f64>,
+    /// Per-mode sums of `|q|` and `|h(q)|²` over the flushed frames.
+    total_q: Vec<f64>,
+    total_power: Vec<f64>,
+    /// Per-bin sums over the flushed frames (`q`, `power`, `area_q4_power` are sums, not means).
+    bin_sums: Vec<RadialBin>,
 }
 
 impl HeightSpectrum {
@@ -117,10 +129,16 @@ impl HeightSpectrum {
             half: vec![Complex::default(); half_len],
             frames: 0,
             mean_area: 0.0,
-            mean_power: vec![0.0; half_len],
-            mean_q: vec![0.0; half_len],
-            bins: Vec::new(),
-            frame_sums: Vec::new(),
+            frame_q: vec![0.0; half_len],
+            frame_bin: vec![0; half_len],
+            mode_bin: vec![0; half_len],
+            pending_frames: 0,
+            pending_q: vec![0.0; half_len],
+            pending_power: vec![0.0; half_len],
+            pending_area_q4_power: vec![0.0; half_len],
+            total_q: vec![0.0; half_len],
+            total_power: vec![0.0; half_len],
+            bin_sums: Vec::new(),
         }
     }
 
@@ -129,7 +147,7 @@ impl HeightSpectrum {
         let l = self.n_side;
         let n = l * l;
         frame.check(n, self.frames)?;
-        let mean_z = frame.positions.iter().map(|r| r[2]).sum::<f64>() / n as f64;
+        let mean_z = super::mean_height(frame.positions);
         for j in 0..l {
             for (h, r) in self.row_in.iter_mut().zip(&frame.positions[j * l..(j + 1) * l]) {
                 *h = r[2] - mean_z;
@@ -146,48 +164,73 @@ impl HeightSpectrum {
         self.frames += 1;
         let (lx, ly) = (frame.cell.lx, frame.cell.ly);
         let area = lx * ly;
-        let f = 1.0 / self.frames as f64;
-        self.mean_area += f * (area - self.mean_area);
-        let norm = 1.0 / (n as f64 * n as f64);
-        let root_area = area.sqrt();
-        self.frame_sums.iter_mut().for_each(|b| *b = RadialBin::default());
+        self.mean_area += (area - self.mean_area) / self.frames as f64;
         let (dqx, dqy) = (TAU / lx, TAU / ly);
-        let bin_scale = root_area / TAU;
+        let qy2: Vec<f64> = (0..l).map(|ky| (dqy * fft_wavenumber(ky, l) as f64).powi(2)).collect();
+        let bin_scale = area.sqrt() / TAU;
         for kx in 0..=l / 2 {
-            // A column strictly inside the half plane stands for itself and its mirror −q.
-            let weight = if kx == 0 || 2 * kx == l { 1 } else { 2 };
             let qx2 = (dqx * kx as f64).powi(2);
-            for ky in 0..l {
-                let m = kx * l + ky;
-                let q2 = qx2 + (dqy * fft_wavenumber(ky, l) as f64).powi(2);
-                let q = q2.sqrt();
-                let power = self.half[m].norm_sqr() * norm;
-                self.mean_power[m] += f * (power - self.mean_power[m]);
-                self.mean_q[m] += f * (q - self.mean_q[m]);
-                if m == 0 {
-                    continue;
-                }
-                // Ties to even at exact half-integers, where the binning is arbitrary anyway.
-                let bin = pucker::geometry::round_nearest(q * bin_scale) as usize;
-                if bin >= self.frame_sums.len() {
-                    self.frame_sums.resize(bin + 1, RadialBin::default());
-                }
-                let (s, w) = (&mut self.frame_sums[bin], weight as f64);
-                s.samples += weight;
-                s.q += w * q;
-                s.power += w * power;
-                s.area_q4_power += w * power * area * q2 * q2;
+            let column = kx * l..(kx + 1) * l;
+            for ((q, bin), qy2) in self.frame_q[column.clone()].iter_mut().zip(&mut self.frame_bin[column]).zip(&qy2) {
+                *q = (qx2 + qy2).sqrt();
+                *bin = radial_bin(*q * bin_scale);
             }
         }
-        if self.bins.len() < self.frame_sums.len() {
-            self.bins.resize(self.frame_sums.len(), RadialBin::default());
+        if self.frame_bin != self.mode_bin {
+            self.flush();
+            std::mem::swap(&mut self.mode_bin, &mut self.frame_bin);
         }
-        for (bin, sums) in self.bins.iter_mut().zip(&self.frame_sums) {
-            if sums.samples > 0 {
-                bin.merge_sums(sums);
+        let norm = 1.0 / (n as f64 * n as f64);
+        self.pending_frames += 1;
+        for kx in 0..=l / 2 {
+            let qx2 = (dqx * kx as f64).powi(2);
+            let column = kx * l..(kx + 1) * l;
+            let sums = self.pending_q[column.clone()]
+                .iter_mut()
+                .zip(&mut self.pending_power[column.clone()])
+                .zip(&mut self.pending_area_q4_power[column.clone()]);
+            for ((((sum_q, sum_p), sum_apq4), (h, q)), qy2) in
+                sums.zip(self.half[column.clone()].iter().zip(&self.frame_q[column])).zip(&qy2)
+            {
+                let power = h.norm_sqr() * norm;
+                let q2 = qx2 + qy2;
+                *sum_q += q;
+                *sum_p += power;
+                *sum_apq4 += power * area * q2 * q2;
             }
         }
         Ok(())
+    }
+
+    /// Add the pending per-mode sums into the bins of `mode_bin` and into the per-mode totals.
+    fn flush(&mut self) {
+        if self.pending_frames == 0 {
+            return;
+        }
+        let l = self.n_side;
+        // m = 0 is q = 0, left out of the bins.
+        for m in 1..self.mode_bin.len() {
+            let kx = m / l;
+            // A column strictly inside the half plane stands for itself and its mirror −q.
+            let weight = if kx == 0 || 2 * kx == l { 1 } else { 2 };
+            let bin = self.mode_bin[m] as usize;
+            if bin >= self.bin_sums.len() {
+                self.bin_sums.resize(bin + 1, RadialBin::default());
+            }
+            let (s, w) = (&mut self.bin_sums[bin], weight as f64);
+            s.samples += weight * self.pending_frames;
+            s.q += w * self.pending_q[m];
+            s.power += w * self.pending_power[m];
+            s.area_q4_power += w * self.pending_area_q4_power[m];
+        }
+        for (total, pending) in self.total_q.iter_mut().zip(&mut self.pending_q) {
+            *total += std::mem::take(pending);
+        }
+        for (total, pending) in self.total_power.iter_mut().zip(&mut self.pending_power) {
+            *total += std::mem::take(pending);
+        }
+        self.pending_area_q4_power.iter_mut().for_each(|s| *s = 0.0);
+        self.pending_frames = 0;
     }
 
     /// Frames fed so far.
@@ -196,24 +239,35 @@ impl HeightSpectrum {
     }
 
     /// The averaged spectrum, expanded to the full grid.
-    pub fn finish(self) -> HeightSpectrumResult {
+    pub fn finish(mut self) -> HeightSpectrumResult {
+        self.flush();
         let l = self.n_side;
+        let per_frame = 1.0 / self.frames.max(1) as f64;
         let mut power = vec![0.0; l * l];
         let mut q = vec![0.0; l * l];
         for ky in 0..l {
             for kx in 0..l {
                 // h(−q) = h(q)* for real h: the mirror of (k_x, k_y) is (L − k_x, L − k_y) mod L.
                 let m = if 2 * kx <= l { kx * l + ky } else { (l - kx) * l + (l - ky) % l };
-                power[kx + l * ky] = self.mean_power[m];
-                q[kx + l * ky] = self.mean_q[m];
+                power[kx + l * ky] = self.total_power[m] * per_frame;
+                q[kx + l * ky] = self.total_q[m] * per_frame;
             }
         }
         let radial = self
-            .bins
+            .bin_sums
             .into_iter()
             .enumerate()
             .filter(|(_, b)| b.samples > 0)
-            .map(|(i, b)| RadialBin { bin: i as u64, ..b })
+            .map(|(i, b)| {
+                let per_sample = 1.0 / b.samples as f64;
+                RadialBin {
+                    bin: i as u64,
+                    q: b.q * per_sample,
+                    power: b.power * per_sample,
+                    area_q4_power: b.area_q4_power * per_sample,
+                    samples: b.samples,
+                }
+            })
             .collect();
         HeightSpectrumResult { n_side: l, frames: self.frames, mean_area: self.mean_area, power, q, radial }
     }
@@ -441,12 +495,13 @@ mod tests {
 
     #[test]
     fn radial_bins_match_an_independent_binning() {
-        // Anisotropic box, three frames with different boxes: bins from the frame's |q|·√A/2π.
+        // Anisotropic boxes, frames in runs of the same box and with changes of box (which move
+        // modes between bins): bins from the frame's |q|·√A/2π.
         let l = 10;
         let mut rng = Rng::new(99);
         let mut spec = HeightSpectrum::new(&lattice(l));
         let mut expected: Vec<(u64, f64, f64, f64)> = Vec::new(); // (samples, Σq, Σpower, ΣAq⁴p)
-        for f in 0..3 {
+        for f in [0, 0, 1, 1, 1, 2, 0] {
             let cell = PeriodicBox::new(10.0 + 0.3 * f as f64, 9.5 - 0.2 * f as f64);
             let z: Vec<f64> = (0..l * l).map(|_| rng.normal()).collect();
             let pos = sheet(l, &cell, &z);

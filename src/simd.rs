@@ -1,0 +1,69 @@
+//! Run-time choice of vector instructions for the hot loops, and the minimum image they use.
+//!
+//! A hot loop is written over plain arrays (the compiler vectorises it), compiled once per
+//! instruction set with `#[target_feature]`, and the widest the CPU supports is chosen at run time
+//! by [`Isa::detect`]. No fused multiply–add is enabled, so every variant computes exactly what
+//! the scalar code does, bit for bit.
+
+use crate::geometry::{PeriodicBox, Vec3, sub};
+
+/// Which vector instructions the hot loops are compiled for, chosen once at run time.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Isa {
+    /// x86-64 with AVX-512F (8 f64 lanes).
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
+    /// x86-64 with AVX2 (4 f64 lanes).
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+    /// Whatever the crate is compiled for.
+    Portable,
+}
+
+impl Isa {
+    /// The widest instruction set of this CPU.
+    pub(crate) fn detect() -> Isa {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return Isa::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                return Isa::Avx2;
+            }
+        }
+        Isa::Portable
+    }
+}
+
+/// Minimum image in x and y, `d − L·roundeven(d/L)`, with the inverse lengths precomputed.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct MinImage {
+    lx: f64,
+    ly: f64,
+    inv_lx: f64,
+    inv_ly: f64,
+}
+
+impl MinImage {
+    /// The minimum image of `cell`.
+    pub(crate) fn new(cell: &PeriodicBox) -> MinImage {
+        MinImage { lx: cell.lx, ly: cell.ly, inv_lx: 1.0 / cell.lx, inv_ly: 1.0 / cell.ly }
+    }
+
+    /// Minimum image of a separation `d` (z unchanged).
+    #[inline(always)]
+    pub(crate) fn image(self, d: Vec3) -> Vec3 {
+        [
+            d[0] - self.lx * (d[0] * self.inv_lx).round_ties_even(),
+            d[1] - self.ly * (d[1] * self.inv_ly).round_ties_even(),
+            d[2],
+        ]
+    }
+
+    /// Minimum-image separation `r_b − r_a`.
+    #[inline(always)]
+    pub(crate) fn sep(self, a: Vec3, b: Vec3) -> Vec3 {
+        self.image(sub(b, a))
+    }
+}
