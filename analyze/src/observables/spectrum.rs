@@ -51,7 +51,7 @@ pub fn fft_wavenumber(k: usize, n: usize) -> i64 {
     if 2 * k < n { k as i64 } else { k as i64 - n as i64 }
 }
 
-/// Running means of one radial bin.
+/// Means over the frames of one radial bin.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RadialBin {
     /// Bin index b: modes with `|q|·√A/(2π)` in `[b − ½, b + ½)`.
