@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 
 use pucker::geometry::PeriodicBox;
 use pucker::lattice::{Lattice, Layout, ModelParams};
+use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
 use crate::error::AnalyzeError;
@@ -169,9 +170,14 @@ fn layout_of(info: i32) -> Option<&'static str> {
     }
 }
 
-/// Reduce one trajectory; returns its metadata.
-pub fn reduce_file(path: &Path, given: &RunParams, opts: &ReduceOptions) -> Result<RunMetadata, AnalyzeError> {
+/// Reduce one trajectory; returns its metadata. `progress` counts its frames: its length grows
+/// by the file's frame count when the format knows it, else frame by frame.
+pub fn reduce_file(path: &Path, given: &RunParams, opts: &ReduceOptions, progress: Option<&ProgressBar>) -> Result<RunMetadata, AnalyzeError> {
     let mut reader = formats::open_with(path, opts.format.as_deref(), &OpenOptions { dt: opts.dt })?;
+    let counted = reader.frame_count();
+    if let (Some(bar), Some(n)) = (progress, counted) {
+        bar.inc_length(n);
+    }
     let mut p = given.clone();
     let (mut init_state, mut seed) = (None, None);
     if let Some(info) = reader.run_info() {
@@ -234,6 +240,12 @@ pub fn reduce_file(path: &Path, given: &RunParams, opts: &ReduceOptions) -> Resu
                 let view = FrameView { step: frame.step, time: frame.time, cell: &cell, positions: &frame.positions, logged_energy: frame.potential_energy };
                 series.feed(&view).map_err(observe)?;
                 snapshots.feed(&view).map_err(observe)?;
+                if let Some(bar) = progress {
+                    if counted.is_none() {
+                        bar.inc_length(1);
+                    }
+                    bar.inc(1);
+                }
                 // A send fails only once the spectrum stage has stopped on an error of its own.
                 if to_spectrum.send(frame).is_err() {
                     return Ok(());
@@ -313,14 +325,12 @@ pub fn reduce_jobs(jobs: Vec<(PathBuf, RunParams)>, opts: &ReduceOptions) -> Res
             return Err(AnalyzeError::Usage(format!("{} and {} would both be written as run `{stem}`: give run ids (manifest column run)", other.display(), f.display())));
         }
     }
-    let bar = std::io::IsTerminal::is_terminal(&std::io::stderr()).then(|| indicatif::ProgressBar::new(jobs.len() as u64));
-    let results: Vec<Result<RunMetadata, AnalyzeError>> = jobs.par_iter().map(|(f, p)| {
-        let r = reduce_file(f, p, opts);
-        if let Some(b) = &bar {
-            b.inc(1);
-        }
-        r
-    }).collect();
+    let bar = std::io::IsTerminal::is_terminal(&std::io::stderr()).then(|| {
+        let b = ProgressBar::new(0);
+        b.set_style(ProgressStyle::with_template("reduce: {bar:40} {pos}/{len} frames  {per_sec}  ETA {eta}").unwrap_or_else(|_| ProgressStyle::default_bar()));
+        b
+    });
+    let results: Vec<Result<RunMetadata, AnalyzeError>> = jobs.par_iter().map(|(f, p)| reduce_file(f, p, opts, bar.as_ref())).collect();
     if let Some(b) = bar {
         b.finish_and_clear();
     }

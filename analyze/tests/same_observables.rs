@@ -54,7 +54,7 @@ fn every_format_gives_the_same_observables() {
     let mut tables = Vec::new();
     for (k, f) in files.iter().enumerate() {
         let params = RunParams { layout: Some("positive".into()), temperature: Some(0.2), run: Some(format!("run{k}")), ..RunParams::default() };
-        reduce_file(f, &params, &opts).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        reduce_file(f, &params, &opts, None).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
         tables.push(read_frames_table(&opts.out.join(format!("run{k}.frames.parquet"))).expect("frames table"));
     }
     let reference = &tables[0];
