@@ -43,8 +43,8 @@ impl PeriodicBox {
 ///
 /// The scan is branch-free: `c·0` is 0 for a finite coordinate and NaN otherwise, and NaN
 /// survives addition, so eight lane sums of `c·0` are all finite exactly when every coordinate
-/// is (independent lanes vectorise on the baseline x86-64 target, where a per-coordinate test
-/// and branch ran at ~3 ns per position). The index is searched for only on failure.
+/// is (independent lanes vectorise on the baseline x86-64 target; a per-coordinate test and
+/// branch was 17 % of a `reduce` profile). The index is searched for only on failure.
 pub fn first_non_finite(positions: &[Vec3]) -> Option<usize> {
     let coordinates = positions.as_flattened();
     let chunks = coordinates.chunks_exact(8);

@@ -24,6 +24,11 @@ pub use series::{EnergySource, FrameSeries, FramesTable};
 pub use snapshots::{Snapshot, Snapshots, SnapshotsResult};
 pub use spectrum::{CollapsePoint, HeightSpectrum, HeightSpectrumResult, RadialBin, ThermalScale, fft_wavenumber};
 
+/// Largest box aspect ratio `max(Lx/Ly, Ly/Lx)` accepted. The sheet is a square lattice of
+/// `L_N × L_N` nodes: beyond 16 (bonds strained 4:1 each way) a box is a corrupt value, not a
+/// sheet, and it would put height modes into radial bins far past the Brillouin zone.
+pub const MAX_ASPECT: f64 = 16.0;
+
 /// One frame as handed to the reducers: borrowed from the reader's buffer.
 #[derive(Clone, Copy, Debug)]
 pub struct FrameView<'a> {
@@ -41,7 +46,7 @@ pub struct FrameView<'a> {
 
 impl FrameView<'_> {
     /// Check that the frame fits a lattice of `n_nodes` nodes: one position per node, every
-    /// coordinate finite, box lengths finite and positive. `frame` is the frame's 0-based index in
+    /// coordinate finite, box lengths finite and positive with an aspect ratio up to [`MAX_ASPECT`]. `frame` is the frame's 0-based index in
     /// the stream, used in the error.
     pub fn check(&self, n_nodes: usize, frame: u64) -> Result<(), ObservableError> {
         if self.positions.len() != n_nodes {
@@ -55,6 +60,9 @@ impl FrameView<'_> {
         let (lx, ly) = (self.cell.lx, self.cell.ly);
         if !(lx.is_finite() && ly.is_finite() && lx > 0.0 && ly > 0.0) {
             return Err(ObservableError::InvalidBox { frame, step: self.step, lx, ly });
+        }
+        if !(lx / ly <= MAX_ASPECT && ly / lx <= MAX_ASPECT) {
+            return Err(ObservableError::ExtremeAspect { frame, step: self.step, lx, ly });
         }
         if let Some(node) = pucker::geometry::first_non_finite(self.positions) {
             return Err(ObservableError::NonFinitePosition { frame, step: self.step, node });
@@ -97,6 +105,17 @@ pub enum ObservableError {
     },
     /// A box length is not finite and positive.
     InvalidBox {
+        /// 0-based frame index in the stream.
+        frame: u64,
+        /// Step of the frame.
+        step: u64,
+        /// Box length along x.
+        lx: f64,
+        /// Box length along y.
+        ly: f64,
+    },
+    /// The box aspect ratio is beyond [`MAX_ASPECT`].
+    ExtremeAspect {
         /// 0-based frame index in the stream.
         frame: u64,
         /// Step of the frame.
@@ -149,6 +168,11 @@ impl fmt::Display for ObservableError {
             ObservableError::InvalidBox { frame, step, lx, ly } => {
                 write!(f, "frame {frame} (step {step}): box {lx} x {ly} is not finite and positive")
             }
+            ObservableError::ExtremeAspect { frame, step, lx, ly } => write!(
+                f,
+                "frame {frame} (step {step}): box {lx} x {ly} has aspect ratio {:.3e}, beyond {MAX_ASPECT} for a square sheet",
+                (lx / ly).max(ly / lx)
+            ),
             ObservableError::EnergyNotLogged { frame, step } => {
                 write!(f, "frame {frame} (step {step}): no logged energy (use the recomputed energy source)")
             }
@@ -192,6 +216,11 @@ mod tests {
         assert_eq!(
             view(&pos, &PeriodicBox::new(0.0, 2.0)).map_err(|e| e.to_string()),
             Err("frame 7 (step 70): box 0 x 2 is not finite and positive".into())
+        );
+        assert_eq!(view(&pos, &PeriodicBox::new(2.0, 32.0)), Ok(()));
+        assert_eq!(
+            view(&pos, &PeriodicBox::new(1e-9, 2.0)).map_err(|e| e.to_string()),
+            Err("frame 7 (step 70): box 0.000000001 x 2 has aspect ratio 2.000e9, beyond 16 for a square sheet".into())
         );
     }
 }
