@@ -3,7 +3,10 @@
 //! Output layout of `run` (one MCAP file, see data-schema/README.md): the run info; at step 0 and
 //! then every `thermo_every` / `frame_every` / `checkpoint_every` steps a thermo sample, a frame and
 //! a checkpoint (which closes the chunk, so a killed run loses at most `checkpoint_every` steps and
-//! `--resume` continues from it). The file is written as `OUT.partial` and renamed when complete.
+//! `--resume` continues from it). A chunk also ends once its frames hold
+//! [`CHUNK_POSITION_BYTES`] of positions, so a reader (which holds one chunk in memory) stays near
+//! that size whatever the checkpoint interval. The file is written as `OUT.partial` and renamed
+//! when complete.
 
 use pucker::energy::ForceField;
 use pucker::geometry::{PeriodicBox, Vec3};
@@ -18,6 +21,11 @@ use std::path::Path;
 use crate::config::RunConfig;
 use crate::error::SimError;
 use crate::md::{Ensemble, Integrator, State, maxwell_boltzmann};
+
+/// Bytes of frame positions after which a chunk ends even without a checkpoint (8 MiB: 19 frames
+/// of L_N = 192 in f32). Measured before this bound: `reduce` of 501 such frames in one chunk
+/// peaked at 679 MB.
+pub const CHUNK_POSITION_BYTES: usize = 8 << 20;
 use crate::relax::{Relaxation, relax};
 
 /// Tool name written into every output.
@@ -271,7 +279,11 @@ pub fn run_with_progress(cfg: &RunConfig, resume: bool, progress: Option<&indica
     if let Some(bar) = progress {
         bar.inc(state.step);
     }
-    let write_due = |step: u64, writer: &mut TrajectoryWriter<_>, state: &State, md: &Integrator| -> Result<(), SimError> {
+    // Frames written since the last chunk ended (0 after a checkpoint, so a resumed run counts
+    // as the uninterrupted one did).
+    let frame_bytes = 3 * state.positions.len() * if cfg.f64_positions { 8 } else { 4 };
+    let mut frames_in_chunk = 0usize;
+    let mut write_due = |step: u64, writer: &mut TrajectoryWriter<_>, state: &State, md: &Integrator| -> Result<(), SimError> {
         let thermo_due = step.is_multiple_of(cfg.thermo_every);
         let frame_due = step.is_multiple_of(cfg.frame_every);
         let checkpoint_due = step.is_multiple_of(cfg.checkpoint_every) || step == cfg.steps;
@@ -304,8 +316,14 @@ pub fn run_with_progress(cfg: &RunConfig, resume: bool, progress: Option<&indica
         if frame_due {
             let flat = flatten(&state.positions);
             writer.write_frame(&pucker_schema::Frame::from_positions(step, time, state.cell.lx, state.cell.ly, &flat, precision))?;
+            frames_in_chunk += 1;
+            if !checkpoint_due && frames_in_chunk * frame_bytes >= CHUNK_POSITION_BYTES {
+                writer.flush()?;
+                frames_in_chunk = 0;
+            }
         }
         if checkpoint_due {
+            frames_in_chunk = 0;
             writer.write_checkpoint(&Checkpoint {
                 step,
                 time,

@@ -46,20 +46,41 @@ fn same_seed_gives_same_bytes_whatever_the_thread_count() {
     assert!(one == two, "1-thread and 2-thread trajectories differ");
 }
 
-fn run_args(out: &str) -> Vec<String> {
-    ["run", "--size", "16", "--steps", "30000", "--frame-every", "500", "--thermo-every", "100", "--checkpoint-every", "1000", "--seed", "4", "--out", out]
-        .iter().map(|s| s.to_string()).collect()
+#[test]
+fn chunks_end_at_their_position_budget_between_checkpoints() {
+    // L_N = 64 in f32: 49 152 bytes of positions per frame, so a chunk ends after 171 frames. 400
+    // steps with a frame at each and no checkpoint between step 0 and the last step.
+    let dir = tempfile::tempdir().expect("tempdir");
+    ok(dir.path(), &["run", "--size", "64", "--steps", "400", "--frame-every", "1", "--force-tolerance", "1e-3", "--out", "long.mcap"]);
+    let bytes = std::fs::read(dir.path().join("long.mcap")).expect("read");
+    let summary = mcap::Summary::read(&bytes).expect("summary parses").expect("the file has a summary");
+    let frame_bytes = 64 * 64 * 3 * 4;
+    let per_chunk = pucker_simulate::run::CHUNK_POSITION_BYTES.div_ceil(frame_bytes);
+    assert_eq!(per_chunk, 171);
+    // The schema chunk, step 0 (frame and checkpoint), two chunks of 171 frames ended by the
+    // budget, and the last 58 frames with the final checkpoint.
+    assert_eq!(summary.chunk_indexes.len(), 5);
+    let checkpoint_bytes = 2 * 64 * 64 * 3 * 8;
+    for chunk in &summary.chunk_indexes {
+        // Each frame also carries its thermo sample and record headers: a few hundred bytes.
+        let bound = per_chunk * (frame_bytes + 512) + checkpoint_bytes;
+        assert!((chunk.uncompressed_size as usize) <= bound, "chunk of {} bytes", chunk.uncompressed_size);
+    }
+    let frames = records(&dir.path().join("long.mcap")).iter().filter(|r| matches!(r, Record::Frame(_))).count();
+    assert_eq!(frames, 401);
 }
 
-#[test]
-fn a_killed_run_resumes_to_the_same_bytes() {
+/// Run `pucker-simulate run ARGS` whole, and again killed once a quarter of the file is on disk
+/// and resumed: the two files must be the same bytes.
+fn killed_run_resumes_to_the_same_bytes(args: &[&str]) {
     let dir = tempfile::tempdir().expect("tempdir");
-    ok(dir.path(), &run_args("whole.mcap").iter().map(String::as_str).collect::<Vec<_>>());
+    let with_out = |out: &'static str| [&["run"][..], args, &["--out", out]].concat();
+    ok(dir.path(), &with_out("whole.mcap"));
     let whole = std::fs::read(dir.path().join("whole.mcap")).expect("read");
 
     let partial: PathBuf = dir.path().join("killed.mcap.partial");
     let mut child = Command::new(env!("CARGO_BIN_EXE_pucker-simulate"))
-        .current_dir(dir.path()).args(run_args("killed.mcap")).spawn().expect("spawn");
+        .current_dir(dir.path()).args(with_out("killed.mcap")).spawn().expect("spawn");
     // Kill it once a few checkpoints are on disk.
     let start = std::time::Instant::now();
     while std::fs::metadata(&partial).map(|m| m.len()).unwrap_or(0) < (whole.len() / 4) as u64 {
@@ -74,11 +95,25 @@ fn a_killed_run_resumes_to_the_same_bytes() {
         let reader = TrajectoryReader::open(&partial).expect("a killed run's file opens");
         let n = reader.take_while(|r| r.is_ok()).count();
         assert!(n > 3, "records of the completed chunks read back ({n})");
-        ok(dir.path(), &[&["run", "--resume"][..], &run_args("killed.mcap")[1..].iter().map(String::as_str).collect::<Vec<_>>()].concat());
+        let mut resume = with_out("killed.mcap");
+        resume.insert(1, "--resume");
+        ok(dir.path(), &resume);
     }
     let resumed = std::fs::read(dir.path().join("killed.mcap")).expect("read");
     assert!(resumed == whole, "resumed trajectory differs from the uninterrupted one (killed: {killed})");
     assert!(!partial.exists());
+}
+
+#[test]
+fn a_killed_run_resumes_to_the_same_bytes() {
+    killed_run_resumes_to_the_same_bytes(&["--size", "16", "--steps", "30000", "--frame-every", "500", "--thermo-every", "100", "--checkpoint-every", "1000", "--seed", "4"]);
+}
+
+#[test]
+fn a_killed_run_with_budget_chunks_resumes_to_the_same_bytes() {
+    // L_N = 64, a frame every step: chunks end at the position budget (171 frames) between
+    // checkpoints every 250 steps, and the resumed run must end them at the same frames.
+    killed_run_resumes_to_the_same_bytes(&["--size", "64", "--steps", "700", "--frame-every", "1", "--checkpoint-every", "250", "--force-tolerance", "1e-3", "--seed", "4"]);
 }
 
 #[test]
