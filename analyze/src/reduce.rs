@@ -170,6 +170,11 @@ fn layout_of(info: i32) -> Option<&'static str> {
     }
 }
 
+/// The reducers' view of a decoded frame whose box is `cell` (made by the caller from `lx`, `ly`).
+fn view_of<'a>(frame: &'a Frame, cell: &'a PeriodicBox) -> FrameView<'a> {
+    FrameView { step: frame.step, time: frame.time, cell, positions: &frame.positions, logged_energy: frame.potential_energy }
+}
+
 /// Reduce one trajectory; returns its metadata. `progress` counts its frames: its length grows
 /// by the file's frame count when the format knows it, else frame by frame.
 pub fn reduce_file(path: &Path, given: &RunParams, opts: &ReduceOptions, progress: Option<&ProgressBar>) -> Result<RunMetadata, AnalyzeError> {
@@ -237,7 +242,7 @@ pub fn reduce_file(path: &Path, given: &RunParams, opts: &ReduceOptions, progres
         let producer = scope.spawn(move || -> Result<(), AnalyzeError> {
             loop {
                 let cell = PeriodicBox::new(frame.lx, frame.ly);
-                let view = FrameView { step: frame.step, time: frame.time, cell: &cell, positions: &frame.positions, logged_energy: frame.potential_energy };
+                let view = view_of(&frame, &cell);
                 series.feed(&view).map_err(observe)?;
                 snapshots.feed(&view).map_err(observe)?;
                 if let Some(bar) = progress {
@@ -260,8 +265,7 @@ pub fn reduce_file(path: &Path, given: &RunParams, opts: &ReduceOptions, progres
         for next in &frames_in {
             if let Some(s) = spectrum.as_mut() {
                 let cell = PeriodicBox::new(next.lx, next.ly);
-                let view = FrameView { step: next.step, time: next.time, cell: &cell, positions: &next.positions, logged_energy: next.potential_energy };
-                result = s.feed(&view).map_err(observe);
+                result = s.feed(&view_of(&next, &cell)).map_err(observe);
             }
             // A send fails only once the reader has stopped, and then the frame is not needed.
             let _ = recycle.send(std::mem::replace(&mut last, next));
@@ -279,7 +283,7 @@ pub fn reduce_file(path: &Path, given: &RunParams, opts: &ReduceOptions, progres
     if !snaps.snapshots.iter().any(|s| s.step == last.step) {
         let mut final_snap = Snapshots::new(lattice.clone(), &[last.step]);
         let cell = PeriodicBox::new(last.lx, last.ly);
-        final_snap.feed(&FrameView { step: last.step, time: last.time, cell: &cell, positions: &last.positions, logged_energy: last.potential_energy }).map_err(observe)?;
+        final_snap.feed(&view_of(&last, &cell)).map_err(observe)?;
         snaps.snapshots.extend(final_snap.finish().snapshots);
     }
     let frames = series.finish();

@@ -95,7 +95,8 @@ pub struct HeightSpectrum {
     column_scratch: Vec<Complex<f64>>,
     frames: u64,
     mean_area: f64,
-    /// This frame's `|q|` and radial bin per mode.
+    /// This frame's `q_y²` per `k_y`, and `|q|` and radial bin per mode.
+    qy2: Vec<f64>,
     frame_q: Vec<f64>,
     frame_bin: Vec<u32>,
     /// Radial bin of every mode in the pending frames.
@@ -129,6 +130,7 @@ impl HeightSpectrum {
             half: vec![Complex::default(); half_len],
             frames: 0,
             mean_area: 0.0,
+            qy2: vec![0.0; l],
             frame_q: vec![0.0; half_len],
             frame_bin: vec![0; half_len],
             mode_bin: vec![0; half_len],
@@ -166,12 +168,14 @@ impl HeightSpectrum {
         let area = lx * ly;
         self.mean_area += (area - self.mean_area) / self.frames as f64;
         let (dqx, dqy) = (TAU / lx, TAU / ly);
-        let qy2: Vec<f64> = (0..l).map(|ky| (dqy * fft_wavenumber(ky, l) as f64).powi(2)).collect();
+        for (ky, qy2) in self.qy2.iter_mut().enumerate() {
+            *qy2 = (dqy * fft_wavenumber(ky, l) as f64).powi(2);
+        }
         let bin_scale = area.sqrt() / TAU;
         for kx in 0..=l / 2 {
             let qx2 = (dqx * kx as f64).powi(2);
             let column = kx * l..(kx + 1) * l;
-            for ((q, bin), qy2) in self.frame_q[column.clone()].iter_mut().zip(&mut self.frame_bin[column]).zip(&qy2) {
+            for ((q, bin), qy2) in self.frame_q[column.clone()].iter_mut().zip(&mut self.frame_bin[column]).zip(&self.qy2) {
                 *q = (qx2 + qy2).sqrt();
                 *bin = radial_bin(*q * bin_scale);
             }
@@ -190,7 +194,7 @@ impl HeightSpectrum {
                 .zip(&mut self.pending_power[column.clone()])
                 .zip(&mut self.pending_area_q4_power[column.clone()]);
             for ((((sum_q, sum_p), sum_apq4), (h, q)), qy2) in
-                sums.zip(self.half[column.clone()].iter().zip(&self.frame_q[column])).zip(&qy2)
+                sums.zip(self.half[column.clone()].iter().zip(&self.frame_q[column])).zip(&self.qy2)
             {
                 let power = h.norm_sqr() * norm;
                 let q2 = qx2 + qy2;
