@@ -29,7 +29,7 @@ use pucker_analyze::stats::{
     Estimate, StatsError, block_ranges, fit_line, integrated_autocorrelation, jackknife,
 };
 use pucker_simulate::md::{
-    Coupling, Ensemble, Integrator, IntegratorSettings, State, maxwell_boltzmann,
+    Ensemble, Integrator, IntegratorSettings, State, maxwell_boltzmann,
 };
 use pucker_simulate::relax::{FireSettings, relax};
 
@@ -143,16 +143,7 @@ fn simulate(start: Start, temperature: f64, dt: f64, production: f64) -> Result<
     let n = positions.len();
     let velocities = maxwell_boltzmann(n, temperature, &mut rng);
     let mut state = State::new(positions, velocities, cell, 3);
-    let settings = IntegratorSettings {
-        ensemble: Ensemble::Npt,
-        dt,
-        temperature,
-        tau: 0.2,
-        tau_p: 1.0,
-        pressure: 0.0,
-        coupling: Coupling::Coupled,
-        chain_length: 3,
-    };
+    let settings = IntegratorSettings::new(Ensemble::Npt, dt, temperature);
     let mut md = Integrator::new(settings, field, &state);
     let steps_per_sample = (SAMPLE_INTERVAL / dt).round() as usize;
     let equilibration_steps = (EQUILIBRATION / dt).round() as u64;

@@ -11,7 +11,7 @@ use pucker::init::{INITIAL_JITTER, InitialState, Rng, initial_positions};
 use pucker::lattice::{Lattice, Layout, ModelParams};
 use std::time::Instant;
 
-use crate::md::{Coupling, Ensemble, Integrator, IntegratorSettings, State, maxwell_boltzmann};
+use crate::md::{Ensemble, Integrator, IntegratorSettings, State, maxwell_boltzmann};
 
 /// One line of the benchmark.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -73,16 +73,7 @@ pub fn bench(sizes: &[usize], seconds: f64) -> Result<Vec<BenchRow>, String> {
                     let evals = rate(seconds, || {
                         field.evaluate(&positions, &cell, &mut forces);
                     });
-                    let settings = IntegratorSettings {
-                        ensemble: Ensemble::Npt,
-                        dt: 0.005,
-                        temperature: 0.2,
-                        tau: 0.2,
-                        tau_p: 1.0,
-                        pressure: 0.0,
-                        coupling: Coupling::Coupled,
-                        chain_length: 3,
-                    };
+                    let settings = IntegratorSettings::new(Ensemble::Npt, 0.005, 0.2);
                     let velocities = maxwell_boltzmann(positions.len(), 0.2, &mut Rng::new(2));
                     let mut state = State::new(positions.clone(), velocities, cell, 3);
                     let mut md = Integrator::new(settings, field, &state);

@@ -161,15 +161,16 @@ impl RunConfig {
         let layout_name = settings.layout.clone().unwrap_or_else(|| "positive".into());
         let layout = Layout::from_name(&layout_name).ok_or_else(|| bad("layout", &layout_name, "pristine, positive or negative"))?;
         let default_eps = ModelParams::paper(4, layout).eps;
+        let md_defaults = IntegratorSettings::new(Ensemble::Npt, 0.002, 0.2);
         let s = settings.or(Settings {
             size: Some(24),
             layout: Some(layout_name),
             eps: Some(default_eps),
             k: Some(100.0),
             kappa: Some(1.0),
-            temperature: Some(0.2),
+            temperature: Some(md_defaults.temperature),
             steps: Some(100_000),
-            dt: Some(0.002),
+            dt: Some(md_defaults.dt),
             seed: Some(1),
             init: Some("afm".into()),
             from: None,
@@ -179,10 +180,10 @@ impl RunConfig {
             thermo_every: Some(100),
             checkpoint_every: Some(10_000),
             ensemble: Some("npt".into()),
-            tau: Some(0.2),
-            tau_p: Some(1.0),
+            tau: Some(md_defaults.tau),
+            tau_p: Some(md_defaults.tau_p),
             coupling: Some("coupled".into()),
-            chain_length: Some(3),
+            chain_length: Some(md_defaults.chain_length),
             fire_dt: Some(0.005),
             force_tolerance: Some(1e-6),
             energy_tolerance: Some(1e-10),

@@ -73,6 +73,14 @@ pub struct IntegratorSettings {
     pub chain_length: usize,
 }
 
+impl IntegratorSettings {
+    /// `ensemble` at time step `dt` and temperature T with the defaults of `pucker-simulate run`:
+    /// τ = 0.2, τ_P = 1, zero pressure, coupled box, chains of length 3.
+    pub fn new(ensemble: Ensemble, dt: f64, temperature: f64) -> IntegratorSettings {
+        IntegratorSettings { ensemble, dt, temperature, tau: 0.2, tau_p: 1.0, pressure: 0.0, coupling: Coupling::Coupled, chain_length: 3 }
+    }
+}
+
 /// Nosé–Hoover chain state: thermostat velocities ξ_j and positions η_j.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Chain {

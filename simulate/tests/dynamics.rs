@@ -5,7 +5,7 @@ use pucker::geometry::PeriodicBox;
 use pucker::init::{INITIAL_JITTER, InitialState, Rng, initial_positions};
 use pucker::lattice::{Lattice, Layout, ModelParams};
 use pucker::spins::assign_spins;
-use pucker_simulate::md::{Coupling, Ensemble, Integrator, IntegratorSettings, State, maxwell_boltzmann};
+use pucker_simulate::md::{Ensemble, Integrator, IntegratorSettings, State, maxwell_boltzmann};
 use pucker_simulate::relax::{FireSettings, relax};
 
 fn field(n: usize, layout: Layout) -> ForceField {
@@ -23,19 +23,6 @@ fn relaxed_with_jitter(n: usize, layout: Layout, init: InitialState, jitter: f64
     let r = relax(&mut ff, &mut pos, &mut cell, &FireSettings::default());
     assert!(r.converged, "{layout} {init:?} L={n}: {r:?}");
     (ff, pos, cell, r.evaluation.energy)
-}
-
-fn settings(ensemble: Ensemble, dt: f64, temperature: f64) -> IntegratorSettings {
-    IntegratorSettings {
-        ensemble,
-        dt,
-        temperature,
-        tau: 0.2,
-        tau_p: 1.0,
-        pressure: 0.0,
-        coupling: Coupling::Coupled,
-        chain_length: 3,
-    }
 }
 
 #[test]
@@ -87,7 +74,7 @@ fn nve_conserves_energy_and_is_time_reversible() {
     let v = maxwell_boltzmann(pos.len(), 0.2, &mut rng);
     let mut state = State::new(pos, v, cell, 3);
     let start = state.clone();
-    let mut md = Integrator::new(settings(Ensemble::Nve, 0.001, 0.2), ff, &state);
+    let mut md = Integrator::new(IntegratorSettings::new(Ensemble::Nve, 0.001, 0.2), ff, &state);
     let e0 = md.thermo(&state).conserved;
     let mut worst: f64 = 0.0;
     for _ in 0..100_000 {
@@ -101,7 +88,7 @@ fn nve_conserves_energy_and_is_time_reversible() {
 
     // Reverse: 2000 steps forward, flip velocities, 2000 back.
     let mut state = start;
-    let mut md = Integrator::new(settings(Ensemble::Nve, 0.001, 0.2), md_field(16), &state);
+    let mut md = Integrator::new(IntegratorSettings::new(Ensemble::Nve, 0.001, 0.2), md_field(16), &state);
     let origin = state.positions.clone();
     for _ in 0..2000 {
         md.step(&mut state);
@@ -125,7 +112,7 @@ fn npt_is_time_reversible() {
     let (ff, pos, cell, _) = relaxed(n, Layout::Positive, InitialState::Afm);
     let v = maxwell_boltzmann(pos.len(), 0.2, &mut Rng::new(4));
     let mut state = State::new(pos, v, cell, 3);
-    let mut md = Integrator::new(settings(Ensemble::Npt, 0.002, 0.2), ff, &state);
+    let mut md = Integrator::new(IntegratorSettings::new(Ensemble::Npt, 0.002, 0.2), ff, &state);
     for _ in 0..500 {
         md.step(&mut state);
     }
@@ -167,7 +154,7 @@ fn npt_samples_temperature_zero_pressure_and_equipartition() {
     let cell = PeriodicBox::new(n as f64, n as f64);
     let v = maxwell_boltzmann(pos.len(), t, &mut Rng::new(5));
     let mut state = State::new(pos, v, cell, 3);
-    let mut md = Integrator::new(settings(Ensemble::Npt, 0.005, t), ff, &state);
+    let mut md = Integrator::new(IntegratorSettings::new(Ensemble::Npt, 0.005, t), ff, &state);
     let c0 = md.thermo(&state).conserved;
     let (mut temps, mut press, mut upot) = (vec![], vec![], vec![]);
     let mut worst: f64 = 0.0;
