@@ -3,9 +3,8 @@
 //! Square lattice `L × L`, periodic, `H = −J Σ_⟨ij⟩ s_i s_j` with `J = 1`, `k_B = 1`; spin `(a, b)`
 //! (`a, b ∈ 0..L`) has index `a + L·b`. Updates: Wolff single-cluster flips (bond probability
 //! `p = 1 − e^{−2β}`), optionally interleaved with Metropolis sweeps (which decorrelate the energy
-//! far below T_c, where a Wolff cluster is nearly the whole lattice). Randomness comes from a
-//! xoshiro256** generator seeded through SplitMix64, written here so the sampler needs no crate and
-//! every run is reproducible from its seed.
+//! far below T_c, where a Wolff cluster is nearly the whole lattice). Randomness comes from the
+//! core's seeded generator (`pucker::init::Rng`), so every run is reproducible from its seed.
 //!
 //! The toolkit measures the *staggered* magnetization of antiferromagnetic order; since the square
 //! lattice is bipartite, `s_ab → s_ab (−1)^(a+b)` maps a ferromagnetic configuration onto an
@@ -14,57 +13,11 @@
 //! Included from test crates with `#[path = "support/ising.rs"] mod ising;`.
 #![allow(dead_code)] // each including test crate uses a different part of this file
 
-/// SplitMix64 step (Steele, Lea & Flood 2014): seeds xoshiro from one `u64`.
-fn splitmix64(state: &mut u64) -> u64 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
+use pucker::init::Rng;
 
-/// xoshiro256** (Blackman & Vigna 2018).
-#[derive(Debug, Clone)]
-pub struct Rng {
-    s: [u64; 4],
-}
-
-impl Rng {
-    /// A generator whose state is four SplitMix64 outputs of `seed`.
-    pub fn new(seed: u64) -> Self {
-        let mut sm = seed;
-        Self {
-            s: [
-                splitmix64(&mut sm),
-                splitmix64(&mut sm),
-                splitmix64(&mut sm),
-                splitmix64(&mut sm),
-            ],
-        }
-    }
-
-    /// The next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
-        let result = self.s[1].wrapping_mul(5).rotate_left(7).wrapping_mul(9);
-        let t = self.s[1] << 17;
-        self.s[2] ^= self.s[0];
-        self.s[3] ^= self.s[1];
-        self.s[1] ^= self.s[2];
-        self.s[0] ^= self.s[3];
-        self.s[2] ^= t;
-        self.s[3] = self.s[3].rotate_left(45);
-        result
-    }
-
-    /// Uniform in `[0, 1)` with 53 random bits.
-    pub fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-    }
-
-    /// Uniform integer in `0..n` (n > 0; Lemire's multiply-shift, bias < n/2⁶⁴).
-    pub fn below(&mut self, n: usize) -> usize {
-        ((self.next_u64() as u128 * n as u128) >> 64) as usize
-    }
+/// Uniform integer in `0..n` (n > 0; Lemire's multiply-shift, bias < n/2⁶⁴).
+fn below(rng: &mut Rng, n: usize) -> usize {
+    ((rng.next_u64() as u128 * n as u128) >> 64) as usize
 }
 
 /// The state of one Ising lattice and its generator.
@@ -162,7 +115,7 @@ impl Ising {
     /// One Wolff cluster flip at inverse temperature `beta`; returns the cluster size.
     pub fn wolff(&mut self, beta: f64) -> usize {
         let p_add = 1.0 - (-2.0 * beta).exp();
-        let seed = self.rng.below(self.spins.len());
+        let seed = below(&mut self.rng, self.spins.len());
         let old = self.spins[seed];
         self.spins[seed] = -old;
         self.stack.clear();

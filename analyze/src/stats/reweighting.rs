@@ -510,17 +510,10 @@ mod tests {
     /// g(E) = C(M, E), Z(β) = (1 + e^{−β})^M, E ~ Binomial(M, e^{−β}/(1 + e^{−β})).
     fn two_level_run(beta: f64, units: usize, n: usize, seed: u64) -> Run {
         let p = (-beta).exp() / (1.0 + (-beta).exp());
-        let mut state = seed;
-        let mut uniform = move || {
-            state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = state;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = pucker::init::Rng::new(seed);
         let samples = (0..n)
             .map(|_| {
-                let e = (0..units).filter(|_| uniform() < p).count();
+                let e = (0..units).filter(|_| rng.uniform() < p).count();
                 Sample {
                     energy: e as f64,
                     m: 0.0,
