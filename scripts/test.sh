@@ -11,8 +11,8 @@ dpkg -s pkg-config >/dev/null 2>&1 || need_apt+=(pkg-config)
 if [ ${#need_apt[@]} -gt 0 ]; then
   apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need_apt[@]}" >/dev/null
 fi
-python3 -c "import mcap, mcap_protobuf, pytest" 2>/dev/null \
-  || python3 -m pip install -q mcap mcap-protobuf-support pytest
+python3 -c "import mcap, mcap_protobuf, pytest, gsd, numpy" 2>/dev/null \
+  || python3 -m pip install -q mcap mcap-protobuf-support pytest gsd numpy
 
 cargo nextest run --workspace --features pucker-analyze/h5md --no-fail-fast
 python3 -m pytest -q -p no:cacheprovider data-schema/tests/python

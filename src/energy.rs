@@ -284,10 +284,15 @@ impl ForceField {
         total
     }
 
-    /// Energy alone (forces computed into internal scratch and discarded).
+    /// Total potential energy alone, by the kernel's energy-only path: no forces and no virial, less
+    /// than half the work of [`ForceField::evaluate`], and the same energy bit for bit (same blocks,
+    /// same expressions, same summation order). Nothing is allocated.
+    ///
+    /// Panics only if `positions` does not have one entry per node (a programming error).
     pub fn energy(&mut self, positions: &[Vec3], cell: &PeriodicBox) -> f64 {
-        let mut forces = vec![[0.0; 3]; positions.len()];
-        self.evaluate(positions, cell, &mut forces).energy
+        assert!(positions.len() == self.lattice.n_nodes(), "positions need one entry per node");
+        let parts = self.kernel.energy(positions, cell);
+        parts.stretching_energy + parts.bending_energy
     }
 }
 
@@ -515,6 +520,28 @@ mod tests {
                             assert!(close(f[c], g[c], scale_f), "{tag} node {node} comp {c}: {} vs {}", f[c], g[c]);
                         }
                     }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn energy_only_path_gives_the_energy_of_the_full_kernel_bit_for_bit() {
+        // The energy-only path sums the same expressions in the same order: equal bits, on one
+        // thread (L_N = 4, 12) and block-parallel (L_N = 40, 96), wrapped and unwrapped, and the
+        // reference loop agrees to rounding.
+        for layout in LAYOUTS {
+            for (n, seed) in [(4, 31), (12, 32), (40, 33), (96, 34)] {
+                let mut ff = field(n, layout);
+                let (wrapped, cell_a) = perturbed(&ff, 0.2, seed);
+                let (unwrapped, cell_b) = perturbed_unwrapped(&ff, 0.2, seed);
+                for (pos, cell) in [(wrapped, cell_a), (unwrapped, cell_b)] {
+                    let mut forces = vec![[0.0; 3]; pos.len()];
+                    let full = ff.evaluate(&pos, &cell, &mut forces).energy;
+                    let alone = ff.energy(&pos, &cell);
+                    assert_eq!(alone.to_bits(), full.to_bits(), "{layout} L={n}: {alone} vs {full}");
+                    let reference = ff.evaluate_reference(&pos, &cell, &mut forces).energy;
+                    assert!((alone - reference).abs() <= 1e-12 * reference, "{layout} L={n}: {alone} vs {reference}");
                 }
             }
         }

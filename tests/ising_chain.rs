@@ -12,7 +12,7 @@ mod ising;
 
 use ising::{Ising, Schedule, critical_temperature, staggered};
 use pucker_analyze::fss::{FssOptions, fss};
-use pucker_analyze::reduce::{EnergyChoice, ReduceOptions, RunParams, reduce};
+use pucker_analyze::reduce::{EnergyChoice, ReduceOptions, reduce};
 use pucker_analyze::summarize::{SummarizeOptions, summarize};
 use pucker_schema::{Frame, PositionPrecision, RunInfo, Thermo, TrajectoryWriter};
 use std::path::Path;
@@ -76,18 +76,7 @@ fn reduce_summarize_fss_recovers_2d_ising() {
         }
     }
     let reduced = dir.path().join("reduced");
-    let opts = ReduceOptions {
-        out: reduced.clone(),
-        format: None,
-        flags: RunParams::default(),
-        manifest: None,
-        energy: EnergyChoice::Logged,
-        csv: false,
-        spectrum: false,
-        spectrum_grid: false,
-        snapshot_steps: vec![],
-        dt: None,
-    };
+    let opts = ReduceOptions { energy: EnergyChoice::Logged, spectrum: false, ..ReduceOptions::new(&reduced) };
     reduce(&files, &opts).expect("reduce");
     let summary = dir.path().join("summary");
     // The Ising runs start equilibrated (the sampler's own equilibration), so nothing is discarded.

@@ -23,16 +23,29 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Stream trajectories (MCAP, GSD, LAMMPS dump, H5MD) into per-frame tables and spectra.
+    ///
+    /// Inputs are trajectory files, folders (every trajectory in them, recognised by extension or
+    /// magic bytes; the rest is listed as skipped) and manifest rows. Our MCAP files carry their
+    /// parameters; an external file takes them from a sidecar FILE.params.toml beside it
+    /// (written by `pucker-simulate export`), a manifest row or the flags. A value that contradicts
+    /// what the file records is an error.
+    ///
+    /// Manifest (CSV with a header, or TOML with [[run]] tables): columns file, L_N, layout, eps,
+    /// T, run, and optionally k, kappa, a0, out, dt. `run` is the replicate id within (layout,
+    /// L_N, eps, T) — `1, 2, …` at every temperature is fine; two rows with the same (layout, L_N,
+    /// eps, T, run) are an error. Output names are the file stems when unique, else built from
+    /// layout, L_N, T and run; `out` overrides. Relative paths are relative to the manifest.
+    #[command(verbatim_doc_comment)]
     Reduce {
-        /// Trajectory files.
-        files: Vec<PathBuf>,
+        /// Trajectory files and folders.
+        inputs: Vec<PathBuf>,
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
         /// Format name when the extension does not tell (mcap, gsd, lammps, h5md).
         #[arg(long)]
         format: Option<String>,
-        /// Manifest (CSV or TOML) with columns file, L_N, layout, eps, T, run (and k, kappa, a0).
+        /// Manifest (CSV or TOML) with columns file, L_N, layout, eps, T, run (and k, kappa, a0, out, dt).
         #[arg(long)]
         manifest: Option<PathBuf>,
         /// L_N for external files (checked against the particle count).
@@ -53,13 +66,18 @@ pub enum Command {
         /// Temperature for external files.
         #[arg(long)]
         temperature: Option<f64>,
-        /// Run id (output file stem) [default: the input's file stem].
+        /// Replicate id within (layout, L_N, eps, T), for one file.
         #[arg(long)]
         run: Option<String>,
-        /// Relaxed area A0 for external files.
+        /// Output name (file stem of the tables), for one file [default: the input's file stem].
+        #[arg(long)]
+        name: Option<String>,
+        /// Relaxed area A0 for external files [default: the flat lattice for pristine sheets, else
+        /// found by relaxing the same sheet here].
         #[arg(long)]
         a0: Option<f64>,
-        /// Energy source: auto, logged, recompute or cross-check.
+        /// Energy source: auto (logged if the file logs it, else recomputed), logged, recompute,
+        /// cross-check or none (no energy column values, no heat capacity).
         #[arg(long, default_value = "auto")]
         energy: String,
         /// Relative tolerance of --energy cross-check.
@@ -80,6 +98,10 @@ pub enum Command {
         /// Time step, for formats that store only steps.
         #[arg(long)]
         dt: Option<f64>,
+        /// Threads: files reduced at once and rayon workers (results do not depend on it)
+        /// [default: all cores].
+        #[arg(long)]
+        threads: Option<usize>,
     },
     /// Ensemble averages with jackknife errors, α_T, reweighted curves, peaks and Binder crossings.
     Summarize {
@@ -153,22 +175,33 @@ pub struct FiguresArgs {
 /// Run the command line; returns what to print on success.
 pub fn run(cli: Cli) -> Result<String, AnalyzeError> {
     match cli.command {
-        Command::Reduce { files, out, format, manifest, size, layout, eps, k, kappa, temperature, run, a0, energy, energy_tolerance, csv, no_spectrum, spectrum_grid, snapshot_steps, dt } => {
+        Command::Reduce { inputs, out, format, manifest, size, layout, eps, k, kappa, temperature, run, name, a0, energy, energy_tolerance, csv, no_spectrum, spectrum_grid, snapshot_steps, dt, threads } => {
             let energy = match energy.as_str() {
                 "auto" => EnergyChoice::Auto,
                 "logged" => EnergyChoice::Logged,
                 "recompute" => EnergyChoice::Recompute,
                 "cross-check" => EnergyChoice::CrossCheck(energy_tolerance),
-                other => return Err(AnalyzeError::Usage(format!("--energy {other}: expected auto, logged, recompute or cross-check"))),
+                "none" => EnergyChoice::None,
+                other => return Err(AnalyzeError::Usage(format!("--energy {other}: expected auto, logged, recompute, cross-check or none"))),
             };
-            if run.is_some() && files.len() > 1 {
-                return Err(AnalyzeError::Usage("--run names one run; with several files use a manifest".into()));
+            if (run.is_some() || name.is_some()) && (inputs.len() > 1 || inputs.iter().any(|p| p.is_dir()) || manifest.is_some()) {
+                return Err(AnalyzeError::Usage("--run and --name describe one file; with several files use a manifest".into()));
             }
-            let flags = RunParams { file: None, n_side: size, layout, eps, k, kappa, temperature, run, a0 };
-            let opts = ReduceOptions { out: out.clone(), format, flags, manifest, energy, csv, spectrum: !no_spectrum, spectrum_grid, snapshot_steps, dt };
-            let metas = reduce(&files, &opts)?;
-            let frames: u64 = metas.iter().map(|m| m.frames_read).sum();
-            Ok(format!("reduced {} runs, {frames} frames\nwrote {}", metas.len(), out.display()))
+            if threads == Some(0) {
+                return Err(AnalyzeError::Usage("--threads 0: give at least 1".into()));
+            }
+            if let Some(n) = threads {
+                // Only the first pool setting of a process takes effect; the CLI sets it once.
+                let _ = rayon::ThreadPoolBuilder::new().num_threads(n).build_global();
+            }
+            let flags = RunParams { file: None, n_side: size, layout, eps, k, kappa, temperature, run, a0, out: name, dt: None };
+            let opts = ReduceOptions { out: out.clone(), format, flags, manifest, energy, csv, spectrum: !no_spectrum, spectrum_grid, snapshot_steps, dt, threads: threads.unwrap_or(0) };
+            let report = reduce(&inputs, &opts)?;
+            for line in report.skipped.iter().chain(&report.notes) {
+                eprintln!("pucker-analyze: {line}");
+            }
+            let frames: u64 = report.runs.iter().map(|m| m.frames_read).sum();
+            Ok(format!("reduced {} runs, {frames} frames\nwrote {}", report.runs.len(), out.display()))
         }
         Command::Summarize { dirs, out, discard, a0, blocks } => {
             let r = summarize(&dirs, &out, &SummarizeOptions { discard, a0, blocks, ..SummarizeOptions::default() })?;

@@ -19,6 +19,13 @@ pub enum AnalyzeError {
     Data(String),
     /// `diff` found figures that moved beyond tolerance.
     FiguresMoved(String),
+    /// Several inputs failed (the others were written): every message, the first one's exit code.
+    Several {
+        /// Exit code of the first failure.
+        exit_code: i32,
+        /// The failures, one per line.
+        message: String,
+    },
 }
 
 impl AnalyzeError {
@@ -29,6 +36,7 @@ impl AnalyzeError {
             AnalyzeError::Format(_) | AnalyzeError::Table(_) | AnalyzeError::Figure(_) => 3,
             AnalyzeError::Observable(_) | AnalyzeError::Data(_) => 4,
             AnalyzeError::FiguresMoved(_) => 1,
+            AnalyzeError::Several { exit_code, .. } => *exit_code,
         }
     }
 }
@@ -37,7 +45,7 @@ impl fmt::Display for AnalyzeError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             AnalyzeError::Usage(m) | AnalyzeError::Observable(m) | AnalyzeError::Data(m) => f.write_str(m),
-            AnalyzeError::FiguresMoved(m) => f.write_str(m),
+            AnalyzeError::FiguresMoved(m) | AnalyzeError::Several { message: m, .. } => f.write_str(m),
             AnalyzeError::Format(e) => write!(f, "{e}"),
             AnalyzeError::Table(e) => write!(f, "{e}"),
             AnalyzeError::Figure(e) => write!(f, "{e}"),

@@ -1,25 +1,58 @@
 //! `pucker-analyze reduce`: stream each trajectory once through the per-frame reducers and write
 //! its tables (frames, height spectrum, snapshots, run metadata) into the output folder.
 //!
-//! Model parameters come from the file when it carries them (our MCAP run info); otherwise from a
-//! manifest row (`--manifest`, CSV or TOML with the columns file, L_N, layout, eps, T, run) or the
-//! flags. `L_N` is inferred from the particle count and checked against the first frame's
-//! positions. Files are reduced in parallel; memory is a few frames per file.
+//! ## Inputs
+//! Trajectory files, folders (every trajectory recognised in the folder, by extension or by the
+//! format's magic bytes; the other files are listed as skipped with the reason) and manifest rows
+//! (`--manifest`, see [`read_manifest`]). Model parameters of a run are resolved as follows:
+//! - the file's own record wins: our MCAP run info, or for external files a sidecar `FILE.params.toml`
+//!   beside the trajectory (written by `pucker-simulate export`, keys as in a TOML manifest row);
+//!   a manifest value or flag that contradicts it is an error, never silently ignored;
+//! - otherwise the manifest row, then the flags;
+//! - `L_N` is inferred from the particle count and checked against the first frame's positions;
+//! - k, κ̂ and ε default to the paper's values (recorded in the run metadata as `defaults`, and
+//!   said once on stderr); A0 of a puckered sheet without one is found by relaxing the same sheet
+//!   here (FIRE with the box, the settings of `pucker-simulate relax`), once per (layout, L_N, ε, k,
+//!   κ̂) in a process; a pristine sheet's A0 is the flat lattice's `L_N²`.
+//!
+//! Each run is written under a name unique in the output folder: the manifest's `out`, else the
+//! file stem when no other input has the same stem, else `LAYOUT_LNN_TT_runR` from its parameters
+//! (with `_epsE` when ε is not the layout's default). `run` is the replicate id of the run within
+//! (layout, L_N, ε, T), recorded in the metadata as `replicate`; two inputs with the same (layout,
+//! L_N, ε, T, run) are an error naming both.
+//!
+//! ## Threads, and who waits on whom
+//! - The calling thread plans the jobs, then starts `P = min(threads, jobs)` **file pipelines**
+//!   (scoped `std` threads, not rayon workers) and joins them. It must not itself be a rayon worker.
+//! - A pipeline takes the next job from a shared counter, so at most `P` files are open and decoded
+//!   at once, and stores the result in that job's slot: the results are in input order, whichever
+//!   pipeline reduced which file.
+//! - Per file, the pipeline thread starts a **reader thread** (scoped `std`) that decodes frames and
+//!   feeds the series and snapshots while the frame is in its core's cache, and sends the frame over a
+//!   bounded channel (2 frames) to the pipeline thread, which feeds the spectrum and sends the frame
+//!   back to be refilled. Both block only on each other, through these channels, and on the join.
+//! - The kernels (energy, spin pass, FFT) call rayon's global pool from these `std` threads. Pool
+//!   workers run only those kernels' blocks and never wait on a channel or a join, so the pool always
+//!   drains: there is no cycle (the deadlock of issue 10 was pipelines running *inside* the pool,
+//!   blocked on channels while their reader threads waited for a free worker).
+//! - Nothing here depends on which thread ran what: the tables are the same bytes for any `threads`.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
+use indicatif::{ProgressBar, ProgressStyle};
 use pucker::geometry::PeriodicBox;
 use pucker::lattice::{Lattice, Layout, ModelParams};
-use indicatif::{ProgressBar, ProgressStyle};
-use rayon::prelude::*;
 
 use crate::error::AnalyzeError;
 use crate::formats::{self, Frame, OpenOptions};
 use crate::observables::{EnergySource, FrameSeries, FrameView, HeightSpectrum, Snapshots};
 use crate::table::{self, OutputOptions, Reduction, RunMetadata, RunSource};
 
-/// What is known about a run besides its frames; every field optional.
+/// What is known about a run besides its frames; every field optional. Manifest columns, TOML
+/// manifest keys and sidecar keys are these field names (`L_N` and `T` as written).
 #[derive(Clone, Debug, Default, PartialEq, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RunParams {
@@ -44,12 +77,67 @@ pub struct RunParams {
     /// Temperature.
     #[serde(default, rename = "T")]
     pub temperature: Option<f64>,
-    /// Run identifier (output file stem).
-    #[serde(default)]
+    /// Replicate id of the run within (layout, L_N, ε, T): a name or a number.
+    #[serde(default, deserialize_with = "name_or_number")]
     pub run: Option<String>,
     /// Relaxed area A0.
     #[serde(default)]
     pub a0: Option<f64>,
+    /// Output name (file stem of the tables in the output folder).
+    #[serde(default)]
+    pub out: Option<String>,
+    /// MD time step, for formats that store only steps.
+    #[serde(default)]
+    pub dt: Option<f64>,
+}
+
+/// A sidecar `FILE.params.toml`: the [`RunParams`] keys a run records about itself (no `file`,
+/// no `out`), and where it came from.
+#[derive(Clone, Debug, Default, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Sidecar {
+    #[serde(default, rename = "L_N")]
+    n_side: Option<usize>,
+    #[serde(default)]
+    layout: Option<String>,
+    #[serde(default)]
+    eps: Option<f64>,
+    #[serde(default)]
+    k: Option<f64>,
+    #[serde(default)]
+    kappa: Option<f64>,
+    #[serde(default, rename = "T")]
+    temperature: Option<f64>,
+    #[serde(default, deserialize_with = "name_or_number")]
+    run: Option<String>,
+    #[serde(default)]
+    a0: Option<f64>,
+    #[serde(default)]
+    dt: Option<f64>,
+    /// Seed of the run.
+    #[serde(default)]
+    seed: Option<u64>,
+    /// Engine that ran it (`lammps`, `hoomd`).
+    #[serde(default)]
+    engine: Option<String>,
+    /// What wrote the sidecar.
+    #[serde(default)]
+    source: Option<String>,
+}
+
+/// A run id written as a string or an integer (`run = 1` in TOML).
+fn name_or_number<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<String>, D::Error> {
+    use serde::Deserialize as _;
+    #[derive(serde::Deserialize)]
+    #[serde(untagged)]
+    enum Id {
+        Name(String),
+        Int(i64),
+    }
+    Ok(Option::<Id>::deserialize(d)?.map(|id| match id {
+        Id::Name(s) => s,
+        Id::Int(i) => i.to_string(),
+    }))
 }
 
 impl RunParams {
@@ -65,8 +153,51 @@ impl RunParams {
             temperature: self.temperature.or(base.temperature),
             run: self.run.or(base.run.clone()),
             a0: self.a0.or(base.a0),
+            out: self.out.or(base.out.clone()),
+            dt: self.dt.or(base.dt),
         }
     }
+
+    /// Check values that need no file: finite, in range, names that are names (never paths).
+    /// `at` says where the values came from, for the message.
+    pub fn validate(&self, at: &str) -> Result<(), AnalyzeError> {
+        let bad = |what: String| Err(AnalyzeError::Usage(format!("{at}: {what}")));
+        if let Some(t) = self.temperature.filter(|t| !(t.is_finite() && *t >= 0.0)) {
+            return bad(format!("T = {t}: a temperature must be finite and ≥ 0"));
+        }
+        for (key, v) in [("k", self.k), ("kappa", self.kappa), ("a0", self.a0), ("dt", self.dt)] {
+            if let Some(v) = v.filter(|v| !(v.is_finite() && *v > 0.0)) {
+                return bad(format!("{key} = {v}: must be a finite positive number"));
+            }
+        }
+        if let Some(e) = self.eps.filter(|e| !e.is_finite()) {
+            return bad(format!("eps = {e}: must be finite"));
+        }
+        if let Some(l) = &self.layout {
+            Layout::from_name(l).ok_or_else(|| AnalyzeError::Usage(format!("{at}: unknown layout `{l}` (pristine, positive or negative)")))?;
+        }
+        for (key, v) in [("run", &self.run), ("out", &self.out)] {
+            if let Some(v) = v {
+                check_name(v).map_err(|why| AnalyzeError::Usage(format!("{at}: {key} `{v}`: {why}")))?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A run id or output name is a name, never a path: letters, digits and `. _ + -`, not starting
+/// with a dot, at most 200 characters.
+fn check_name(name: &str) -> Result<(), &'static str> {
+    if name.is_empty() || name.len() > 200 {
+        return Err("a name has 1 to 200 characters");
+    }
+    if !name.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '+' | '-')) {
+        return Err("a name has only letters, digits and . _ + - (it is a name, not a path)");
+    }
+    if name.starts_with('.') {
+        return Err("a name may not start with `.`");
+    }
+    Ok(())
 }
 
 /// How energies are obtained.
@@ -76,10 +207,12 @@ pub enum EnergyChoice {
     Auto,
     /// From the file only.
     Logged,
-    /// Recomputed from positions with the model.
+    /// Recomputed from positions with the model (energy-only kernel).
     Recompute,
     /// Both, failing beyond the relative tolerance.
     CrossCheck(f64),
+    /// No energies (the `energy` column is NaN; no heat capacity or reweighting downstream).
+    None,
 }
 
 /// Options of `reduce`.
@@ -105,60 +238,203 @@ pub struct ReduceOptions {
     pub snapshot_steps: Vec<u64>,
     /// Time step for formats that store only steps.
     pub dt: Option<f64>,
+    /// File pipelines (files reduced at once); 0 means one per rayon worker.
+    pub threads: usize,
 }
 
-/// Read a manifest: CSV with a header naming columns among file, L_N, layout, eps, k, kappa, T,
-/// run, a0; or TOML with `[[run]]` tables of the same keys. Relative file paths are relative to
-/// the manifest. Every listed file must exist.
-pub fn read_manifest(path: &Path) -> Result<Vec<RunParams>, AnalyzeError> {
-    let text = std::fs::read_to_string(path).map_err(|e| AnalyzeError::Usage(format!("manifest {}: {e}", path.display())))?;
+impl ReduceOptions {
+    /// Options writing into `out` with every default: auto energies, the spectrum, no CSV.
+    pub fn new(out: impl Into<PathBuf>) -> ReduceOptions {
+        ReduceOptions {
+            out: out.into(),
+            format: None,
+            flags: RunParams::default(),
+            manifest: None,
+            energy: EnergyChoice::Auto,
+            csv: false,
+            spectrum: true,
+            spectrum_grid: false,
+            snapshot_steps: vec![],
+            dt: None,
+            threads: 0,
+        }
+    }
+}
+
+/// One input of `reduce`: a trajectory and what was said about it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Job {
+    /// The trajectory.
+    pub path: PathBuf,
+    /// Parameters given for it (manifest row over flags).
+    pub given: RunParams,
+    /// Where it was given, for messages (`argument 2`, `manifest runs.csv line 4`).
+    pub origin: String,
+    /// Its format, where recognised by content rather than told by the extension or `--format`.
+    pub format: Option<&'static str>,
+}
+
+impl Job {
+    /// A job for `path` with parameters `given` from `origin`.
+    pub fn new(path: impl Into<PathBuf>, given: RunParams, origin: impl Into<String>) -> Job {
+        Job { path: path.into(), given, origin: origin.into(), format: None }
+    }
+}
+
+/// What `reduce` did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ReduceReport {
+    /// Metadata of every run written, in input order.
+    pub runs: Vec<RunMetadata>,
+    /// Files of input folders that were not reduced, with the reason.
+    pub skipped: Vec<String>,
+    /// Things a user should know (defaults taken, A0 relaxed here).
+    pub notes: Vec<String>,
+}
+
+/// Read a manifest: CSV with a header naming columns among file, L_N, layout, eps, T, run, k,
+/// kappa, a0, out, dt; or TOML with `[[run]]` tables of the same keys. `run` is the replicate id
+/// within (layout, L_N, eps, T); `out` names the run's tables. Relative file paths are relative
+/// to the manifest. Every listed file must exist; values are checked ([`RunParams::validate`]).
+/// Returns each row with where it was written (`manifest FILE line N` / `entry N`).
+pub fn read_manifest(path: &Path) -> Result<Vec<Job>, AnalyzeError> {
+    let name = path.display();
+    let text = std::fs::read_to_string(path).map_err(|e| AnalyzeError::Usage(format!("manifest {name}: {e}")))?;
     let base = path.parent().unwrap_or(Path::new(""));
-    let mut rows: Vec<RunParams> = if path.extension().is_some_and(|e| e == "toml") {
+    let mut rows: Vec<(String, RunParams)> = if path.extension().is_some_and(|e| e == "toml") {
         #[derive(serde::Deserialize)]
         #[serde(deny_unknown_fields)]
         struct Manifest {
             run: Vec<RunParams>,
         }
-        toml::from_str::<Manifest>(&text).map_err(|e| AnalyzeError::Usage(format!("manifest {}: {}", path.display(), e.message().trim())))?.run
+        let m = toml::from_str::<Manifest>(&text).map_err(|e| AnalyzeError::Usage(format!("manifest {name}: {}", e.message().trim())))?;
+        m.run.into_iter().enumerate().map(|(i, r)| (format!("manifest {name} entry {}", i + 1), r)).collect()
     } else {
-        let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
-        let Some((_, header)) = lines.next() else { return Err(AnalyzeError::Usage(format!("manifest {}: empty", path.display()))) };
-        let cols: Vec<&str> = header.split(',').map(str::trim).collect();
-        let mut rows = Vec::new();
-        for (i, line) in lines {
-            let mut row = RunParams::default();
-            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-            if fields.len() != cols.len() {
-                return Err(AnalyzeError::Usage(format!("manifest {}: line {}: {} fields, the header has {}", path.display(), i + 1, fields.len(), cols.len())));
-            }
-            for (c, v) in cols.iter().zip(fields) {
-                let num = |v: &str| v.parse::<f64>().map_err(|_| AnalyzeError::Usage(format!("manifest {}: line {}: column {c}: `{v}` is not a number", path.display(), i + 1)));
-                match *c {
-                    "file" => row.file = Some(PathBuf::from(v)),
-                    "L_N" => row.n_side = Some(v.parse().map_err(|_| AnalyzeError::Usage(format!("manifest {}: line {}: column L_N: `{v}` is not an integer", path.display(), i + 1)))?),
-                    "layout" => row.layout = Some(v.to_string()),
-                    "eps" => row.eps = Some(num(v)?),
-                    "k" => row.k = Some(num(v)?),
-                    "kappa" => row.kappa = Some(num(v)?),
-                    "T" => row.temperature = Some(num(v)?),
-                    "run" => row.run = Some(v.to_string()),
-                    "a0" => row.a0 = Some(num(v)?),
-                    other => return Err(AnalyzeError::Usage(format!("manifest {}: unknown column `{other}` (known: file, L_N, layout, eps, k, kappa, T, run, a0)", path.display()))),
-                }
-            }
-            rows.push(row);
-        }
-        rows
+        parse_csv_manifest(path, &text)?
     };
-    for (i, row) in rows.iter_mut().enumerate() {
-        let Some(file) = &row.file else { return Err(AnalyzeError::Usage(format!("manifest {}: entry {} has no file", path.display(), i + 1))) };
+    let mut jobs = Vec::with_capacity(rows.len());
+    for (at, row) in &mut rows {
+        row.validate(at)?;
+        let Some(file) = &row.file else { return Err(AnalyzeError::Usage(format!("{at}: no file"))) };
         let resolved = if file.is_relative() { base.join(file) } else { file.clone() };
         if !resolved.exists() {
-            return Err(AnalyzeError::Usage(format!("manifest {}: entry {}: file {} does not exist", path.display(), i + 1, resolved.display())));
+            return Err(AnalyzeError::Usage(format!("{at}: file {} does not exist", resolved.display())));
         }
-        row.file = Some(resolved);
+        row.file = Some(resolved.clone());
+        jobs.push(Job::new(resolved, row.clone(), at.clone()));
+    }
+    Ok(jobs)
+}
+
+/// The CSV form of [`read_manifest`]: a header line, then one row per run; blank lines and lines
+/// starting with `#` are skipped; fields are trimmed (no quoting).
+fn parse_csv_manifest(path: &Path, text: &str) -> Result<Vec<(String, RunParams)>, AnalyzeError> {
+    const COLUMNS: &str = "file, L_N, layout, eps, T, run, k, kappa, a0, out, dt";
+    let name = path.display();
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
+    let Some((_, header)) = lines.next() else { return Err(AnalyzeError::Usage(format!("manifest {name}: empty"))) };
+    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+    for (i, c) in cols.iter().enumerate() {
+        if !COLUMNS.split(", ").any(|k| k == *c) {
+            return Err(AnalyzeError::Usage(format!("manifest {name}: unknown column `{c}` (known: {COLUMNS})")));
+        }
+        if cols[..i].contains(c) {
+            return Err(AnalyzeError::Usage(format!("manifest {name}: column `{c}` appears twice in the header")));
+        }
+    }
+    let mut rows = Vec::new();
+    for (i, line) in lines {
+        let at = format!("manifest {name} line {}", i + 1);
+        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        if fields.len() != cols.len() {
+            return Err(AnalyzeError::Usage(format!("{at}: {} fields, the header has {}", fields.len(), cols.len())));
+        }
+        let mut row = RunParams::default();
+        for (c, v) in cols.iter().zip(fields) {
+            let num = |v: &str| v.parse::<f64>().map_err(|_| AnalyzeError::Usage(format!("{at}: column {c}: `{v}` is not a number")));
+            if v.is_empty() && *c != "file" {
+                continue;
+            }
+            match *c {
+                "file" => row.file = Some(PathBuf::from(v)),
+                "L_N" => row.n_side = Some(v.parse().map_err(|_| AnalyzeError::Usage(format!("{at}: column L_N: `{v}` is not a positive integer")))?),
+                "layout" => row.layout = Some(v.to_string()),
+                "eps" => row.eps = Some(num(v)?),
+                "k" => row.k = Some(num(v)?),
+                "kappa" => row.kappa = Some(num(v)?),
+                "T" => row.temperature = Some(num(v)?),
+                "run" => row.run = Some(v.to_string()),
+                "a0" => row.a0 = Some(num(v)?),
+                "out" => row.out = Some(v.to_string()),
+                _ => row.dt = Some(num(v)?),
+            }
+        }
+        rows.push((at, row));
     }
     Ok(rows)
+}
+
+/// The sidecar of an external trajectory, `FILE.params.toml` beside it, if present.
+fn read_sidecar(path: &Path) -> Result<Option<Recorded>, AnalyzeError> {
+    let mut name = path.as_os_str().to_owned();
+    name.push(".params.toml");
+    let sidecar = PathBuf::from(name);
+    if !sidecar.is_file() {
+        return Ok(None);
+    }
+    let at = sidecar.display().to_string();
+    let text = std::fs::read_to_string(&sidecar).map_err(|e| AnalyzeError::Usage(format!("{at}: {e}")))?;
+    let s: Sidecar = toml::from_str(&text).map_err(|e| AnalyzeError::Usage(format!("{at}: {}", e.message().trim())))?;
+    let params = RunParams {
+        n_side: s.n_side,
+        layout: s.layout,
+        eps: s.eps,
+        k: s.k,
+        kappa: s.kappa,
+        temperature: s.temperature,
+        run: s.run,
+        a0: s.a0,
+        dt: s.dt,
+        ..RunParams::default()
+    };
+    params.validate(&at)?;
+    let producer = match (s.engine, s.source) {
+        (Some(e), Some(src)) => Some(format!("{e} ({src})")),
+        (e, src) => e.or(src),
+    };
+    Ok(Some(Recorded { params, init_state: None, seed: s.seed, producer }))
+}
+
+/// `own` (what the file records) with unset fields from `given`; a given value that contradicts a
+/// recorded one is an error naming both. Floats agree within 1e-9 relative.
+fn merge_own(path: &Path, own: &RunParams, given: &RunParams, origin: &str) -> Result<RunParams, AnalyzeError> {
+    let clash = |key: &str, recorded: &dyn std::fmt::Display, said: &dyn std::fmt::Display| {
+        Err(AnalyzeError::Usage(format!("{}: {origin} says {key} = {said}, but the file records {key} = {recorded}", path.display())))
+    };
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(b.abs());
+    for (key, a, b) in [("eps", own.eps, given.eps), ("k", own.k, given.k), ("kappa", own.kappa, given.kappa), ("T", own.temperature, given.temperature), ("a0", own.a0, given.a0), ("dt", own.dt, given.dt)] {
+        if let (Some(a), Some(b)) = (a, b) {
+            if !close(a, b) {
+                return clash(key, &a, &b);
+            }
+        }
+    }
+    if let (Some(a), Some(b)) = (own.n_side, given.n_side) {
+        if a != b {
+            return clash("L_N", &a, &b);
+        }
+    }
+    if let (Some(a), Some(b)) = (&own.layout, &given.layout) {
+        if a != b {
+            return clash("layout", a, b);
+        }
+    }
+    if let (Some(a), Some(b)) = (&own.run, &given.run) {
+        if a != b {
+            return clash("run", a, b);
+        }
+    }
+    Ok(own.clone().or(given))
 }
 
 fn layout_of(info: i32) -> Option<&'static str> {
@@ -170,36 +446,86 @@ fn layout_of(info: i32) -> Option<&'static str> {
     }
 }
 
+/// What a trajectory records about itself: our MCAP's run info, or an external file's sidecar.
+#[derive(Default)]
+struct Recorded {
+    params: RunParams,
+    init_state: Option<String>,
+    seed: Option<u64>,
+    /// The engine that wrote an external file, from its sidecar.
+    producer: Option<String>,
+}
+
+fn recorded(path: &Path, reader: &dyn formats::TrajectoryRead) -> Result<Recorded, AnalyzeError> {
+    match reader.run_info() {
+        Some(info) => Ok(Recorded {
+            params: RunParams {
+                n_side: Some(info.n_side as usize),
+                layout: layout_of(info.layout).map(str::to_string),
+                eps: Some(info.eps),
+                k: Some(info.k),
+                kappa: Some(info.kappa),
+                temperature: Some(info.temperature),
+                a0: (info.relaxed_area > 0.0).then_some(info.relaxed_area),
+                ..RunParams::default()
+            },
+            init_state: Some(info.init_state.clone()),
+            seed: Some(info.seed),
+            producer: None,
+        }),
+        None => Ok(read_sidecar(path)?.unwrap_or_default()),
+    }
+}
+
+/// Relaxed areas found here, by (layout, L_N, ε, k, κ̂) bit patterns: each is relaxed once per
+/// process.
+static RELAXED_AREAS: Mutex<BTreeMap<(String, usize, u64, u64, u64), f64>> = Mutex::new(BTreeMap::new());
+
+/// A0 of the sheet `params`: `L_N²` for a pristine sheet (the flat lattice), else the area of the
+/// relaxed AFM ground state, relaxed as `pucker-simulate relax` does (cached per process).
+fn relaxed_area(params: &ModelParams) -> Result<f64, AnalyzeError> {
+    if params.layout == Layout::Pristine || params.eps == 0.0 {
+        return Ok((params.n_side * params.n_side) as f64);
+    }
+    let key = (params.layout.name().to_string(), params.n_side, params.eps.to_bits(), params.k.to_bits(), params.kappa.to_bits());
+    // Holding the lock while relaxing: another pipeline asking for the same sheet waits for it
+    // instead of relaxing it again (std threads only; no rayon worker waits here).
+    let mut cache = RELAXED_AREAS.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    if let Some(&a0) = cache.get(&key) {
+        return Ok(a0);
+    }
+    let settings = pucker_simulate::config::Settings {
+        size: Some(params.n_side),
+        layout: Some(params.layout.name().into()),
+        eps: Some(params.eps),
+        k: Some(params.k),
+        kappa: Some(params.kappa),
+        ..Default::default()
+    };
+    let relax_error = |e: pucker_simulate::error::SimError| AnalyzeError::Data(format!("relaxing the {} sheet of L_N = {} for A0: {e}", params.layout, params.n_side));
+    let cfg = pucker_simulate::config::RunConfig::resolve(settings, true).map_err(relax_error)?;
+    let (_, _, cell, _, _) = pucker_simulate::run::relax_state(&cfg).map_err(relax_error)?;
+    cache.insert(key, cell.area());
+    Ok(cell.area())
+}
+
 /// The reducers' view of a decoded frame whose box is `cell` (made by the caller from `lx`, `ly`).
 fn view_of<'a>(frame: &'a Frame, cell: &'a PeriodicBox) -> FrameView<'a> {
     FrameView { step: frame.step, time: frame.time, cell, positions: &frame.positions, logged_energy: frame.potential_energy }
 }
 
-/// Reduce one trajectory; returns its metadata. `progress` counts its frames: its length grows
-/// by the file's frame count when the format knows it, else frame by frame.
-pub fn reduce_file(path: &Path, given: &RunParams, opts: &ReduceOptions, progress: Option<&ProgressBar>) -> Result<RunMetadata, AnalyzeError> {
-    let mut reader = formats::open_with(path, opts.format.as_deref(), &OpenOptions { dt: opts.dt })?;
-    let counted = reader.frame_count();
-    if let (Some(bar), Some(n)) = (progress, counted) {
-        bar.inc_length(n);
-    }
-    let mut p = given.clone();
-    let (mut init_state, mut seed) = (None, None);
-    if let Some(info) = reader.run_info() {
-        let from_file = RunParams {
-            file: None,
-            n_side: Some(info.n_side as usize),
-            layout: layout_of(info.layout).map(str::to_string),
-            eps: Some(info.eps),
-            k: Some(info.k),
-            kappa: Some(info.kappa),
-            temperature: Some(info.temperature),
-            run: None,
-            a0: (info.relaxed_area > 0.0).then_some(info.relaxed_area),
-        };
-        p = from_file.or(&p);
-        init_state = Some(info.init_state.clone());
-        seed = Some(info.seed);
+/// Reduce one trajectory with parameters `given` (from `origin`, for messages) into the tables
+/// named `name`; returns its metadata. `progress` counts frames, or files when `by_file`.
+fn reduce_one(job: &Job, name: &str, opts: &ReduceOptions, progress: Option<(&ProgressBar, bool)>) -> Result<RunMetadata, AnalyzeError> {
+    let path = job.path.as_path();
+    let dt = job.given.dt.or(opts.dt);
+    let format = job.format.or(opts.format.as_deref());
+    let mut reader = formats::open_with(path, format, &OpenOptions { dt })?;
+    let own = recorded(path, reader.as_ref())?;
+    let p = merge_own(path, &own.params, &job.given, &job.origin)?;
+    if let (Some(sidecar_dt), None) = (p.dt, dt) {
+        // The sidecar's time step: reopen so that times are step·dt.
+        reader = formats::open_with(path, format, &OpenOptions { dt: Some(sidecar_dt) })?;
     }
     let mut frame = Frame::new();
     if !reader.read_next(&mut frame)? {
@@ -209,18 +535,28 @@ pub fn reduce_file(path: &Path, given: &RunParams, opts: &ReduceOptions, progres
     if let Some(n) = p.n_side.filter(|&n| n != fit.l_n) {
         return Err(AnalyzeError::Usage(format!("{}: L_N = {n} was given but the file holds {} = {}² nodes", path.display(), fit.l_n * fit.l_n, fit.l_n)));
     }
-    let layout_name = p.layout.clone().ok_or_else(|| AnalyzeError::Usage(format!("{}: the layout is unknown: give --layout or a manifest row", path.display())))?;
+    let layout_name = p.layout.clone().ok_or_else(|| AnalyzeError::Usage(format!("{}: the layout is unknown: give --layout, a manifest row or a sidecar {}.params.toml", path.display(), path.display())))?;
     let layout = Layout::from_name(&layout_name).ok_or_else(|| AnalyzeError::Usage(format!("{}: unknown layout `{layout_name}` (pristine, positive or negative)", path.display())))?;
     let mut params = ModelParams::paper(fit.l_n, layout);
-    params.eps = p.eps.unwrap_or(params.eps);
-    params.k = p.k.unwrap_or(params.k);
-    params.kappa = p.kappa.unwrap_or(params.kappa);
+    let mut defaults = Vec::new();
+    for (key, given, slot) in [("eps", p.eps, &mut params.eps), ("k", p.k, &mut params.k), ("kappa", p.kappa, &mut params.kappa)] {
+        match given {
+            Some(v) => *slot = v,
+            None if key == "eps" && layout == Layout::Pristine => {}
+            None => defaults.push(format!("{key} = {slot}")),
+        }
+    }
     let lattice = Lattice::new(params).map_err(|e| AnalyzeError::Usage(format!("{}: {e}", path.display())))?;
+    let (a0, a0_source) = match p.a0 {
+        Some(a0) => (a0, None),
+        None => (relaxed_area(&params)?, Some(if layout == Layout::Pristine { "flat lattice L_N²" } else { "relaxed here (FIRE with the box, pucker-simulate relax settings)" })),
+    };
     let source = match opts.energy {
         EnergyChoice::Auto if frame.potential_energy.is_some() => EnergySource::Logged,
         EnergyChoice::Auto | EnergyChoice::Recompute => EnergySource::Recomputed,
         EnergyChoice::Logged => EnergySource::Logged,
         EnergyChoice::CrossCheck(tolerance) => EnergySource::CrossCheck { tolerance },
+        EnergyChoice::None => EnergySource::None,
     };
     let mut series = FrameSeries::new(lattice.clone(), source);
     let mut spectrum = opts.spectrum.then(|| HeightSpectrum::new(&lattice));
@@ -229,11 +565,9 @@ pub fn reduce_file(path: &Path, given: &RunParams, opts: &ReduceOptions, progres
     let mut snapshots = Snapshots::new(lattice.clone(), &steps);
     let observe = |e: crate::observables::ObservableError| AnalyzeError::Observable(format!("{}: {e}", path.display()));
     let format_name = reader.metadata().name;
-    // Two stages, one frame apart: a reader thread decodes a frame and feeds the series and the
-    // snapshots while it is still in that core's cache; this thread then feeds the spectrum. At
-    // most two frames queue between them, and frames come back to the reader to be refilled (no
-    // allocation per frame). A frame's data crosses between cores once; splitting each frame's
-    // series and spectrum between two threads instead moved it twice and was slower (issue 4 notes).
+    // Two stages, one frame apart (see the module docs): the reader thread decodes a frame and feeds
+    // the series and snapshots while it is in that core's cache; this thread feeds the spectrum.
+    // Frames come back to the reader to be refilled (no allocation per frame).
     let (to_spectrum, frames_in) = std::sync::mpsc::sync_channel::<Frame>(2);
     let (recycle, recycled) = std::sync::mpsc::channel::<Frame>();
     let mut last = Frame::new();
@@ -245,10 +579,7 @@ pub fn reduce_file(path: &Path, given: &RunParams, opts: &ReduceOptions, progres
                 let view = view_of(&frame, &cell);
                 series.feed(&view).map_err(observe)?;
                 snapshots.feed(&view).map_err(observe)?;
-                if let Some(bar) = progress {
-                    if counted.is_none() {
-                        bar.inc_length(1);
-                    }
+                if let Some((bar, false)) = progress {
                     bar.inc(1);
                 }
                 // A send fails only once the spectrum stage has stopped on an error of its own.
@@ -278,6 +609,9 @@ pub fn reduce_file(path: &Path, given: &RunParams, opts: &ReduceOptions, progres
         produced.and(result)
     });
     consumed?;
+    if let Some((bar, true)) = progress {
+        bar.inc(1);
+    }
     // The last frame (now in `last`) is always a snapshot: the most equilibrated picture.
     let mut snaps = snapshots.finish();
     if !snaps.snapshots.iter().any(|s| s.step == last.step) {
@@ -288,55 +622,307 @@ pub fn reduce_file(path: &Path, given: &RunParams, opts: &ReduceOptions, progres
     }
     let frames = series.finish();
     let spectrum = spectrum.map(HeightSpectrum::finish);
-    let stem = p.run.clone().unwrap_or_else(|| path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into()));
     let run_source = RunSource {
-        run_id: stem.clone(),
+        run_id: name.to_string(),
+        replicate: p.run.clone(),
         source_file: path.display().to_string(),
         format: format_name.to_string(),
         temperature: p.temperature,
-        relaxed_area: p.a0,
-        init_state,
-        seed,
+        relaxed_area: Some(a0),
+        relaxed_area_source: a0_source.map(str::to_string),
+        defaults,
+        init_state: own.init_state,
+        seed: own.seed,
+        producer: own.producer,
     };
     let reduction = Reduction { params: &params, energy_source: source, frames: &frames, spectrum: spectrum.as_ref(), snapshots: Some(&snaps) };
-    Ok(table::write_reduction(&opts.out, &stem, &run_source, &reduction, OutputOptions { csv: opts.csv, spectrum_grid: opts.spectrum_grid })?)
+    Ok(table::write_reduction(&opts.out, name, &run_source, &reduction, OutputOptions { csv: opts.csv, spectrum_grid: opts.spectrum_grid })?)
 }
 
-/// Reduce every file (and every manifest row) in parallel, in input order.
-pub fn reduce(files: &[PathBuf], opts: &ReduceOptions) -> Result<Vec<RunMetadata>, AnalyzeError> {
-    let mut jobs: Vec<(PathBuf, RunParams)> = files.iter().map(|f| (f.clone(), opts.flags.clone())).collect();
+/// Reduce one trajectory with parameters `given` into the tables named by `given.out` (else the
+/// file stem) in `opts.out`, on the calling thread and one reader thread; returns its metadata.
+pub fn reduce_file(path: &Path, given: &RunParams, opts: &ReduceOptions, progress: Option<&ProgressBar>) -> Result<RunMetadata, AnalyzeError> {
+    given.validate(&path.display().to_string())?;
+    let name = given.out.clone().unwrap_or_else(|| stem(path));
+    reduce_one(&Job::new(path, given.clone(), "the flags"), &name, opts, progress.map(|b| (b, false)))
+}
+
+fn stem(path: &Path) -> String {
+    path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into())
+}
+
+/// The inputs of `reduce FILES… [--manifest M]` as jobs: folders expanded into the trajectories
+/// they hold (sorted by name; the rest reported as skipped), flags under every manifest row.
+pub fn plan(inputs: &[PathBuf], opts: &ReduceOptions) -> Result<(Vec<Job>, Vec<String>), AnalyzeError> {
+    opts.flags.validate("the flags")?;
+    let mut jobs = Vec::new();
+    let mut skipped = Vec::new();
+    for (i, input) in inputs.iter().enumerate() {
+        if input.is_dir() {
+            let mut entries: Vec<PathBuf> = std::fs::read_dir(input)
+                .map_err(|e| AnalyzeError::Usage(format!("{}: {e}", input.display())))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .collect();
+            entries.sort();
+            for path in entries {
+                match formats::recognise(&path, opts.format.as_deref()) {
+                    Ok(format) => jobs.push(Job { format: Some(format.name), ..Job::new(&path, opts.flags.clone(), format!("folder {}", input.display())) }),
+                    Err(why) => skipped.push(format!("skipped {}: {why}", path.display())),
+                }
+            }
+        } else {
+            jobs.push(Job::new(input, opts.flags.clone(), format!("argument {}", i + 1)));
+        }
+    }
     if let Some(m) = &opts.manifest {
-        for row in read_manifest(m)? {
-            let file = row.file.clone().unwrap_or_default();
-            jobs.push((file, row.or(&opts.flags)));
+        for job in read_manifest(m)? {
+            let given = job.given.clone().or(&opts.flags);
+            jobs.push(Job { given, ..job });
         }
     }
-    reduce_jobs(jobs, opts)
+    Ok((jobs, skipped))
 }
 
-/// Reduce `(file, parameters)` jobs in parallel; the first error (in input order) is returned after
-/// all finish.
-pub fn reduce_jobs(jobs: Vec<(PathBuf, RunParams)>, opts: &ReduceOptions) -> Result<Vec<RunMetadata>, AnalyzeError> {
-    std::fs::create_dir_all(&opts.out).map_err(|e| AnalyzeError::Usage(format!("{}: {e}", opts.out.display())))?;
-    if jobs.is_empty() {
-        return Err(AnalyzeError::Usage("no input files: give trajectories or --manifest".into()));
+/// Output names of `jobs` (see the module docs), or an error naming two inputs that would collide.
+pub fn output_names(jobs: &[Job]) -> Result<Vec<String>, AnalyzeError> {
+    let mut stems: BTreeMap<String, usize> = BTreeMap::new();
+    for j in jobs {
+        *stems.entry(stem(&j.path)).or_default() += 1;
     }
-    // Two inputs must not write the same run id.
-    let mut stems = BTreeMap::new();
-    for (f, p) in &jobs {
-        let stem = p.run.clone().unwrap_or_else(|| f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default());
-        if let Some(other) = stems.insert(stem.clone(), f.clone()) {
-            return Err(AnalyzeError::Usage(format!("{} and {} would both be written as run `{stem}`: give run ids (manifest column run)", other.display(), f.display())));
+    let parametric = |j: &Job| -> Option<String> {
+        let g = &j.given;
+        let layout = Layout::from_name(g.layout.as_deref()?)?;
+        let mut name = format!("{}_L{}", layout.name(), g.n_side?);
+        if let Some(eps) = g.eps.filter(|&e| e != ModelParams::paper(4, layout).eps) {
+            name += &format!("_eps{eps}");
         }
+        Some(name + &format!("_T{}_run{}", g.temperature?, g.run.as_deref()?))
+    };
+    let names: Vec<String> = jobs
+        .iter()
+        .map(|j| match &j.given.out {
+            Some(out) => out.clone(),
+            None if stems[&stem(&j.path)] == 1 => stem(&j.path),
+            None => parametric(j).unwrap_or_else(|| stem(&j.path)),
+        })
+        .collect();
+    let mut seen: BTreeMap<&str, usize> = BTreeMap::new();
+    for (i, n) in names.iter().enumerate() {
+        if let Some(&first) = seen.get(n.as_str()) {
+            let (a, b) = (&jobs[first], &jobs[i]);
+            return Err(AnalyzeError::Usage(format!(
+                "{} ({}) and {} ({}) would both be written as `{n}`: give layout, L_N, T and run for both (the name is then built from them), or an `out` column",
+                a.path.display(), a.origin, b.path.display(), b.origin
+            )));
+        }
+        seen.insert(n, i);
     }
-    let bar = std::io::IsTerminal::is_terminal(&std::io::stderr()).then(|| {
-        let b = ProgressBar::new(0);
-        b.set_style(ProgressStyle::with_template("reduce: {bar:40} {pos}/{len} frames  {per_sec}  ETA {eta}").unwrap_or_else(|_| ProgressStyle::default_bar()));
-        b
+    Ok(names)
+}
+
+/// Two inputs claiming the same replicate of the same state are an error naming both.
+fn check_replicates(jobs: &[Job]) -> Result<(), AnalyzeError> {
+    let mut seen: BTreeMap<(String, usize, u64, u64, String), usize> = BTreeMap::new();
+    for (i, j) in jobs.iter().enumerate() {
+        let g = &j.given;
+        let (Some(layout), Some(n), Some(t), Some(run)) = (g.layout.as_deref().and_then(Layout::from_name), g.n_side, g.temperature, &g.run) else {
+            continue;
+        };
+        let eps = g.eps.unwrap_or(ModelParams::paper(4, layout).eps);
+        let key = (layout.name().to_string(), n, eps.to_bits(), t.to_bits(), run.clone());
+        if let Some(&first) = seen.get(&key) {
+            let a = &jobs[first];
+            return Err(AnalyzeError::Usage(format!(
+                "{} ({}) and {} ({}) are both run `{run}` of {layout}, L_N = {n}, eps = {eps}, T = {t}: replicate ids must differ within a state",
+                a.path.display(), a.origin, j.path.display(), j.origin
+            )));
+        }
+        seen.insert(key, i);
+    }
+    Ok(())
+}
+
+/// Reduce the inputs of `reduce FILES… [--manifest M]`; see [`reduce_jobs`].
+pub fn reduce(inputs: &[PathBuf], opts: &ReduceOptions) -> Result<ReduceReport, AnalyzeError> {
+    let (jobs, skipped) = plan(inputs, opts)?;
+    let mut report = reduce_jobs(jobs, opts)?;
+    report.skipped = skipped;
+    Ok(report)
+}
+
+/// Reduce `jobs` with [`ReduceOptions::threads`] file pipelines (see the module docs). Every job is
+/// attempted; if any failed, the error names each failed file (exit code of the first), after the
+/// others were written.
+pub fn reduce_jobs(jobs: Vec<Job>, opts: &ReduceOptions) -> Result<ReduceReport, AnalyzeError> {
+    debug_assert!(rayon::current_thread_index().is_none(), "reduce must not run inside the rayon pool");
+    if jobs.is_empty() {
+        return Err(AnalyzeError::Usage("no input files: give trajectories, folders or --manifest".into()));
+    }
+    let names = output_names(&jobs)?;
+    check_replicates(&jobs)?;
+    std::fs::create_dir_all(&opts.out).map_err(|e| AnalyzeError::Table(table::TableError::Io { path: opts.out.clone(), action: "create", source: e }))?;
+    let bar = std::io::IsTerminal::is_terminal(&std::io::stderr()).then(|| progress_bar(&jobs, opts));
+    let pipelines = match opts.threads {
+        0 => rayon::current_num_threads(),
+        n => n,
+    }
+    .min(jobs.len());
+    let next = AtomicUsize::new(0);
+    let slots: Vec<Mutex<Option<Result<RunMetadata, AnalyzeError>>>> = jobs.iter().map(|_| Mutex::new(None)).collect();
+    std::thread::scope(|scope| {
+        for _ in 0..pipelines {
+            scope.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(job) = jobs.get(i) else { break };
+                    let progress = bar.as_ref().map(|(b, by_file)| (b, *by_file));
+                    let result = reduce_one(job, &names[i], opts, progress);
+                    *slots[i].lock().unwrap_or_else(|p| p.into_inner()) = Some(result);
+                }
+            });
+        }
     });
-    let results: Vec<Result<RunMetadata, AnalyzeError>> = jobs.par_iter().map(|(f, p)| reduce_file(f, p, opts, bar.as_ref())).collect();
-    if let Some(b) = bar {
+    if let Some((b, _)) = bar {
         b.finish_and_clear();
     }
-    results.into_iter().collect()
+    let mut report = ReduceReport::default();
+    let mut failures: Vec<AnalyzeError> = Vec::new();
+    for slot in slots {
+        match slot.into_inner().unwrap_or_else(|p| p.into_inner()) {
+            Some(Ok(meta)) => report.runs.push(meta),
+            Some(Err(e)) => failures.push(e),
+            None => failures.push(AnalyzeError::Data("a file pipeline stopped before its job".into())),
+        }
+    }
+    let defaulted: Vec<&RunMetadata> = report.runs.iter().filter(|m| !m.defaults.is_empty()).collect();
+    if let Some(first) = defaulted.first() {
+        report.notes.push(format!("{} of {} runs carry no {}: the paper's values were used (recorded as `defaults` in each meta.json)", defaulted.len(), report.runs.len(), first.defaults.join(", ")));
+    }
+    let relaxed: Vec<&RunMetadata> = report.runs.iter().filter(|m| m.relaxed_area_source.as_deref().is_some_and(|s| s.starts_with("relaxed"))).collect();
+    if !relaxed.is_empty() {
+        report.notes.push(format!("A0 of {} runs was found by relaxing the same sheet here (no --a0, manifest a0 or sidecar)", relaxed.len()));
+    }
+    let mut failures = failures.into_iter();
+    match failures.next() {
+        None => Ok(report),
+        Some(first) => {
+            let rest: Vec<String> = failures.map(|e| e.to_string()).collect();
+            if rest.is_empty() {
+                return Err(first);
+            }
+            let message = format!("{first}\nand {} more failed:\n{}\n({} runs were written)", rest.len(), rest.join("\n"), report.runs.len());
+            Err(AnalyzeError::Several { exit_code: first.exit_code(), message })
+        }
+    }
+}
+
+/// A progress bar of fixed length: the total frame count when every file's format knows it
+/// without reading (GSD index, H5MD shape, our MCAP summary), else the number of files.
+fn progress_bar(jobs: &[Job], opts: &ReduceOptions) -> (ProgressBar, bool) {
+    let counts: Option<u64> = jobs
+        .iter()
+        .map(|j| formats::open_with(&j.path, j.format.or(opts.format.as_deref()), &OpenOptions::default()).ok().and_then(|r| r.frame_count()))
+        .sum();
+    let (len, by_file, unit) = match counts {
+        Some(n) => (n, false, "frames"),
+        None => (jobs.len() as u64, true, "files"),
+    };
+    let bar = ProgressBar::new(len);
+    let template = format!("reduce: {{bar:40}} {{pos}}/{{len}} {unit}  {{per_sec}}  ETA {{eta}}");
+    bar.set_style(ProgressStyle::with_template(&template).unwrap_or_else(|_| ProgressStyle::default_bar()));
+    (bar, by_file)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn manifest(text: &str) -> Result<Vec<Job>, AnalyzeError> {
+        let dir = tempfile::tempdir().expect("tempdir");
+        for f in ["a.gsd", "b.gsd"] {
+            std::fs::write(dir.path().join(f), b"").expect("write");
+        }
+        std::fs::create_dir_all(dir.path().join("x")).expect("mkdir");
+        std::fs::write(dir.path().join("x/a.gsd"), b"").expect("write");
+        let path = dir.path().join(if text.starts_with("[[run]]") { "m.toml" } else { "m.csv" });
+        std::fs::write(&path, text).expect("write");
+        read_manifest(&path).map(|jobs| jobs.into_iter().map(|j| Job { path: j.path.strip_prefix(dir.path()).expect("inside").to_path_buf(), ..j }).collect())
+    }
+
+    fn usage(r: Result<Vec<Job>, AnalyzeError>) -> String {
+        match r {
+            Err(AnalyzeError::Usage(m)) => m,
+            other => panic!("expected a usage error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn manifest_rows_keep_replicate_ids_and_where_they_were_written() {
+        let jobs = manifest("file,L_N,layout,eps,T,run\na.gsd,8,positive,0.1,0.2,1\nb.gsd,8,positive,0.1,0.2,2\n").expect("valid");
+        assert_eq!(jobs.len(), 2);
+        assert_eq!(jobs[1].given.run.as_deref(), Some("2"));
+        assert_eq!(jobs[1].given.temperature, Some(0.2));
+        assert!(jobs[1].origin.ends_with("m.csv line 3"), "{}", jobs[1].origin);
+        // TOML rows may give the replicate as a number.
+        let jobs = manifest("[[run]]\nfile = \"a.gsd\"\nlayout = \"negative\"\nT = 0.3\nrun = 4\n").expect("valid");
+        assert_eq!(jobs[0].given.run.as_deref(), Some("4"));
+    }
+
+    #[test]
+    fn bad_manifest_values_are_refused_with_their_line() {
+        let m = usage(manifest("file,T,T\na.gsd,0.2,0.3\n"));
+        assert!(m.ends_with("column `T` appears twice in the header"), "{m}");
+        for (t, why) in [("NaN", "T = NaN: a temperature must be finite and ≥ 0"), ("-5", "T = -5: a temperature must be finite and ≥ 0")] {
+            let m = usage(manifest(&format!("file,T\na.gsd,{t}\n")));
+            assert!(m.ends_with(&format!("m.csv line 2: {why}")), "{m}");
+        }
+        let m = usage(manifest("file,run\na.gsd,../escape\n"));
+        assert!(m.ends_with("run `../escape`: a name has only letters, digits and . _ + - (it is a name, not a path)"), "{m}");
+        let m = usage(manifest("file,out\na.gsd,.hidden\n"));
+        assert!(m.ends_with("out `.hidden`: a name may not start with `.`"), "{m}");
+        let m = usage(manifest("file,layout\na.gsd,postive\n"));
+        assert!(m.ends_with("unknown layout `postive` (pristine, positive or negative)"), "{m}");
+        let m = usage(manifest("file,kappa\na.gsd,0\n"));
+        assert!(m.ends_with("kappa = 0: must be a finite positive number"), "{m}");
+    }
+
+    fn job(path: &str, layout: &str, t: f64, run: &str) -> Job {
+        let given = RunParams { n_side: Some(8), layout: Some(layout.into()), temperature: Some(t), run: Some(run.into()), ..RunParams::default() };
+        Job::new(path, given, format!("row {path}"))
+    }
+
+    #[test]
+    fn names_are_stems_when_unique_else_built_from_the_parameters() {
+        let unique = [job("d/a.gsd", "positive", 0.2, "1"), job("d/b.gsd", "positive", 0.2, "2")];
+        assert_eq!(output_names(&unique).expect("names"), ["a", "b"]);
+        let same_stem = [job("T0.2/run1/traj.gsd", "positive", 0.2, "1"), job("T0.3/run1/traj.gsd", "positive", 0.3, "1"), job("other.gsd", "negative", 0.2, "1")];
+        assert_eq!(output_names(&same_stem).expect("names"), ["positive_L8_T0.2_run1", "positive_L8_T0.3_run1", "other"]);
+        let mut odd_eps = job("x/traj.gsd", "positive", 0.2, "1");
+        odd_eps.given.eps = Some(0.05);
+        assert_eq!(output_names(&[odd_eps, job("y/traj.gsd", "positive", 0.2, "1")]).expect("names"), ["positive_L8_eps0.05_T0.2_run1", "positive_L8_T0.2_run1"]);
+        let mut out = job("z/traj.gsd", "positive", 0.2, "1");
+        out.given.out = Some("chosen".into());
+        assert_eq!(output_names(&[out, job("w/traj.gsd", "positive", 0.2, "2")]).expect("names")[0], "chosen");
+        let anonymous = [Job::new("p/traj.gsd", RunParams::default(), "argument 1"), Job::new("q/traj.gsd", RunParams::default(), "argument 2")];
+        let Err(AnalyzeError::Usage(m)) = output_names(&anonymous) else { panic!("collision") };
+        assert!(m.starts_with("p/traj.gsd (argument 1) and q/traj.gsd (argument 2) would both be written as `traj`"), "{m}");
+    }
+
+    #[test]
+    fn the_same_replicate_of_the_same_state_twice_is_an_error_naming_both_rows() {
+        assert!(check_replicates(&[job("a.gsd", "positive", 0.2, "1"), job("b.gsd", "positive", 0.2, "2"), job("c.gsd", "positive", 0.3, "1")]).is_ok());
+        let Err(AnalyzeError::Usage(m)) = check_replicates(&[job("a.gsd", "positive", 0.2, "1"), job("b.gsd", "positive", 0.2, "1")]) else { panic!("duplicate") };
+        assert_eq!(m, "a.gsd (row a.gsd) and b.gsd (row b.gsd) are both run `1` of positive, L_N = 8, eps = 0.1, T = 0.2: replicate ids must differ within a state");
+    }
+
+    #[test]
+    fn a_given_value_that_contradicts_the_file_is_an_error() {
+        let own = RunParams { temperature: Some(0.2), layout: Some("positive".into()), ..RunParams::default() };
+        let given = RunParams { temperature: Some(0.2 + 1e-12), a0: Some(600.0), ..RunParams::default() };
+        let merged = merge_own(Path::new("f.mcap"), &own, &given, "manifest m.csv line 2").expect("within rounding");
+        assert_eq!((merged.temperature, merged.a0), (Some(0.2), Some(600.0)));
+        let given = RunParams { temperature: Some(0.3), ..RunParams::default() };
+        let Err(AnalyzeError::Usage(m)) = merge_own(Path::new("f.mcap"), &own, &given, "manifest m.csv line 2") else { panic!("clash") };
+        assert_eq!(m, "f.mcap: manifest m.csv line 2 says T = 0.3, but the file records T = 0.2");
+    }
 }

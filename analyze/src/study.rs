@@ -13,7 +13,7 @@ use serde::Deserialize;
 
 use crate::error::AnalyzeError;
 use crate::fss::{FssOptions, fss};
-use crate::reduce::{EnergyChoice, ReduceOptions, RunParams, read_manifest, reduce_jobs};
+use crate::reduce::{Job, ReduceOptions, RunParams, read_manifest, reduce_jobs};
 use crate::summarize::{SummarizeOptions, summarize};
 
 /// The `[analyze]` table of a study file.
@@ -59,36 +59,32 @@ pub fn run_study(file: &Path) -> Result<StudyReport, AnalyzeError> {
     };
     let out = study.out_dir();
     let reduced = out.join("reduced");
-    let mut jobs: Vec<(PathBuf, RunParams)> = Vec::new();
+    let mut jobs: Vec<Job> = Vec::new();
     for (layout, n, path) in study.relaxed_states() {
-        jobs.push((path, RunParams { run: Some(format!("{layout}_L{n}_relaxed")), ..RunParams::default() }));
+        jobs.push(Job::new(path, RunParams { out: Some(format!("{layout}_L{n}_relaxed")), ..RunParams::default() }, "the study's relaxed states"));
     }
     for r in study.runs() {
-        jobs.push((r.path.clone(), RunParams { run: Some(r.run_id.clone()), ..RunParams::default() }));
+        jobs.push(Job::new(&r.path, RunParams { out: Some(r.run_id.clone()), ..RunParams::default() }, format!("study run {}", r.run_id)));
     }
     if let Some(m) = &settings.manifest {
         let m = if m.is_relative() { file.parent().unwrap_or(Path::new("")).join(m) } else { m.clone() };
-        jobs.extend(read_manifest(&m)?.into_iter().map(|row| (row.file.clone().unwrap_or_default(), row)));
+        jobs.extend(read_manifest(&m)?);
     }
-    if let Some((missing, _)) = jobs.iter().find(|(p, _)| !p.exists()) {
-        return Err(AnalyzeError::Data(format!("{} is missing: run `pucker-simulate study {}` first", missing.display(), file.display())));
+    if let Some(missing) = jobs.iter().find(|j| !j.path.exists()) {
+        return Err(AnalyzeError::Data(format!("{} is missing: run `pucker-simulate study {}` first", missing.path.display(), file.display())));
     }
-    let todo: Vec<(PathBuf, RunParams)> = jobs.into_iter().filter(|(p, r)| {
-        let meta = reduced.join(format!("{}.meta.json", r.run.clone().unwrap_or_default()));
-        !newer(&meta, p)
-    }).collect();
-    let opts = ReduceOptions {
-        out: reduced.clone(),
-        format: None,
-        flags: RunParams::default(),
-        manifest: None,
-        energy: EnergyChoice::Auto,
-        csv: false,
-        spectrum: true,
-        spectrum_grid: false,
-        snapshot_steps: vec![],
-        dt: None,
-    };
+    let opts = ReduceOptions::new(&reduced);
+    // Names as reduce gives them; a run whose tables are newer than its trajectory is not reduced again.
+    let names = crate::reduce::output_names(&jobs)?;
+    let todo: Vec<Job> = jobs
+        .into_iter()
+        .zip(names)
+        .filter(|(j, name)| !newer(&reduced.join(format!("{name}.meta.json")), &j.path))
+        .map(|(mut j, name)| {
+            j.given.out = Some(name);
+            j
+        })
+        .collect();
     let mut report = StudyReport { out: out.clone(), reduced: todo.len(), ..StudyReport::default() };
     if !todo.is_empty() {
         reduce_jobs(todo, &opts)?;

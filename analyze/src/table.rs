@@ -774,8 +774,11 @@ pub struct RunMetadata {
     pub tool: String,
     /// Its version.
     pub tool_version: String,
-    /// Run identifier.
+    /// Run identifier: the file stem of its tables, unique in the folder.
     pub run_id: String,
+    /// Replicate id within (layout, L_N, eps, T), where one was given (manifest `run`).
+    #[serde(default)]
+    pub replicate: Option<String>,
     /// Input trajectory.
     pub source_file: String,
     /// Its format name (`mcap`, `gsd`, `lammps-dump`, `h5md`).
@@ -793,9 +796,19 @@ pub struct RunMetadata {
     pub kappa: f64,
     /// Temperature `k_B T`, where known.
     pub temperature: Option<f64>,
-    /// Projected area `A0` of the relaxed T = 0 state, where known (our MCAP run info, or a flag).
+    /// Projected area `A0` of the relaxed T = 0 state (our MCAP run info, a sidecar, a manifest or a
+    /// flag; else found by `reduce`, see `relaxed_area_source`).
     #[serde(default)]
     pub relaxed_area: Option<f64>,
+    /// How `reduce` found A0 when nothing gave it: `flat lattice L_N²` or `relaxed here …`.
+    #[serde(default)]
+    pub relaxed_area_source: Option<String>,
+    /// Model parameters the input did not give, taken at the paper's values (`k = 100`, …).
+    #[serde(default)]
+    pub defaults: Vec<String>,
+    /// The engine that wrote an external trajectory, from its sidecar.
+    #[serde(default)]
+    pub producer: Option<String>,
     /// Initial state of the run (`afm`, `fm`, `random`, `file`), where known.
     #[serde(default)]
     pub init_state: Option<String>,
@@ -821,10 +834,12 @@ pub struct RunMetadata {
 }
 
 /// Where a run came from, given by the caller (reader and flags or manifest).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct RunSource {
-    /// Run identifier.
+    /// Run identifier (file stem of the tables).
     pub run_id: String,
+    /// Replicate id within (layout, L_N, eps, T), where given.
+    pub replicate: Option<String>,
     /// Input trajectory path as given.
     pub source_file: String,
     /// Format name.
@@ -833,10 +848,16 @@ pub struct RunSource {
     pub temperature: Option<f64>,
     /// Relaxed area A0, where known.
     pub relaxed_area: Option<f64>,
+    /// How A0 was found when nothing gave it.
+    pub relaxed_area_source: Option<String>,
+    /// Parameters taken at the paper's values.
+    pub defaults: Vec<String>,
     /// Initial state, where known.
     pub init_state: Option<String>,
     /// Seed, where known.
     pub seed: Option<u64>,
+    /// The engine that wrote an external trajectory.
+    pub producer: Option<String>,
 }
 
 /// Which optional tables [`write_reduction`] writes.
@@ -926,6 +947,7 @@ pub fn write_reduction(
         tool: env!("CARGO_PKG_NAME").into(),
         tool_version: env!("CARGO_PKG_VERSION").into(),
         run_id: source.run_id.clone(),
+        replicate: source.replicate.clone(),
         source_file: source.source_file.clone(),
         format: source.format.clone(),
         layout: p.layout.name().into(),
@@ -935,6 +957,9 @@ pub fn write_reduction(
         kappa: p.kappa,
         temperature: source.temperature,
         relaxed_area: source.relaxed_area,
+        relaxed_area_source: source.relaxed_area_source.clone(),
+        defaults: source.defaults.clone(),
+        producer: source.producer.clone(),
         init_state: source.init_state.clone(),
         seed: source.seed,
         frames_read: reduction.frames.len() as u64,
@@ -1125,7 +1150,7 @@ mod tests {
             snapshots.feed(&view).expect("valid");
         }
         let (frames, spectrum, snapshots) = (series.finish(), spectrum.finish(), snapshots.finish());
-        let source = RunSource { run_id: "r7".into(), source_file: "in/r7.mcap".into(), format: "mcap".into(), temperature: Some(0.2), relaxed_area: None, init_state: None, seed: None };
+        let source = RunSource { run_id: "r7".into(), source_file: "in/r7.mcap".into(), format: "mcap".into(), temperature: Some(0.2), relaxed_area: None, ..RunSource::default() };
         let reduction = Reduction {
             params: &params,
             energy_source: EnergySource::Recomputed,

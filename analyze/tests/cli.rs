@@ -47,7 +47,7 @@ fn a_manifest_naming_a_missing_file_is_refused() {
     let manifest = repo("tests/bad/missing_file_manifest.csv");
     let (status, stderr, left) = reduce(&["--manifest", manifest.to_str().expect("utf-8 path")]);
     let missing = manifest.parent().expect("dir").join("no_such_run.gsd");
-    assert_eq!(stderr, format!("pucker-analyze: manifest {}: entry 1: file {} does not exist\n", manifest.display(), missing.display()));
+    assert_eq!(stderr, format!("pucker-analyze: manifest {} line 2: file {} does not exist\n", manifest.display(), missing.display()));
     assert_eq!(status, Some(2));
     assert!(left.is_empty());
 }

@@ -38,22 +38,11 @@ fn every_format_gives_the_same_observables() {
     if cfg!(feature = "h5md") {
         files.push(repo("tests/fixtures/h5md/sheet.h5"));
     }
-    let opts = ReduceOptions {
-        out: dir.path().join("reduced"),
-        format: None,
-        flags: RunParams::default(),
-        manifest: None,
-        energy: EnergyChoice::Recompute,
-        csv: false,
-        spectrum: true,
-        spectrum_grid: false,
-        snapshot_steps: vec![],
-        dt: None,
-    };
+    let opts = ReduceOptions { energy: EnergyChoice::Recompute, ..ReduceOptions::new(dir.path().join("reduced")) };
     std::fs::create_dir_all(&opts.out).expect("mkdir");
     let mut tables = Vec::new();
     for (k, f) in files.iter().enumerate() {
-        let params = RunParams { layout: Some("positive".into()), temperature: Some(0.2), run: Some(format!("run{k}")), ..RunParams::default() };
+        let params = RunParams { layout: Some("positive".into()), temperature: Some(0.2), out: Some(format!("run{k}")), ..RunParams::default() };
         reduce_file(f, &params, &opts, None).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
         tables.push(read_frames_table(&opts.out.join(format!("run{k}.frames.parquet"))).expect("frames table"));
     }

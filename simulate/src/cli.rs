@@ -84,7 +84,7 @@ pub fn run(cli: Cli) -> Result<String, SimError> {
             })
         }
         Command::Run { config, resume, threads, settings } => {
-            let cfg = RunConfig::resolve(settings_with_file(settings, config.as_ref())?, false)?;
+            let cfg = RunConfig::resolve(settings_with_file(settings, config.as_ref())?.with_relaxed_state()?, false)?;
             let go = || crate::run::run_command(&cfg, resume);
             let s = match threads {
                 Some(t) => rayon::ThreadPoolBuilder::new()

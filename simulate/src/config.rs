@@ -104,6 +104,42 @@ impl Settings {
         toml::from_str(&text).map_err(|e| SimError::Config(format!("{}: {}", path.display(), e.message().trim())))
     }
 
+    /// With `from` set, the sheet's keys (size, layout, eps, k, kappa) that are unset taken from the
+    /// relaxed-state file's run info, so `run --from relaxed.mcap` needs no other flag; a key that
+    /// is set and contradicts the file is an error naming both values.
+    pub fn with_relaxed_state(mut self) -> Result<Settings, SimError> {
+        let Some(path) = self.from.clone() else { return Ok(self) };
+        let reader = pucker_schema::TrajectoryReader::open(&path)?;
+        let info = reader.run_info();
+        let layout = match info.layout() {
+            pucker_schema::Layout::Pristine => "pristine",
+            pucker_schema::Layout::Positive => "positive",
+            pucker_schema::Layout::Negative => "negative",
+            pucker_schema::Layout::Unspecified => {
+                return Err(SimError::Config(format!("{}: the file records no layout", path.display())));
+            }
+        };
+        let clash = |key: &str, given: &dyn std::fmt::Display, recorded: &dyn std::fmt::Display| {
+            SimError::Config(format!("{key} = {given} contradicts --from {}, which is a relaxed state with {key} = {recorded}", path.display()))
+        };
+        let size = info.n_side as usize;
+        match self.size {
+            Some(n) if n != size => return Err(clash("size", &n, &size)),
+            _ => self.size = Some(size),
+        }
+        match &self.layout {
+            Some(l) if l != layout => return Err(clash("layout", l, &layout)),
+            _ => self.layout = Some(layout.into()),
+        }
+        for (key, slot, recorded) in [("eps", &mut self.eps, info.eps), ("k", &mut self.k, info.k), ("kappa", &mut self.kappa, info.kappa)] {
+            match *slot {
+                Some(v) if v != recorded => return Err(clash(key, &v, &recorded)),
+                _ => *slot = Some(recorded),
+            }
+        }
+        Ok(self)
+    }
+
     /// `self` with every unset key taken from `base`.
     pub fn or(self, base: Settings) -> Settings {
         macro_rules! pick {

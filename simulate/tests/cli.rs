@@ -206,3 +206,20 @@ fn bad_configuration_is_named() {
     assert_eq!(out.status.code(), Some(3));
     assert!(String::from_utf8_lossy(&out.stderr).contains("missing.mcap"));
 }
+
+#[test]
+fn run_from_a_relaxed_file_takes_the_sheet_from_it() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    ok(dir.path(), &["relax", "--size", "8", "--layout", "negative", "--out", "r.mcap"]);
+    // No --size, --layout or --eps: the file says what it is.
+    ok(dir.path(), &["run", "--from", "r.mcap", "--steps", "20", "--frame-every", "10", "--out", "t.mcap"]);
+    let recs = records(&dir.path().join("t.mcap"));
+    let Record::RunInfo(info) = &recs[0] else { panic!("run info first") };
+    assert_eq!((info.n_side, info.layout(), info.eps), (8, pucker_schema::Layout::Negative, -0.1));
+    // A flag that contradicts the file stays an error.
+    let out = simulate(dir.path(), &["run", "--from", "r.mcap", "--size", "12", "--out", "u.mcap"]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("size = 12 contradicts --from r.mcap, which is a relaxed state with size = 8"), "{stderr}");
+    assert!(!dir.path().join("u.mcap").exists() && !dir.path().join("u.mcap.partial").exists());
+}

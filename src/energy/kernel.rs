@@ -427,6 +427,31 @@ fn cell_forces<const EVEN: bool>(
     }
 }
 
+/// Pass 3 without forces, for [`Kernel::energy`]: the stretching energy of the three bonds and the
+/// bending energy of the three owned hinges of the cells of one column parity in one row, into the
+/// per-lane sums (the virial sums stay zero). The expressions and their order are those of
+/// [`cell_forces`], so the energies agree bit for bit.
+#[inline(always)]
+fn cell_energies<const EVEN: bool>(s: &Setup, rest: [f64; 3], pos: CellCorners<'_>, nrm: CellNormals<'_>, sums: &mut [[Lane; SUMS]]) {
+    let (k, kappa) = (s.k, s.kappa);
+    for c in 0..s.chunks {
+        let (q00, q10, q01, q11) = (pos.p00.group(c), pos.p10.group(c), pos.p01.group(c), pos.p11.group(c));
+        let (t0, t1, below1) = (nrm.t0.group(c), nrm.t1.group(c), nrm.below1.group(c));
+        let (side0, side1) = (nrm.side0.group(c), nrm.side1.group(c));
+        let mut acc = sums[c];
+        for l in 0..LANES {
+            let e = cell_edges::<EVEN>(s.image, q00.at(l), q10.at(l), q01.at(l), q11.at(l));
+            let [s_b, s_l, s_d] =
+                [(e.bottom, rest[0]), (e.left, rest[1]), (e.diagonal, rest[2])].map(|(d, a)| dot(d, d).sqrt() - a);
+            let (n0, n1, nb) = (t0.at(l), t1.at(l), below1.at(l));
+            let own_left = if EVEN { hinge_energy(n1, side1.at(l), kappa) } else { hinge_energy(n0, side0.at(l), kappa) };
+            acc[0][l] += 0.5 * k * s_b * s_b + 0.5 * k * s_l * s_l + 0.5 * k * s_d * s_d;
+            acc[1][l] += hinge_energy(n0, n1, kappa) + hinge_energy(n0, nb, kappa) + own_left;
+        }
+        sums[c] = acc;
+    }
+}
+
 /// Scratch of one block.
 #[derive(Clone)]
 struct BlockScratch {
@@ -494,13 +519,14 @@ fn combine_row(s: &Setup, a: &[f64], b: &[f64], tops: &mut [[Lane; 6]], first: b
     }
 }
 
-/// All three passes for the block of cell rows `rows`: forces on node rows `rows` into `out`
+/// All three passes for the block of cell rows `rows`: with `FORCES`, forces on node rows `rows` into `out`
 /// (their `L_N` nodes each; the first row still lacks the top corners of the cell row below), and
-/// the block's energy and virial. The block packs node rows `rows.start − 1 ..= rows.end + 1` and
+/// the block's energy and virial; without, only the energy (`out` is not touched, the virial is zero).
+/// The block packs node rows `rows.start − 1 ..= rows.end + 1` and
 /// computes the normals of cell rows `rows.start − 1 ..= rows.end` itself (periodically), so blocks
 /// are independent: the two extra normal rows are the price of a single parallel pass.
 #[inline(always)]
-fn evaluate_block(
+fn evaluate_block<const FORCES: bool>(
     s: &Setup,
     positions: &[Vec3],
     rows: std::ops::Range<usize>,
@@ -526,7 +552,7 @@ fn evaluate_block(
     for lane in scratch.sums.iter_mut() {
         *lane = [[0.0; LANES]; SUMS];
     }
-    for (t, out_row) in out.chunks_exact_mut(l).take(count).enumerate() {
+    for t in 0..count {
         let j = first + t;
         let (lower, upper) = (&packed[(t + 1) * pos_row..][..pos_row], &packed[(t + 2) * pos_row..][..pos_row]);
         let normals = &scratch.normals;
@@ -539,6 +565,16 @@ fn evaluate_block(
         let pb = CellCorners::new(s, lower, upper, 1);
         let na = CellNormals::new(s, below, own, above, 0, even_a);
         let nb = CellNormals::new(s, below, own, above, 1, !even_a);
+        if !FORCES {
+            if even_a {
+                cell_energies::<true>(s, rest[0], pa, na, &mut scratch.sums);
+                cell_energies::<false>(s, rest[1], pb, nb, &mut scratch.sums);
+            } else {
+                cell_energies::<false>(s, rest[0], pa, na, &mut scratch.sums);
+                cell_energies::<true>(s, rest[1], pb, nb, &mut scratch.sums);
+            }
+            continue;
+        }
         let ca = lanes_mut(&mut scratch.corners_a, width, 0, s.chunks);
         let cb = lanes_mut(&mut scratch.corners_b, width, 1, s.chunks);
         if even_a {
@@ -551,7 +587,7 @@ fn evaluate_block(
         for plane in scratch.corners_b.chunks_exact_mut(width) {
             plane[0] = plane[s.half];
         }
-        combine_row(s, &scratch.corners_a, &scratch.corners_b, &mut scratch.top, t == 0, out_row);
+        combine_row(s, &scratch.corners_a, &scratch.corners_b, &mut scratch.top, t == 0, &mut out[t * l..][..l]);
     }
     let mut total = Evaluation::default();
     for (c, group) in scratch.sums.iter().enumerate() {
@@ -572,23 +608,23 @@ mod compiled {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f")]
-    pub(super) fn block_avx512(
+    pub(super) fn block_avx512<const FORCES: bool>(
         s: &Setup, positions: &[Vec3], rows: std::ops::Range<usize>, scratch: &mut BlockScratch, out: &mut [Vec3],
     ) -> Evaluation {
-        evaluate_block(s, positions, rows, scratch, out)
+        evaluate_block::<FORCES>(s, positions, rows, scratch, out)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    pub(super) fn block_avx2(
+    pub(super) fn block_avx2<const FORCES: bool>(
         s: &Setup, positions: &[Vec3], rows: std::ops::Range<usize>, scratch: &mut BlockScratch, out: &mut [Vec3],
     ) -> Evaluation {
-        evaluate_block(s, positions, rows, scratch, out)
+        evaluate_block::<FORCES>(s, positions, rows, scratch, out)
     }
 }
 
 impl Isa {
-    fn block(
+    fn block<const FORCES: bool>(
         self, s: &Setup, positions: &[Vec3], rows: std::ops::Range<usize>, scratch: &mut BlockScratch, out: &mut [Vec3],
     ) -> Evaluation {
         match self {
@@ -596,10 +632,10 @@ impl Isa {
             // `is_x86_feature_detected!` confirmed the instruction set on this CPU. (Measured at
             // L_N = 96 on one core: AVX-512 51 M node-evaluations/s, AVX2 35 M, SSE2 baseline 12 M.)
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => unsafe { compiled::block_avx512(s, positions, rows, scratch, out) },
+            Isa::Avx512 => unsafe { compiled::block_avx512::<FORCES>(s, positions, rows, scratch, out) },
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => unsafe { compiled::block_avx2(s, positions, rows, scratch, out) },
-            Isa::Portable => evaluate_block(s, positions, rows, scratch, out),
+            Isa::Avx2 => unsafe { compiled::block_avx2::<FORCES>(s, positions, rows, scratch, out) },
+            Isa::Portable => evaluate_block::<FORCES>(s, positions, rows, scratch, out),
         }
     }
 }
@@ -669,7 +705,7 @@ impl Kernel {
         let (s, isa, rows) = (self.setup, self.isa, self.block_rows);
         let l = s.n_side;
         let block = |(b, ((scratch, out), partial)): (usize, ((&mut BlockScratch, &mut [Vec3]), &mut Evaluation))| {
-            *partial = isa.block(&s, positions, b * rows..((b + 1) * rows).min(l), scratch, out);
+            *partial = isa.block::<true>(&s, positions, b * rows..((b + 1) * rows).min(l), scratch, out);
         };
         if l * l >= PARALLEL_NODES {
             self.blocks.par_iter_mut().zip(forces.par_chunks_mut(rows * l)).zip(self.partials.par_iter_mut())
@@ -690,6 +726,24 @@ impl Kernel {
                     row[2 * m + 1][comp] += group[3 + comp][lane];
                 }
             }
+        }
+        self.partials.iter().fold(Evaluation::default(), |a, &b| a.accumulate(b))
+    }
+
+    /// Energy parts alone (no forces, zero virial): passes 1 and 2 as in [`Kernel::evaluate`] and
+    /// pass 3 reduced to the energy terms, with the same blocks and summation order, so the energies
+    /// are bit for bit those of [`Kernel::evaluate`].
+    pub(super) fn energy(&mut self, positions: &[Vec3], cell: &PeriodicBox) -> Evaluation {
+        self.setup.image = MinImage::new(cell);
+        let (s, isa, rows) = (self.setup, self.isa, self.block_rows);
+        let l = s.n_side;
+        let block = |(b, (scratch, partial)): (usize, (&mut BlockScratch, &mut Evaluation))| {
+            *partial = isa.block::<false>(&s, positions, b * rows..((b + 1) * rows).min(l), scratch, &mut []);
+        };
+        if l * l >= PARALLEL_NODES {
+            self.blocks.par_iter_mut().zip(self.partials.par_iter_mut()).enumerate().for_each(block);
+        } else {
+            self.blocks.iter_mut().zip(self.partials.iter_mut()).enumerate().for_each(block);
         }
         self.partials.iter().fold(Evaluation::default(), |a, &b| a.accumulate(b))
     }

@@ -184,6 +184,47 @@ pub fn format_by_extension(path: &Path) -> Result<&'static FormatMetadata, Error
     })
 }
 
+/// Whether `path`, an entry of a folder given to `reduce`, is a trajectory this build reads: by its
+/// extension, else by the format's magic bytes (MCAP `\x89MCAP0\r\n`, GSD `0x65DF65DF65DF65DF`, HDF5
+/// `\x89HDF\r\n\x1a\n`, a LAMMPS dump's `ITEM: TIMESTEP`). With `format` given, only that format is
+/// taken. The error says why the file is not taken, for the list of skipped files.
+pub fn recognise(path: &Path, format: Option<&str>) -> Result<&'static FormatMetadata, String> {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    if !path.is_file() {
+        return Err("not a regular file".into());
+    }
+    if name.ends_with(".params.toml") {
+        return Err("a sidecar (read with its trajectory)".into());
+    }
+    if name.ends_with(".partial") {
+        return Err("the partial output of a killed or running job (give it by name to read its complete chunks)".into());
+    }
+    let by_extension = format_by_extension(path).ok();
+    let found = match by_extension {
+        Some(m) => Some(m),
+        None => {
+            let mut head = [0u8; 16];
+            let n = std::fs::File::open(path)
+                .and_then(|mut f| io::Read::read(&mut f, &mut head))
+                .map_err(|e| format!("cannot read: {e}"))?;
+            let head = &head[..n];
+            let magic: [(&[u8], &'static FormatMetadata); 4] = [
+                (b"\x89MCAP0\r\n", &mcap::METADATA),
+                (&0x65DF_65DF_65DF_65DFu64.to_le_bytes(), &gsd::METADATA),
+                (b"\x89HDF\r\n\x1a\n", &h5md::METADATA),
+                (b"ITEM: TIMESTEP", &lammps::METADATA),
+            ];
+            magic.into_iter().find(|(m, _)| head.starts_with(m)).map(|(_, f)| f)
+        }
+    };
+    match (found, format) {
+        (None, _) => Err("not a trajectory (no known extension or magic bytes)".into()),
+        (Some(m), Some(wanted)) if !m.name.eq_ignore_ascii_case(wanted) => Err(format!("a {} file, not {wanted}", m.name)),
+        (Some(m), _) if !m.available => Err(format!("a {} file, but this build has no {} reader (cargo feature {})", m.name, m.name, m.feature.unwrap_or("?"))),
+        (Some(m), _) => Ok(m),
+    }
+}
+
 /// The candidate within edit distance ≤ 2 (and less than half the word) of `word`.
 fn closest<'a>(word: &str, candidates: impl Iterator<Item = &'a str>) -> Option<&'a str> {
     candidates

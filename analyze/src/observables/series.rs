@@ -2,7 +2,6 @@
 
 use super::{FrameView, ObservableError};
 use pucker::energy::ForceField;
-use pucker::geometry::Vec3;
 use pucker::lattice::Lattice;
 use pucker::spins::assign_spins;
 
@@ -13,8 +12,12 @@ pub enum EnergySource {
     /// ([`ObservableError::EnergyNotLogged`]): a column is never a mix of logged and recomputed
     /// values.
     Logged,
-    /// Recomputed from the positions with the model's [`ForceField`] (MODEL.md §2).
+    /// Recomputed from the positions with the model's [`ForceField`] (MODEL.md §2), by its
+    /// energy-only path ([`ForceField::energy`]: no forces, no virial).
     Recomputed,
+    /// No energies (`reduce --energy none`): the `energy` column is NaN in every row, and what
+    /// needs energies (heat capacity, reweighting) is not computed downstream.
+    None,
     /// Both: the logged value is stored, and every frame must have one that agrees with the
     /// recomputed energy, `|E_logged − E_recomputed| ≤ tolerance · max(|E_recomputed|, 1)` (the
     /// tolerance is relative, absolute below one energy unit).
@@ -25,9 +28,10 @@ pub enum EnergySource {
 }
 
 impl EnergySource {
-    /// Name used in the run metadata: `logged`, `recomputed` or `cross-check`.
+    /// Name used in the run metadata: `logged`, `recomputed`, `cross-check` or `none`.
     pub fn name(self) -> &'static str {
         match self {
+            EnergySource::None => "none",
             EnergySource::Logged => "logged",
             EnergySource::Recomputed => "recomputed",
             EnergySource::CrossCheck { .. } => "cross-check",
@@ -91,8 +95,8 @@ impl FramesTable {
 pub struct FrameSeries {
     lattice: Lattice,
     source: EnergySource,
-    /// Evaluator and force scratch, present when the source recomputes energies.
-    field: Option<(ForceField, Vec<Vec3>)>,
+    /// Evaluator, present when the source recomputes energies.
+    field: Option<ForceField>,
     spins: Vec<i8>,
     table: FramesTable,
 }
@@ -101,11 +105,8 @@ impl FrameSeries {
     /// A series for frames of `lattice`, with energies from `source`.
     pub fn new(lattice: Lattice, source: EnergySource) -> FrameSeries {
         let field = match source {
-            EnergySource::Logged => None,
-            EnergySource::Recomputed | EnergySource::CrossCheck { .. } => {
-                let n = lattice.n_nodes();
-                Some((ForceField::new(lattice.clone()), vec![[0.0; 3]; n]))
-            }
+            EnergySource::Logged | EnergySource::None => None,
+            EnergySource::Recomputed | EnergySource::CrossCheck { .. } => Some(ForceField::new(lattice.clone())),
         };
         let spins = vec![0; lattice.spin_sites.len()];
         FrameSeries { lattice, source, field, spins, table: FramesTable::default() }
@@ -122,11 +123,12 @@ impl FrameSeries {
             other => other,
         };
         let mut recompute = || {
-            let (field, forces) = self.field.as_mut().expect("a recomputing source owns a force field");
-            field.evaluate(frame.positions, frame.cell, forces).energy
+            let field = self.field.as_mut().expect("a recomputing source owns a force field");
+            field.energy(frame.positions, frame.cell)
         };
         let not_logged = ObservableError::EnergyNotLogged { frame: index, step: frame.step };
         let energy = match self.source {
+            EnergySource::None => f64::NAN,
             EnergySource::Logged => logged.ok_or(not_logged)?,
             EnergySource::Recomputed => recompute(),
             EnergySource::CrossCheck { tolerance } => {
@@ -179,7 +181,7 @@ impl FrameSeries {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use pucker::geometry::PeriodicBox;
+    use pucker::geometry::{PeriodicBox, Vec3};
     use pucker::init::{InitialState, Rng, initial_positions};
     use pucker::lattice::{Layout, ModelParams};
 
