@@ -1,4 +1,4 @@
-//! Energy, forces and in-plane virial of the sheet (MODEL.md §2).
+//! Energy, forces and in-plane virial of the sheet (docs/model.md §2).
 //!
 //! `E = (k/2) Σ_bonds (|r_i − r_j| − a_ij)² + κ̂ Σ_hinges (1 − n_α·n_β)`
 //!

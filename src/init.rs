@@ -1,4 +1,4 @@
-//! Seeded initial states (MODEL.md §3) and the random-number generator used everywhere.
+//! Seeded initial states (docs/model.md §3) and the random-number generator used everywhere.
 //!
 //! AFM: spin sites at `z = ±0.45` alternating as `(−1)^(a+b)`; FM: all at `+0.45`; random: each spin
 //! site at `±0.45` with a random sign. All coordinates are then jittered by uniform noise in

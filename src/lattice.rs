@@ -1,4 +1,4 @@
-//! Lattice topology of the puckered sheet (MODEL.md §1).
+//! Lattice topology of the puckered sheet (docs/model.md §1).
 //!
 //! `L_N × L_N` nodes on a square lattice, node `(i, j)` has index `n = i + L_N·j` and reference
 //! position `(i·a0, j·a0, 0)` with `a0 = 1`. Every square cell with lower-left corner `(i, j)` carries
@@ -8,7 +8,7 @@
 
 use std::fmt;
 
-/// Which sites carry dilations and which of them buckle (MODEL.md §1, §4).
+/// Which sites carry dilations and which of them buckle (docs/model.md §1, §4).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Layout {
     /// No dilations: every rest length is that of the flat square lattice.
@@ -46,7 +46,7 @@ impl fmt::Display for Layout {
     }
 }
 
-/// Model parameters of MODEL.md §2 (units: a0 = 1, m = 1, k_B = 1).
+/// Model parameters of docs/model.md §2 (units: a0 = 1, m = 1, k_B = 1).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ModelParams {
     /// Nodes per side `L_N` (even, ≥ 4).
@@ -139,7 +139,7 @@ pub struct Incidence {
     pub slot: u8,
 }
 
-/// One spin site and the four reference neighbours that define its local plane (MODEL.md §4).
+/// One spin site and the four reference neighbours that define its local plane (docs/model.md §4).
 ///
 /// For `ε > 0` (and pristine sheets) the neighbours are E, W, N, S and the local normal is
 /// `n̂ ∝ (r_E − r_W) × (r_N − r_S)`; for `ε < 0` they are NE, SW, NW, SE and
@@ -184,7 +184,7 @@ pub struct Lattice {
 pub const TOPOLOGY_RULE: &str = "pucker-square-lattice/1";
 
 impl Lattice {
-    /// Build the topology of MODEL.md §1 for the given parameters.
+    /// Build the topology of docs/model.md §1 for the given parameters.
     pub fn new(params: ModelParams) -> Result<Lattice, ModelError> {
         params.validate()?;
         let l = params.n_side;
@@ -306,7 +306,7 @@ fn group_by_node<T: Copy>(n_nodes: usize, items: impl Iterator<Item = (u32, T)> 
     (start, grouped.into_iter().flatten().collect())
 }
 
-/// Spin sites and their reference neighbours for a layout (MODEL.md §4).
+/// Spin sites and their reference neighbours for a layout (docs/model.md §4).
 fn spin_sites(layout: Layout, l: usize) -> Vec<SpinSite> {
     let idx = |i: usize, j: usize| ((i % l) + l * (j % l)) as u32;
     let half = l / 2;

@@ -1,4 +1,4 @@
-//! Physics core of pucker: the coarse-grained puckered-sheet model of `shared/MODEL.md`.
+//! Physics core of pucker: the coarse-grained puckered-sheet model of `docs/model.md`.
 //!
 //! - [`lattice`]: topology (bonds with rest lengths, triangles, bending hinges, spin sites);
 //! - [`geometry`]: the periodic box and minimum-image separations;

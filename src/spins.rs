@@ -1,4 +1,4 @@
-//! Local-frame spin assignment and staggered magnetization (MODEL.md §4).
+//! Local-frame spin assignment and staggered magnetization (docs/model.md §4).
 //!
 //! A spin is the sign of the site's displacement from the plane of its four reference neighbours:
 //! `s = sign((r_site − c)·n̂)` with `c` their centroid and `n̂ ∝ (r_p0 − r_p1) × (r_q0 − r_q1)` the

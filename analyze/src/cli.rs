@@ -112,7 +112,7 @@ pub enum Command {
         #[arg(long, default_value_t = 0)]
         exclude_smallest: usize,
     },
-    /// Every figure of MODEL.md §8 as SVG, with its data as CSV beside it.
+    /// Every figure of docs/model.md §8 as SVG, with its data as CSV beside it.
     Figures(FiguresArgs),
     /// Compare two figure sets through their data, in units of the error bars; exit 1 if any moved.
     Diff {

@@ -1,5 +1,5 @@
-//! The figure set of MODEL.md §8, drawn from the summary and finite-size-scaling tables of
-//! `/work/spec/summary-format.md` (written by `pucker-analyze summarize` and `fss`).
+//! The figure set of docs/model.md §8, drawn from the summary and finite-size-scaling tables of
+//! `docs/summary-format.md` (written by `pucker-analyze summarize` and `fss`).
 //!
 //! [`render_all`] reads `SUMMARY_DIR` (and `FSS_DIR` when given), builds every figure the data allows
 //! and draws each through [`render_figure`] / [`render_map`], which write `NAME.svg` and its data
@@ -25,9 +25,9 @@
 //! | `fig3_heat_capacity_vs_T_{p}` | `observables.csv` heat_capacity, `reweighted.csv` | C per size, as above |
 //! | `fig3_snapshot_height_{p}`, `fig3_snapshot_staggered_{p}` | `snapshots/` kind=height / spin; T_c from `peaks.csv` (else the χ′ maximum) | height and staggered spin map of the snapshot nearest T_c(L) of the largest size |
 //! | `fig4_area_vs_T` | `observables.csv` area_ratio | ⟨A⟩/A0 per layout, largest size of each |
-//! | `fig4_alpha_T` | `alpha_t.csv`, `theory_alpha_t.csv` | α_T per layout and size, and the pristine theory line (MODEL.md §6) |
+//! | `fig4_alpha_T` | `alpha_t.csv`, `theory_alpha_t.csv` | α_T per layout and size, and the pristine theory line (docs/model.md §6) |
 //! | `figS_equilibration_energy`, `figS_equilibration_mst` | `traces.csv` | E/N and m_st vs step, one line per trace (AFM vs disordered starts) |
-//! | `figS_chi_vs_chi_prime_{p}` | `observables.csv` chi, chi_prime | χ and χ′/(1 − 2/π) vs T, largest size (equal above T_c, MODEL.md §5) |
+//! | `figS_chi_vs_chi_prime_{p}` | `observables.csv` chi, chi_prime | χ and χ′/(1 − 2/π) vs T, largest size (equal above T_c, docs/model.md §5) |
 //! | `figS_binder_{p}` | `observables.csv` binder, `reweighted.csv` | U_L vs T per size |
 //! | `figS_chi_prime_peak_fit` | `fss/fits.csv` chi_prime_max, `fss/exponents.csv` | log-log χ′_max vs L = L_N/2 with the fitted power law (γ/ν in the legend) |
 //! | `figS_heat_capacity_fit` | fits.csv c_max | C_max vs L (log L) with its fit (α/ν) |
@@ -42,7 +42,7 @@
 //! # Conventions
 //! Series are ordered by layout (pristine, positive, negative), then L_N, then T; legend labels hold only
 //! what varies between the series of a figure, the rest goes into the title. The size axis of the
-//! finite-size-scaling figures is L = L_N/2, spins per side (MODEL.md §7). Same inputs give the same
+//! finite-size-scaling figures is L = L_N/2, spins per side (docs/model.md §7). Same inputs give the same
 //! bytes.
 
 use std::collections::BTreeMap;
@@ -126,7 +126,7 @@ fn io_err(path: &Path, source: io::Error) -> FigureSetError {
 
 type Result<T, E = FigureSetError> = std::result::Result<T, E>;
 
-/// Draws every figure of MODEL.md §8 that the tables in `summary_dir` (and `fss_dir`, when given)
+/// Draws every figure of docs/model.md §8 that the tables in `summary_dir` (and `fss_dir`, when given)
 /// allow into `out_dir` (created if absent), in the order of the [module table](self#figures).
 ///
 /// Returns one outcome per figure: [`FigureOutcome::Written`], or [`FigureOutcome::Skipped`] naming
@@ -174,7 +174,7 @@ const EXPONENTS_FIGURE: &str = "tableS_exponents";
 // ---------------------------------------------------------------------------------------------------
 // Layouts and small formatting helpers
 
-/// The dilation layout of a sheet (MODEL.md §1, §2).
+/// The dilation layout of a sheet (docs/model.md §1, §2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 enum Layout {
     /// No dilations.
@@ -1505,7 +1505,7 @@ fn traces(inp: &Inputs, q: TraceQuantity) -> Result<Planned> {
     ))
 }
 
-/// The initial state of a trace as MODEL.md §3 names it (AFM, FM, disordered).
+/// The initial state of a trace as docs/model.md §3 names it (AFM, FM, disordered).
 fn init_name(init: &str) -> String {
     match init {
         "afm" | "fm" => init.to_ascii_uppercase(),
@@ -1876,7 +1876,7 @@ fn exponents(inp: &Inputs) -> Result<(Planned, Option<String>)> {
     fig.series.push(Series::line("2D Ising", x, y));
 
     let mut md = String::from("# Critical exponents beside the 2D Ising model\n\n");
-    md.push_str("Finite-size-scaling fits (MODEL.md §7) from fss/exponents.csv; ± one jackknife standard error.\n\n");
+    md.push_str("Finite-size-scaling fits (docs/model.md §7) from fss/exponents.csv; ± one jackknife standard error.\n\n");
     md.push_str("| exponent | 2D Ising |");
     for layout in rows.keys() {
         md.push_str(&format!(" {} |", layout.name()));

@@ -1,4 +1,4 @@
-//! `pucker-analyze fss`: finite-size scaling of the reweighted peaks (MODEL.md §7).
+//! `pucker-analyze fss`: finite-size scaling of the reweighted peaks (docs/model.md §7).
 //!
 //! With `L = L_I = L_N/2` spins per side: `χ′_max ∝ L^{γ/ν}`, `C_max ∝ L^{α/ν}` and
 //! `⟨|m|⟩(T_c(L)) ∝ L^{−β/ν}` by weighted least squares in log-log; `T_c(L) = T_c(∞) + s L^{−1/ν}`

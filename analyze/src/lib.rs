@@ -5,7 +5,7 @@
 //! - [`table`]: the tables `reduce` writes (Parquet, CSV, JSON run metadata) and their readers;
 //! - [`stats`]: jackknife, autocorrelation, histogram reweighting and finite-size-scaling fits;
 //! - [`figures`]: deterministic SVG figures with their data, and the figure diff;
-//! - [`figure_set`]: the paper's figures (MODEL.md §8) from the summary and FSS tables;
+//! - [`figure_set`]: the paper's figures (docs/model.md §8) from the summary and FSS tables;
 //! - [`reduce`], [`summarize`], [`fss`], [`study`]: the commands, wired by [`cli`].
 #![deny(missing_docs)]
 

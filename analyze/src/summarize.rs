@@ -1,4 +1,4 @@
-//! `pucker-analyze summarize`: ensemble statistics of reduced runs (MODEL.md §5–§7).
+//! `pucker-analyze summarize`: ensemble statistics of reduced runs (docs/model.md §5–§7).
 //!
 //! Runs are grouped by (layout, L_N, T) from their metadata. The first `discard` fraction of every
 //! run is dropped. Errors are delete-one jackknife errors over independent runs when a group has at
@@ -27,7 +27,7 @@ use crate::table::{self, RunMetadata};
 pub const MIN_EFFECTIVE_FRAMES: f64 = 100.0;
 /// Neighbouring runs whose energy histograms overlap less than this disconnect the reweighting.
 pub const MIN_OVERLAP: f64 = 0.03;
-/// Flory exponent η of the anharmonic height fluctuations (MODEL.md §5–§6).
+/// Flory exponent η of the anharmonic height fluctuations (docs/model.md §5–§6).
 pub const ETA: f64 = 0.8;
 
 /// Options of `summarize`.
@@ -250,7 +250,7 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
     }
     write_table(&out.join("alpha_t.csv"), &["layout", "n_side", "temperature", "alpha_t", "alpha_t_err"], &alpha_rows)?;
 
-    // Pristine theory curve (MODEL.md §6) over the data's temperature range.
+    // Pristine theory curve (docs/model.md §6) over the data's temperature range.
     let any = groups.values().next().map(|r| &r[0].meta);
     let pristine = groups.iter().find(|(k, _)| k.0 == "pristine").map(|(_, r)| &r[0].meta).or(any);
     let (t_min, t_max) = groups.keys().fold((f64::INFINITY, 0.0f64), |(lo, hi), k| (lo.min(k.2), hi.max(k.2)));
@@ -310,7 +310,7 @@ fn export_snapshots(meta_path: &Path, dir: &Path, exported: &mut Vec<(String, us
 }
 
 /// Pristine α_T ≈ −(1/(4πκ)) [ln(l_th/a0) + 1/η − 1/2] with `l_th = √(16π³κ²/(3 Y T))`, `Y = 4k/3`,
-/// `κ = κ̂` (MODEL.md §6; k_B = 1, a0 = 1).
+/// `κ = κ̂` (docs/model.md §6; k_B = 1, a0 = 1).
 pub fn pristine_alpha_t(k: f64, kappa: f64, t: f64) -> f64 {
     let l_th = ThermalScale::from_lattice_constants(k, kappa, t).l_th();
     -(1.0 / (4.0 * std::f64::consts::PI * kappa)) * (l_th.ln() + 1.0 / ETA - 0.5)

@@ -59,7 +59,7 @@ pub const SCHEMA_NAME: &str = "pucker.trajectory";
 /// (ignoring the fields added since).
 pub const SCHEMA_VERSION: u32 = 1;
 
-/// The topology rule of MODEL.md §1: the lattice (bonds, rest lengths, triangles, bending
+/// The topology rule of docs/model.md §1: the lattice (bonds, rest lengths, triangles, bending
 /// pairs, spin sites) is rebuilt from `(n_side, layout, eps)` of the [`RunInfo`] by the core.
 pub const TOPOLOGY_RULE: &str = "pucker-square-lattice/1";
 

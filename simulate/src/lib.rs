@@ -1,5 +1,5 @@
 //! pucker-simulate: zero-temperature relaxation and zero-pressure NPT molecular dynamics of
-//! puckered sheets (MODEL.md §3), writing MCAP trajectories.
+//! puckered sheets (docs/model.md §3), writing MCAP trajectories.
 //!
 //! - [`relax`]: FIRE with box relaxation;
 //! - [`md`]: NVE and MTK NPT integrators;

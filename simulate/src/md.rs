@@ -1,5 +1,5 @@
 //! Molecular dynamics: NVE velocity Verlet and zero-pressure NPT with the Martyna–Tobias–Klein
-//! equations (MODEL.md §3), in a time-reversible Trotter splitting.
+//! equations (docs/model.md §3), in a time-reversible Trotter splitting.
 //!
 //! Equations of motion (in-plane components a ∈ {x, y}; z is not barostatted; m = 1):
 //!

@@ -1,5 +1,5 @@
 //! Zero-temperature relaxation: FIRE (Bitzek et al. 2006) on positions and box together, to zero
-//! force and zero in-plane stress (MODEL.md §3).
+//! force and zero in-plane stress (docs/model.md §3).
 //!
 //! The box enters as extra coordinates `u_a = N ln(L_a/L_a⁰)` (one when `Lx = Ly` are coupled) whose
 //! generalized forces are `−∂E/∂u_a = W_aa/N`, with `W` the virial; scaling N makes them intensive,

@@ -9,7 +9,7 @@
 //! bottom edge (shared with the cell below) and its left edge (shared with the cell to the left).
 //! That is 3 bonds and 3 hinges per node, each counted once. With `i + j` even ("E" cells) the
 //! diagonal is `00–11` and the triangles are `T0 = [00, 10, 11]`, `T1 = [00, 11, 01]`; with `i + j`
-//! odd ("O" cells) it is `10–01` and `T0 = [00, 10, 01]`, `T1 = [10, 11, 01]` (MODEL.md §1). In both
+//! odd ("O" cells) it is `10–01` and `T0 = [00, 10, 01]`, `T1 = [10, 11, 01]` (docs/model.md §1). In both
 //! kinds T0 holds the bottom edge and T1 the top edge, so the neighbours of a cell's triangles are
 //!
 //! ```text

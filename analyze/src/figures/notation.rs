@@ -1,8 +1,8 @@
-//! Axis labels in the paper's notation (MODEL.md §5, §8), written in the label markup of
+//! Axis labels in the paper's notation (docs/model.md §5, §8), written in the label markup of
 //! [`figures`](super) (`_{..}` subscript, `^{..}` superscript). Rendered and checked with DejaVu Sans,
 //! which covers every character used here (⟨ ⟩ χ ′ α κ ² ⁴ −).
 
-/// Temperature, `T` (k_B = 1 units of MODEL.md).
+/// Temperature, `T` (k_B = 1 units of docs/model.md).
 pub const TEMPERATURE: &str = "T";
 /// Mean squared staggered magnetisation, `⟨m_st²⟩`.
 pub const M_ST_SQ: &str = "⟨m_{st}²⟩";

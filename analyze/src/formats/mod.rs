@@ -8,7 +8,7 @@
 //!
 //! External files carry no model parameters. [`infer_lattice`] recovers the sheet size
 //! `L_N` from the particle count (`N = L_N²`) and checks that the first frame's positions
-//! are in node order `n = i + L_N·j` (MODEL.md §1).
+//! are in node order `n = i + L_N·j` (docs/model.md §1).
 //!
 //! Conventions of a filled [`Frame`], whatever the format:
 //! - `positions[n]` is node `n`; lengths in the file's units (a0 = 1 for our runs);
@@ -236,7 +236,7 @@ pub const MAX_LATTICE_OFFSET: f64 = 0.5;
 
 /// Infer `L_N` from the particle count and check that `frame` is a sheet in node order.
 ///
-/// `N` must be `L_N²` with `L_N` even and ≥ 4 (MODEL.md §1). Node `n = i + L_N·j` must lie
+/// `N` must be `L_N²` with `L_N` even and ≥ 4 (docs/model.md §1). Node `n = i + L_N·j` must lie
 /// near `r_0 + (i·Lx/L_N, j·Ly/L_N)`: the in-plane minimum-image offset
 /// `d = r_n − r_0 − (i·Lx/L_N, j·Ly/L_N)` (wrapped into `[-L/2, L/2)`) must satisfy
 /// `|d_x| < 0.5·Lx/L_N` and `|d_y| < 0.5·Ly/L_N`. Taking node 0 as the origin makes the

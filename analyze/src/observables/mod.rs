@@ -1,4 +1,4 @@
-//! Per-frame reducers of a trajectory (MODEL.md §4–5), written as accumulators.
+//! Per-frame reducers of a trajectory (docs/model.md §4–5), written as accumulators.
 //!
 //! Each reducer is configured once, fed one frame at a time with [`FrameView`] (`feed`), and
 //! consumed by `finish()`, which returns its result struct: a result cannot be read before every
@@ -7,7 +7,7 @@
 //! - [`FrameSeries`]: one row per frame (`step, time, m_st, |m_st|, m_uniform, energy, area, ties,
 //!   h0`), the energy taken from the file or recomputed with the model ([`EnergySource`]);
 //! - [`HeightSpectrum`]: the height field's 2D FFT accumulated into `⟨|h(q)|²⟩`, on the full grid
-//!   and radially binned, with the collapse of MODEL.md §5;
+//!   and radially binned, with the collapse of docs/model.md §5;
 //! - [`Snapshots`]: spin and height maps at requested steps.
 //!
 //! Every `feed` checks the frame first ([`FrameView::check`]): one position per node, all finite,

@@ -1,4 +1,4 @@
-//! Oracles of the spin reduction on hand-built sheets (MODEL.md §4): perfect checkerboards on
+//! Oracles of the spin reduction on hand-built sheets (docs/model.md §4): perfect checkerboards on
 //! tilted, undulating sheets, and random spin fields.
 
 use super::{EnergySource, FrameSeries, FrameView};

@@ -13,7 +13,7 @@ pub enum EnergySource {
     /// ([`ObservableError::EnergyNotLogged`]): a column is never a mix of logged and recomputed
     /// values.
     Logged,
-    /// Recomputed from the positions with the model's [`ForceField`] (MODEL.md §2).
+    /// Recomputed from the positions with the model's [`ForceField`] (docs/model.md §2).
     Recomputed,
     /// Both: the logged value is stored, and every frame must have one that agrees with the
     /// recomputed energy, `|E_logged − E_recomputed| ≤ tolerance · max(|E_recomputed|, 1)` (the

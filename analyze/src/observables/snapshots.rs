@@ -1,4 +1,4 @@
-//! Spin-map and height-map snapshots at requested steps (MODEL.md §8, figures 2–3).
+//! Spin-map and height-map snapshots at requested steps (docs/model.md §8, figures 2–3).
 
 use super::{FrameView, ObservableError};
 use pucker::geometry::PeriodicBox;

@@ -1,4 +1,4 @@
-//! Height spectrum `⟨|h(q)|²⟩` of the sheet (MODEL.md §5).
+//! Height spectrum `⟨|h(q)|²⟩` of the sheet (docs/model.md §5).
 //!
 //! ## Definition and normalisation
 //!
@@ -330,7 +330,7 @@ pub struct CollapsePoint {
     pub collapse: f64,
 }
 
-/// The thermal length scale of a sheet at temperature T (MODEL.md §5), with `k_B = 1`.
+/// The thermal length scale of a sheet at temperature T (docs/model.md §5), with `k_B = 1`.
 ///
 /// `l_th = √(16π³κ²/(3 Y k_B T)) = π/q_th`, with the pristine lattice's `Y = 4k/3` and `κ = κ̂`.
 #[derive(Clone, Copy, Debug, PartialEq)]

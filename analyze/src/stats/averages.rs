@@ -1,4 +1,4 @@
-//! Frame moments and the ensemble observables of MODEL.md §5 built from them.
+//! Frame moments and the ensemble observables of docs/model.md §5 built from them.
 //!
 //! With `N_I` spins, `N` nodes and temperature `t` (k_B = 1):
 //! - `χ  = (N_I/t)(⟨m²⟩ − ⟨m⟩²)`, `χ' = (N_I/t)(⟨m²⟩ − ⟨|m|⟩²)`;

@@ -4,17 +4,17 @@
 //! Everything here is pure `f64` numerics with no file or CLI dependency; `summarize` and `fss` wire it.
 //!
 //! Conventions used throughout:
-//! - Temperatures `t` are `k_B T` in the energy units of the samples (k_B = 1, MODEL.md), and
+//! - Temperatures `t` are `k_B T` in the energy units of the samples (k_B = 1, docs/model.md), and
 //!   `β = 1/t`. Any unit works as long as energies and temperatures agree; nothing assumes a T_c.
 //! - Energies are **extensive**: the total potential energy `E` of a frame, so that a Boltzmann
 //!   factor is `exp(−β E)` and reweighting from β0 to β multiplies a frame's weight by
 //!   `exp(−(β − β0) E)`.
-//! - The order parameter `m` of a frame is per spin (`m_st = (1/N_I) Σ s (−1)^(a+b)`, MODEL.md §4).
+//! - The order parameter `m` of a frame is per spin (`m_st = (1/N_I) Σ s (−1)^(a+b)`, docs/model.md §4).
 //!
 //! Modules:
 //! - [`jackknife`](mod@jackknife): delete-one jackknife of any estimator over groups (independent runs or blocks);
 //! - [`autocorrelation`]: integrated autocorrelation time with Sokal's automatic window, blocks;
-//! - [`averages`]: the frame moments and the observables of MODEL.md §5 built from them;
+//! - [`averages`]: the frame moments and the observables of docs/model.md §5 built from them;
 //! - [`reweighting`]: single- and multi-histogram (Ferrenberg–Swendsen) reweighting in `E`;
 //! - [`curves`]: the peak of a continuous curve, the crossing of two curves, finite differences;
 //! - [`fit`]: weighted least squares for power laws, the `T_c(L)` fit, hyperscaling.
