@@ -299,6 +299,12 @@ mod tests {
 
     const LAYOUTS: [Layout; 3] = [Layout::Pristine, Layout::Positive, Layout::Negative];
 
+    /// The `(L_N, seed)` cases valid for `layout`: sizes with odd `L_N/2` (partial lane groups in the
+    /// kernel) exist only for pristine sheets.
+    fn valid_cases<const K: usize>(layout: Layout, cases: [(usize, u64); K]) -> impl Iterator<Item = (usize, u64)> {
+        cases.into_iter().filter(move |&(n, _)| layout == Layout::Pristine || n.is_multiple_of(4))
+    }
+
     fn field(n: usize, layout: Layout) -> ForceField {
         ForceField::new(Lattice::new(ModelParams::paper(n, layout)).expect("valid parameters"))
     }
@@ -348,7 +354,7 @@ mod tests {
     #[test]
     fn force_is_minus_gradient_of_energy() {
         for layout in LAYOUTS {
-            for (n, seed) in [(4, 1), (6, 2)] {
+            for (n, seed) in valid_cases(layout, [(4, 1), (6, 2), (8, 3)]) {
                 let mut ff = field(n, layout);
                 let (pos, cell) = perturbed(&ff, 0.15, seed);
                 let mut forces = vec![[0.0; 3]; pos.len()];
@@ -378,9 +384,9 @@ mod tests {
     #[test]
     fn energy_is_invariant_under_translation_rotation_and_reflection() {
         for layout in LAYOUTS {
-            let mut ff = field(6, layout);
+            let mut ff = field(8, layout);
             let mut rng = Rng::new(7);
-            let cell = PeriodicBox::new(6.0, 6.0);
+            let cell = PeriodicBox::new(8.0, 8.0);
             let pos: Vec<Vec3> = ff.lattice().reference_positions().into_iter()
                 .map(|r| r.map(|c| c + 0.2 * (2.0 * rng.uniform() - 1.0))).collect();
             let e0 = ff.energy(&pos, &cell);
@@ -398,7 +404,7 @@ mod tests {
     #[test]
     fn virial_is_minus_strain_derivative() {
         for layout in LAYOUTS {
-            let mut ff = field(6, layout);
+            let mut ff = field(8, layout);
             let (pos, cell) = perturbed(&ff, 0.15, 11);
             let mut forces = vec![[0.0; 3]; pos.len()];
             let ev = ff.evaluate(&pos, &cell, &mut forces);
@@ -491,7 +497,7 @@ mod tests {
     #[test]
     fn fast_kernel_agrees_with_reference() {
         for layout in LAYOUTS {
-            for (n, seed) in [(4, 21), (6, 22), (8, 23), (10, 24), (12, 25), (96, 26)] {
+            for (n, seed) in valid_cases(layout, [(4, 21), (6, 22), (8, 23), (10, 24), (12, 25), (96, 26)]) {
                 let mut ff = field(n, layout);
                 let (wrapped, cell_a) = perturbed(&ff, 0.15, seed);
                 let (unwrapped, cell_b) = perturbed_unwrapped(&ff, 0.15, seed);
@@ -570,7 +576,7 @@ mod tests {
     #[test]
     fn evaluation_does_not_allocate() {
         // Sizes below the parallel threshold run on this thread, where the counter sees them.
-        for n in [4, 10, 30] {
+        for n in [4, 12, 28] {
             let mut ff = field(n, Layout::Positive);
             let (pos, cell) = perturbed(&ff, 0.1, 41);
             let mut forces = vec![[0.0; 3]; pos.len()];
@@ -587,7 +593,7 @@ mod tests {
     fn vector_and_portable_kernels_agree_bit_for_bit() {
         // No fused multiply–add anywhere, so every instruction set computes the same roundings.
         for layout in LAYOUTS {
-            let lattice = Lattice::new(ModelParams::paper(10, layout)).expect("valid parameters");
+            let lattice = Lattice::new(ModelParams::paper(12, layout)).expect("valid parameters");
             let mut vector = kernel::Kernel::new(&lattice);
             let mut portable = kernel::Kernel::new(&lattice).portable();
             let ff = ForceField::new(lattice);

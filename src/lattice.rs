@@ -49,7 +49,7 @@ impl fmt::Display for Layout {
 /// Model parameters of docs/model.md §2 (units: a0 = 1, m = 1, k_B = 1).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ModelParams {
-    /// Nodes per side `L_N` (even, ≥ 4).
+    /// Nodes per side `L_N` (even, ≥ 4; a multiple of 4 for the puckered layouts).
     pub n_side: usize,
     /// Dilation layout.
     pub layout: Layout,
@@ -85,6 +85,17 @@ impl ModelParams {
         }
         if self.n_side > 1 << 15 {
             return bad(format!("L_N = {} is too large (at most 32768)", self.n_side));
+        }
+        if self.layout != Layout::Pristine && !self.n_side.is_multiple_of(4) {
+            // L_N is even here, so L_N ± 2 are the nearest multiples of 4 (both within 4..=32768).
+            return bad(format!(
+                "L_N = {}: the {} layout needs L_N a multiple of 4 (the checkerboard of L_N/2 spins per side \
+                 must fit the periodic box); nearest valid: {} or {}",
+                self.n_side,
+                self.layout,
+                self.n_side - 2,
+                self.n_side + 2
+            ));
         }
         if !(self.k.is_finite() && self.k > 0.0) {
             return bad(format!("spring constant k must be positive and finite, got {}", self.k));
@@ -336,16 +347,19 @@ fn spin_sites(layout: Layout, l: usize) -> Vec<SpinSite> {
 mod tests {
     use super::*;
 
+    /// The lattices of every layout valid at `L_N = n`, in the order pristine, positive, negative
+    /// (the puckered ones only when n is a multiple of 4).
     fn all_layouts(n: usize) -> Vec<Lattice> {
         [Layout::Pristine, Layout::Positive, Layout::Negative]
             .into_iter()
+            .filter(|&layout| layout == Layout::Pristine || n.is_multiple_of(4))
             .map(|layout| Lattice::new(ModelParams::paper(n, layout)).expect("valid parameters"))
             .collect()
     }
 
     #[test]
     fn counts_per_node() {
-        for n in [4, 6, 10] {
+        for n in [4, 6, 8, 10, 12] {
             for lat in all_layouts(n) {
                 let nodes = n * n;
                 assert_eq!(lat.bonds.len(), 3 * nodes);
@@ -390,9 +404,9 @@ mod tests {
 
     #[test]
     fn triangles_are_counter_clockwise_when_flat() {
-        for lat in all_layouts(6) {
+        for lat in [all_layouts(6), all_layouts(8)].concat() {
             let pos = lat.reference_positions();
-            let l = 6.0;
+            let l = lat.n_side() as f64;
             for t in &lat.triangles {
                 let d = |a: u32, b: u32| {
                     let mut v = [pos[b as usize][0] - pos[a as usize][0], pos[b as usize][1] - pos[a as usize][1]];
@@ -411,8 +425,21 @@ mod tests {
     fn invalid_parameters_are_named() {
         let mut p = ModelParams::paper(5, Layout::Positive);
         assert_eq!(Lattice::new(p).unwrap_err().to_string(), "L_N must be even and at least 4, got 5");
-        p.n_side = 4;
+        p.n_side = 26;
+        assert_eq!(
+            Lattice::new(p).unwrap_err().to_string(),
+            "L_N = 26: the positive layout needs L_N a multiple of 4 (the checkerboard of L_N/2 spins per side \
+             must fit the periodic box); nearest valid: 24 or 28"
+        );
+        p.layout = Layout::Negative;
         p.eps = -0.1;
+        p.n_side = 6;
+        assert!(Lattice::new(p).unwrap_err().to_string().ends_with("nearest valid: 4 or 8"));
+        // Pristine sheets have no checkerboard to fit: any even L_N ≥ 4 is valid.
+        assert!(Lattice::new(ModelParams::paper(6, Layout::Pristine)).is_ok());
+        assert!(Lattice::new(ModelParams::paper(26, Layout::Pristine)).is_ok());
+        p.layout = Layout::Positive;
+        p.n_side = 4;
         assert_eq!(Lattice::new(p).unwrap_err().to_string(), "layout positive needs eps > 0, got -0.1");
     }
 }

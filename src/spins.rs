@@ -254,9 +254,9 @@ mod tests {
 
     #[test]
     fn vector_pass_equals_the_site_by_site_definition() {
-        // 9 and 25 sites (part of one lane group), 1225 (several chunks, a partial group),
-        // 16384 (the parallel path); both layouts.
-        for l in [6, 10, 70, 256] {
+        // 4 sites (part of one lane group), 36 (four groups and a part), 1156 (several chunks, a
+        // partial group), 16384 (the parallel path); both layouts.
+        for l in [4, 12, 68, 256] {
             for layout in [Layout::Positive, Layout::Negative] {
                 let lat = Lattice::new(ModelParams::paper(l, layout)).expect("valid");
                 let (pos, cell) = rough_sheet(&lat, l as u64);

@@ -372,8 +372,9 @@ mod tests {
     use pucker::init::Rng;
     use pucker::lattice::{Layout, ModelParams};
 
+    /// The spectrum needs only `L_N`; a pristine lattice allows `L_N/2` odd too.
     fn lattice(l: usize) -> Lattice {
-        Lattice::new(ModelParams::paper(l, Layout::Positive)).expect("valid")
+        Lattice::new(ModelParams::paper(l, Layout::Pristine)).expect("valid")
     }
 
     /// Positions on the grid of `cell` with heights `z[n]`.
