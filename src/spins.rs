@@ -1,4 +1,4 @@
-//! Local-frame spin assignment and staggered magnetization (MODEL.md §4).
+//! Local-frame spin assignment and staggered magnetization (docs/model.md §4).
 //!
 //! A spin is the sign of the site's displacement from the plane of its four reference neighbours:
 //! `s = sign((r_site − c)·n̂)` with `c` their centroid and `n̂ ∝ (r_p0 − r_p1) × (r_q0 − r_q1)` the
@@ -254,9 +254,9 @@ mod tests {
 
     #[test]
     fn vector_pass_equals_the_site_by_site_definition() {
-        // 9 and 25 sites (part of one lane group), 1225 (several chunks, a partial group),
-        // 16384 (the parallel path); both layouts.
-        for l in [6, 10, 70, 256] {
+        // 4 sites (part of one lane group), 36 (four groups and a part), 1156 (several chunks, a
+        // partial group), 16384 (the parallel path); both layouts.
+        for l in [4, 12, 68, 256] {
             for layout in [Layout::Positive, Layout::Negative] {
                 let lat = Lattice::new(ModelParams::paper(l, layout)).expect("valid");
                 let (pos, cell) = rough_sheet(&lat, l as u64);

@@ -12,7 +12,7 @@ pub enum EnergySource {
     /// ([`ObservableError::EnergyNotLogged`]): a column is never a mix of logged and recomputed
     /// values.
     Logged,
-    /// Recomputed from the positions with the model's [`ForceField`] (MODEL.md §2), by its
+    /// Recomputed from the positions with the model's [`ForceField`] (docs/model.md §2), by its
     /// energy-only path ([`ForceField::energy`]: no forces, no virial).
     Recomputed,
     /// No energies (`reduce --energy none`): the `energy` column is NaN in every row, and what

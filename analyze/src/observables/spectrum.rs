@@ -1,4 +1,4 @@
-//! Height spectrum `⟨|h(q)|²⟩` of the sheet (MODEL.md §5).
+//! Height spectrum `⟨|h(q)|²⟩` of the sheet (docs/model.md §5).
 //!
 //! ## Definition and normalisation
 //!
@@ -330,7 +330,7 @@ pub struct CollapsePoint {
     pub collapse: f64,
 }
 
-/// The thermal length scale of a sheet at temperature T (MODEL.md §5), with `k_B = 1`.
+/// The thermal length scale of a sheet at temperature T (docs/model.md §5), with `k_B = 1`.
 ///
 /// `l_th = √(16π³κ²/(3 Y k_B T)) = π/q_th`, with the pristine lattice's `Y = 4k/3` and `κ = κ̂`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -372,8 +372,9 @@ mod tests {
     use pucker::init::Rng;
     use pucker::lattice::{Layout, ModelParams};
 
+    /// The spectrum needs only `L_N`; a pristine lattice allows `L_N/2` odd too.
     fn lattice(l: usize) -> Lattice {
-        Lattice::new(ModelParams::paper(l, Layout::Positive)).expect("valid")
+        Lattice::new(ModelParams::paper(l, Layout::Pristine)).expect("valid")
     }
 
     /// Positions on the grid of `cell` with heights `z[n]`.
