@@ -1,6 +1,11 @@
 #!/usr/bin/env bash
-# Bench of `pucker-analyze reduce` against the numpy baseline on the same GSD file (issue 4):
-# frames/s and MB/s of position data (f32 xyz), peak memory, measured back to back, and the ratio.
+# Bench of `pucker-analyze reduce` against the numpy + gsd pipeline on the files users have: GSD
+# written by the real `gsd` package as HOOMD-blue writes it (bonds in frame 0, no logged energy, so
+# reduce recomputes energies by default), measured back to back in one run:
+#   1. one L_N x L_N file of FRAMES frames: reduce (default: energies recomputed) and
+#      reduce --energy none, both with the FFT spectrum, against numpy with the FFT; frames/s, MB/s
+#      of position data, peak RSS, and the ratios;
+#   2. 100 files of L_N = 64 (20 frames each) in one folder: frames/s and peak RSS.
 # pucker's time is the whole command (start-up, lattice, writing the tables); numpy's is its loop.
 # Usage: bash analyze/bench/run.sh [L_N] [FRAMES]      (needs: pip install gsd numpy)
 set -euo pipefail
@@ -9,20 +14,30 @@ n="${1:-192}"; frames="${2:-1000}"
 cargo build --release -q -p pucker-analyze
 bin="${CARGO_TARGET_DIR:-target}/release/pucker-analyze"
 work="$(mktemp -d)"; trap 'rm -rf "$work"' EXIT
-python3 analyze/bench/make_gsd.py "$work/bench.gsd" "$n" "$frames"
+python3 tests/fixtures/gsd/make_sheets.py "$work/one" "$n" "$frames" 1
+file="$work/one/sheet_T0.15_r1.gsd"
 mb=$(python3 -c "print($n*$n*3*4*$frames/1e6)")
-fps() { # frames/s of one reduce run
+# reduce ARGS…: sets $fps and $rss (MB) of one whole-process run.
+reduce() {
   rm -rf "$work/out"
   local t0 t1; t0=$(date +%s.%N)
-  /usr/bin/time -f "%M" -o "$work/mem" "$bin" reduce "$work/bench.gsd" --layout positive --temperature 0.2 "$@" --out "$work/out" >/dev/null
+  /usr/bin/time -f "%M" -o "$work/mem" "$bin" reduce "$@" --out "$work/out" >/dev/null 2>"$work/err" || { cat "$work/err"; exit 1; }
   t1=$(date +%s.%N)
-  python3 -c "print(f'{$frames/($t1-$t0):.1f}')"
+  elapsed=$(python3 -c "print($t1-$t0)")
+  rss=$(python3 -c "print(f'{int(open(\"$work/mem\").read())/1024:.1f}')")
 }
-for mode in plain fft; do
-  if [ "$mode" = plain ]; then label="spins + m_st + area"; ours=$(fps --no-spectrum); else label="spins + m_st + area + FFT spectrum"; ours=$(fps); fi
-  echo "pucker ($label): $ours frames/s, $(python3 -c "print(f'{$mb*$ours/$frames:.1f}')") MB/s, peak RSS $(python3 -c "print(f'{int(open(\"$work/mem\").read())/1024:.1f}')") MB"
-  line=$(python3 analyze/bench/numpy_baseline.py "$work/bench.gsd" $([ "$mode" = fft ] && echo --fft))
-  echo "$line"
-  theirs=$(echo "$line" | sed -E 's/.*: ([0-9.]+) frames\/s.*/\1/')
-  echo "ratio ($label): $(python3 -c "print(f'{$ours/$theirs:.1f}')")x"
-done
+a0=$((n*n))   # any A0: the bench times the frames, not the relaxation
+reduce "$file" --layout positive --temperature 0.15 --a0 "$a0"
+fps_default=$(python3 -c "print(f'{$frames/$elapsed:.1f}')"); rss_default=$rss
+reduce "$file" --layout positive --temperature 0.15 --a0 "$a0" --energy none
+fps_none=$(python3 -c "print(f'{$frames/$elapsed:.1f}')"); rss_none=$rss
+line=$(python3 analyze/bench/numpy_baseline.py "$file" --fft)
+theirs=$(echo "$line" | sed -E 's/.*: ([0-9.]+) frames\/s.*/\1/')
+echo "file: L_N = $n, $frames frames, bonds in frame 0, no logged energy ($(du -m "$file" | cut -f1) MB)"
+echo "pucker reduce (energies recomputed + FFT spectrum): $fps_default frames/s, $(python3 -c "print(f'{$mb*$fps_default/$frames:.1f}')") MB/s, peak RSS $rss_default MB"
+echo "pucker reduce --energy none (+ FFT spectrum):       $fps_none frames/s, $(python3 -c "print(f'{$mb*$fps_none/$frames:.1f}')") MB/s, peak RSS $rss_none MB"
+echo "$line"
+echo "ratio default / numpy: $(python3 -c "print(f'{$fps_default/$theirs:.1f}')")x   ratio --energy none / numpy: $(python3 -c "print(f'{$fps_none/$theirs:.1f}')")x"
+python3 tests/fixtures/gsd/make_sheets.py "$work/many" 64 20 100 >/dev/null
+reduce "$work/many" --layout positive --a0 4096
+echo "100 files of L_N = 64 x 20 frames, as one folder: $(python3 -c "print(f'{2000/$elapsed:.1f}')") frames/s, peak RSS $rss MB"
