@@ -1,7 +1,8 @@
 //! Throughput of the core's two hot loops, each beside its plain reference, measured back to back:
 //! - one energy + force + virial evaluation: the lattice-structured kernel (`ForceField::evaluate`)
 //!   against the triangle-list reference (`evaluate_reference`), for L_N = 48, 96, 192, pristine and
-//!   ε = +0.1, on 1 thread and on 2;
+//!   ε = +0.1, on 1 thread and on 2, and the kernel's energy-only path (`ForceField::energy`, what
+//!   `pucker-analyze reduce` recomputes per frame) beside it;
 //! - the spin pass (`assign_spins`, vector lanes) against `local_displacement` site by site, for
 //!   L_N = 96, 192, 384, both signs of ε, on 1 thread.
 //!
@@ -45,8 +46,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Some(arg) => arg.parse().map_err(|e| format!("seconds per case {arg:?}: {e}"))?,
         None => 0.5,
     };
-    println!("{:>4} {:>9} {:>7} | {:>12} {:>14} | {:>12} {:>14} | {:>6}", "L_N", "layout", "threads",
-        "ref eval/s", "ref node/s", "fast eval/s", "fast node/s", "ratio");
+    println!("{:>4} {:>9} {:>7} | {:>12} {:>14} | {:>12} {:>14} | {:>6} | {:>14} {:>8}", "L_N", "layout", "threads",
+        "ref eval/s", "ref node/s", "fast eval/s", "fast node/s", "ratio", "energy node/s", "vs fast");
     for n in [48, 96, 192] {
         for layout in [Layout::Pristine, Layout::Positive] {
             let lattice = Lattice::new(ModelParams::paper(n, layout))?;
@@ -56,18 +57,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let mut forces = vec![[0.0; 3]; positions.len()];
             for threads in [1, 2] {
                 let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
-                let (reference, fast) = pool.install(|| {
+                let (reference, fast, energy) = pool.install(|| {
                     let reference = rate(seconds, || {
                         field.evaluate_reference(&positions, &cell, &mut forces);
                     });
                     let fast = rate(seconds, || {
                         field.evaluate(&positions, &cell, &mut forces);
                     });
-                    (reference, fast)
+                    let energy = rate(seconds, || {
+                        std::hint::black_box(field.energy(&positions, &cell));
+                    });
+                    (reference, fast, energy)
                 });
                 let nodes = (n * n) as f64;
-                println!("{n:>4} {:>9} {threads:>7} | {reference:>12.0} {:>12.2} M | {fast:>12.0} {:>12.2} M | {:>6.2}",
-                    layout.name(), reference * nodes / 1e6, fast * nodes / 1e6, fast / reference);
+                println!("{n:>4} {:>9} {threads:>7} | {reference:>12.0} {:>12.2} M | {fast:>12.0} {:>12.2} M | {:>6.2} | {:>12.2} M {:>8.2}",
+                    layout.name(), reference * nodes / 1e6, fast * nodes / 1e6, fast / reference, energy * nodes / 1e6, energy / fast);
             }
         }
     }

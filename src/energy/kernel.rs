@@ -48,6 +48,11 @@
 //!    neighbouring unit normals (the same evaluators as the reference); these go to the four corners,
 //!    and node row j sums, in a fixed order, the corners of cell rows j and j − 1.
 //!
+//! Without forces ([`Kernel::energy`], the energy of a frame for `pucker-analyze reduce`), pass 2 also
+//! sums the bonds' stretching energy from the edges it takes for the normals, and pass 3 only sums
+//! the hinges' `κ̂ (1 − n·n)`: the same expressions in the same order, so the same energy bits, for
+//! about half the work.
+//!
 //! All three passes run block by block, in parallel, with [`block_rows`] cell rows per block (about
 //! eight blocks per sheet): a block packs its node rows plus one below and two above, computes the
 //! normals of its cell rows plus one below and one above, then its forces, all in scratch that stays
@@ -256,18 +261,33 @@ impl<'a> CellCorners<'a> {
 }
 
 /// Pass 2 for the cells of one column parity in one row: unit normals and `1/|N|` of T0 and T1.
+/// With `BONDS` (the energy-only path), also the stretching energy of the cells' three bonds from
+/// the same edges, added to the per-lane sums `sums[c][0]` exactly as [`cell_forces`] adds it.
 #[inline(always)]
-fn cell_normals<const EVEN: bool>(s: &Setup, corners: CellCorners<'_>, out: [&mut [Lane]; 8]) {
+fn cell_normals<const EVEN: bool, const BONDS: bool>(
+    s: &Setup,
+    corners: CellCorners<'_>,
+    out: [&mut [Lane]; 8],
+    rest: [f64; 3],
+    sums: &mut [[Lane; SUMS]],
+) {
     let [n0x, n0y, n0z, inv0, n1x, n1y, n1z, inv1] = out;
+    let k = s.k;
     for c in 0..s.chunks {
         let (q00, q10, q01, q11) =
             (corners.p00.group(c), corners.p10.group(c), corners.p01.group(c), corners.p11.group(c));
         let mut o = [[0.0; LANES]; 8];
+        let mut stretch = [0.0; LANES];
         for l in 0..LANES {
             let e = cell_edges::<EVEN>(s.image, q00.at(l), q10.at(l), q01.at(l), q11.at(l));
             let ([n0, n1], [i0, i1]) = triangle_normals(&e);
             [o[0][l], o[1][l], o[2][l], o[3][l]] = [n0[0], n0[1], n0[2], i0];
             [o[4][l], o[5][l], o[6][l], o[7][l]] = [n1[0], n1[1], n1[2], i1];
+            if BONDS {
+                let [s_b, s_l, s_d] =
+                    [(e.bottom, rest[0]), (e.left, rest[1]), (e.diagonal, rest[2])].map(|(d, a)| dot(d, d).sqrt() - a);
+                stretch[l] = 0.5 * k * s_b * s_b + 0.5 * k * s_l * s_l + 0.5 * k * s_d * s_d;
+            }
         }
         n0x[c] = o[0];
         n0y[c] = o[1];
@@ -277,22 +297,36 @@ fn cell_normals<const EVEN: bool>(s: &Setup, corners: CellCorners<'_>, out: [&mu
         n1y[c] = o[5];
         n1z[c] = o[6];
         inv1[c] = o[7];
+        if BONDS {
+            for l in 0..LANES {
+                sums[c][0][l] += stretch[l];
+            }
+        }
     }
 }
 
 /// Pass 2 for one cell row (E cells in column A if `even`) between the packed node rows `lower`
-/// and `upper`: normals into `out` (one normal row), ghost lanes included.
+/// and `upper`: normals into `out` (one normal row), ghost lanes included; with `BONDS`, the
+/// stretching energy of the row (rest lengths `rest` of columns A and B) into `sums`.
 #[inline(always)]
-fn normals_row(s: &Setup, even: bool, lower: &[f64], upper: &[f64], out: &mut [f64]) {
+fn normals_row<const BONDS: bool>(
+    s: &Setup,
+    even: bool,
+    lower: &[f64],
+    upper: &[f64],
+    out: &mut [f64],
+    rest: [[f64; 3]; 2],
+    sums: &mut [[Lane; SUMS]],
+) {
     let (width, padded) = (s.normal_width, s.padded());
     let (a, b) = out.split_at_mut(8 * width);
     let (ca, cb) = (CellCorners::new(s, lower, upper, 0), CellCorners::new(s, lower, upper, 1));
     if even {
-        cell_normals::<true>(s, ca, lanes_mut(a, width, 1, s.chunks));
-        cell_normals::<false>(s, cb, lanes_mut(b, width, 1, s.chunks));
+        cell_normals::<true, BONDS>(s, ca, lanes_mut(a, width, 1, s.chunks), rest[0], sums);
+        cell_normals::<false, BONDS>(s, cb, lanes_mut(b, width, 1, s.chunks), rest[1], sums);
     } else {
-        cell_normals::<false>(s, ca, lanes_mut(a, width, 1, s.chunks));
-        cell_normals::<true>(s, cb, lanes_mut(b, width, 1, s.chunks));
+        cell_normals::<false, BONDS>(s, ca, lanes_mut(a, width, 1, s.chunks), rest[0], sums);
+        cell_normals::<true, BONDS>(s, cb, lanes_mut(b, width, 1, s.chunks), rest[1], sums);
     }
     // Ghost lanes: slot m + 1 holds lane m; slot 0 is lane half − 1, and slots past the padded
     // lanes continue the row periodically.
@@ -427,28 +461,21 @@ fn cell_forces<const EVEN: bool>(
     }
 }
 
-/// Pass 3 without forces, for [`Kernel::energy`]: the stretching energy of the three bonds and the
-/// bending energy of the three owned hinges of the cells of one column parity in one row, into the
-/// per-lane sums (the virial sums stay zero). The expressions and their order are those of
+/// Pass 3 without forces, for [`Kernel::energy`]: the bending energy of the three owned hinges of
+/// the cells of one column parity in one row, into the per-lane sums (the stretching energy was
+/// added in pass 2; the virial sums stay zero). The expressions and their order are those of
 /// [`cell_forces`], so the energies agree bit for bit.
 #[inline(always)]
-fn cell_energies<const EVEN: bool>(s: &Setup, rest: [f64; 3], pos: CellCorners<'_>, nrm: CellNormals<'_>, sums: &mut [[Lane; SUMS]]) {
-    let (k, kappa) = (s.k, s.kappa);
+fn cell_energies<const EVEN: bool>(s: &Setup, nrm: CellNormals<'_>, sums: &mut [[Lane; SUMS]]) {
+    let kappa = s.kappa;
     for c in 0..s.chunks {
-        let (q00, q10, q01, q11) = (pos.p00.group(c), pos.p10.group(c), pos.p01.group(c), pos.p11.group(c));
         let (t0, t1, below1) = (nrm.t0.group(c), nrm.t1.group(c), nrm.below1.group(c));
         let (side0, side1) = (nrm.side0.group(c), nrm.side1.group(c));
-        let mut acc = sums[c];
         for l in 0..LANES {
-            let e = cell_edges::<EVEN>(s.image, q00.at(l), q10.at(l), q01.at(l), q11.at(l));
-            let [s_b, s_l, s_d] =
-                [(e.bottom, rest[0]), (e.left, rest[1]), (e.diagonal, rest[2])].map(|(d, a)| dot(d, d).sqrt() - a);
             let (n0, n1, nb) = (t0.at(l), t1.at(l), below1.at(l));
             let own_left = if EVEN { hinge_energy(n1, side1.at(l), kappa) } else { hinge_energy(n0, side0.at(l), kappa) };
-            acc[0][l] += 0.5 * k * s_b * s_b + 0.5 * k * s_l * s_l + 0.5 * k * s_d * s_d;
-            acc[1][l] += hinge_energy(n0, n1, kappa) + hinge_energy(n0, nb, kappa) + own_left;
+            sums[c][1][l] += hinge_energy(n0, n1, kappa) + hinge_energy(n0, nb, kappa) + own_left;
         }
-        sums[c] = acc;
     }
 }
 
@@ -543,14 +570,21 @@ fn evaluate_block<const FORCES: bool>(
         let j = (first + l + t - 1) % l;
         pack_row(s, &positions[j * l..][..l], row);
     }
+    for lane in scratch.sums.iter_mut() {
+        *lane = [[0.0; LANES]; SUMS];
+    }
     let packed = &scratch.packed;
     for (t, out_row) in scratch.normals.chunks_exact_mut(nrm_row).take(count + 2).enumerate() {
         // L_N is even, so cell row first − 1 + t (mod L_N) has the parity of first + 1 + t.
-        let even = (first + 1 + t) % 2 == 0;
-        normals_row(s, even, &packed[t * pos_row..][..pos_row], &packed[(t + 1) * pos_row..][..pos_row], out_row);
-    }
-    for lane in scratch.sums.iter_mut() {
-        *lane = [[0.0; LANES]; SUMS];
+        let parity = (first + 1 + t) % 2;
+        let (lower, upper) = (&packed[t * pos_row..][..pos_row], &packed[(t + 1) * pos_row..][..pos_row]);
+        // Without forces, the block's own cell rows (t = 1..=count) add their stretching energy here,
+        // from the edges the normals need anyway, in the order pass 3 would.
+        if !FORCES && (1..=count).contains(&t) {
+            normals_row::<true>(s, parity == 0, lower, upper, out_row, s.rest[parity], &mut scratch.sums);
+        } else {
+            normals_row::<false>(s, parity == 0, lower, upper, out_row, s.rest[parity], &mut scratch.sums);
+        }
     }
     for t in 0..count {
         let j = first + t;
@@ -567,11 +601,11 @@ fn evaluate_block<const FORCES: bool>(
         let nb = CellNormals::new(s, below, own, above, 1, !even_a);
         if !FORCES {
             if even_a {
-                cell_energies::<true>(s, rest[0], pa, na, &mut scratch.sums);
-                cell_energies::<false>(s, rest[1], pb, nb, &mut scratch.sums);
+                cell_energies::<true>(s, na, &mut scratch.sums);
+                cell_energies::<false>(s, nb, &mut scratch.sums);
             } else {
-                cell_energies::<false>(s, rest[0], pa, na, &mut scratch.sums);
-                cell_energies::<true>(s, rest[1], pb, nb, &mut scratch.sums);
+                cell_energies::<false>(s, na, &mut scratch.sums);
+                cell_energies::<true>(s, nb, &mut scratch.sums);
             }
             continue;
         }
