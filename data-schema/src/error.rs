@@ -88,6 +88,8 @@ impl fmt::Display for SchemaError {
             } => {
                 write!(f, "{}: {operation}: {source}", path.display())
             }
+            // The operating system's reason (for instance "No space left on device") is the message.
+            SchemaError::Write { target, source: mcap::McapError::Io(e) } => write!(f, "{target}: writing: {e}"),
             SchemaError::Write { target, source } => write!(f, "{target}: writing MCAP: {source}"),
             SchemaError::Invalid { target, reason } => {
                 write!(

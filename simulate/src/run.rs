@@ -28,6 +28,12 @@ use crate::md::{Ensemble, Integrator, State, maxwell_boltzmann};
 pub const CHUNK_POSITION_BYTES: usize = 8 << 20;
 use crate::relax::{Relaxation, relax};
 
+/// Floor of the blow-up limit on the drift of the conserved quantity, per node and per unit of
+/// the spring constant (energy `k·a0²`). The limit `N_f·T` vanishes as T → 0 while the round-off
+/// of the conserved quantity (~1e-16 of the energy per operation) does not; a real blow-up
+/// stretches bonds by a fraction of a spacing, `~k·a0²/2` per node, five orders above the floor.
+pub const DRIFT_FLOOR: f64 = 1e-6;
+
 /// Tool name written into every output.
 pub const TOOL_NAME: &str = "pucker-simulate";
 /// Tool version written into every output.
@@ -172,8 +178,9 @@ pub fn relax_command(cfg: &RunConfig) -> Result<RelaxSummary, SimError> {
 
 fn create_parent(path: &Path) -> Result<(), SimError> {
     match path.parent() {
-        Some(dir) if !dir.as_os_str().is_empty() => std::fs::create_dir_all(dir)
-            .map_err(|e| SimError::Config(format!("cannot create output folder {}: {e}", dir.display()))),
+        Some(dir) if !dir.as_os_str().is_empty() => std::fs::create_dir_all(dir).map_err(|source| {
+            SimError::Trajectory(pucker_schema::SchemaError::Io { path: dir.to_path_buf(), operation: "creating the output folder".into(), source })
+        }),
         _ => Ok(()),
     }
 }
@@ -234,13 +241,15 @@ pub fn run_with_progress(cfg: &RunConfig, resume: bool, progress: Option<&indica
     let partial = pucker_schema::partial_path(&cfg.out);
     create_parent(&cfg.out)?;
     let (mut state, mut writer, a0, was_resumed) = if resume && partial.exists() {
-        let r = pucker_schema::resume(&cfg.out)?;
-        if r.run_info.config_toml != cfg.to_toml() {
+        // Checked before `resume` rebuilds the file: a refused command changes nothing.
+        let on_disk = TrajectoryReader::open(&partial)?.run_info().config_toml.clone();
+        if on_disk != cfg.to_toml() {
             return Err(SimError::Config(format!(
-                "cannot resume {}: its configuration differs from this one\n--- file ---\n{}--- now ---\n{}",
-                partial.display(), r.run_info.config_toml, cfg.to_toml()
+                "cannot resume {}: its configuration differs from this one\n--- file ---\n{on_disk}--- now ---\n{}",
+                partial.display(), cfg.to_toml()
             )));
         }
+        let r = pucker_schema::resume(&cfg.out)?;
         let c = r.checkpoint;
         let mut state = State::new(unflatten(&c.positions), unflatten(&c.velocities), PeriodicBox::new(c.lx, c.ly), cfg.integrator.chain_length);
         state.step = c.step;
@@ -274,8 +283,9 @@ pub fn run_with_progress(cfg: &RunConfig, resume: bool, progress: Option<&indica
     let mut md = Integrator::new(cfg.integrator, ForceField::new(lattice), &state);
     let precision = if cfg.f64_positions { PositionPrecision::F64 } else { PositionPrecision::F32 };
     let reference = md.thermo(&state).conserved;
-    // A run whose conserved quantity moves by more than the whole thermal energy N_f·T has blown up.
-    let blow_up = md.dof() * cfg.temperature;
+    // A run whose conserved quantity moves by more than the whole thermal energy N_f·T has blown
+    // up; the floor keeps the limit above round-off as T → 0 (see DRIFT_FLOOR).
+    let blow_up = md.dof() * cfg.temperature + DRIFT_FLOOR * (cfg.model.n_side * cfg.model.n_side) as f64 * cfg.model.k;
     if let Some(bar) = progress {
         bar.inc(state.step);
     }
@@ -293,7 +303,7 @@ pub fn run_with_progress(cfg: &RunConfig, resume: bool, progress: Option<&indica
         let th = md.thermo(state);
         if !th.conserved.is_finite() || (th.conserved - reference).abs() > blow_up {
             return Err(SimError::Unstable(format!(
-                "at step {step} the conserved quantity moved by {:.3e} (more than N_f·T = {blow_up:.3e}); reduce --dt",
+                "at step {step} the conserved quantity moved by {:.3e} (more than N_f·T + {DRIFT_FLOOR}·N·k = {blow_up:.3e}); reduce --dt",
                 th.conserved - reference
             )));
         }
@@ -354,12 +364,13 @@ pub fn run_with_progress(cfg: &RunConfig, resume: bool, progress: Option<&indica
         }
     }
     if let Err(e) = outcome {
-        // Keep every valid record: finish the MCAP inside OUT.partial, but do not present it as complete.
-        writer.finish()?;
         let reason = match e {
             SimError::Unstable(reason) => reason,
+            // A failed write (a full disk) leaves the writer unable to finish: report the failure itself.
             other => return Err(other),
         };
+        // Keep every valid record: finish the MCAP inside OUT.partial, but do not present it as complete.
+        writer.finish()?;
         return Err(SimError::Unstable(format!("{reason}; the trajectory up to then is kept in {}", partial.display())));
     }
     let out = writer.finish_file()?;

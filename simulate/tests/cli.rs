@@ -206,3 +206,49 @@ fn bad_configuration_is_named() {
     assert_eq!(out.status.code(), Some(3));
     assert!(String::from_utf8_lossy(&out.stderr).contains("missing.mcap"));
 }
+
+#[test]
+fn temperatures_near_zero_raise_no_false_alarm() {
+    // The blow-up limit N_f·T is 2e-18 here, far below the round-off and FIRE residual of the
+    // conserved quantity (~1e-7 measured); the documented floor (DRIFT_FLOOR·N·k) holds it.
+    let dir = tempfile::tempdir().expect("tempdir");
+    ok(dir.path(), &["run", "--size", "8", "--temperature", "1e-20", "--steps", "2000", "--frame-every", "1000", "--out", "frozen.mcap"]);
+    assert!(dir.path().join("frozen.mcap").exists());
+}
+
+#[test]
+fn a_refused_resume_changes_nothing() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let args = ["run", "--size", "8", "--dt", "0.075", "--steps", "2000", "--frame-every", "1", "--out", "blow.mcap"];
+    assert_eq!(simulate(dir.path(), &args).status.code(), Some(4));
+    let partial = dir.path().join("blow.mcap.partial");
+    let before = std::fs::read(&partial).expect("the unstable run keeps its partial file");
+    let out = simulate(dir.path(), &[&args[..], &["--resume", "--seed", "9"]].concat());
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("its configuration differs"), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(std::fs::read(&partial).expect("still there") == before, "a refused resume rewrote {}", partial.display());
+    let left: Vec<_> = std::fs::read_dir(dir.path()).expect("dir").map(|e| e.expect("entry").file_name()).collect();
+    assert_eq!(left, vec![std::ffi::OsString::from("blow.mcap.partial")], "nothing else is written");
+}
+
+#[test]
+fn a_full_disk_is_named_with_the_file() {
+    // /dev/full fails every write with ENOSPC; the partial file is made to point at it.
+    let dir = tempfile::tempdir().expect("tempdir");
+    if std::os::unix::fs::symlink("/dev/full", dir.path().join("full.mcap.partial")).is_err() || !Path::new("/dev/full").exists() {
+        return;
+    }
+    let out = simulate(dir.path(), &["run", "--size", "8", "--steps", "200", "--out", "full.mcap"]);
+    assert_eq!(out.status.code(), Some(3));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("full.mcap.partial: writing: No space left on device"), "{stderr}");
+}
+
+#[test]
+fn an_unwritable_output_folder_exits_3() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    std::fs::write(dir.path().join("file"), "").expect("write");
+    let out = simulate(dir.path(), &["run", "--size", "8", "--steps", "10", "--out", "file/sub/x.mcap"]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("file/sub: creating the output folder"), "{}", String::from_utf8_lossy(&out.stderr));
+}
