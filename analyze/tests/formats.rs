@@ -511,9 +511,21 @@ fn lammps_edge_cases_fail_with_their_line() {
             "line 5: frame 0 has no 'ITEM: BOX BOUNDS' before its atoms",
         ),
         (
+            // nothing is allocated for the announced atoms before their lines are read
             "huge_n.lammpstrj",
-            format!("ITEM: TIMESTEP\n7\nITEM: NUMBER OF ATOMS\n99999999999\n{ortho}"),
-            "line 4: file is truncated: 99999999999 atoms cannot fit in the 90 bytes of the file",
+            format!("ITEM: TIMESTEP\n7\nITEM: NUMBER OF ATOMS\n99999999999\n{ortho}ITEM: ATOMS id x y z\n1 0 0 0\n"),
+            "line 11: file is truncated: the file ends after 1 of the 99999999999 atom lines of frame 0 (step 7)",
+        ),
+        (
+            // a number cut short still parses: the missing newline tells
+            "cut.lammpstrj",
+            format!("{HEADER}{ortho}ITEM: ATOMS id x y z\n1 0 0 0\n2 1 1 0.12"),
+            "line 11: file is truncated: the last line '2 1 1 0.12' has no newline: the file was cut while being written",
+        ),
+        (
+            "long_line.lammpstrj",
+            "0".repeat(3 * formats::lammps::MAX_LINE),
+            "line 1: the line is longer than 65536 bytes: not a LAMMPS dump",
         ),
     ];
     for (name, text, want) in cases {

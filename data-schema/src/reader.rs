@@ -65,8 +65,9 @@ enum State {
 
 /// Linear reader of the top-level MCAP records of a file, yielding [`Unit`]s. It holds one
 /// record (for a chunk: its compressed and its decompressed bytes) in memory, checks every
-/// length against the file size before allocating, and checks chunk CRCs before parsing any
-/// record inside.
+/// length against the file size before allocating, decompresses into a buffer that grows with
+/// the bytes actually decompressed (never to the chunk header's claim), and checks chunk CRCs
+/// before parsing any record inside.
 pub(crate) struct Source {
     path: PathBuf,
     file: BufReader<File>,
@@ -83,7 +84,6 @@ pub(crate) struct Source {
     body: Vec<u8>,
     /// Reused buffer of the current chunk's decompressed records.
     chunk: Vec<u8>,
-    decompressor: Option<zstd::bulk::Decompressor<'static>>,
 }
 
 impl Source {
@@ -110,7 +110,6 @@ impl Source {
             channels: BTreeMap::new(),
             body: Vec::new(),
             chunk: Vec::new(),
-            decompressor: None,
         };
         if file_len == 0 {
             return Err(source.truncated(0, "the file is empty".to_string()));
@@ -246,9 +245,11 @@ impl Source {
             self.state = State::Done;
             return Ok(None);
         }
-        let record = mcap::parse_record(opcode, body).map_err(|err| {
-            self.corrupt(start, format!("record with opcode {opcode:#04x}: {err}"))
-        })?;
+        let record = parse_record(opcode, body)
+            .map_err(|err| self.corrupt(start, format!("record with opcode {opcode:#04x}: {err}")))?;
+        let Some(record) = record else {
+            return Ok(None);
+        };
         match record {
             mcap_records::Record::Header(header) => {
                 if self.header.is_some() {
@@ -343,7 +344,7 @@ impl Source {
 
     /// Decompresses `data` into `out` (zstd), or leaves `out` alone for an uncompressed chunk.
     fn decompress(
-        &mut self,
+        &self,
         start: u64,
         header: &mcap_records::ChunkHeader,
         data: &[u8],
@@ -354,22 +355,15 @@ impl Source {
             "" => Ok(()),
             "zstd" => {
                 out.clear();
-                out.try_reserve_exact(uncompressed_size).map_err(|err| {
-                    self.corrupt(start, format!("chunk of {uncompressed_size} bytes: {err}"))
-                })?;
-                let mut decompressor = match self.decompressor.take() {
-                    Some(decompressor) => decompressor,
-                    None => zstd::bulk::Decompressor::new().map_err(|source| SchemaError::Io {
-                        path: self.path.clone(),
-                        operation: "creating a zstd decompressor".to_string(),
-                        source,
-                    })?,
-                };
-                let result = decompressor.decompress_to_buffer(data, out);
-                self.decompressor = Some(decompressor);
-                result.map(|_| ()).map_err(|err| {
-                    self.corrupt(start, format!("zstd chunk does not decompress: {err}"))
-                })
+                let corrupt =
+                    |err: std::io::Error| self.corrupt(start, format!("zstd chunk does not decompress: {err}"));
+                let decoder = zstd::stream::read::Decoder::with_buffer(data).map_err(corrupt)?;
+                // One byte past the claim is enough to tell that the chunk holds more than it says.
+                decoder
+                    .take(uncompressed_size as u64 + 1)
+                    .read_to_end(out)
+                    .map(|_| ())
+                    .map_err(corrupt)
             }
             other => Err(self.corrupt(
                 start,
@@ -403,6 +397,80 @@ impl Source {
     }
 }
 
+/// A field of a record, for [`check_strings`].
+enum Field {
+    /// Fixed-size bytes.
+    Bytes(usize),
+    /// A string: u32 length, then the bytes.
+    Str,
+    /// A string map: u32 length in bytes, then key and value strings.
+    Map,
+}
+
+/// Parses the record `opcode` with `body` if it is one that this reader uses (header, schema,
+/// channel, message, chunk); `None` for the others (indexes, statistics, attachments, …),
+/// which a linear reader does not need.
+///
+/// The string lengths of the record are checked against `body` first: the mcap crate reserves a
+/// string's announced length before reading it, so an unchecked length (up to 4 GiB) would size
+/// an allocation by a number in the file.
+fn parse_record(opcode: u8, body: &[u8]) -> Result<Option<mcap_records::Record<'_>>, String> {
+    use Field::{Bytes, Map, Str};
+    let fields: &[Field] = match opcode {
+        op::HEADER => &[Str, Str],
+        op::SCHEMA => &[Bytes(2), Str, Str],
+        op::CHANNEL => &[Bytes(4), Str, Str, Map],
+        op::MESSAGE => &[],
+        // start and end time, uncompressed size (u64 each), uncompressed CRC (u32)
+        op::CHUNK => &[Bytes(28), Str],
+        _ => return Ok(None),
+    };
+    check_strings(fields, body)?;
+    mcap::parse_record(opcode, body).map(Some).map_err(|err| err.to_string())
+}
+
+/// Checks that every string of a record laid out as `fields` fits in `body`. A body too short
+/// for a field passes: the parser then reports it without allocating.
+fn check_strings(fields: &[Field], body: &[u8]) -> Result<(), String> {
+    let mut at = 0usize;
+    let length = |at: usize| {
+        body.get(at..at + 4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize)
+    };
+    let string = |at: &mut usize| -> Result<bool, String> {
+        let Some(len) = length(*at) else { return Ok(false) };
+        *at += 4;
+        if len > body.len() - *at {
+            return Err(format!(
+                "a string of {len} bytes at byte {at} of a {}-byte record",
+                body.len()
+            ));
+        }
+        *at += len;
+        Ok(true)
+    };
+    for field in fields {
+        match field {
+            Field::Bytes(n) => at += n,
+            Field::Str => {
+                if !string(&mut at)? {
+                    return Ok(());
+                }
+            }
+            Field::Map => {
+                let Some(len) = length(at) else { return Ok(()) };
+                let end = (at + 4).saturating_add(len).min(body.len());
+                at += 4;
+                while at < end {
+                    if !(string(&mut at)? && string(&mut at)?) {
+                        return Ok(());
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Parses the records of a decompressed chunk.
 fn parse_chunk_records(
     mut records: &[u8],
@@ -428,11 +496,13 @@ fn parse_chunk_records(
                 "record of {len} bytes at uncompressed offset {at} overruns the chunk"
             ));
         };
-        let record = mcap::parse_record(opcode, body).map_err(|err| {
+        let record = parse_record(opcode, body).map_err(|err| {
             format!("record with opcode {opcode:#04x} at uncompressed offset {at}: {err}")
         })?;
-        register(schemas, channels, record, messages)
-            .map_err(|reason| format!("at uncompressed offset {at}: {reason}"))?;
+        if let Some(record) = record {
+            register(schemas, channels, record, messages)
+                .map_err(|reason| format!("at uncompressed offset {at}: {reason}"))?;
+        }
         records = rest;
     }
     Ok(())

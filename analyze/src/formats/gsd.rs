@@ -191,10 +191,7 @@ impl GsdFile {
     pub fn open(path: &Path) -> Result<Self, FormatError> {
         let err = |position, kind| FormatError::new(path, position, kind);
         let mut file = File::open(path).map_err(|e| err(Position::None, ErrorKind::Io(e)))?;
-        let file_size = file
-            .metadata()
-            .map_err(|e| err(Position::None, ErrorKind::Io(e)))?
-            .len();
+        let file_size = super::seekable_size(path, &file, "GSD")?;
         if file_size < HEADER_SIZE {
             return Err(err(
                 Position::Byte(0),

@@ -13,7 +13,10 @@
 //! | `…/id/value` (optional) | (n × N) or fixed (N,) particle ids, 0- or 1-based; else row k is node k |
 //!
 //! LAMMPS sorts rows by atom id and stores wrapped coordinates without the box origin.
-//! One frame is read at a time with a hyperslab selection, so memory is one frame.
+//! One frame is read at a time with a hyperslab selection, so memory is one frame. Every
+//! dataset's shape is checked before anything is read: `position/value` may hold at most
+//! [`MAX_EXPANSION`] times the file's size in 8-byte values, and the other datasets must have
+//! the shapes it implies, so a corrupt shape sizes no allocation.
 
 use std::path::Path;
 
@@ -35,6 +38,12 @@ pub static METADATA: FormatMetadata = FormatMetadata {
     feature: Some("h5md"),
     available: cfg!(feature = "h5md"),
 };
+
+/// Largest logical size of `position/value`, in 8-byte values, as a multiple of the file's size
+/// in bytes, that the reader accepts. Coordinates barely compress (2× from f32 to f64, ~1.5×
+/// with gzip) and small files carry fixed overheads, so 64 leaves a wide margin; beyond it the
+/// shape is corrupt (or the dataset is mostly unwritten fill values).
+pub const MAX_EXPANSION: u64 = 64;
 
 /// Open an H5MD file (an error naming the missing feature when it is not compiled in).
 #[cfg(not(feature = "h5md"))]
@@ -58,6 +67,10 @@ pub(crate) fn open(
     path: &Path,
     options: &OpenOptions,
 ) -> Result<Box<dyn TrajectoryRead>, super::FormatError> {
+    let file = std::fs::File::open(path).map_err(|e| {
+        super::FormatError::new(path, super::Position::None, super::ErrorKind::Io(e))
+    })?;
+    super::seekable_size(path, &file, "H5MD")?;
     Ok(Box::new(reader::H5mdReader::open(path, options)?))
 }
 
@@ -105,6 +118,33 @@ mod reader {
         next: u64,
         // keeps the file open for the datasets above
         _file: File,
+    }
+
+    /// Refuse `dataset` (called `name`) unless it holds integers or floats of 1 to 8 bytes, the
+    /// types the reader converts from, and its storage can hold its values: libhdf5 does not
+    /// always check a corrupt type or layout against the data before copying.
+    fn check_numeric(path: &Path, name: &str, dataset: &Dataset) -> Result<(), FormatError> {
+        use hdf5::types::TypeDescriptor;
+        let dtype = dataset.dtype().map_err(|e| hdf5_error(path, name, None, e))?;
+        let numeric = matches!(
+            dtype.to_descriptor(),
+            Ok(TypeDescriptor::Integer(_) | TypeDescriptor::Unsigned(_) | TypeDescriptor::Float(_))
+        ) && (1..=8).contains(&dtype.size());
+        let needed = (dataset.size() as u64).saturating_mul(dtype.size() as u64);
+        let stored = dataset.storage_size();
+        let fits = dataset.is_chunked() || stored >= needed;
+        if numeric && fits {
+            return Ok(());
+        }
+        Err(FormatError::new(
+            path,
+            Position::Dataset { name: name.to_string(), frame: None },
+            ErrorKind::Invalid(if numeric {
+                format!("{needed} bytes of values but {stored} bytes of storage")
+            } else {
+                format!("a {}-byte type that is not an integer or a float", dtype.size())
+            }),
+        ))
     }
 
     fn hdf5_error(path: &Path, at: &str, frame: Option<u64>, e: hdf5::Error) -> FormatError {
@@ -170,6 +210,7 @@ mod reader {
             let value = dataset("position/value")?;
             let shape = value.shape();
             let value_name = format!("{base}/position/value");
+            check_numeric(path, &value_name, &value)?;
             let (frames, n) = match shape.as_slice() {
                 [frames, n, 3] => (*frames, *n),
                 _ => {
@@ -179,22 +220,38 @@ mod reader {
                     ));
                 }
             };
-            let steps: Vec<i64> = dataset("position/step")?
-                .read_raw()
-                .map_err(|e| hdf5_error(path, &format!("{base}/position/step"), None, e))?;
-            let times: Vec<f64> = dataset("position/time")?
-                .read_raw()
-                .map_err(|e| hdf5_error(path, &format!("{base}/position/time"), None, e))?;
-            if steps.len() != frames || times.len() != frames {
+            let file_size = std::fs::metadata(path)
+                .map_err(|e| FormatError::new(path, Position::None, ErrorKind::Io(e)))?
+                .len();
+            let values = (frames as u64).saturating_mul(n as u64).saturating_mul(3);
+            if values > super::MAX_EXPANSION.saturating_mul(file_size) {
+                return Err(invalid(
+                    &value_name,
+                    format!(
+                        "position/value has shape {shape:?}: {values} values cannot be stored in \
+                         the {file_size} bytes of the file"
+                    ),
+                ));
+            }
+            let (step_set, time_set) = (dataset("position/step")?, dataset("position/time")?);
+            check_numeric(path, &format!("{base}/position/step"), &step_set)?;
+            check_numeric(path, &format!("{base}/position/time"), &time_set)?;
+            if step_set.size() != frames || time_set.size() != frames {
                 return Err(invalid(
                     &value_name,
                     format!(
                         "position has {frames} rows but {} steps and {} times",
-                        steps.len(),
-                        times.len()
+                        step_set.size(),
+                        time_set.size()
                     ),
                 ));
             }
+            let steps: Vec<i64> = step_set
+                .read_raw()
+                .map_err(|e| hdf5_error(path, &format!("{base}/position/step"), None, e))?;
+            let times: Vec<f64> = time_set
+                .read_raw()
+                .map_err(|e| hdf5_error(path, &format!("{base}/position/time"), None, e))?;
             if let Some(bad) = steps.iter().position(|&s| s < 0) {
                 return Err(invalid(
                     &format!("{base}/position/step"),
@@ -229,6 +286,13 @@ mod reader {
             }
             let edges_name = format!("{box_name}/edges");
             let edges = if let Ok(fixed) = box_group.dataset("edges") {
+                check_numeric(path, &edges_name, &fixed)?;
+                if fixed.size() != 3 {
+                    return Err(invalid(
+                        &edges_name,
+                        format!("fixed box edges have {} values, expected 3", fixed.size()),
+                    ));
+                }
                 let v: Vec<f64> = fixed
                     .read_raw()
                     .map_err(|e| hdf5_error(path, &edges_name, None, e))?;
@@ -258,10 +322,18 @@ mod reader {
                         ),
                     ));
                 }
+                check_numeric(path, &name, &per_frame)?;
                 Edges::PerFrame(per_frame)
             };
 
             let ids = if let Ok(fixed) = group.dataset("id") {
+                check_numeric(path, &format!("{base}/id"), &fixed)?;
+                if fixed.size() != n {
+                    return Err(invalid(
+                        &format!("{base}/id"),
+                        format!("{} ids for {n} particles", fixed.size()),
+                    ));
+                }
                 let v: Vec<i64> = fixed
                     .read_raw()
                     .map_err(|e| hdf5_error(path, &format!("{base}/id"), None, e))?;
@@ -282,6 +354,7 @@ mod reader {
                         ),
                     ));
                 }
+                check_numeric(path, &format!("{base}/id/value"), &per_frame)?;
                 Ids::PerFrame(per_frame)
             } else {
                 Ids::RowOrder

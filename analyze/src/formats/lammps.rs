@@ -20,10 +20,16 @@
 //! The reader needs the `id` column and one coordinate triple: `x y z` (wrapped), `xu yu zu`
 //! (unwrapped), `xs ys zs` or `xsu ysu zsu` (scaled: `x = xlo + xs·(xhi − xlo)`), in that
 //! order of preference. Atom `id` (1..N) is node `id − 1`. x and y must be periodic (`pp`)
-//! and the box orthorhombic (tilts of zero are accepted). Memory is one frame.
+//! and the box orthorhombic (tilts of zero are accepted).
+//!
+//! The file is streamed, so it may be a pipe (`<(zcat dump.gz)`). Memory is one frame, and
+//! only what has been read: atom lines are collected as they come and put in node order once
+//! the frame's `N` lines are in, so a huge `NUMBER OF ATOMS` allocates nothing; a line may be at
+//! most [`MAX_LINE`] bytes. A last line without its newline is refused as cut (a number cut
+//! short still parses).
 
 use std::fs::File;
-use std::io::{BufRead, BufReader};
+use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
 
 use super::{
@@ -46,8 +52,9 @@ pub static METADATA: FormatMetadata = FormatMetadata {
     available: true,
 };
 
-/// Shortest atom line ("1 0 0 0" plus newline): bounds `NUMBER OF ATOMS` by the file size.
-const MIN_ATOM_LINE: u64 = 8;
+/// Longest line accepted, in bytes (with its newline): far beyond any dump line (an atom line
+/// of 100 columns is a few kB), and the bound on the memory a line may take.
+pub const MAX_LINE: usize = 1 << 16;
 
 /// Which coordinate columns a frame uses.
 #[derive(Debug, Clone, Copy)]
@@ -63,28 +70,28 @@ struct Columns {
 pub struct LammpsDumpReader {
     path: PathBuf,
     reader: BufReader<File>,
-    file_size: u64,
     line: String,
     line_number: u64,
     frame_index: u64,
     dt: Option<f64>,
+    /// (node, position) of the current frame's atom lines, in file order.
+    atoms: Vec<(usize, [f64; 3])>,
     seen: Vec<bool>,
 }
 
 impl LammpsDumpReader {
     /// Open a dump file; frames are parsed by [`TrajectoryRead::read_next`].
     pub fn open(path: &Path, options: &OpenOptions) -> Result<Self, FormatError> {
-        let err = |e| FormatError::new(path, Position::None, ErrorKind::Io(e));
-        let file = File::open(path).map_err(err)?;
-        let file_size = file.metadata().map_err(err)?.len();
+        let file = File::open(path)
+            .map_err(|e| FormatError::new(path, Position::None, ErrorKind::Io(e)))?;
         Ok(Self {
             path: path.to_path_buf(),
             reader: BufReader::with_capacity(1 << 16, file),
-            file_size,
             line: String::new(),
             line_number: 0,
             frame_index: 0,
             dt: options.dt,
+            atoms: Vec::new(),
             seen: Vec::new(),
         })
     }
@@ -93,11 +100,13 @@ impl LammpsDumpReader {
         FormatError::new(&self.path, Position::Line(self.line_number), kind)
     }
 
-    /// Read the next line into `self.line` (without the newline); `false` at end of file.
+    /// Read the next line into `self.line` (without the newline); `false` at end of file. A
+    /// line longer than [`MAX_LINE`], and a last line with text but no newline, are errors.
     fn next_line(&mut self) -> Result<bool, FormatError> {
         self.line.clear();
         self.line_number += 1;
-        let read = self.reader.read_line(&mut self.line).map_err(|e| {
+        let limit = MAX_LINE as u64;
+        let read = (&mut self.reader).take(limit).read_line(&mut self.line).map_err(|e| {
             let kind = if e.kind() == std::io::ErrorKind::InvalidData {
                 ErrorKind::Invalid("the line is not valid UTF-8 text".into())
             } else {
@@ -105,6 +114,18 @@ impl LammpsDumpReader {
             };
             FormatError::new(&self.path, Position::Line(self.line_number), kind)
         })?;
+        if !self.line.ends_with('\n') && !self.line.trim().is_empty() {
+            return Err(self.error(if read == MAX_LINE {
+                ErrorKind::Invalid(format!(
+                    "the line is longer than {MAX_LINE} bytes: not a LAMMPS dump"
+                ))
+            } else {
+                ErrorKind::Truncated(format!(
+                    "the last line '{}' has no newline: the file was cut while being written",
+                    self.line.trim()
+                ))
+            }));
+        }
         let trimmed = self.line.trim_end().len();
         self.line.truncate(trimmed);
         Ok(read > 0)
@@ -249,14 +270,7 @@ impl TrajectoryRead for LammpsDumpReader {
             } else if item == "UNITS" {
                 self.require_line("the units")?;
             } else if item == "NUMBER OF ATOMS" {
-                let n = self.parse_value::<u64>("the number of atoms")?;
-                if n.saturating_mul(MIN_ATOM_LINE) > self.file_size {
-                    return Err(self.error(ErrorKind::Truncated(format!(
-                        "{n} atoms cannot fit in the {} bytes of the file",
-                        self.file_size
-                    ))));
-                }
-                atoms = Some(n as usize);
+                atoms = Some(self.parse_value::<usize>("the number of atoms")?);
             } else if let Some(rest) = item.strip_prefix("BOX BOUNDS") {
                 bounds = Some(self.parse_box(rest)?);
             } else if let Some(names) = item.strip_prefix("ATOMS") {
@@ -281,10 +295,7 @@ impl TrajectoryRead for LammpsDumpReader {
             return Err(missing("BOX BOUNDS"));
         };
 
-        frame.positions.clear();
-        frame.positions.resize(n, [0.0; 3]);
-        self.seen.clear();
-        self.seen.resize(n, false);
+        self.atoms.clear();
         let header_line = self.line_number;
         for k in 0..n {
             if !self.next_line()? {
@@ -320,14 +331,6 @@ impl TrajectoryRead for LammpsDumpReader {
                     ))));
                 }
             };
-            if self.seen[node] {
-                return Err(self.error(ErrorKind::Invalid(format!(
-                    "atom id {} appears twice in frame {}",
-                    node + 1,
-                    self.frame_index
-                ))));
-            }
-            self.seen[node] = true;
             let mut r = [0.0; 3];
             for (axis, word) in coord_words.iter().enumerate() {
                 r[axis] = word.parse().map_err(|_| {
@@ -347,6 +350,26 @@ impl TrajectoryRead for LammpsDumpReader {
                     value: r,
                 }));
             }
+            self.atoms.push((node, r));
+        }
+        // n lines were read, so n is backed by the input and can size the frame
+        frame.positions.clear();
+        frame.positions.resize(n, [0.0; 3]);
+        self.seen.clear();
+        self.seen.resize(n, false);
+        for (k, &(node, r)) in self.atoms.iter().enumerate() {
+            if self.seen[node] {
+                return Err(FormatError::new(
+                    &self.path,
+                    Position::Line(header_line + 1 + k as u64),
+                    ErrorKind::Invalid(format!(
+                        "atom id {} appears twice in frame {}",
+                        node + 1,
+                        self.frame_index
+                    )),
+                ));
+            }
+            self.seen[node] = true;
             frame.positions[node] = r;
         }
         frame.index = self.frame_index;

@@ -2,7 +2,9 @@
 //!
 //! Model parameters come from the run-info record ([`TrajectoryRead::run_info`]); the potential
 //! energy of a frame comes from the thermo sample of the same step, which the simulator writes just
-//! before the frame. A truncated file (a killed run) is reported after its complete chunks.
+//! before the frame. A truncated file is an error after its complete chunks, except a file named
+//! `NAME.partial` (a run still being written, or a killed one): its complete chunks are read, the
+//! reader ends there, says so on stderr and reports it in [`TrajectoryRead::partial`].
 
 use std::path::{Path, PathBuf};
 
@@ -28,6 +30,10 @@ pub struct McapReader {
     index: u64,
     last_energy: Option<(u64, f64)>,
     scratch: Vec<f64>,
+    /// The file is `NAME.partial`: a truncation ends it instead of failing.
+    is_partial: bool,
+    /// Why a partial file ended, once it has.
+    stopped: Option<String>,
 }
 
 fn error(path: &Path, e: SchemaError) -> FormatError {
@@ -43,15 +49,27 @@ fn error(path: &Path, e: SchemaError) -> FormatError {
 impl McapReader {
     /// Open `path` and read its run info.
     pub fn open(path: &Path, _options: &OpenOptions) -> Result<McapReader, FormatError> {
+        let file = std::fs::File::open(path).map_err(|e| FormatError::new(path, Position::None, ErrorKind::Io(e)))?;
+        super::seekable_size(path, &file, "MCAP")?;
         let reader = TrajectoryReader::open(path).map_err(|e| error(path, e))?;
-        Ok(McapReader { path: path.to_path_buf(), reader, index: 0, last_energy: None, scratch: Vec::new() })
+        let is_partial = path.extension().is_some_and(|e| e == "partial");
+        Ok(McapReader { path: path.to_path_buf(), reader, index: 0, last_energy: None, scratch: Vec::new(), is_partial, stopped: None })
     }
 }
 
 impl TrajectoryRead for McapReader {
     fn read_next(&mut self, frame: &mut Frame) -> Result<bool, FormatError> {
         for record in &mut self.reader {
-            match record.map_err(|e| error(&self.path, e))? {
+            let record = match record {
+                Err(e) if self.is_partial && e.is_truncation() => {
+                    let note = format!("a partial run: {} frames read from its complete chunks, then {e}", self.index);
+                    eprintln!("note: {note}");
+                    self.stopped = Some(note);
+                    return Ok(false);
+                }
+                other => other.map_err(|e| error(&self.path, e))?,
+            };
+            match record {
                 Record::Thermo(t) => self.last_energy = Some((t.step, t.potential_energy)),
                 Record::Frame(f) => {
                     f.positions().copy_to_f64(&mut self.scratch);
@@ -87,5 +105,9 @@ impl TrajectoryRead for McapReader {
 
     fn run_info(&self) -> Option<&RunInfo> {
         Some(self.reader.run_info())
+    }
+
+    fn partial(&self) -> Option<&str> {
+        self.stopped.as_deref()
     }
 }

@@ -19,9 +19,17 @@
 //! - z is the height, not periodic in the model; it is passed through as stored.
 //!
 //! No reader panics on file content: every problem is a [`FormatError`] naming the file and
-//! the byte offset, line, frame or dataset where it was found.
+//! the byte offset, line, frame or dataset where it was found. No reader allocates more than a
+//! small multiple of the bytes it has read or that the file's size vouches for, whatever counts
+//! the file announces.
+//!
+//! [`open_with`] wraps every reader in [`check_frame`], the checks every frame of every format
+//! must pass (steps increasing, the particle count of frame 0, coordinates within a bound set by
+//! the box). A file named `NAME.partial` (a run still being written, or a killed one) has the
+//! format of `NAME`.
 
 use std::fmt;
+use std::fs::File;
 use std::io;
 use std::path::{Path, PathBuf};
 
@@ -114,6 +122,11 @@ pub trait TrajectoryRead: Send {
     fn run_info(&self) -> Option<&pucker_schema::RunInfo> {
         None
     }
+    /// After the last frame of a partial file (`NAME.partial` of a run still being written or
+    /// killed), why the reading stopped before the file's end; `None` for a complete file.
+    fn partial(&self) -> Option<&str> {
+        None
+    }
 }
 
 /// Every format this crate knows, in the order used for messages.
@@ -141,12 +154,162 @@ pub fn open_with(
         None => format_by_extension(path)
             .map_err(|kind| FormatError::new(path, Position::None, kind))?,
     };
-    match metadata.name {
-        "mcap" => Ok(Box::new(mcap::McapReader::open(path, options)?)),
-        "gsd" => Ok(Box::new(gsd::GsdReader::open(path, options)?)),
-        "lammps" => Ok(Box::new(lammps::LammpsDumpReader::open(path, options)?)),
-        _ => h5md::open(path, options),
+    let inner: Box<dyn TrajectoryRead> = match metadata.name {
+        "mcap" => Box::new(mcap::McapReader::open(path, options)?),
+        "gsd" => Box::new(gsd::GsdReader::open(path, options)?),
+        "lammps" => Box::new(lammps::LammpsDumpReader::open(path, options)?),
+        _ => h5md::open(path, options)?,
+    };
+    Ok(Box::new(Checked {
+        inner,
+        previous: None,
+    }))
+}
+
+/// A reader whose every frame has passed [`check_frame`] against the frame before it.
+struct Checked {
+    inner: Box<dyn TrajectoryRead>,
+    /// Step and particle count of the previous frame.
+    previous: Option<(u64, usize)>,
+}
+
+impl TrajectoryRead for Checked {
+    fn read_next(&mut self, frame: &mut Frame) -> Result<bool, FormatError> {
+        if !self.inner.read_next(frame)? {
+            return Ok(false);
+        }
+        check_frame(self.inner.path(), frame, self.previous)?;
+        self.previous = Some((frame.step, frame.positions.len()));
+        Ok(true)
     }
+    fn metadata(&self) -> &'static FormatMetadata {
+        self.inner.metadata()
+    }
+    fn path(&self) -> &Path {
+        self.inner.path()
+    }
+    fn frame_count(&self) -> Option<u64> {
+        self.inner.frame_count()
+    }
+    fn run_info(&self) -> Option<&pucker_schema::RunInfo> {
+        self.inner.run_info()
+    }
+    fn partial(&self) -> Option<&str> {
+        self.inner.partial()
+    }
+}
+
+/// How far apart, in units of the longer box side `max(Lx, Ly)`, two nodes of one frame may be
+/// along any axis ([`check_frame`]).
+///
+/// In the plane, wrapped coordinates span less than one box length and unwrapped ones one box
+/// length plus a bond. Along z, any two nodes are joined by a lattice path of at most `L_N`
+/// bonds (minimum image: `L_N/2` along each axis), so their heights differ by at most `L_N`
+/// bond lengths, one box length `L` for bonds at their rest length `L/L_N`. The factor 2 leaves
+/// room for bonds stretched to twice their length; a sheet beyond it has come apart, and the
+/// coordinate is corrupt.
+pub const MAX_SPAN: f64 = 2.0;
+
+/// The checks every frame passes on its way out of [`open_with`]'s reader, whatever the format,
+/// given the step and particle count of the frame before it (`None` for frame 0):
+/// - its step is larger than the previous frame's (a repeated or reordered frame, or a
+///   duplicated chunk, is refused);
+/// - it has as many particles as the previous frame;
+/// - along each axis its coordinates span at most [`MAX_SPAN`]`·max(Lx, Ly)`, a bound that is
+///   blind to the box origin, to wrapping and to a global translation, and costs one pass of
+///   minima and maxima (frame 0 is also checked against the lattice by [`infer_lattice`]).
+///
+/// Readers refuse non-finite coordinates themselves, naming the byte or line.
+pub fn check_frame(
+    path: &Path,
+    frame: &Frame,
+    previous: Option<(u64, usize)>,
+) -> Result<(), FormatError> {
+    let invalid = |what: String| {
+        FormatError::new(
+            path,
+            Position::Frame(frame.index),
+            ErrorKind::Invalid(what),
+        )
+    };
+    if let Some((step, count)) = previous {
+        if frame.step <= step {
+            return Err(invalid(format!(
+                "step {} does not come after step {step} of the frame before: frames must be in \
+                 increasing step order (a repeated or reordered frame, or a duplicated chunk)",
+                frame.step
+            )));
+        }
+        if frame.positions.len() != count {
+            return Err(invalid(format!(
+                "{} particles, the frame before has {count}",
+                frame.positions.len()
+            )));
+        }
+    }
+    let (lo, hi) = frame.positions.iter().fold(
+        ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
+        |(lo, hi), r| {
+            (
+                [lo[0].min(r[0]), lo[1].min(r[1]), lo[2].min(r[2])],
+                [hi[0].max(r[0]), hi[1].max(r[1]), hi[2].max(r[2])],
+            )
+        },
+    );
+    let limit = MAX_SPAN * frame.lx.max(frame.ly);
+    for axis in 0..3 {
+        let span = hi[axis] - lo[axis];
+        // a NaN limit (a NaN box) is refused too
+        if !frame.positions.is_empty() && (span > limit || span.is_nan() || limit.is_nan()) {
+            let at = |value: f64| frame.positions.iter().position(|r| r[axis] == value).unwrap_or(0);
+            let name = ["x", "y", "z"][axis];
+            return Err(invalid(format!(
+                "the nodes span {span:.6e} along {name} (node {} at {name} = {}, node {} at {name} = {}), \
+                 more than {MAX_SPAN}·max(Lx, Ly) = {limit} for the box {} x {}: a coordinate is corrupt",
+                at(lo[axis]),
+                lo[axis],
+                at(hi[axis]),
+                hi[axis],
+                frame.lx,
+                frame.ly
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// The size of the regular file `file` at `path`, or an error saying that `format` needs one
+/// (it seeks): a pipe or a device cannot be read by the format's reader.
+pub(crate) fn seekable_size(path: &Path, file: &File, format: &str) -> Result<u64, FormatError> {
+    let metadata = file
+        .metadata()
+        .map_err(|e| FormatError::new(path, Position::None, ErrorKind::Io(e)))?;
+    if metadata.is_file() {
+        return Ok(metadata.len());
+    }
+    let kind = metadata.file_type();
+    #[cfg(unix)]
+    let special = {
+        use std::os::unix::fs::FileTypeExt;
+        if kind.is_fifo() {
+            Some("a pipe")
+        } else if kind.is_char_device() || kind.is_block_device() {
+            Some("a device")
+        } else {
+            None
+        }
+    };
+    #[cfg(not(unix))]
+    let special = None;
+    let what = special.unwrap_or(if kind.is_dir() { "a folder" } else { "not a regular file" });
+    Err(FormatError::new(
+        path,
+        Position::None,
+        ErrorKind::Unsupported(format!(
+            "{format} needs a seekable file; {} is {what} (copy it into a file first)",
+            path.display()
+        )),
+    ))
 }
 
 /// The format called `name` (case-insensitive).
@@ -161,8 +324,13 @@ pub fn format_by_name(name: &str) -> Result<&'static FormatMetadata, ErrorKind> 
         })
 }
 
-/// The format whose extension matches `path`'s (case-insensitive).
+/// The format whose extension matches `path`'s (case-insensitive); `NAME.partial` has the
+/// format of `NAME`.
 pub fn format_by_extension(path: &Path) -> Result<&'static FormatMetadata, ErrorKind> {
+    let path = match path.extension() {
+        Some(e) if e.eq_ignore_ascii_case("partial") => Path::new(path.file_stem().unwrap_or_default()),
+        _ => path,
+    };
     let extension = path
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase());
