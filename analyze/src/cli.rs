@@ -190,7 +190,8 @@ pub fn run(cli: Cli) -> Result<String, AnalyzeError> {
             Ok(text + &format!("wrote {}", out.display()))
         }
         Command::Figures(FiguresArgs { summary, fss, out }) => {
-            let outcomes = crate::figure_set::render_all(&summary, fss.as_deref(), &out).map_err(|e| AnalyzeError::Data(e.to_string()))?;
+            let _lock = crate::lock::lock_output(&out)?;
+            let outcomes = crate::figure_set::render_all(&summary, fss.as_deref(), &out)?;
             let mut text = String::new();
             let mut written = 0;
             for o in &outcomes {
@@ -203,7 +204,7 @@ pub fn run(cli: Cli) -> Result<String, AnalyzeError> {
         }
         Command::Diff { old, new, k, rel_tol, overlay } => {
             if let Some(dir) = &overlay {
-                std::fs::create_dir_all(dir).map_err(|e| AnalyzeError::Usage(format!("--overlay {}: {e}", dir.display())))?;
+                crate::lock::create_output_dir(dir)?;
             }
             let opts = crate::figures::DiffOptions { k_sigma: k, rel_tol, overlay_dir: overlay, ..crate::figures::DiffOptions::default() };
             let report = crate::figures::diff(&old, &new, &opts)?;

@@ -110,7 +110,7 @@ fn read_peaks(path: &Path) -> Result<Vec<Peak>, AnalyzeError> {
 pub fn fss(summary_dir: &Path, out: &Path, opts: &FssOptions) -> Result<Vec<Exponents>, AnalyzeError> {
     let peaks = read_peaks(&summary_dir.join("peaks.csv"))?;
     let crossings = CsvTable::read(&summary_dir.join("crossings.csv")).ok();
-    std::fs::create_dir_all(out).map_err(|e| AnalyzeError::Usage(format!("{}: {e}", out.display())))?;
+    let _lock = crate::lock::lock_output(out)?;
     let mut layouts: Vec<String> = peaks.iter().map(|p| p.layout.clone()).collect();
     layouts.sort();
     layouts.dedup();

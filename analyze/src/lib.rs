@@ -6,7 +6,8 @@
 //! - [`stats`]: jackknife, autocorrelation, histogram reweighting and finite-size-scaling fits;
 //! - [`figures`]: deterministic SVG figures with their data, and the figure diff;
 //! - [`figure_set`]: the paper's figures (MODEL.md §8) from the summary and FSS tables;
-//! - [`reduce`], [`summarize`], [`fss`], [`study`]: the commands, wired by [`cli`].
+//! - [`reduce`], [`summarize`], [`fss`], [`study`]: the commands, wired by [`cli`];
+//! - [`lock`]: output folders, locked for the whole command.
 #![deny(missing_docs)]
 
 pub mod cli;
@@ -16,6 +17,7 @@ pub mod figure_set;
 pub mod figures;
 pub mod formats;
 pub mod fss;
+pub mod lock;
 pub mod observables;
 pub mod reduce;
 pub mod stats;

@@ -121,7 +121,9 @@ fn load_run(meta_path: &Path, opts: &SummarizeOptions) -> Result<Option<RunData>
     if temperature <= 0.0 {
         return Ok(None); // a relaxed T = 0 state: snapshots only
     }
-    let frames = table::read_frames_table(&dir.join(format!("{stem}.frames.parquet")))?;
+    let frames_path = dir.join(format!("{stem}.frames.parquet"));
+    let frames = table::read_frames_table(&frames_path)?;
+    table::check_against_metadata(&meta, meta_path, table::FRAMES_TABLE.name, &frames_path, frames.len())?;
     let skip = ((frames.len() as f64) * opts.discard).floor() as usize;
     if frames.len() - skip < 2 {
         return Err(AnalyzeError::Data(format!("{}: {} frames, {} after discarding {}: too few", meta_path.display(), frames.len(), frames.len() - skip, opts.discard)));
@@ -129,7 +131,13 @@ fn load_run(meta_path: &Path, opts: &SummarizeOptions) -> Result<Option<RunData>
     let samples = (skip..frames.len()).map(|i| Sample { energy: frames.energy[i], m: frames.m_st[i] }).collect();
     let area = frames.area[skip..].to_vec();
     let spectrum_path = dir.join(format!("{stem}.spectrum.parquet"));
-    let spectrum = if spectrum_path.exists() { Some(table::read_spectrum_table(&spectrum_path)?) } else { None };
+    let spectrum = if spectrum_path.exists() {
+        let bins = table::read_spectrum_table(&spectrum_path)?;
+        table::check_against_metadata(&meta, meta_path, table::SPECTRUM_TABLE.name, &spectrum_path, bins.len())?;
+        Some(bins)
+    } else {
+        None
+    };
     let a0 = meta.relaxed_area.or(opts.a0);
     Ok(Some(RunData { meta, a0, temperature, samples, area, frames, spectrum }))
 }
@@ -168,7 +176,7 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
     if !(0.0..1.0).contains(&opts.discard) {
         return Err(AnalyzeError::Usage(format!("--discard must be in [0, 1), got {}", opts.discard)));
     }
-    std::fs::create_dir_all(out).map_err(|e| AnalyzeError::Usage(format!("{}: {e}", out.display())))?;
+    let _lock = crate::lock::lock_output(out)?;
     let mut report = SummaryReport::default();
     let mut groups: BTreeMap<Key, Vec<RunData>> = BTreeMap::new();
     let mut disordered: BTreeMap<Key, Vec<RunData>> = BTreeMap::new();
@@ -282,7 +290,7 @@ fn export_snapshots(meta_path: &Path, dir: &Path, exported: &mut Vec<(String, us
         return Ok(());
     }
     exported.push(key);
-    std::fs::create_dir_all(dir).map_err(|e| AnalyzeError::Usage(format!("{}: {e}", dir.display())))?;
+    crate::lock::create_output_dir(dir)?;
     let as_u64 = |c: &table::ColumnData| match c { table::ColumnData::U64(v) => v.clone(), _ => Vec::new() };
     let as_f64 = |c: &table::ColumnData| match c {
         table::ColumnData::F64(v) => v.clone(),

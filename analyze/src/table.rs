@@ -975,6 +975,26 @@ pub fn write_run_metadata(path: &Path, meta: &RunMetadata) -> Result<(), TableEr
     })
 }
 
+/// Check a table read back from `path` with `rows` rows against the run metadata `meta` (read
+/// from `meta_path`) that lists it as `name`: the metadata must record the table with that many
+/// rows, and for the frames table `frames_read` must agree. A mismatch means the folder holds
+/// tables of different reductions (two processes wrote it, or files were copied over).
+pub fn check_against_metadata(meta: &RunMetadata, meta_path: &Path, name: &str, path: &Path, rows: usize) -> Result<(), TableError> {
+    let mismatch = |what: String| {
+        schema_error(path, format!("{what}: the table and {} are not from the same reduction; reduce the run again", meta_path.display()))
+    };
+    let Some(record) = meta.tables.iter().find(|t| t.name == name) else {
+        return Err(mismatch(format!("the metadata lists no {name} table")));
+    };
+    if record.rows != rows as u64 {
+        return Err(mismatch(format!("{rows} rows, the metadata records {}", record.rows)));
+    }
+    if name == FRAMES_TABLE.name && meta.frames_read != rows as u64 {
+        return Err(mismatch(format!("{rows} frames, the metadata says frames_read = {}", meta.frames_read)));
+    }
+    Ok(())
+}
+
 /// Read run metadata written by [`write_run_metadata`].
 pub fn read_run_metadata(path: &Path) -> Result<RunMetadata, TableError> {
     let file = File::open(path).map_err(io_error(path, "open"))?;
@@ -1156,6 +1176,19 @@ mod tests {
         assert_eq!(back.tables[0].columns.iter().map(|c| c.name.as_str()).collect::<Vec<_>>(), FRAMES_TABLE.columns.iter().map(|c| c.name).collect::<Vec<_>>());
         let json = fs::read_to_string(dir.join("r7.meta.json")).expect("readable");
         assert!(json.contains("\"L_N\": 8"), "{json}");
+        // summarize's check of a table against the metadata that lists it
+        let (meta_path, frames_path) = (dir.join("r7.meta.json"), dir.join("r7.frames.parquet"));
+        assert!(check_against_metadata(&back, &meta_path, "frames", &frames_path, 3).is_ok());
+        let mismatch = |meta: &RunMetadata, name: &str, rows: usize| {
+            check_against_metadata(meta, &meta_path, name, &frames_path, rows).err().map(|e| e.to_string()).unwrap_or_default()
+        };
+        let mut stale = back.clone();
+        stale.frames_read = 6;
+        assert!(mismatch(&stale, "frames", 3).contains("r7.frames.parquet: 3 frames, the metadata says frames_read = 6: the table and"));
+        stale.tables[0].rows = 6;
+        assert!(mismatch(&stale, "frames", 3).contains("3 rows, the metadata records 6"));
+        assert!(mismatch(&back, "spectrum", 128).contains("128 rows, the metadata records"));
+        assert!(mismatch(&back, "nothing", 1).contains("the metadata lists no nothing table"));
         let _ = fs::remove_dir_all(&dir);
     }
 }
