@@ -247,15 +247,7 @@ pub fn check_frame(
             )));
         }
     }
-    let (lo, hi) = frame.positions.iter().fold(
-        ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
-        |(lo, hi), r| {
-            (
-                [lo[0].min(r[0]), lo[1].min(r[1]), lo[2].min(r[2])],
-                [hi[0].max(r[0]), hi[1].max(r[1]), hi[2].max(r[2])],
-            )
-        },
-    );
+    let (lo, hi) = extent(&frame.positions);
     let limit = MAX_SPAN * frame.lx.max(frame.ly);
     for axis in 0..3 {
         let span = hi[axis] - lo[axis];
@@ -276,6 +268,30 @@ pub fn check_frame(
         }
     }
     Ok(())
+}
+
+/// Per-axis minima and maxima of `positions` (NaN ignored). The coordinates are taken 24 at a
+/// time (8 nodes, lane `k` holding axis `k % 3`) so that the comparisons vectorise: one pass at
+/// memory speed.
+fn extent(positions: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
+    const LANES: usize = 24;
+    let coordinates = positions.as_flattened();
+    let chunks = coordinates.chunks_exact(LANES);
+    let rest = chunks.remainder();
+    let (mut lo, mut hi) = ([f64::INFINITY; LANES], [f64::NEG_INFINITY; LANES]);
+    for chunk in chunks {
+        for k in 0..LANES {
+            lo[k] = if chunk[k] < lo[k] { chunk[k] } else { lo[k] };
+            hi[k] = if chunk[k] > hi[k] { chunk[k] } else { hi[k] };
+        }
+    }
+    let (mut lo3, mut hi3) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    // LANES is a multiple of 3, so the remainder starts at axis 0 too
+    for (k, (&l, &h)) in lo.iter().zip(&hi).chain(rest.iter().zip(rest)).enumerate() {
+        lo3[k % 3] = lo3[k % 3].min(l);
+        hi3[k % 3] = hi3[k % 3].max(h);
+    }
+    (lo3, hi3)
 }
 
 /// The size of the regular file `file` at `path`, or an error saying that `format` needs one
@@ -752,6 +768,21 @@ mod tests {
                  order n = i + 4*j"
             )
         );
+    }
+
+    #[test]
+    fn extent_is_the_per_axis_minimum_and_maximum() {
+        // 11 nodes: one chunk of 8 and a remainder of 3, extremes in both
+        let positions: Vec<[f64; 3]> = (0..11)
+            .map(|n| {
+                let t = n as f64;
+                [t, -2.0 * t, (t - 9.0).powi(2)]
+            })
+            .collect();
+        assert_eq!(extent(&positions), ([0.0, -20.0, 0.0], [10.0, 0.0, 81.0]));
+        let mut with_nan = positions.clone();
+        with_nan[3][1] = f64::NAN;
+        assert_eq!(extent(&with_nan), extent(&positions));
     }
 
     #[test]
