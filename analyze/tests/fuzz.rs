@@ -120,21 +120,38 @@ fn a_duplicated_mcap_chunk_is_refused() {
     assert!(err.starts_with(&format!("{}: frame ", path.display())) && err.contains("does not come after step"), "{err}");
 }
 
-#[test]
-fn an_absurd_height_after_frame_0_is_refused() {
-    let source = repo("tests/fixtures/gsd/sheet.gsd");
-    let mut file = GsdFile::open(&source).expect("fixture");
-    let id = file.names().iter().position(|n| n == "particles/position").expect("positions");
+/// Byte offset of the data of chunk `name` of `frame` in the GSD fixture `source`.
+fn gsd_chunk(source: &Path, name: &str, frame: u64) -> usize {
+    let mut file = GsdFile::open(source).expect("fixture");
+    let id = file.names().iter().position(|n| n == name).expect("chunk name");
     let mut location = None;
     file.for_each_entry(|e| {
-        if e.frame == 1 && usize::from(e.id) == id {
+        if e.frame == frame && usize::from(e.id) == id {
             location = Some(e.location as usize);
         }
         Ok(())
     })
     .expect("index");
+    location.expect("the frame has the chunk")
+}
+
+#[test]
+fn a_gsd_step_that_goes_backwards_is_refused() {
+    let source = repo("tests/fixtures/gsd/sheet.gsd");
     let mut bytes = std::fs::read(&source).expect("fixture");
-    let z5 = location.expect("frame 1 has positions") + (3 * 5 + 2) * 4; // float32 x, y, z per node
+    let at = gsd_chunk(&source, "configuration/step", 2);
+    bytes[at..at + 8].copy_from_slice(&500u64.to_le_bytes()); // frame 1 is at step 1000
+    let path = scratch("backwards.gsd");
+    std::fs::write(&path, bytes).expect("write");
+    let err = read_all(&path, None).expect_err("a step going backwards is refused");
+    assert!(err.starts_with(&format!("{}: frame 2: step 500 does not come after step 1000", path.display())), "{err}");
+}
+
+#[test]
+fn an_absurd_height_after_frame_0_is_refused() {
+    let source = repo("tests/fixtures/gsd/sheet.gsd");
+    let mut bytes = std::fs::read(&source).expect("fixture");
+    let z5 = gsd_chunk(&source, "particles/position", 1) + (3 * 5 + 2) * 4; // float32 x, y, z per node
     bytes[z5..z5 + 4].copy_from_slice(&1e30f32.to_le_bytes());
     let path = scratch("tall.gsd");
     std::fs::write(&path, bytes).expect("write");
