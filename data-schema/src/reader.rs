@@ -15,6 +15,11 @@ use crate::{
     writer::{ENCODING, check_checkpoint, check_frame, check_run_info},
 };
 
+/// Decompressed bytes per compressed byte up to which a zstd chunk is decompressed in one call
+/// into a buffer sized by its header (trajectories compress 1–3×); a chunk claiming more is
+/// decoded as a stream, its buffer growing with the bytes actually produced.
+const PLAUSIBLE_RATIO: usize = 16;
+
 /// MCAP records start with an opcode (1 byte) and a little-endian u64 length.
 const RECORD_PREFIX: u64 = 9;
 
@@ -65,9 +70,9 @@ enum State {
 
 /// Linear reader of the top-level MCAP records of a file, yielding [`Unit`]s. It holds one
 /// record (for a chunk: its compressed and its decompressed bytes) in memory, checks every
-/// length against the file size before allocating, decompresses into a buffer that grows with
-/// the bytes actually decompressed (never to the chunk header's claim), and checks chunk CRCs
-/// before parsing any record inside.
+/// length against the file size before allocating, sizes a decompression buffer by the chunk
+/// header's claim only up to [`PLAUSIBLE_RATIO`] times the compressed bytes, and checks chunk
+/// CRCs before parsing any record inside.
 pub(crate) struct Source {
     path: PathBuf,
     file: BufReader<File>,
@@ -84,6 +89,7 @@ pub(crate) struct Source {
     body: Vec<u8>,
     /// Reused buffer of the current chunk's decompressed records.
     chunk: Vec<u8>,
+    decompressor: Option<zstd::bulk::Decompressor<'static>>,
 }
 
 impl Source {
@@ -110,6 +116,7 @@ impl Source {
             channels: BTreeMap::new(),
             body: Vec::new(),
             chunk: Vec::new(),
+            decompressor: None,
         };
         if file_len == 0 {
             return Err(source.truncated(0, "the file is empty".to_string()));
@@ -344,7 +351,7 @@ impl Source {
 
     /// Decompresses `data` into `out` (zstd), or leaves `out` alone for an uncompressed chunk.
     fn decompress(
-        &self,
+        &mut self,
         start: u64,
         header: &mcap_records::ChunkHeader,
         data: &[u8],
@@ -355,15 +362,45 @@ impl Source {
             "" => Ok(()),
             "zstd" => {
                 out.clear();
-                let corrupt =
-                    |err: std::io::Error| self.corrupt(start, format!("zstd chunk does not decompress: {err}"));
-                let decoder = zstd::stream::read::Decoder::with_buffer(data).map_err(corrupt)?;
-                // One byte past the claim is enough to tell that the chunk holds more than it says.
-                decoder
-                    .take(uncompressed_size as u64 + 1)
-                    .read_to_end(out)
-                    .map(|_| ())
-                    .map_err(corrupt)
+                // The header's claim sizes the buffer only as far as the compressed bytes make
+                // it plausible; beyond that, a stream decodes into a buffer that grows with the
+                // bytes it actually produces.
+                let plausible = data
+                    .len()
+                    .saturating_mul(PLAUSIBLE_RATIO)
+                    .saturating_add(1 << 16)
+                    .min(uncompressed_size);
+                out.try_reserve_exact(plausible).map_err(|err| {
+                    self.corrupt(start, format!("chunk of {plausible} bytes: {err}"))
+                })?;
+                let mut decompressor = match self.decompressor.take() {
+                    Some(decompressor) => decompressor,
+                    None => zstd::bulk::Decompressor::new().map_err(|source| SchemaError::Io {
+                        path: self.path.clone(),
+                        operation: "creating a zstd decompressor".to_string(),
+                        source,
+                    })?,
+                };
+                let result = decompressor.decompress_to_buffer(data, out);
+                self.decompressor = Some(decompressor);
+                let corrupt = |err: std::io::Error| {
+                    self.corrupt(start, format!("zstd chunk does not decompress: {err}"))
+                };
+                match result {
+                    Ok(_) => Ok(()),
+                    Err(_) if plausible < uncompressed_size => {
+                        out.clear();
+                        let decoder =
+                            zstd::stream::read::Decoder::with_buffer(data).map_err(corrupt)?;
+                        // One byte past the claim tells that the chunk holds more than it says.
+                        decoder
+                            .take(uncompressed_size as u64 + 1)
+                            .read_to_end(out)
+                            .map(|_| ())
+                            .map_err(corrupt)
+                    }
+                    Err(err) => Err(corrupt(err)),
+                }
             }
             other => Err(self.corrupt(
                 start,

@@ -225,3 +225,30 @@ fn writer_and_reader_can_move_to_another_thread() {
     assert_send::<TrajectoryReader>();
     assert_send::<pucker_schema::Resumed<pucker_schema::PartialFile>>();
 }
+
+#[test]
+fn chunks_that_compress_beyond_the_plausible_ratio_read_back() {
+    // 200 frames of a flat sheet at the origin: the chunk compresses far beyond 16×, so the
+    // reader decodes it as a stream instead of trusting the header's size.
+    let dir = tempfile::tempdir().unwrap();
+    let info = run_info(16, PositionPrecision::F64);
+    let path = dir.path().join("flat.mcap");
+    let mut writer = TrajectoryWriter::create_file(&path, &info, &WriterOptions { compression: Compression::Zstd }).unwrap();
+    let zeros = vec![0.0; 3 * 16 * 16];
+    let frames: Vec<Frame> =
+        (0..200).map(|step| Frame::from_positions(step, step as f64, 16.0, 16.0, &zeros, PositionPrecision::F64)).collect();
+    for frame in &frames {
+        writer.write_frame(frame).unwrap();
+    }
+    writer.finish_file().unwrap();
+    let compressed = std::fs::metadata(&path).unwrap().len();
+    assert!(compressed * 16 < (200 * zeros.len() * 8) as u64, "{compressed} bytes: not compressed enough to test");
+    let back: Vec<Frame> = read_all(&path)
+        .into_iter()
+        .filter_map(|r| match r {
+            Record::Frame(f) => Some(f),
+            _ => None,
+        })
+        .collect();
+    assert!(back == frames);
+}
