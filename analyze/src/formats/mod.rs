@@ -236,7 +236,8 @@ pub fn check_frame(
         if frame.step <= step {
             return Err(invalid(format!(
                 "step {} does not come after step {step} of the frame before: frames must be in \
-                 increasing step order (a repeated or reordered frame, or a duplicated chunk)",
+                 increasing step order (a repeated or reordered frame, a duplicated chunk, or a \
+                 file that does not record each frame's step)",
                 frame.step
             )));
         }
