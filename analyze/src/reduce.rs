@@ -573,7 +573,8 @@ fn reduce_one(job: &Job, name: &str, opts: &ReduceOptions, progress: Option<(&Pr
     let mut last = Frame::new();
     let consumed = std::thread::scope(|scope| {
         let (series, snapshots) = (&mut series, &mut snapshots);
-        let producer = scope.spawn(move || -> Result<(), AnalyzeError> {
+        // Returns why the file ended early, for the partial output of a killed run.
+        let producer = scope.spawn(move || -> Result<Option<String>, AnalyzeError> {
             loop {
                 let cell = PeriodicBox::new(frame.lx, frame.ly);
                 let view = view_of(&frame, &cell);
@@ -584,11 +585,11 @@ fn reduce_one(job: &Job, name: &str, opts: &ReduceOptions, progress: Option<(&Pr
                 }
                 // A send fails only once the spectrum stage has stopped on an error of its own.
                 if to_spectrum.send(frame).is_err() {
-                    return Ok(());
+                    return Ok(None);
                 }
                 frame = recycled.try_recv().unwrap_or_default();
                 if !reader.read_next(&mut frame)? {
-                    return Ok(());
+                    return Ok(reader.partial().map(str::to_string));
                 }
             }
         });
@@ -606,9 +607,9 @@ fn reduce_one(job: &Job, name: &str, opts: &ReduceOptions, progress: Option<(&Pr
         }
         drop(frames_in);
         let produced = producer.join().unwrap_or_else(|_| Err(AnalyzeError::Data(format!("{}: the reader thread failed", path.display()))));
-        produced.and(result)
+        result.and(produced)
     });
-    consumed?;
+    let partial = consumed?;
     if let Some((bar, true)) = progress {
         bar.inc(1);
     }
@@ -634,6 +635,7 @@ fn reduce_one(job: &Job, name: &str, opts: &ReduceOptions, progress: Option<(&Pr
         init_state: own.init_state,
         seed: own.seed,
         producer: own.producer,
+        partial,
     };
     let reduction = Reduction { params: &params, energy_source: source, frames: &frames, spectrum: spectrum.as_ref(), snapshots: Some(&snaps) };
     Ok(table::write_reduction(&opts.out, name, &run_source, &reduction, OutputOptions { csv: opts.csv, spectrum_grid: opts.spectrum_grid })?)
@@ -647,8 +649,14 @@ pub fn reduce_file(path: &Path, given: &RunParams, opts: &ReduceOptions, progres
     reduce_one(&Job::new(path, given.clone(), "the flags"), &name, opts, progress.map(|b| (b, false)))
 }
 
+/// The file stem, of the final name for a `NAME.partial` (`x.mcap.partial` → `x`).
 fn stem(path: &Path) -> String {
-    path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into())
+    let name = path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = name.strip_suffix(".partial").unwrap_or(&name);
+    match Path::new(name).file_stem() {
+        Some(s) if !s.is_empty() => s.to_string_lossy().into_owned(),
+        _ => "run".into(),
+    }
 }
 
 /// The inputs of `reduce FILES… [--manifest M]` as jobs: folders expanded into the trajectories
@@ -760,7 +768,8 @@ pub fn reduce_jobs(jobs: Vec<Job>, opts: &ReduceOptions) -> Result<ReduceReport,
     }
     let names = output_names(&jobs)?;
     check_replicates(&jobs)?;
-    std::fs::create_dir_all(&opts.out).map_err(|e| AnalyzeError::Table(table::TableError::Io { path: opts.out.clone(), action: "create", source: e }))?;
+    // Held to the end: a second process writing the same folder is refused (exit 2).
+    let _lock = crate::lock::lock_output(&opts.out)?;
     let bar = std::io::IsTerminal::is_terminal(&std::io::stderr()).then(|| progress_bar(&jobs, opts));
     let pipelines = match opts.threads {
         0 => rayon::current_num_threads(),
@@ -801,6 +810,9 @@ pub fn reduce_jobs(jobs: Vec<Job>, opts: &ReduceOptions) -> Result<ReduceReport,
     let relaxed: Vec<&RunMetadata> = report.runs.iter().filter(|m| m.relaxed_area_source.as_deref().is_some_and(|s| s.starts_with("relaxed"))).collect();
     if !relaxed.is_empty() {
         report.notes.push(format!("A0 of {} runs was found by relaxing the same sheet here (no --a0, manifest a0 or sidecar)", relaxed.len()));
+    }
+    for m in report.runs.iter().filter(|m| m.partial.is_some()) {
+        report.notes.push(format!("{}: {}", m.source_file, m.partial.as_deref().unwrap_or_default()));
     }
     let mut failures = failures.into_iter();
     match failures.next() {

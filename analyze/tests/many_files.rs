@@ -50,12 +50,13 @@ fn analyze(args: &[&str], deadline: Duration) -> (i32, String, String) {
     (o.status.code().unwrap_or(-1), String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
 }
 
-/// Every file of `dir` with its bytes, sorted by name.
+/// Every file of `dir` with its bytes, sorted by name (not the lock file `.pucker-analyze.lock`).
 fn contents(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
         .expect("output folder")
         .flatten()
         .map(|e| (e.file_name().to_string_lossy().into_owned(), std::fs::read(e.path()).expect("read")))
+        .filter(|(name, _)| !name.starts_with('.'))
         .collect();
     files.sort();
     files
