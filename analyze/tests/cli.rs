@@ -15,7 +15,10 @@ fn reduce(args: &[&str]) -> (Option<i32>, String, Vec<String>) {
     let o = Command::new(env!("CARGO_BIN_EXE_pucker-analyze"))
         .arg("reduce").args(args).args(["--layout", "positive", "--temperature", "0.2", "--out"]).arg(&out)
         .output().expect("binary runs");
-    let mut left: Vec<String> = std::fs::read_dir(&out).map(|d| d.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect()).unwrap_or_default();
+    // The (empty) lock file of the output folder stays; it is not output.
+    let mut left: Vec<String> = std::fs::read_dir(&out)
+        .map(|d| d.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).filter(|n| n != pucker_analyze::lock::LOCK_FILE).collect())
+        .unwrap_or_default();
     left.sort();
     (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned(), left)
 }
