@@ -38,6 +38,9 @@ pub enum Command {
         /// Continue a killed run from its last checkpoint (skip it if it is complete).
         #[arg(long)]
         resume: bool,
+        /// Overwrite an existing --out (without it, an existing trajectory is never replaced).
+        #[arg(long, conflicts_with = "resume")]
+        force: bool,
         /// Worker threads (results do not depend on it) [default: all cores].
         #[arg(long)]
         threads: Option<usize>,
@@ -83,8 +86,11 @@ pub fn run(cli: Cli) -> Result<String, SimError> {
                 )
             })
         }
-        Command::Run { config, resume, threads, settings } => {
+        Command::Run { config, resume, force, threads, settings } => {
             let cfg = RunConfig::resolve(settings_with_file(settings, config.as_ref())?.with_relaxed_state()?, false)?;
+            if cfg.out.exists() && !resume && !force {
+                return Err(SimError::Config(format!("{} exists: give --force to overwrite it, or --resume to check that it is complete", cfg.out.display())));
+            }
             let go = || crate::run::run_command(&cfg, resume);
             let s = match threads {
                 Some(t) => rayon::ThreadPoolBuilder::new()
@@ -94,6 +100,9 @@ pub fn run(cli: Cli) -> Result<String, SimError> {
                     .install(go)?,
                 None => go()?,
             };
+            if s.complete_already {
+                return Ok(format!("{} is complete already ({} steps, A0 = {:.6}): nothing to do", s.out, s.steps, s.relaxed_area));
+            }
             Ok(format!("{} {} steps, A0 = {:.6}\nwrote {}", if s.resumed { "resumed;" } else { "ran" }, s.steps, s.relaxed_area, s.out))
         }
         Command::Study { file } => {

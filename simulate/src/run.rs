@@ -185,9 +185,23 @@ fn create_parent(path: &Path) -> Result<(), SimError> {
     }
 }
 
-/// The relaxed state stored in a `relax` output: positions, box and energy, checked against the
-/// configured model.
-fn read_relaxed(path: &Path, cfg: &RunConfig) -> Result<(Vec<Vec3>, PeriodicBox, f64), SimError> {
+/// `--resume` of a run whose file is complete: nothing to do when the file holds this very run;
+/// a finished file of another configuration (more `--steps`, say) cannot be extended in place.
+fn finished(cfg: &RunConfig) -> Result<RunSummary, SimError> {
+    let info = TrajectoryReader::open(&cfg.out)?.run_info().clone();
+    if info.config_toml != cfg.to_toml() {
+        return Err(SimError::Config(format!(
+            "{} is a finished run of another configuration and cannot be extended in place; start a new run \
+             (--from a relaxed state, or a new --out)\n--- file ---\n{}--- now ---\n{}",
+            cfg.out.display(), info.config_toml, cfg.to_toml()
+        )));
+    }
+    Ok(RunSummary { out: cfg.out.display().to_string(), steps: cfg.steps, relaxed_area: info.relaxed_area, resumed: false, complete_already: true })
+}
+
+/// The relaxed state stored in a `relax` output: positions, box, energy and the initial state it
+/// was relaxed from (`afm`, `fm`, `random`), checked against the configured model.
+fn read_relaxed(path: &Path, cfg: &RunConfig) -> Result<(Vec<Vec3>, PeriodicBox, f64, String), SimError> {
     let mut reader = TrajectoryReader::open(path)?;
     let info = reader.run_info().clone();
     let m = &cfg.model;
@@ -204,7 +218,7 @@ fn read_relaxed(path: &Path, cfg: &RunConfig) -> Result<(Vec<Vec3>, PeriodicBox,
         }
     }
     let c = last.ok_or_else(|| SimError::Config(format!("{}: no relaxed state (checkpoint) in the file", path.display())))?;
-    Ok((unflatten(&c.positions), PeriodicBox::new(c.lx, c.ly), info.relaxed_energy))
+    Ok((unflatten(&c.positions), PeriodicBox::new(c.lx, c.ly), info.relaxed_energy, info.init_state))
 }
 
 /// What a finished `run` reports.
@@ -218,6 +232,8 @@ pub struct RunSummary {
     pub relaxed_area: f64,
     /// Whether the run continued a killed one.
     pub resumed: bool,
+    /// Whether `--resume` found the run complete and did nothing.
+    pub complete_already: bool,
 }
 
 /// `pucker-simulate run`: relax (or read `--from`), then NPT/NVE with streamed output; a progress
@@ -258,22 +274,22 @@ pub fn run_with_progress(cfg: &RunConfig, resume: bool, progress: Option<&indica
         (state, r.writer, r.run_info.relaxed_area, true)
     } else {
         if resume && cfg.out.exists() {
-            return Ok(RunSummary { out: cfg.out.display().to_string(), steps: cfg.steps, relaxed_area: f64::NAN, resumed: false });
+            return finished(cfg);
         }
         let (positions, cell, e0, init_name, mut rng) = match &cfg.from {
             Some(path) => {
-                let (p, c, e) = read_relaxed(path, cfg)?;
-                (p, c, e, "file", Rng::new(cfg.seed))
+                let (p, c, e, init) = read_relaxed(path, cfg)?;
+                (p, c, e, init, Rng::new(cfg.seed))
             }
             None => {
                 let (_, p, c, r, rng) = relax_state(cfg)?;
-                (p, c, r.evaluation.energy, cfg.init.name(), rng)
+                (p, c, r.evaluation.energy, cfg.init.name().to_string(), rng)
             }
         };
         let velocities = maxwell_boltzmann(positions.len(), cfg.temperature, &mut rng);
         let a0 = cell.area();
         let ensemble = match cfg.integrator.ensemble { Ensemble::Npt => "npt", Ensemble::Nve => "nve" };
-        let info = run_info(cfg, ensemble, init_name, a0, e0);
+        let info = run_info(cfg, ensemble, &init_name, a0, e0);
         let writer = TrajectoryWriter::create_file(&cfg.out, &info, &writer_options(cfg))?;
         let state = State::new(positions, velocities, cell, cfg.integrator.chain_length);
         (state, writer, a0, false)
@@ -374,5 +390,5 @@ pub fn run_with_progress(cfg: &RunConfig, resume: bool, progress: Option<&indica
         return Err(SimError::Unstable(format!("{reason}; the trajectory up to then is kept in {}", partial.display())));
     }
     let out = writer.finish_file()?;
-    Ok(RunSummary { out: out.display().to_string(), steps: state.step, relaxed_area: a0, resumed: was_resumed })
+    Ok(RunSummary { out: out.display().to_string(), steps: state.step, relaxed_area: a0, resumed: was_resumed, complete_already: false })
 }

@@ -216,6 +216,8 @@ fn run_from_a_relaxed_file_takes_the_sheet_from_it() {
     let recs = records(&dir.path().join("t.mcap"));
     let Record::RunInfo(info) = &recs[0] else { panic!("run info first") };
     assert_eq!((info.n_side, info.layout(), info.eps), (8, pucker_schema::Layout::Negative, -0.1));
+    // The initial state is the one the relaxed state was relaxed from, not "file".
+    assert_eq!(info.init_state, "afm");
     // A flag that contradicts the file stays an error.
     let out = simulate(dir.path(), &["run", "--from", "r.mcap", "--size", "12", "--out", "u.mcap"]);
     assert_eq!(out.status.code(), Some(2));
@@ -268,4 +270,26 @@ fn an_unwritable_output_folder_exits_3() {
     let out = simulate(dir.path(), &["run", "--size", "8", "--steps", "10", "--out", "file/sub/x.mcap"]);
     assert_eq!(out.status.code(), Some(3));
     assert!(String::from_utf8_lossy(&out.stderr).contains("file/sub: creating the output folder"), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+#[test]
+fn an_existing_trajectory_is_never_overwritten_without_force_and_a_finished_run_is_not_extended() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let args = ["run", "--size", "8", "--steps", "20", "--frame-every", "10", "--out", "t.mcap"];
+    ok(dir.path(), &args);
+    let before = std::fs::read(dir.path().join("t.mcap")).expect("read");
+    let out = simulate(dir.path(), &[&args[..], &["--seed", "5"]].concat());
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("t.mcap exists: give --force to overwrite it"), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(std::fs::read(dir.path().join("t.mcap")).expect("read") == before, "a refused run changed the file");
+    // --resume of the same, finished run: nothing to do, and it says so with the file's A0.
+    let text = ok(dir.path(), &[&args[..], &["--resume"]].concat());
+    assert!(text.contains("t.mcap is complete already (20 steps, A0 = ") && !text.contains("NaN"), "{text}");
+    // --resume --steps 40 of a finished 20-step run: it cannot be extended in place, and says so.
+    let out = simulate(dir.path(), &["run", "--size", "8", "--steps", "40", "--frame-every", "10", "--out", "t.mcap", "--resume"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("is a finished run of another configuration and cannot be extended in place"));
+    // --force replaces it.
+    ok(dir.path(), &[&args[..], &["--seed", "5", "--force"]].concat());
+    assert!(std::fs::read(dir.path().join("t.mcap")).expect("read") != before);
 }
