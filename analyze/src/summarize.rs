@@ -1,13 +1,31 @@
 //! `pucker-analyze summarize`: ensemble statistics of reduced runs (MODEL.md §5–§7).
 //!
-//! Runs are grouped by (layout, L_N, T) from their metadata. The first `discard` fraction of every
-//! run is dropped. Errors are delete-one jackknife errors over independent runs when a group has at
-//! least two, else over blocks of the one run, each block longer than the integrated
-//! autocorrelation time (reported, in frames, for m_st² and E). Per size, multi-histogram
-//! reweighting in the potential energy gives χ′(T), C(T), U_L(T) on a fine grid (`reliable = 0`
-//! where fewer than [`MIN_EFFECTIVE_FRAMES`] frames effectively carry a point or neighbouring
-//! temperatures' histograms barely overlap); the peaks and Binder crossings get jackknife errors over
-//! blocks. α_T = (1/A0) d⟨A⟩/dT by finite differences (central inside, one-sided at the ends).
+//! Runs are grouped by (layout, L_N, ε, T) from their metadata; each reduced run (each file) is one
+//! independent run, and a layout must have one ε. The first `discard` fraction of every run is dropped.
+//!
+//! **Errors.** With at least two runs in a group, errors are delete-one jackknife errors over the
+//! runs (`error_method = runs`): independent runs carry every slow mode (flexural phonons, domain
+//! patterns) that blocks of one run cut short. With one run, over contiguous blocks of it
+//! (`error_method = blocks`), each at least [`BLOCK_TAU_FACTOR`]` · τ_int` frames long where `τ_int` is
+//! the slowest of the reported observables' integrated autocorrelation times (m_st², E and A, all
+//! three reported, in frames), at most `blocks` blocks and at least 2; a run shorter than
+//! [`SHORT_RUN_TAUS`]` · τ_int` is flagged `short_run = 1` (its error is itself uncertain by ≳ 20 %).
+//!
+//! **α_T** = (1/A0) d⟨A⟩/dT by finite differences (central inside, one-sided at the ends) of the group
+//! means; the temperatures' runs are independent, so adding their jackknife errors in quadrature is
+//! the jackknife over runs of the difference.
+//!
+//! **Reweighting.** Per size, multi-histogram reweighting in the potential energy gives χ′(T), C(T),
+//! U_L(T) on a fine grid, `reliable = 0` where fewer than [`MIN_EFFECTIVE_FRAMES`] frames effectively
+//! carry a point or neighbouring temperatures' histograms overlap less than [`MIN_OVERLAP`]. Peaks and
+//! Binder crossings are searched only inside the reliable intervals of that grid (`method =
+//! reweighted`); where the peak or crossing is not inside one, a grid estimate from the simulated
+//! temperatures alone is used instead (`method = grid`: the vertex of the parabola through the largest
+//! direct χ′ and its neighbours; the crossing of the linear interpolations of the direct U_L).
+//! Their errors come from the jackknife over the same groups as the averages (with ≥ 2 runs at every
+//! temperature, group j holds the j-th run of each temperature; else block j of every run); the
+//! crossings of one layout share one jackknife, so their covariance is written too.
+//! [`temperature_spacing`] gives the spacing a size needs for its histograms to overlap.
 //! Output tables: docs/summary-format.md.
 
 use std::collections::BTreeMap;
@@ -16,9 +34,11 @@ use std::path::{Path, PathBuf};
 use crate::csv::{Cell, write_table};
 use crate::error::AnalyzeError;
 use crate::observables::{RadialBin, ThermalScale};
+use crate::stats::autocorrelation::BLOCK_TAU_FACTOR;
 use crate::stats::{
-    Averages, MultiHistogram, Run, Sample, StatsError, crossings, find_peak, finite_difference,
-    integrated_autocorrelation, jackknife_vec, merge_groups, split_into_blocks, steepest_crossing,
+    Averages, MultiHistogram, Run, Sample, StatsError, block_ranges, crossings, find_peak, finite_difference,
+    integrated_autocorrelation, jackknife_covariance, jackknife_vec, merge_groups, split_into_blocks,
+    steepest_crossing, temperature_spacing,
 };
 use crate::observables::FramesTable;
 use crate::table::{self, RunMetadata};
@@ -27,6 +47,8 @@ use crate::table::{self, RunMetadata};
 pub const MIN_EFFECTIVE_FRAMES: f64 = 100.0;
 /// Neighbouring runs whose energy histograms overlap less than this disconnect the reweighting.
 pub const MIN_OVERLAP: f64 = 0.03;
+/// A run shorter than this many `τ_int` (its slowest observable's) is flagged `short_run`.
+pub const SHORT_RUN_TAUS: f64 = 50.0;
 /// Flory exponent η of the anharmonic height fluctuations (MODEL.md §5–§6).
 pub const ETA: f64 = 0.8;
 
@@ -37,7 +59,7 @@ pub struct SummarizeOptions {
     pub discard: f64,
     /// A0 for runs whose metadata has none (external files).
     pub a0: Option<f64>,
-    /// Jackknife blocks when a group has a single run, and for reweighted peaks.
+    /// Most jackknife blocks of a single run (fewer where its `τ_int` asks for longer blocks).
     pub blocks: usize,
     /// Points of the reweighted curves per size.
     pub grid_points: usize,
@@ -49,6 +71,41 @@ impl Default for SummarizeOptions {
     }
 }
 
+/// Integrated autocorrelation times of one run's reported observables, in frames (`None` where the
+/// series is too short to estimate one).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunTaus {
+    /// τ_int of m_st².
+    pub m2: Option<f64>,
+    /// τ_int of the potential energy E.
+    pub energy: Option<f64>,
+    /// τ_int of the projected area A.
+    pub area: Option<f64>,
+}
+
+impl RunTaus {
+    /// τ_int of `m_st²`, `E` and `A` of a run's equilibrated frames.
+    pub fn of(samples: &[Sample], area: &[f64]) -> Self {
+        let tau = |x: Vec<f64>| integrated_autocorrelation(&x).ok().map(|t| t.tau_int);
+        RunTaus {
+            m2: tau(samples.iter().map(|s| s.m * s.m).collect()),
+            energy: tau(samples.iter().map(|s| s.energy).collect()),
+            area: tau(area.to_vec()),
+        }
+    }
+
+    /// The slowest of the three (½, white noise, when none could be estimated).
+    pub fn slowest(&self) -> f64 {
+        [self.m2, self.energy, self.area].into_iter().flatten().fold(0.5, f64::max)
+    }
+}
+
+/// Blocks into which a run of `frames` frames with slowest time `tau` is cut for its jackknife: as
+/// many as fit at [`BLOCK_TAU_FACTOR`]` · τ` frames each, at most `wanted`, at least 2.
+pub fn block_count(frames: usize, tau: f64, wanted: usize) -> usize {
+    ((frames as f64 / (BLOCK_TAU_FACTOR * tau).max(1.0)).floor() as usize).clamp(2, wanted.max(2))
+}
+
 /// One reduced run, equilibrated part.
 struct RunData {
     meta: RunMetadata,
@@ -56,11 +113,22 @@ struct RunData {
     temperature: f64,
     samples: Vec<Sample>,
     area: Vec<f64>,
+    taus: RunTaus,
     frames: FramesTable,
     spectrum: Option<Vec<RadialBin>>,
 }
 
-/// Group key: layout, L_N and T (ordered by T's value).
+impl RunData {
+    fn short(&self) -> bool {
+        (self.samples.len() as f64) < SHORT_RUN_TAUS * self.taus.slowest()
+    }
+
+    fn blocks(&self, wanted: usize) -> usize {
+        block_count(self.samples.len(), self.taus.slowest(), wanted)
+    }
+}
+
+/// Group key: layout, L_N and T (ordered by T's value); ε is one per layout (checked on loading).
 #[derive(Clone, Debug, PartialEq)]
 struct Key(String, usize, f64);
 
@@ -78,8 +146,6 @@ impl PartialOrd for Key {
 
 /// One jackknife group: frames and their areas.
 type Group<'a> = (&'a [Sample], &'a [f64]);
-/// Blocks of two sizes' runs, paired for a joint jackknife.
-type PairedBlocks = (Vec<Run>, Vec<Run>);
 
 /// What `summarize` did, for the command to print.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -126,12 +192,13 @@ fn load_run(meta_path: &Path, opts: &SummarizeOptions) -> Result<Option<RunData>
     if frames.len() - skip < 2 {
         return Err(AnalyzeError::Data(format!("{}: {} frames, {} after discarding {}: too few", meta_path.display(), frames.len(), frames.len() - skip, opts.discard)));
     }
-    let samples = (skip..frames.len()).map(|i| Sample { energy: frames.energy[i], m: frames.m_st[i] }).collect();
+    let samples: Vec<Sample> = (skip..frames.len()).map(|i| Sample { energy: frames.energy[i], m: frames.m_st[i] }).collect();
     let area = frames.area[skip..].to_vec();
+    let taus = RunTaus::of(&samples, &area);
     let spectrum_path = dir.join(format!("{stem}.spectrum.parquet"));
     let spectrum = if spectrum_path.exists() { Some(table::read_spectrum_table(&spectrum_path)?) } else { None };
     let a0 = meta.relaxed_area.or(opts.a0);
-    Ok(Some(RunData { meta, a0, temperature, samples, area, frames, spectrum }))
+    Ok(Some(RunData { meta, a0, temperature, samples, area, taus, frames, spectrum }))
 }
 
 /// Per-group observables in a fixed order (see [`OBSERVABLES`]).
@@ -155,12 +222,9 @@ fn observables(groups: &[Group<'_>], n_spins: f64, n_nodes: f64, t: f64, a0: Opt
 
 const OBSERVABLES: [&str; 9] = ["m2", "abs_m", "m4", "chi", "chi_prime", "heat_capacity", "binder", "area_ratio", "energy_per_node"];
 
-/// Contiguous blocks of one run, each longer than its autocorrelation time where possible.
-fn blocks_of(run: &RunData, wanted: usize) -> Vec<Group<'_>> {
-    let m2: Vec<f64> = run.samples.iter().map(|s| s.m * s.m).collect();
-    let n_blocks = integrated_autocorrelation(&m2).map(|t| t.max_blocks()).unwrap_or(wanted).clamp(2, wanted.max(2));
-    let len = run.samples.len() / n_blocks;
-    (0..n_blocks).map(|b| (&run.samples[b * len..(b + 1) * len], &run.area[b * len..(b + 1) * len])).collect()
+/// Contiguous blocks of one run for its jackknife ([`block_count`] of them, by [`block_ranges`]).
+fn blocks_of(run: &RunData, wanted: usize) -> Result<Vec<Group<'_>>, StatsError> {
+    Ok(block_ranges(run.samples.len(), run.blocks(wanted))?.into_iter().map(|r| (&run.samples[r.clone()], &run.area[r])).collect())
 }
 
 /// Summarize the reduced runs under `dirs` into `out`.
@@ -172,10 +236,16 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
     let mut report = SummaryReport::default();
     let mut groups: BTreeMap<Key, Vec<RunData>> = BTreeMap::new();
     let mut disordered: BTreeMap<Key, Vec<RunData>> = BTreeMap::new();
+    let mut eps_of: BTreeMap<String, (f64, PathBuf)> = BTreeMap::new();
     let mut exported = Vec::new();
     for meta_path in find_runs(dirs)? {
         export_snapshots(&meta_path, &out.join("snapshots"), &mut exported)?;
         if let Some(run) = load_run(&meta_path, opts)? {
+            let (eps, first) = eps_of.entry(run.meta.layout.clone()).or_insert((run.meta.eps, meta_path.clone()));
+            if eps.to_bits() != run.meta.eps.to_bits() {
+                return Err(AnalyzeError::Data(format!("{}: ε = {} but {} of the same layout {} has ε = {eps}; summarize one ε per layout at a time",
+                    meta_path.display(), run.meta.eps, first.display(), run.meta.layout)));
+            }
             report.runs += 1;
             let key = Key(run.meta.layout.clone(), run.meta.n_side, run.temperature);
             // A disordered start below T_c does not equilibrate in a run's time (domains): such runs
@@ -199,35 +269,46 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
         header.push(o);
         header.push(e);
     }
-    header.extend(["tau_int_m2", "tau_int_energy", "a0"]);
+    header.extend(["tau_int_m2", "tau_int_energy", "tau_int_area", "a0", "short_run", "error_method", "n_groups"]);
     let mut rows = Vec::new();
-    // (layout, L_N) → (T, ⟨A⟩/A0, error) points.
-    let mut area_series: BTreeMap<(String, usize), Vec<[f64; 3]>> = BTreeMap::new();
+    // (layout, L_N) → (T, ⟨A⟩/A0, error, runs) points.
+    let mut area_series: BTreeMap<(String, usize), Vec<[f64; 4]>> = BTreeMap::new();
+    // (layout, L_N) → (T, C per node) for the spacing table.
+    let mut heat: BTreeMap<(String, usize), Vec<(f64, f64)>> = BTreeMap::new();
     for (Key(layout, n_side, t), runs) in &groups {
         let (n_spins, n_nodes) = ((n_side * n_side) as f64 / 4.0, (n_side * n_side) as f64);
         let a0 = runs[0].a0;
-        let jk_groups: Vec<Group<'_>> = if runs.len() >= 2 {
-            runs.iter().map(|r| (r.samples.as_slice(), r.area.as_slice())).collect()
+        let (jk_groups, method): (Vec<Group<'_>>, ErrorMethod) = if runs.len() >= 2 {
+            (runs.iter().map(|r| (r.samples.as_slice(), r.area.as_slice())).collect(), ErrorMethod::Runs)
         } else {
-            blocks_of(&runs[0], opts.blocks)
+            (blocks_of(&runs[0], opts.blocks)?, ErrorMethod::Blocks)
         };
         let est = jackknife_vec(&jk_groups, |g: &[Group<'_>]| observables(g, n_spins, n_nodes, *t, a0))?;
-        let tau = |f: &dyn Fn(&Sample) -> f64| {
-            let taus: Vec<f64> = runs.iter().filter_map(|r| integrated_autocorrelation(&r.samples.iter().map(f).collect::<Vec<_>>()).ok().map(|a| a.tau_int)).collect();
+        let tau = |f: &dyn Fn(&RunTaus) -> Option<f64>| {
+            let taus: Vec<f64> = runs.iter().filter_map(|r| f(&r.taus)).collect();
             (!taus.is_empty()).then(|| taus.iter().sum::<f64>() / taus.len() as f64)
         };
+        let short = runs.iter().any(RunData::short);
+        if short {
+            report.notes.push(format!("{layout} L_N = {n_side} T = {t}: shorter than {SHORT_RUN_TAUS} τ_int (slowest of m², E, A): short_run = 1"));
+        }
         let mut row: Vec<Cell> = vec![layout.as_str().into(), (*n_side).into(), (*t).into(), runs.len().into(), runs.iter().map(|r| r.samples.len()).sum::<usize>().into()];
         for e in &est {
             row.push(e.value.into());
             row.push(e.error.into());
         }
-        row.push(tau(&|s| s.m * s.m).into());
-        row.push(tau(&|s| s.energy).into());
+        row.push(tau(&|r| r.m2).into());
+        row.push(tau(&|r| r.energy).into());
+        row.push(tau(&|r| r.area).into());
         row.push(a0.into());
+        row.push(u64::from(short).into());
+        row.push(method.name().into());
+        row.push(jk_groups.len().into());
         rows.push(row);
         if a0.is_some() {
-            area_series.entry((layout.clone(), *n_side)).or_default().push([*t, est[7].value, est[7].error]);
+            area_series.entry((layout.clone(), *n_side)).or_default().push([*t, est[7].value, est[7].error, runs.len() as f64]);
         }
+        heat.entry((layout.clone(), *n_side)).or_default().push((*t, est[5].value));
     }
     write_table(&out.join("observables.csv"), &header, &rows)?;
 
@@ -238,17 +319,34 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
             report.notes.push(format!("alpha_t: {layout} L_N = {n_side} has one temperature; α_T needs two"));
             continue;
         }
-        let (t, y, s): (Vec<f64>, Vec<f64>, Vec<f64>) = pts.iter().fold((vec![], vec![], vec![]), |mut acc, p| {
-            acc.0.push(p[0]);
-            acc.1.push(p[1]);
-            acc.2.push(p[2].max(f64::MIN_POSITIVE));
-            acc
-        });
-        for (ti, d) in t.iter().zip(finite_difference(&t, &y, &s)?) {
-            alpha_rows.push(vec![layout.as_str().into(), (*n_side).into(), (*ti).into(), d.value.into(), d.error.into()]);
+        let t: Vec<f64> = pts.iter().map(|p| p[0]).collect();
+        let y: Vec<f64> = pts.iter().map(|p| p[1]).collect();
+        let s: Vec<f64> = pts.iter().map(|p| p[2].max(f64::MIN_POSITIVE)).collect();
+        for (i, d) in finite_difference(&t, &y, &s)?.into_iter().enumerate() {
+            // The difference uses the temperatures either side (one of them i itself at the ends).
+            let (lo, hi) = (i.saturating_sub(1), (i + 1).min(pts.len() - 1));
+            let n_runs = pts[lo][3].min(pts[hi][3]) as usize;
+            let method = if n_runs >= 2 { ErrorMethod::Runs } else { ErrorMethod::Blocks };
+            alpha_rows.push(vec![layout.as_str().into(), (*n_side).into(), t[i].into(), d.value.into(), d.error.into(), n_runs.into(), method.name().into()]);
         }
     }
-    write_table(&out.join("alpha_t.csv"), &["layout", "n_side", "temperature", "alpha_t", "alpha_t_err"], &alpha_rows)?;
+    write_table(&out.join("alpha_t.csv"), &["layout", "n_side", "temperature", "alpha_t", "alpha_t_err", "n_runs", "error_method"], &alpha_rows)?;
+
+    // The spacing each size needs for reweighting (ΔT ≲ 2T/√(C N)) beside the spacing it has.
+    let mut spacing_rows = Vec::new();
+    for ((layout, n_side), pts) in &heat {
+        let n_nodes = (n_side * n_side) as f64;
+        for (i, &(t, c)) in pts.iter().enumerate() {
+            let needed = temperature_spacing(t, c, n_nodes);
+            let next = pts.get(i + 1).map(|p| p.0 - t);
+            let ok = next.map(|d| needed.is_some_and(|n| d <= n));
+            if ok == Some(false) {
+                report.notes.push(format!("spacing: {layout} L_N = {n_side}: T = {t} → {:.4} is wider than the {:.4} its histograms allow", next.unwrap_or(f64::NAN), needed.unwrap_or(f64::NAN)));
+            }
+            spacing_rows.push(vec![layout.as_str().into(), (*n_side).into(), t.into(), c.into(), needed.into(), next.into(), ok.map(u64::from).map_or(Cell::Float(None), Cell::Int)]);
+        }
+    }
+    write_table(&out.join("spacing.csv"), &["layout", "n_side", "temperature", "heat_capacity", "max_spacing", "spacing", "spacing_ok"], &spacing_rows)?;
 
     // Pristine theory curve (MODEL.md §6) over the data's temperature range.
     let any = groups.values().next().map(|r| &r[0].meta);
@@ -316,20 +414,215 @@ pub fn pristine_alpha_t(k: f64, kappa: f64, t: f64) -> f64 {
     -(1.0 / (4.0 * std::f64::consts::PI * kappa)) * (l_th.ln() + 1.0 / ETA - 0.5)
 }
 
-/// Peak quantities of one size's reweighted curves: T_c(L) (χ′ peak), χ′_max, C_max, ⟨|m|⟩(T_c(L)).
-fn peak_quantities(mh: &MultiHistogram, n_side: usize, lo: f64, hi: f64) -> Result<Vec<f64>, StatsError> {
-    let (n_spins, n_nodes) = ((n_side * n_side) as f64 / 4.0, (n_side * n_side) as f64);
-    let chi = find_peak(|t| Ok::<_, StatsError>(mh.at_temperature(t)?.averages.chi_prime(n_spins, t)), lo, hi, 41)?;
-    let c = find_peak(|t| Ok::<_, StatsError>(mh.at_temperature(t)?.averages.specific_heat(n_nodes, t)), lo, hi, 41)?;
-    if !chi.interior {
-        return Err(StatsError::InvalidValue { what: "χ′ peak inside the temperature range (it sits on an end)", value: chi.x });
-    }
-    let at = mh.at_temperature(chi.x)?;
-    Ok(vec![chi.x, chi.value, c.value, at.averages.abs_m])
+/// How the jackknife groups of a quantity were formed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum ErrorMethod {
+    /// Independent runs (group j: the j-th run of each temperature).
+    Runs,
+    /// Contiguous blocks of single runs (group j: block j of every run).
+    Blocks,
 }
 
-fn runs_of(data: &[&RunData]) -> Vec<Run> {
-    data.iter().map(|r| Run { beta: 1.0 / r.temperature, samples: r.samples.clone() }).collect()
+impl ErrorMethod {
+    fn name(self) -> &'static str {
+        match self {
+            ErrorMethod::Runs => "runs",
+            ErrorMethod::Blocks => "blocks",
+        }
+    }
+}
+
+/// Where a peak or crossing was searched: inside one reliable interval of the reweighted curves, or
+/// (none holding it) on the simulated temperatures alone.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Located {
+    Reweighted(f64, f64),
+    Grid,
+}
+
+impl Located {
+    fn name(self) -> &'static str {
+        match self {
+            Located::Reweighted(..) => "reweighted",
+            Located::Grid => "grid",
+        }
+    }
+
+    fn interval(self) -> (Option<f64>, Option<f64>) {
+        match self {
+            Located::Reweighted(a, b) => (Some(a), Some(b)),
+            Located::Grid => (None, None),
+        }
+    }
+}
+
+/// One size's runs cut into jackknife groups, and its reliable reweighting intervals.
+struct SizeData {
+    layout: String,
+    n_side: usize,
+    groups: Vec<Vec<Run>>,
+    method: ErrorMethod,
+    /// Maximal intervals of consecutive reliable grid points (full data).
+    reliable: Vec<(f64, f64)>,
+    /// The simulated temperature range.
+    range: (f64, f64),
+}
+
+/// The curves of one size from a subset of its groups: the multi-histogram solution (when asked for)
+/// and the direct averages at each simulated temperature, ascending.
+struct Curves {
+    mh: Option<MultiHistogram>,
+    direct: Vec<(f64, Averages)>,
+}
+
+impl SizeData {
+    /// The curves from the groups with indices `subset` (indices past this size's groups are ignored).
+    fn curves(&self, subset: &[usize], reweight: bool) -> Result<Curves, StatsError> {
+        let refs: Vec<&[Run]> = subset.iter().filter_map(|&j| self.groups.get(j)).map(Vec::as_slice).collect();
+        let mut runs = merge_groups(&refs);
+        runs.sort_by(|a, b| b.beta.total_cmp(&a.beta));
+        let direct = runs.iter().map(|r| Ok((1.0 / r.beta, Averages::of(&r.samples)?))).collect::<Result<_, StatsError>>()?;
+        let mh = if reweight { Some(MultiHistogram::solve(&runs)?) } else { None };
+        Ok(Curves { mh, direct })
+    }
+
+    fn all(&self) -> Vec<usize> {
+        (0..self.groups.len()).collect()
+    }
+
+    fn spins_nodes(&self) -> (f64, f64) {
+        ((self.n_side * self.n_side) as f64 / 4.0, (self.n_side * self.n_side) as f64)
+    }
+}
+
+impl Curves {
+    fn mh(&self) -> Result<&MultiHistogram, StatsError> {
+        self.mh.as_ref().ok_or(StatsError::TooFew { what: "multi-histogram solutions", needed: 1, got: 0 })
+    }
+
+    /// U_L at `t`: reweighted, or linearly interpolated between the simulated temperatures.
+    fn binder(&self, t: f64, located: Located) -> Result<f64, StatsError> {
+        match located {
+            Located::Reweighted(..) => Ok(self.mh()?.at_temperature(t)?.averages.binder()),
+            Located::Grid => {
+                let d = &self.direct;
+                let i = d.partition_point(|p| p.0 <= t).clamp(1, d.len().max(2) - 1);
+                let ((t0, a0), (t1, a1)) = (d.get(i - 1).ok_or(StatsError::TooFew { what: "temperatures", needed: 2, got: d.len() })?, d.get(i).ok_or(StatsError::TooFew { what: "temperatures", needed: 2, got: d.len() })?);
+                let (u0, u1) = (a0.binder(), a1.binder());
+                Ok(u0 + (u1 - u0) * (t - t0) / (t1 - t0))
+            }
+        }
+    }
+}
+
+/// The vertex `(x, y)` of the parabola through three points, `None` unless it is a maximum.
+fn parabola_vertex(x: [f64; 3], y: [f64; 3]) -> Option<(f64, f64)> {
+    let (d1, d2) = ((y[1] - y[0]) / (x[1] - x[0]), (y[2] - y[1]) / (x[2] - x[1]));
+    let a2 = (d2 - d1) / (x[2] - x[0]);
+    if a2.is_nan() || a2 >= 0.0 {
+        return None;
+    }
+    let v = 0.5 * (x[0] + x[1]) - d1 / (2.0 * a2);
+    Some((v, quadratic_at(x, y, v)))
+}
+
+/// The parabola through three points, at `t` (Newton's divided differences).
+fn quadratic_at(x: [f64; 3], y: [f64; 3], t: f64) -> f64 {
+    let (d1, d2) = ((y[1] - y[0]) / (x[1] - x[0]), (y[2] - y[1]) / (x[2] - x[1]));
+    y[0] + d1 * (t - x[0]) + (d2 - d1) / (x[2] - x[0]) * (t - x[0]) * (t - x[1])
+}
+
+/// The grid maximum of `f` over the direct points and the parabola through it and its neighbours:
+/// `(t, f(t), index)`; an end maximum (or a flat top) gives that point itself with `interior = false`.
+fn grid_peak(direct: &[(f64, Averages)], f: impl Fn(&Averages, f64) -> f64) -> Option<(f64, f64, usize, bool)> {
+    let v: Vec<f64> = direct.iter().map(|(t, a)| f(a, *t)).collect();
+    let i = (0..v.len()).max_by(|&a, &b| v[a].total_cmp(&v[b]))?;
+    if i == 0 || i + 1 == v.len() {
+        return Some((direct[i].0, v[i], i, false));
+    }
+    let x = [direct[i - 1].0, direct[i].0, direct[i + 1].0];
+    match parabola_vertex(x, [v[i - 1], v[i], v[i + 1]]) {
+        Some((t, y)) => Some((t, y, i, true)),
+        None => Some((direct[i].0, v[i], i, false)),
+    }
+}
+
+/// Peak quantities of one size: T_c(L) (χ′ peak), χ′_max, C_max, ⟨|m|⟩(T_c(L)), searched as `located`
+/// says (C over every reliable interval, or the grid).
+fn peak_quantities(size: &SizeData, c: &Curves, located: Located) -> Result<Vec<f64>, StatsError> {
+    let (n_spins, n_nodes) = size.spins_nodes();
+    match located {
+        Located::Reweighted(lo, hi) => {
+            let mh = c.mh()?;
+            let chi = find_peak(|t| Ok::<_, StatsError>(mh.at_temperature(t)?.averages.chi_prime(n_spins, t)), lo, hi, 41)?;
+            if !chi.interior {
+                return Err(StatsError::InvalidValue { what: "χ′ peak inside its reliable interval (it sits on an end)", value: chi.x });
+            }
+            let mut c_max = f64::NEG_INFINITY;
+            for &(a, b) in &size.reliable {
+                c_max = c_max.max(find_peak(|t| Ok::<_, StatsError>(mh.at_temperature(t)?.averages.specific_heat(n_nodes, t)), a, b, 41)?.value);
+            }
+            Ok(vec![chi.x, chi.value, c_max, mh.at_temperature(chi.x)?.averages.abs_m])
+        }
+        Located::Grid => {
+            let too_few = StatsError::TooFew { what: "temperatures for a grid peak", needed: 3, got: c.direct.len() };
+            let (t, chi, i, interior) = grid_peak(&c.direct, |a, t| a.chi_prime(n_spins, t)).ok_or(too_few.clone())?;
+            if !interior {
+                return Err(StatsError::InvalidValue { what: "χ′ grid peak inside the temperature range (it sits on an end)", value: t });
+            }
+            let (_, c_max, _, _) = grid_peak(&c.direct, |a, t| a.specific_heat(n_nodes, t)).ok_or(too_few)?;
+            let d = &c.direct;
+            let x = [d[i - 1].0, d[i].0, d[i + 1].0];
+            let abs_m = quadratic_at(x, [d[i - 1].1.abs_m, d[i].1.abs_m, d[i + 1].1.abs_m], t);
+            Ok(vec![t, chi, c_max, abs_m])
+        }
+    }
+}
+
+/// Jackknife groups of one size's runs (data ascending in T): with ≥ 2 runs at every temperature,
+/// group j holds the j-th run of each; else block j of every run, as many blocks as its slowest
+/// run allows ([`block_count`]).
+fn size_groups(data: &[&RunData], wanted: usize) -> Result<(Vec<Vec<Run>>, ErrorMethod), StatsError> {
+    let mut per_t: Vec<Vec<&RunData>> = Vec::new();
+    for r in data {
+        match per_t.last_mut() {
+            Some(last) if last[0].temperature.to_bits() == r.temperature.to_bits() => last.push(r),
+            _ => per_t.push(vec![r]),
+        }
+    }
+    if per_t.iter().all(|runs| runs.len() >= 2) {
+        let n = per_t.iter().map(Vec::len).max().unwrap_or(0);
+        let groups = (0..n).map(|j| per_t.iter().filter_map(|runs| runs.get(j)).map(|r| Run { beta: 1.0 / r.temperature, samples: r.samples.clone() }).collect()).collect();
+        return Ok((groups, ErrorMethod::Runs));
+    }
+    let n_blocks = data.iter().map(|r| r.blocks(wanted)).min().unwrap_or(2);
+    let runs: Vec<Run> = data.iter().map(|r| Run { beta: 1.0 / r.temperature, samples: r.samples.clone() }).collect();
+    Ok((split_into_blocks(&runs, n_blocks)?, ErrorMethod::Blocks))
+}
+
+/// Maximal intervals `[a, b]` (a < b) of consecutive reliable grid points.
+fn reliable_intervals(grid: &[f64], reliable: &[bool]) -> Vec<(f64, f64)> {
+    let mut out = Vec::new();
+    let mut start: Option<usize> = None;
+    for i in 0..=grid.len() {
+        let ok = reliable.get(i).copied().unwrap_or(false);
+        match (ok, start) {
+            (true, None) => start = Some(i),
+            (false, Some(s)) => {
+                if i - 1 > s {
+                    out.push((grid[s], grid[i - 1]));
+                }
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+/// The intersections of two lists of intervals (positive width only).
+fn intersect(a: &[(f64, f64)], b: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    a.iter().flat_map(|&(a0, a1)| b.iter().map(move |&(b0, b1)| (a0.max(b0), a1.min(b1)))).filter(|(lo, hi)| lo < hi).collect()
 }
 
 /// Reweighted curves, peaks and Binder crossings per layout and size.
@@ -339,21 +632,23 @@ fn reweighted_tables(groups: &BTreeMap<Key, Vec<RunData>>, out: &Path, opts: &Su
         by_size.entry((k.0.clone(), k.1)).or_default().extend(runs.iter());
     }
     let (mut curve_rows, mut peak_rows) = (Vec::new(), Vec::new());
-    let mut solved: BTreeMap<(String, usize), (Vec<Run>, f64, f64)> = BTreeMap::new();
+    let mut sizes: Vec<SizeData> = Vec::new();
     for ((layout, n_side), data) in &by_size {
         if layout == "pristine" {
             continue; // no puckers, no spins: nothing to reweight for χ′ or U_L
         }
-        let temps: Vec<f64> = data.iter().map(|r| r.temperature).collect();
-        let (lo, hi) = temps.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &t| (a.min(t), b.max(t)));
+        let (lo, hi) = data.iter().fold((f64::INFINITY, 0.0f64), |(a, b), r| (a.min(r.temperature), b.max(r.temperature)));
         if lo == hi {
             report.notes.push(format!("reweighting: {layout} L_N = {n_side} has one temperature"));
             continue;
         }
-        let runs = runs_of(data);
-        let mh = MultiHistogram::solve(&runs)?;
+        let (jk, method) = size_groups(data, opts.blocks)?;
+        let size = SizeData { layout: layout.clone(), n_side: *n_side, groups: jk, method, reliable: Vec::new(), range: (lo, hi) };
+        let full = size.curves(&size.all(), true)?;
+        let mh = full.mh()?;
         let weak: Vec<(f64, f64)> = mh.neighbour_overlaps().iter().filter(|o| o.overlap < MIN_OVERLAP).map(|o| (1.0 / o.beta_lo, 1.0 / o.beta_hi)).collect();
-        let (n_spins, n_nodes) = ((n_side * n_side) as f64 / 4.0, (n_side * n_side) as f64);
+        let (n_spins, n_nodes) = size.spins_nodes();
+        let (mut grid, mut ok) = (Vec::new(), Vec::new());
         for i in 0..opts.grid_points {
             let t = lo + (hi - lo) * i as f64 / (opts.grid_points - 1) as f64;
             let r = mh.at_temperature(t)?;
@@ -362,49 +657,115 @@ fn reweighted_tables(groups: &BTreeMap<Key, Vec<RunData>>, out: &Path, opts: &Su
             let a = r.averages;
             curve_rows.push(vec![layout.as_str().into(), (*n_side).into(), t.into(), a.chi_prime(n_spins, t).into(), a.specific_heat(n_nodes, t).into(),
                 a.binder().into(), a.abs_m.into(), a.m2.into(), u64::from(reliable).into()]);
+            grid.push(t);
+            ok.push(reliable);
         }
-        let blocks = split_into_blocks(&runs, opts.blocks)?;
-        let est = jackknife_vec(&blocks, |g: &[Vec<Run>]| {
-            let refs: Vec<&[Run]> = g.iter().map(Vec::as_slice).collect();
-            peak_quantities(&MultiHistogram::solve(&merge_groups(&refs))?, *n_side, lo, hi)
-        });
+        let size = SizeData { reliable: reliable_intervals(&grid, &ok), ..size };
+        // The χ′ peak: in the reliable interval holding the highest one, if it lies inside it.
+        let best = size.reliable.iter().filter_map(|&(a, b)| {
+            find_peak(|t| Ok::<_, StatsError>(mh.at_temperature(t)?.averages.chi_prime(n_spins, t)), a, b, 41).ok().map(|p| (a, b, p))
+        }).max_by(|x, y| x.2.value.total_cmp(&y.2.value));
+        let located = match best {
+            Some((a, b, p)) if p.interior => Located::Reweighted(a, b),
+            _ => Located::Grid,
+        };
+        if located == Located::Grid {
+            report.notes.push(format!("peaks: {layout} L_N = {n_side}: the χ′ peak is not inside a reliably reweighted interval; grid estimate"));
+        }
+        let reweight = located != Located::Grid;
+        let est = jackknife_vec(&size.all(), |g: &[usize]| peak_quantities(&size, &size.curves(g, reweight)?, located));
+        let (s_lo, s_hi) = located.interval();
         match est {
             Ok(e) => peak_rows.push(vec![layout.as_str().into(), (*n_side).into(), e[0].value.into(), e[0].error.into(), e[1].value.into(), e[1].error.into(),
-                e[2].value.into(), e[2].error.into(), e[3].value.into(), e[3].error.into()]),
+                e[2].value.into(), e[2].error.into(), e[3].value.into(), e[3].error.into(), located.name().into(), s_lo.into(), s_hi.into(),
+                size.method.name().into(), size.groups.len().into()]),
             Err(e) => report.notes.push(format!("peaks: {layout} L_N = {n_side}: {e}")),
         }
-        solved.insert((layout.clone(), *n_side), (runs, lo, hi));
+        sizes.push(size);
     }
     write_table(&out.join("reweighted.csv"), &["layout", "n_side", "temperature", "chi_prime", "heat_capacity", "binder", "abs_m", "m2", "reliable"], &curve_rows)?;
-    write_table(&out.join("peaks.csv"), &["layout", "n_side", "tc_l", "tc_l_err", "chi_prime_max", "chi_prime_max_err", "c_max", "c_max_err", "abs_m_at_tc", "abs_m_at_tc_err"], &peak_rows)?;
+    write_table(&out.join("peaks.csv"), &["layout", "n_side", "tc_l", "tc_l_err", "chi_prime_max", "chi_prime_max_err", "c_max", "c_max_err", "abs_m_at_tc", "abs_m_at_tc_err",
+        "method", "search_lo", "search_hi", "error_method", "n_groups"], &peak_rows)?;
+    crossing_tables(&sizes, out, report)
+}
 
-    // Binder crossings of consecutive sizes of one layout, searched where both grids overlap.
-    let mut crossing_rows = Vec::new();
-    let keys: Vec<&(String, usize)> = solved.keys().collect();
-    for pair in keys.windows(2) {
-        let (a, b) = (pair[0], pair[1]);
-        if a.0 != b.0 {
+/// Binder crossings of consecutive sizes of each layout, in one jackknife per layout (group j of
+/// every size left out together) so that crossings sharing a size carry their covariance.
+fn crossing_tables(sizes: &[SizeData], out: &Path, report: &mut SummaryReport) -> Result<(), AnalyzeError> {
+    let (mut rows, mut cov_rows) = (Vec::new(), Vec::new());
+    let mut layouts: Vec<&str> = sizes.iter().map(|s| s.layout.as_str()).collect();
+    layouts.dedup();
+    for layout in layouts {
+        let ls: Vec<&SizeData> = sizes.iter().filter(|s| s.layout == layout).collect();
+        let full: Vec<Curves> = ls.iter().map(|s| s.curves(&s.all(), true)).collect::<Result<_, _>>()?;
+        // Each consecutive pair: searched in the overlap of both sizes' reliable intervals holding the
+        // steepest crossing, else on the grid.
+        let mut pairs: Vec<(usize, Located)> = Vec::new();
+        for k in 0..ls.len().saturating_sub(1) {
+            let (a, b) = (ls[k], ls[k + 1]);
+            let (ca, cb) = (&full[k], &full[k + 1]);
+            let mut best: Option<(f64, Located)> = None;
+            for (lo, hi) in intersect(&a.reliable, &b.reliable) {
+                let at = Located::Reweighted(lo, hi);
+                if let Ok(found) = crossings(|t| ca.binder(t, at), |t| cb.binder(t, at), lo, hi, 31)
+                    && let Ok(c) = steepest_crossing(&found, lo, hi)
+                    && best.is_none_or(|b| c.slope_difference.abs() > b.0)
+                {
+                    best = Some((c.slope_difference.abs(), at));
+                }
+            }
+            let located = best.map_or(Located::Grid, |b| b.1);
+            let (lo, hi) = (a.range.0.max(b.range.0), a.range.1.min(b.range.1));
+            if located == Located::Grid {
+                let grid_ok = lo < hi && crossings(|t| ca.binder(t, Located::Grid), |t| cb.binder(t, Located::Grid), lo, hi, 201).is_ok_and(|f| !f.is_empty());
+                if !grid_ok {
+                    report.notes.push(format!("Binder crossing {layout} L_N = {} and {}: the curves do not cross where both were simulated", a.n_side, b.n_side));
+                    continue;
+                }
+                report.notes.push(format!("Binder crossing {layout} L_N = {} and {}: not inside a reliably reweighted interval; grid estimate", a.n_side, b.n_side));
+            }
+            pairs.push((k, located));
+        }
+        if pairs.is_empty() {
             continue;
         }
-        let (ra, lo_a, hi_a) = &solved[a];
-        let (rb, lo_b, hi_b) = &solved[b];
-        let (lo, hi) = (lo_a.max(*lo_b), hi_a.min(*hi_b));
-        let (ba, bb) = (split_into_blocks(ra, opts.blocks)?, split_into_blocks(rb, opts.blocks)?);
-        let joint: Vec<PairedBlocks> = ba.into_iter().zip(bb).collect();
-        let est = jackknife_vec(&joint, |g: &[PairedBlocks]| {
-            let pick = |f: &dyn Fn(&PairedBlocks) -> &Vec<Run>| g.iter().map(|x| f(x).as_slice()).collect::<Vec<_>>();
-            let mha = MultiHistogram::solve(&merge_groups(&pick(&|x| &x.0)))?;
-            let mhb = MultiHistogram::solve(&merge_groups(&pick(&|x| &x.1)))?;
-            let u = |mh: &MultiHistogram, t: f64| mh.at_temperature(t).map(|r| r.averages.binder());
-            let found = crossings(|t| u(&mha, t), |t| u(&mhb, t), lo, hi, 31)?;
-            Ok::<_, StatsError>(vec![steepest_crossing(&found, lo, hi)?.x])
+        let reweight: Vec<bool> = (0..ls.len()).map(|s| pairs.iter().any(|&(k, l)| (k == s || k + 1 == s) && l != Located::Grid)).collect();
+        let n_groups = ls.iter().map(|s| s.groups.len()).max().unwrap_or(0);
+        let indices: Vec<usize> = (0..n_groups).collect();
+        let est = jackknife_covariance(&indices, |g: &[usize]| {
+            let curves: Vec<Curves> = ls.iter().zip(&reweight).map(|(s, &rw)| s.curves(g, rw)).collect::<Result<_, _>>()?;
+            Ok::<_, StatsError>(pairs.iter().map(|&(k, at)| {
+                let (lo, hi) = match at {
+                    Located::Reweighted(lo, hi) => (lo, hi),
+                    Located::Grid => (ls[k].range.0.max(ls[k + 1].range.0), ls[k].range.1.min(ls[k + 1].range.1)),
+                };
+                let points = if at == Located::Grid { 201 } else { 31 };
+                crossings(|t| curves[k].binder(t, at), |t| curves[k + 1].binder(t, at), lo, hi, points)
+                    .and_then(|f| steepest_crossing(&f, lo, hi)).map_or(f64::NAN, |c| c.x)
+            }).collect())
         });
-        match est {
-            Ok(e) => crossing_rows.push(vec![a.0.as_str().into(), a.1.into(), b.1.into(), e[0].value.into(), e[0].error.into()]),
-            Err(e) => report.notes.push(format!("Binder crossing {} L_N = {} and {}: {e}", a.0, a.1, b.1)),
+        let (est, cov) = match est {
+            Ok(e) => e,
+            Err(e) => {
+                report.notes.push(format!("Binder crossings {layout}: {e}"));
+                continue;
+            }
+        };
+        let method = if ls.iter().all(|s| s.method == ErrorMethod::Runs) { ErrorMethod::Runs } else { ErrorMethod::Blocks };
+        let np = pairs.len();
+        for (p, &(k, at)) in pairs.iter().enumerate() {
+            if !est[p].error.is_finite() {
+                report.notes.push(format!("Binder crossing {layout} L_N = {} and {}: lost in a jackknife subset; no error", ls[k].n_side, ls[k + 1].n_side));
+            }
+            rows.push(vec![layout.into(), ls[k].n_side.into(), ls[k + 1].n_side.into(), est[p].value.into(), est[p].error.into(), at.name().into(),
+                method.name().into(), n_groups.into()]);
+            for (q, &(k2, _)) in pairs.iter().enumerate() {
+                cov_rows.push(vec![layout.into(), ls[k].n_side.into(), ls[k + 1].n_side.into(), ls[k2].n_side.into(), ls[k2 + 1].n_side.into(), cov[p * np + q].into()]);
+            }
         }
     }
-    write_table(&out.join("crossings.csv"), &["layout", "n_side_1", "n_side_2", "temperature", "temperature_err"], &crossing_rows)?;
+    write_table(&out.join("crossings.csv"), &["layout", "n_side_1", "n_side_2", "temperature", "temperature_err", "method", "error_method", "n_groups"], &rows)?;
+    write_table(&out.join("crossings_covariance.csv"), &["layout", "n_side_1", "n_side_2", "n_side_3", "n_side_4", "covariance"], &cov_rows)?;
     Ok(())
 }
 

@@ -10,6 +10,9 @@
 //!   their errors, and for fixed `θ = 1/ν` the model is linear in `(T_c(∞), s)`. The fit minimises
 //!   `χ²(θ)` over θ (variable projection: grid scan on `[`[`THETA_RANGE`]`]`, then golden section) and
 //!   takes the covariance of `(T_c(∞), s, θ)` from the full Jacobian at the optimum; `σ_ν = σ_θ/θ²`.
+//! - [`fit_offset_power_law`]: `y = c0 + c1 L^p` with `p` free, by the same variable projection (the
+//!   specific-heat peak over a regular background; `c0 + c1 ln L` is its `p → 0` limit, fitted as a
+//!   line in `ln L` with [`fit_line`]).
 //! - [`nu_from_hyperscaling`]: `ν = 1/(1 + (α/ν)/2)` in d = 2, `σ_ν = (ν²/2) σ_{α/ν}`.
 
 use super::linalg::invert;
@@ -188,71 +191,127 @@ pub struct TcFit {
     pub dof: usize,
 }
 
-/// For fixed θ, the linear least squares for `(T_c(∞), s)`: returns `(T_c(∞), s, χ²)`.
-fn tc_linear(
-    l: &[f64],
-    tc: &[f64],
-    sigma: &[f64],
-    theta: f64,
-) -> Result<(f64, f64, f64), StatsError> {
-    let x: Vec<f64> = l.iter().map(|l| l.powf(-theta)).collect();
-    let line = fit_line(&x, tc, sigma)?;
-    Ok((line.intercept, line.slope, line.chi2))
+/// A fit `y = c0 + c1 L^p` with the exponent `p` free.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OffsetPowerFit {
+    /// The constant `c0` (a background, or `T_c(∞)`).
+    pub c0: Estimate,
+    /// The amplitude `c1`.
+    pub c1: Estimate,
+    /// The exponent `p`.
+    pub p: Estimate,
+    /// Covariance of `(c0, c1, p)`, row-major.
+    pub covariance: [f64; 9],
+    /// `χ²` at the optimum.
+    pub chi2: f64,
+    /// Degrees of freedom `n − 3`.
+    pub dof: usize,
 }
 
-/// Fits `T_c(L) = T_c(∞) + s L^{−1/ν}` to pseudo-critical temperatures `tc ± sigma` at sizes `l`
-/// (≥ 3 distinct sizes > 0). Errors: bad data, or a best `1/ν` at an end of [`THETA_RANGE`] (no
-/// finite-size shift visible in the data).
-pub fn fit_tc_scaling(l: &[f64], tc: &[f64], sigma: &[f64]) -> Result<TcFit, StatsError> {
-    check_data(l, tc, sigma, 3)?;
+/// The range of `α/ν` searched by [`fit_offset_power_law`] for `C_max = c0 + c1 L^{α/ν}`.
+pub const ALPHA_NU_RANGE: (f64, f64) = (-3.0, 3.0);
+
+/// Least squares of `y = c0 + c1 L^p` by variable projection: for fixed `p` the model is a line in
+/// `L^p` ([`fit_line`]); `χ²(p)` is scanned over `p = p_of(u)` for the grid `us`, then minimised by
+/// golden section in `u` between the best grid point's neighbours; the covariance of `(c0, c1, p)` is
+/// `(JᵀJ)⁻¹` with `J_i = (1, L^p, c1 ln L · L^p)/σ_i` at the optimum.
+/// Errors: bad data, or a best `u` at an end of the grid (`what` names the exponent in the message).
+fn offset_power(
+    l: &[f64],
+    y: &[f64],
+    sigma: &[f64],
+    us: &[f64],
+    p_of: impl Fn(f64) -> f64,
+    what: &'static str,
+) -> Result<OffsetPowerFit, StatsError> {
+    check_data(l, y, sigma, 3)?;
     if let Some(&bad) = l.iter().find(|&&l| l <= 0.0) {
         return Err(StatsError::InvalidValue {
             what: "size L (must be positive)",
             value: bad,
         });
     }
-    let chi2 = |theta: f64| tc_linear(l, tc, sigma, theta).map(|r| r.2);
-    // Log-spaced grid scan of θ, then golden section between the best point's neighbours.
-    let points = 400;
-    let (lo, hi) = (THETA_RANGE.0.ln(), THETA_RANGE.1.ln());
-    let thetas: Vec<f64> = (0..points)
-        .map(|i| (lo + (hi - lo) * i as f64 / (points - 1) as f64).exp())
-        .collect();
+    let line = |p: f64| {
+        let x: Vec<f64> = l.iter().map(|l| l.powf(p)).collect();
+        fit_line(&x, y, sigma)
+    };
     let mut best = (0, f64::INFINITY);
-    for (i, &t) in thetas.iter().enumerate() {
-        let c = chi2(t)?;
-        if c < best.1 {
-            best = (i, c);
+    for (i, &u) in us.iter().enumerate() {
+        // A p where the columns 1 and L^p are collinear (p → 0) is skipped, not fatal.
+        if let Ok(f) = line(p_of(u))
+            && f.chi2 < best.1
+        {
+            best = (i, f.chi2);
         }
     }
-    if best.0 == 0 || best.0 + 1 == points {
+    if best.0 == 0 || best.0 + 1 == us.len() || !best.1.is_finite() {
         return Err(StatsError::InvalidValue {
-            what: "best 1/ν (at an end of the search range 0.05–10)",
-            value: thetas[best.0],
+            what,
+            value: p_of(us[best.0]),
         });
     }
+    // A degenerate p inside the bracket (p → 0) counts as the worst χ², so the search moves off it.
     let peak = super::curves::find_peak(
-        |t: f64| chi2(t.exp()).map(|c| -c),
-        thetas[best.0 - 1].ln(),
-        thetas[best.0 + 1].ln(),
+        |u: f64| Ok::<_, StatsError>(line(p_of(u)).map_or(f64::NEG_INFINITY, |f| -f.chi2)),
+        us[best.0 - 1],
+        us[best.0 + 1],
         5,
     )?;
-    let theta = peak.x.exp();
-    let (tc_inf, s, chi2_min) = tc_linear(l, tc, sigma, theta)?;
-    // Covariance (JᵀJ)⁻¹ with J_i = (1, L^{−θ}, −s ln L · L^{−θ}) / σ_i.
+    let p = p_of(peak.x);
+    let fit = line(p)?;
+    let (c0, c1) = (fit.intercept, fit.slope);
     let mut jtj = [0.0; 9];
     for i in 0..l.len() {
-        let x = l[i].powf(-theta);
-        let row = [1.0 / sigma[i], x / sigma[i], -s * l[i].ln() * x / sigma[i]];
+        let x = l[i].powf(p);
+        let row = [1.0 / sigma[i], x / sigma[i], c1 * l[i].ln() * x / sigma[i]];
         for a in 0..3 {
             for b in 0..3 {
                 jtj[a * 3 + b] += row[a] * row[b];
             }
         }
     }
-    let cov_vec = invert(&jtj, 3, "T_c(L) fit covariance")?;
+    let cov_vec = invert(&jtj, 3, "offset power-law fit covariance")?;
     let mut covariance = [0.0; 9];
     covariance.copy_from_slice(&cov_vec);
+    Ok(OffsetPowerFit {
+        c0: Estimate { value: c0, error: covariance[0].sqrt() },
+        c1: Estimate { value: c1, error: covariance[4].sqrt() },
+        p: Estimate { value: p, error: covariance[8].sqrt() },
+        covariance,
+        chi2: fit.chi2,
+        dof: l.len() - 3,
+    })
+}
+
+/// Fits `y = c0 + c1 L^p` (≥ 3 sizes > 0) with `p` in [`ALPHA_NU_RANGE`] (a uniform grid of 601 points;
+/// `p = 0`, where the model degenerates into `c0 + c1 ln L` in the limit, is skipped): the specific-heat
+/// peak `C_max = c0 + c1 L^{α/ν}` with a regular background `c0`. Errors: bad data, or the best `p` at
+/// an end of the range.
+pub fn fit_offset_power_law(l: &[f64], y: &[f64], sigma: &[f64]) -> Result<OffsetPowerFit, StatsError> {
+    let (lo, hi) = ALPHA_NU_RANGE;
+    let us: Vec<f64> = (0..601).map(|i| lo + (hi - lo) * i as f64 / 600.0).collect();
+    offset_power(l, y, sigma, &us, |u| u, "best exponent (at an end of the search range −3–3)")
+}
+
+/// Fits `T_c(L) = T_c(∞) + s L^{−1/ν}` to pseudo-critical temperatures `tc ± sigma` at sizes `l`
+/// (≥ 3 distinct sizes > 0): [`offset_power`] with `p = −θ`, `θ = 1/ν` on a log grid of 400 points over
+/// [`THETA_RANGE`]. Errors: bad data, or a best `1/ν` at an end of [`THETA_RANGE`] (no finite-size
+/// shift visible in the data).
+pub fn fit_tc_scaling(l: &[f64], tc: &[f64], sigma: &[f64]) -> Result<TcFit, StatsError> {
+    let points = 400;
+    let (lo, hi) = (THETA_RANGE.0.ln(), THETA_RANGE.1.ln());
+    let us: Vec<f64> = (0..points).map(|i| lo + (hi - lo) * i as f64 / (points - 1) as f64).collect();
+    let f = offset_power(l, tc, sigma, &us, |u| -u.exp(), "best 1/ν (at an end of the search range 0.05–10)")?;
+    let (s, theta) = (f.c1.value, -f.p.value);
+    // (T_c(∞), s, θ) = (c0, c1, −p): flip the sign of the p row and column.
+    let mut covariance = f.covariance;
+    for a in 0..3 {
+        for b in 0..3 {
+            if (a == 2) != (b == 2) {
+                covariance[a * 3 + b] = -covariance[a * 3 + b];
+            }
+        }
+    }
     let nu = 1.0 / theta;
     let c0 = s.abs().powf(nu);
     // c0 = |s|^{1/θ}: ∂c0/∂s = c0/(θ s), ∂c0/∂θ = −c0 ln|s|/θ².
@@ -262,26 +321,27 @@ pub fn fit_tc_scaling(l: &[f64], tc: &[f64], sigma: &[f64]) -> Result<TcFit, Sta
         .map(|(a, b)| grad[a] * covariance[a * 3 + b] * grad[b])
         .sum();
     Ok(TcFit {
-        tc_infinity: Estimate {
-            value: tc_inf,
-            error: covariance[0].sqrt(),
-        },
+        tc_infinity: f.c0,
         nu: Estimate {
             value: nu,
             error: covariance[8].sqrt() / (theta * theta),
         },
-        s: Estimate {
-            value: s,
-            error: covariance[4].sqrt(),
-        },
+        s: f.c1,
         c0: Estimate {
             value: c0,
             error: var_c0.sqrt(),
         },
         covariance,
-        chi2: chi2_min,
-        dof: l.len() - 3,
+        chi2: f.chi2,
+        dof: f.dof,
     })
+}
+
+impl TcFit {
+    /// The Birge ratio `√(χ²/dof)` (1 when dof = 0).
+    pub fn birge_ratio(&self) -> f64 {
+        if self.dof == 0 { 1.0 } else { (self.chi2 / self.dof as f64).sqrt() }
+    }
 }
 
 /// Hyperscaling in d = 2: `ν = 1/(1 + (α/ν)/2)`, `σ_ν = (ν²/2) σ_{α/ν}` (first-order propagation).
@@ -381,6 +441,39 @@ mod tests {
         }
         // No shift at all: the best 1/ν runs off the range.
         assert!(fit_tc_scaling(&[8.0, 16.0, 32.0], &[1.0, 1.0, 1.0], &[0.1; 3]).is_err());
+    }
+
+    #[test]
+    fn offset_power_law_recovers_a_background_and_sees_a_logarithm() {
+        // Exact C = 1.6 + 0.5 L^0.4 at 6 sizes: the parameters come back to the optimiser's precision.
+        let sizes = [4.0, 6.0, 8.0, 12.0, 16.0, 24.0];
+        let c: Vec<f64> = sizes.iter().map(|l: &f64| 1.6 + 0.5 * l.powf(0.4)).collect();
+        let f = fit_offset_power_law(&sizes, &c, &[1e-3; 6]).unwrap();
+        assert!((f.p.value - 0.4).abs() < 1e-6 && (f.c0.value - 1.6).abs() < 1e-5, "{f:?}");
+        assert!((f.c1.value - 0.5).abs() < 1e-5 && f.dof == 3);
+        // C = 1.6 + 0.5 ln L with 0.5% noise over 200 replicas: the fitted p scatters about 0 with
+        // pulls of mean 0 ± 0.3 (3/√200 plus the nonlinearity of p near the degenerate point) and
+        // std within 0.6–1.5, while a pure power law sees a spurious positive exponent (≈ 0.18, > 10σ).
+        let replicas = 200;
+        let noise = gaussians(5, replicas * 6);
+        let mut pulls = Vec::new();
+        for r in 0..replicas {
+            let truth: Vec<f64> = sizes.iter().map(|l: &f64| 1.6 + 0.5 * l.ln()).collect();
+            let sigma: Vec<f64> = truth.iter().map(|t| 0.005 * t).collect();
+            let y: Vec<f64> = (0..6).map(|i| truth[i] + sigma[i] * noise[r * 6 + i]).collect();
+            if let Ok(f) = fit_offset_power_law(&sizes, &y, &sigma) {
+                pulls.push(f.p.value / f.p.error);
+            }
+            if r == 0 {
+                let pure = fit_power_law(&sizes, &y, &sigma).unwrap();
+                assert!(pure.exponent > 10.0 * pure.exponent_err, "{pure:?}");
+            }
+        }
+        assert!(pulls.len() > 190, "{} of {replicas} fits converged", pulls.len());
+        let n = pulls.len() as f64;
+        let mean = pulls.iter().sum::<f64>() / n;
+        let std = (pulls.iter().map(|p| (p - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        assert!(mean.abs() < 0.3 && (0.6..1.5).contains(&std), "pull mean {mean}, std {std}");
     }
 
     #[test]

@@ -48,7 +48,22 @@ where
 /// Jackknife of a vector-valued estimator (e.g. a peak's position and height, or a curve on a grid)
 /// over `groups` (at least 2); every call of `estimator` must return the same number of components.
 /// The components share the leave-one-out subsets, so each one's error is that of [`jackknife`].
-pub fn jackknife_vec<G, E, F>(groups: &[G], mut estimator: F) -> Result<Vec<JackknifeEstimate>, E>
+pub fn jackknife_vec<G, E, F>(groups: &[G], estimator: F) -> Result<Vec<JackknifeEstimate>, E>
+where
+    G: Clone,
+    E: From<StatsError>,
+    F: FnMut(&[G]) -> Result<Vec<f64>, E>,
+{
+    jackknife_covariance(groups, estimator).map(|(estimates, _)| estimates)
+}
+
+/// [`jackknife_vec`] with the jackknife covariance of the components, row-major `k × k`:
+/// `cov_ab = ((n−1)/n) Σ_i (θ_(i)a − θ̄_a)(θ_(i)b − θ̄_b)` over the leave-one-out estimates `θ_(i)`
+/// (its diagonal is the squared errors). A component that is NaN in some subset has NaN entries.
+pub fn jackknife_covariance<G, E, F>(
+    groups: &[G],
+    mut estimator: F,
+) -> Result<(Vec<JackknifeEstimate>, Vec<f64>), E>
 where
     G: Clone,
     E: From<StatsError>,
@@ -86,17 +101,28 @@ where
         leave_out.push(values);
     }
     let nf = n as f64;
-    Ok((0..full.len())
-        .map(|c| {
-            let mean = leave_out.iter().map(|v| v[c]).sum::<f64>() / nf;
-            let ss = leave_out.iter().map(|v| (v[c] - mean).powi(2)).sum::<f64>();
-            JackknifeEstimate {
-                value: full[c],
-                error: ((nf - 1.0) / nf * ss).sqrt(),
-                bias: (nf - 1.0) * (mean - full[c]),
-            }
+    let k = full.len();
+    let means: Vec<f64> = (0..k)
+        .map(|c| leave_out.iter().map(|v| v[c]).sum::<f64>() / nf)
+        .collect();
+    let mut covariance = vec![0.0; k * k];
+    for a in 0..k {
+        for b in 0..k {
+            covariance[a * k + b] = (nf - 1.0) / nf
+                * leave_out
+                    .iter()
+                    .map(|v| (v[a] - means[a]) * (v[b] - means[b]))
+                    .sum::<f64>();
+        }
+    }
+    let estimates = (0..k)
+        .map(|c| JackknifeEstimate {
+            value: full[c],
+            error: covariance[c * k + c].sqrt(),
+            bias: (nf - 1.0) * (means[c] - full[c]),
         })
-        .collect())
+        .collect();
+    Ok((estimates, covariance))
 }
 
 #[cfg(test)]
@@ -198,5 +224,29 @@ mod tests {
             Ok::<_, StatsError>(vec![g.len() as f64; if calls == 1 { 1 } else { 2 }])
         });
         assert!(matches!(r, Err(StatsError::LengthMismatch { .. })));
+    }
+
+    #[test]
+    fn covariance_of_shared_data() {
+        // Components x̄ and x̄ + ȳ: the jackknife is exact for linear estimators, so
+        // cov = (s_xx + s_xy)/n and var(x̄ + ȳ) = s_(x+y)(x+y)/n with s the sample covariances.
+        let (x, y) = (gaussians(5, 200), gaussians(6, 200));
+        let idx: Vec<usize> = (0..200).collect();
+        let (est, cov) = jackknife_covariance(&idx, |g: &[usize]| {
+            let n = g.len() as f64;
+            let mx = g.iter().map(|&i| x[i]).sum::<f64>() / n;
+            let my = g.iter().map(|&i| y[i]).sum::<f64>() / n;
+            Ok::<_, StatsError>(vec![mx, mx + my])
+        })
+        .unwrap();
+        let s = |u: &[f64], v: &[f64]| {
+            let (mu, mv) = (mean(u), mean(v));
+            u.iter().zip(v).map(|(a, b)| (a - mu) * (b - mv)).sum::<f64>() / 199.0 / 200.0
+        };
+        let sum: Vec<f64> = x.iter().zip(&y).map(|(a, b)| a + b).collect();
+        assert!((cov[0] - s(&x, &x)).abs() < 1e-12 * s(&x, &x));
+        assert!((cov[1] - s(&x, &x) - s(&x, &y)).abs() < 1e-12 * s(&x, &x));
+        assert!((est[1].error.powi(2) - s(&sum, &sum)).abs() < 1e-12 * s(&sum, &sum));
+        assert_eq!(cov[1], cov[2]);
     }
 }

@@ -17,7 +17,8 @@
 //! - [`averages`]: the frame moments and the observables of MODEL.md §5 built from them;
 //! - [`reweighting`]: single- and multi-histogram (Ferrenberg–Swendsen) reweighting in `E`;
 //! - [`curves`]: the peak of a continuous curve, the crossing of two curves, finite differences;
-//! - [`fit`]: weighted least squares for power laws, the `T_c(L)` fit, hyperscaling.
+//! - [`fit`]: weighted least squares for power laws (with and without a constant), the `T_c(L)` fit,
+//!   hyperscaling.
 
 pub mod autocorrelation;
 pub mod averages;
@@ -33,12 +34,13 @@ pub use autocorrelation::{IntegratedAutocorrelation, block_ranges, integrated_au
 pub use averages::{Averages, Sample};
 pub use curves::{Crossing, Peak, crossings, find_peak, finite_difference, steepest_crossing};
 pub use fit::{
-    LinearFit, PowerLawFit, TcFit, fit_line, fit_power_law, fit_tc_scaling, nu_from_hyperscaling,
+    LinearFit, OffsetPowerFit, PowerLawFit, TcFit, fit_line, fit_offset_power_law, fit_power_law,
+    fit_tc_scaling, nu_from_hyperscaling,
 };
-pub use jackknife::{JackknifeEstimate, jackknife, jackknife_vec};
+pub use jackknife::{JackknifeEstimate, jackknife, jackknife_covariance, jackknife_vec};
 pub use reweighting::{
     MultiHistogram, Overlap, Reweighted, Run, merge_groups, single_histogram, split_into_blocks,
-    weighted_mean,
+    temperature_spacing, weighted_mean,
 };
 
 use std::fmt;

@@ -382,6 +382,15 @@ fn initial_free_energies(runs: &[Run], e_ref: f64) -> Vec<f64> {
     f.iter().map(|v| v - f0).collect()
 }
 
+/// The widest temperature step `ΔT = 2T/√(C N)` at which neighbouring runs' energy histograms still
+/// overlap: the energy's spread is `σ_E = T √(C N)` (C per node, k_B = 1, N nodes) and its mean moves
+/// by `C N ΔT`, so `ΔT` shifts it by two spreads. `None` unless `t`, `c` and `n_nodes` are positive.
+/// Membranes carry a phonon background of C ≈ 1.5–1.7 per node (about 3/2 from the in-plane and
+/// flexural modes) on top of the Ising part, so a larger sheet needs a finer grid: ΔT ∝ 1/L_N.
+pub fn temperature_spacing(t: f64, c: f64, n_nodes: f64) -> Option<f64> {
+    (t > 0.0 && c > 0.0 && n_nodes > 0.0 && t.is_finite() && c.is_finite()).then(|| 2.0 * t / (c * n_nodes).sqrt())
+}
+
 /// `Σ w_i x_i / Σ w_i` for any per-frame observable `x` with weights from [`MultiHistogram::weights`].
 pub fn weighted_mean(values: &[f64], weights: &[f64]) -> Result<f64, StatsError> {
     if values.len() != weights.len() {
@@ -617,6 +626,27 @@ mod tests {
         // Far outside the runs a handful of frames carry the average.
         assert!(far.at_beta(10.0).unwrap().effective_samples < 5.0);
         assert_eq!(far.beta_range(), (1.0, 2.0));
+    }
+
+    #[test]
+    fn spacing_puts_neighbouring_means_two_spreads_apart() {
+        // Gaussian energies at T and T + ΔT with σ_E = T√(CN) and means C N ΔT apart: at the spacing
+        // the means sit 2σ apart, where MBAR's overlap of equal-width Gaussians is still well above
+        // MIN_OVERLAP-like thresholds (≈ 0.08); at 3× the spacing it is tiny.
+        let (t, c, n) = (0.3, 1.6, 256.0);
+        let dt = temperature_spacing(t, c, n).unwrap();
+        assert!((dt - 0.6 / (1.6f64 * 256.0).sqrt()).abs() < 1e-15);
+        let sigma = t * (c * n).sqrt();
+        let overlap = |k: f64| {
+            let runs = [
+                Run { beta: 1.0 / t, samples: gaussian_energies(8, 4000, 0.0, sigma) },
+                Run { beta: 1.0 / (t + k * dt), samples: gaussian_energies(9, 4000, c * n * k * dt, sigma) },
+            ];
+            MultiHistogram::solve(&runs).unwrap().neighbour_overlaps()[0].overlap
+        };
+        assert!(overlap(1.0) > 0.05, "{}", overlap(1.0));
+        assert!(overlap(3.0) < 0.01, "{}", overlap(3.0));
+        assert_eq!(temperature_spacing(0.3, 0.0, 64.0), None);
     }
 
     #[test]
