@@ -1,57 +1,45 @@
-//! The whole analysis chain recovers a known universality class (issue 5).
+//! The whole analysis chain recovers a known universality class (issues 5 and 11).
 //!
-//! A 2D Ising model sampled by our own Wolff Monte Carlo is written as synthetic puckered sheets —
-//! flat lattice, spin sites (2a, 2b) raised or lowered by 0.3 a0 so that the sheet's staggered spin is
-//! the Ising spin's antiferromagnetic image, the Ising energy logged as the potential energy — and
-//! passed through `reduce → summarize → fss`. It must give γ/ν = 7/4, β/ν = 1/8 and a Binder crossing
-//! at T_c = 2/ln(1+√2) within the error bars (temperatures here are in Ising units: any consistent unit
-//! works). Opt-in: `cargo test --release --test ising_chain -- --ignored` (a few minutes).
+//! A 2D Ising model sampled by our own Wolff Monte Carlo is disguised as HOOMD-blue GSD trajectories
+//! of puckered sheets — flat lattice in HOOMD's box `[−L_N/2, L_N/2)`, spin sites (2a, 2b) raised or
+//! lowered by 0.3 a0 so that the sheet's staggered spin is the Ising spin's antiferromagnetic image,
+//! the Ising energy logged as `log/md/compute/ThermodynamicQuantities/potential_energy` — listed in a
+//! manifest and passed through `reduce → summarize → fss`. It must give γ/ν = 7/4, β/ν = 1/8,
+//! T_c(∞) = 2/ln(1+√2) (both methods) and ν = 1 within 3σ, α/ν consistent with 0 with the ln L form
+//! preferred, and every fit ok. Temperatures are in Ising units (any consistent unit works). The seeds
+//! (7000 + …) were not used while tuning the analysis. Opt-in:
+//! `cargo test --release --test ising_chain -- --ignored` (about a minute).
 
+#[path = "support/gsd_writer.rs"]
+mod gsd_writer;
 #[path = "support/ising.rs"]
 mod ising;
 
+use gsd_writer::GsdWriter;
 use ising::{Ising, Schedule, critical_temperature, staggered};
 use pucker_analyze::fss::{FssOptions, fss};
 use pucker_analyze::reduce::{EnergyChoice, ReduceOptions, RunParams, reduce};
 use pucker_analyze::summarize::{SummarizeOptions, summarize};
-use pucker_schema::{Frame, PositionPrecision, RunInfo, Thermo, TrajectoryWriter};
 use std::path::Path;
 
-/// Write one Ising run at temperature `t` as a pucker trajectory of an `L_N = 2L` sheet.
+/// Write one Ising run at temperature `t` as a GSD trajectory of an `L_N = 2L` sheet.
 fn write_run(path: &Path, l: usize, t: f64, seed: u64, schedule: Schedule) {
     let n = 2 * l;
-    let mut info = RunInfo {
-        n_side: n as u32,
-        eps: 0.1,
-        k: 100.0,
-        kappa: 1.0,
-        temperature: t,
-        seed,
-        ensemble: "ising-wolff".into(),
-        topology_rule: pucker_schema::TOPOLOGY_RULE.into(),
-        tool_name: "ising_chain test".into(),
-        ..RunInfo::default()
-    };
-    info.set_layout(pucker_schema::Layout::Positive);
-    let mut w = TrajectoryWriter::create_file(path, &info, &Default::default()).expect("create");
-    let mut positions: Vec<f64> = (0..n * n).flat_map(|k| [(k % n) as f64, (k / n) as f64, 0.0]).collect();
+    let half = n as f64 / 2.0;
+    let mut positions: Vec<[f64; 3]> = (0..n * n).map(|k| [(k % n) as f64 - half, (k / n) as f64 - half, 0.0]).collect();
+    let mut w = GsdWriter::new();
     let mut step = 0u64;
     Ising::new(l, seed).run(t, schedule, |s| {
         let sheet = staggered(s.spins(), l);
         for b in 0..l {
             for a in 0..l {
-                positions[3 * (2 * a + n * 2 * b) + 2] = 0.3 * f64::from(sheet[a + l * b]);
+                positions[2 * a + n * 2 * b][2] = 0.3 * f64::from(sheet[a + l * b]);
             }
         }
-        let energy = s.measure().energy as f64;
-        w.write_thermo(&Thermo { step, potential_energy: energy, area: (n * n) as f64, ..Thermo::default() }).expect("thermo");
-        w.write_frame(&Frame::from_positions(step, step as f64, n as f64, n as f64, &positions, PositionPrecision::F32)).expect("frame");
-        step += 1;
-        if step.is_multiple_of(500) {
-            w.flush().expect("flush");
-        }
+        w.frame(step, n as f64, n as f64, &positions, s.measure().energy as f64);
+        step += 100;
     });
-    w.finish_file().expect("finish");
+    w.finish(path).expect("write GSD");
 }
 
 fn grid(l: usize) -> Vec<f64> {
@@ -60,27 +48,29 @@ fn grid(l: usize) -> Vec<f64> {
 }
 
 #[test]
-#[ignore = "validation suite (minutes): cargo test --release --test ising_chain -- --ignored"]
-fn reduce_summarize_fss_recovers_2d_ising() {
+#[ignore = "validation suite (a minute in release): cargo test --release --test ising_chain -- --ignored"]
+fn reduce_summarize_fss_recovers_2d_ising_from_gsd() {
     let dir = tempfile::tempdir().expect("tempdir");
     let sizes = [8usize, 12, 16, 24, 32, 48];
     let schedule = Schedule { equilibration: 2000, frames: 6000, sweeps_per_frame: 1.0, metropolis_per_frame: 0 };
     let traj = dir.path().join("traj");
     std::fs::create_dir_all(&traj).expect("mkdir");
-    let mut files = Vec::new();
+    let mut manifest = String::from("file,L_N,layout,eps,T\n");
     for (s, &l) in sizes.iter().enumerate() {
         for (k, &t) in grid(l).iter().enumerate() {
-            let path = traj.join(format!("ising_L{l}_{k}.mcap"));
-            write_run(&path, l, t, 1000 + 100 * s as u64 + k as u64, schedule);
-            files.push(path);
+            let path = traj.join(format!("sheet_{s}_{k}.gsd"));
+            write_run(&path, l, t, 7000 + 100 * s as u64 + k as u64, schedule);
+            manifest += &format!("{},{},positive,0.1,{t}\n", path.display(), 2 * l);
         }
     }
+    let manifest_path = dir.path().join("runs.csv");
+    std::fs::write(&manifest_path, manifest).expect("manifest");
     let reduced = dir.path().join("reduced");
     let opts = ReduceOptions {
         out: reduced.clone(),
         format: None,
         flags: RunParams::default(),
-        manifest: None,
+        manifest: Some(manifest_path),
         energy: EnergyChoice::Logged,
         csv: false,
         spectrum: false,
@@ -88,21 +78,26 @@ fn reduce_summarize_fss_recovers_2d_ising() {
         snapshot_steps: vec![],
         dt: None,
     };
-    reduce(&files, &opts).expect("reduce");
+    reduce(&[], &opts).expect("reduce");
     let summary = dir.path().join("summary");
     // The Ising runs start equilibrated (the sampler's own equilibration), so nothing is discarded.
     let report = summarize(&[reduced], &summary, &SummarizeOptions { discard: 0.0, ..SummarizeOptions::default() }).expect("summarize");
     eprintln!("{report:?}");
     // The two smallest sizes are left out, as in the original study: at L = 8–24 the corrections to
-    // scaling shift γ/ν by several σ (measured 1.786 ± 0.005).
+    // scaling shift γ/ν by several σ.
     let ex = fss(&summary, &dir.path().join("fss"), &FssOptions { sizes: vec![], exclude_smallest: 2 }).expect("fss");
     let e = &ex[0];
-    eprintln!("{e:?}");
+    eprintln!("{e:#?}");
+    let fits = [("γ/ν", &e.gamma_over_nu), ("α/ν", &e.alpha_over_nu), ("C_max ln L", &e.c_max_log_slope), ("β/ν", &e.beta_over_nu), ("ν", &e.nu),
+        ("ν hyperscaling", &e.nu_hyperscaling), ("T_c(∞) shift", &e.tc_shift), ("T_c(∞) crossings", &e.tc_crossings)];
+    for (name, f) in fits {
+        assert!(f.is_ok(), "{name}: {}", f.status);
+    }
     // k·σ with k = 3 on the jackknife-propagated fit errors.
-    assert!((e.gamma_over_nu - 1.75).abs() < 3.0 * e.gamma_over_nu_err, "γ/ν = {} ± {}", e.gamma_over_nu, e.gamma_over_nu_err);
-    // β/ν at T_c(L) drifts with L (0.164 → 0.137 between successive sizes up to 48, measured with
-    // the stats module alone): 3σ plus a stated systematic allowance of 0.02.
-    assert!((e.beta_over_nu - 0.125).abs() < 3.0 * e.beta_over_nu_err + 0.02, "β/ν = {} ± {}", e.beta_over_nu, e.beta_over_nu_err);
     let tc = critical_temperature();
-    assert!((e.tc_infinity - tc).abs() < 3.0 * e.tc_infinity_err, "T_c(∞) = {} ± {} vs {tc}", e.tc_infinity, e.tc_infinity_err);
+    for (name, f, exact) in [("γ/ν", &e.gamma_over_nu, 1.75), ("β/ν", &e.beta_over_nu, 0.125), ("ν", &e.nu, 1.0), ("T_c(∞) shift", &e.tc_shift, tc),
+        ("T_c(∞) crossings", &e.tc_crossings, tc), ("α/ν", &e.alpha_over_nu, 0.0)] {
+        assert!((f.value - exact).abs() < 3.0 * f.error, "{name} = {} ± {} vs {exact}", f.value, f.error);
+    }
+    assert_eq!(e.c_max_preferred, "log", "C_max: χ² of the ln L form {} vs the power form {}", e.c_max_log_slope.chi2, e.alpha_over_nu.chi2);
 }

@@ -180,11 +180,17 @@ pub fn run(cli: Cli) -> Result<String, AnalyzeError> {
         }
         Command::Fss { summary, out, sizes, exclude_smallest } => {
             let ex = fss(&summary, &out, &FssOptions { sizes, exclude_smallest })?;
-            let mut text = String::from("layout    sizes         γ/ν             α/ν             β/ν             ν (T_c fit)     T_c(∞)\n");
+            let mut text = String::new();
             for e in &ex {
-                text += &format!("{:<9} {:<13} {:.3} ± {:.3}   {:.3} ± {:.3}   {:.3} ± {:.3}   {:.3} ± {:.3}   {:.4} ± {:.4}\n",
-                    e.layout, e.sizes.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(","), e.gamma_over_nu, e.gamma_over_nu_err,
-                    e.alpha_over_nu, e.alpha_over_nu_err, e.beta_over_nu, e.beta_over_nu_err, e.nu, e.nu_err, e.tc_infinity, e.tc_infinity_err);
+                text += &format!("{} (L_N = {})\n", e.layout, e.sizes.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", "));
+                for (label, f) in [("γ/ν", &e.gamma_over_nu), ("α/ν (C_max = c0 + c1 L^(α/ν))", &e.alpha_over_nu), ("c1 (C_max = c0 + c1 ln L)", &e.c_max_log_slope),
+                    ("β/ν", &e.beta_over_nu), ("ν (shift fit)", &e.nu), ("ν (hyperscaling)", &e.nu_hyperscaling), ("T_c(∞) (shift fit)", &e.tc_shift),
+                    ("T_c(∞) (Binder crossings)", &e.tc_crossings)] {
+                    text += &format!("  {label:<32} {f}\n");
+                }
+                if !e.c_max_preferred.is_empty() {
+                    text += &format!("  C_max form preferred by χ² + 2k: {}\n", e.c_max_preferred);
+                }
             }
             text += "2D Ising  γ/ν = 1.75, α/ν = 0, β/ν = 0.125, ν = 1\n";
             Ok(text + &format!("wrote {}", out.display()))

@@ -1,39 +1,53 @@
 //! `pucker-analyze fss`: finite-size scaling of the reweighted peaks (MODEL.md §7).
 //!
-//! With `L = L_I = L_N/2` spins per side: `χ′_max ∝ L^{γ/ν}`, `C_max ∝ L^{α/ν}` and
-//! `⟨|m|⟩(T_c(L)) ∝ L^{−β/ν}` by weighted least squares in log-log; `T_c(L) = T_c(∞) + s L^{−1/ν}`
-//! (equivalently `L = c0 |T_c(L) − T_c(∞)|^{−ν}`) by nonlinear least squares; `T_c(∞)` also from the
-//! Binder crossing of the two largest sizes; `ν = 1/(1 + (α/ν)/2)` from hyperscaling in d = 2.
-//! Errors are the fits' unscaled parameter errors from the jackknife errors of the peaks.
+//! With `L = L_I = L_N/2` spins per side, by weighted least squares with the jackknife errors of
+//! the peaks:
+//! - `χ′_max = A L^{γ/ν}` and `⟨|m|⟩(T_c(L)) = A L^{−β/ν}` (log-log lines);
+//! - `C_max` two ways: `c0 + c1 ln L` (the 2D Ising form, α = 0) and `c0 + c1 L^{α/ν}` (a power law
+//!   over a regular background `c0`: membranes carry a phonon background of ≈ 1.5–1.7 per node), both
+//!   with χ²; the preferred form is the one with the smaller `χ² + 2k` (Akaike, k parameters);
+//! - `T_c(L) = T_c(∞) + s L^{−1/ν}` (the shift fit, ≥ 4 sizes), its errors scaled by `√(χ²/dof)`;
+//! - `T_c(∞)` also from the Binder crossings of all consecutive selected sizes combined: the mean
+//!   weighted by `1/σ_i²`, with the variance `wᵀ C w` from their jackknife covariance `C`
+//!   (crossings sharing a size are correlated), and the diagonal χ² against it;
+//! - `ν = 1/(1 + (α/ν)/2)` from hyperscaling in d = 2.
+//! Each fit carries a `status`, `ok` or `failed: reason`; a failed fit leaves its values empty and
+//! never stops the others from being written. Every T_c(∞) is labelled with its method.
 
+use std::fmt::Display;
 use std::path::Path;
 
 use crate::csv::{Cell, CsvTable, write_table};
 use crate::error::AnalyzeError;
-use crate::stats::{Estimate, fit_power_law, fit_tc_scaling, nu_from_hyperscaling};
+use crate::stats::{Estimate, fit_line, fit_offset_power_law, fit_power_law, fit_tc_scaling, nu_from_hyperscaling};
 use crate::table::{ColumnKind, ColumnRef, TableSpec, col, write_parquet};
 
 /// The exponent table as Parquet (`exponents.parquet`); Parquet columns are numeric, so the layout is
-/// a code and the sizes are the smallest and largest L_N fitted.
+/// a code and the sizes are the smallest and largest L_N fitted; a failed fit is NaN (the statuses are
+/// in `exponents.csv` and `.json`).
 pub const EXPONENTS_TABLE: TableSpec = TableSpec {
     name: "exponents",
-    version: 1,
+    version: 2,
     columns: &[
         col("layout_code", ColumnKind::I64, "1", "0 pristine, 1 positive, 2 negative"),
         col("smallest_size", ColumnKind::U64, "1", "smallest L_N fitted"),
         col("largest_size", ColumnKind::U64, "1", "largest L_N fitted"),
         col("gamma_over_nu", ColumnKind::F64, "1", "γ/ν from χ'_max ∝ L^(γ/ν)"),
         col("gamma_over_nu_err", ColumnKind::F64, "1", "its error"),
-        col("alpha_over_nu", ColumnKind::F64, "1", "α/ν from C_max ∝ L^(α/ν)"),
+        col("alpha_over_nu", ColumnKind::F64, "1", "α/ν from C_max = c0 + c1 L^(α/ν)"),
         col("alpha_over_nu_err", ColumnKind::F64, "1", "its error"),
+        col("c_max_log_slope", ColumnKind::F64, "1", "c1 of C_max = c0 + c1 ln L"),
+        col("c_max_log_slope_err", ColumnKind::F64, "1", "its error"),
         col("beta_over_nu", ColumnKind::F64, "1", "β/ν from ⟨|m|⟩(T_c(L)) ∝ L^(−β/ν)"),
         col("beta_over_nu_err", ColumnKind::F64, "1", "its error"),
         col("nu", ColumnKind::F64, "1", "ν from T_c(L) = T_c(∞) + s L^(−1/ν) (NaN below 4 sizes)"),
-        col("nu_err", ColumnKind::F64, "1", "its error"),
+        col("nu_err", ColumnKind::F64, "1", "its error, scaled by √(χ²/dof)"),
         col("nu_hyperscaling", ColumnKind::F64, "1", "ν = 1/(1 + (α/ν)/2)"),
         col("nu_hyperscaling_err", ColumnKind::F64, "1", "its error"),
-        col("tc_infinity", ColumnKind::F64, "temperature", "T_c(∞)"),
-        col("tc_infinity_err", ColumnKind::F64, "temperature", "its error"),
+        col("tc_shift", ColumnKind::F64, "temperature", "T_c(∞) of the shift fit"),
+        col("tc_shift_err", ColumnKind::F64, "temperature", "its error, scaled by √(χ²/dof)"),
+        col("tc_crossings", ColumnKind::F64, "temperature", "T_c(∞) from the Binder crossings combined"),
+        col("tc_crossings_err", ColumnKind::F64, "temperature", "its error"),
     ],
 };
 
@@ -49,37 +63,75 @@ pub struct FssOptions {
     pub exclude_smallest: usize,
 }
 
-/// One layout's exponents.
+/// One fitted quantity with its fit's χ², degrees of freedom and status.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Fitted {
+    /// The value (NaN when the fit failed).
+    pub value: f64,
+    /// Its error.
+    pub error: f64,
+    /// χ² of the fit it comes from.
+    pub chi2: f64,
+    /// Its degrees of freedom.
+    pub dof: usize,
+    /// `ok`, or `failed: reason`.
+    pub status: String,
+}
+
+impl Fitted {
+    fn ok(e: Estimate, chi2: f64, dof: usize) -> Self {
+        Fitted { value: e.value, error: e.error, chi2, dof, status: "ok".into() }
+    }
+
+    fn failed(reason: impl Display) -> Self {
+        // CSV cells hold no commas.
+        let status = format!("failed: {reason}").replace(',', ";");
+        Fitted { value: f64::NAN, error: f64::NAN, chi2: f64::NAN, dof: 0, status }
+    }
+
+    /// Whether the fit succeeded.
+    pub fn is_ok(&self) -> bool {
+        self.status == "ok"
+    }
+}
+
+impl std::fmt::Display for Fitted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.is_ok() {
+            write!(f, "{:.4} ± {:.4}   χ²/dof = {:.2}/{}", self.value, self.error, self.chi2, self.dof)
+        } else {
+            f.write_str(&self.status)
+        }
+    }
+}
+
+/// One layout's exponents; every T_c(∞) names its method.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Exponents {
     /// Layout.
     pub layout: String,
     /// L_N values fitted.
     pub sizes: Vec<usize>,
-    /// γ/ν.
-    pub gamma_over_nu: f64,
-    /// Its error.
-    pub gamma_over_nu_err: f64,
-    /// α/ν.
-    pub alpha_over_nu: f64,
-    /// Its error.
-    pub alpha_over_nu_err: f64,
-    /// β/ν.
-    pub beta_over_nu: f64,
-    /// Its error.
-    pub beta_over_nu_err: f64,
-    /// ν from the T_c(L) fit (NaN with fewer than 4 sizes).
-    pub nu: f64,
-    /// Its error.
-    pub nu_err: f64,
+    /// γ/ν from `χ′_max = A L^{γ/ν}`.
+    pub gamma_over_nu: Fitted,
+    /// α/ν from `C_max = c0 + c1 L^{α/ν}`.
+    pub alpha_over_nu: Fitted,
+    /// The background `c0` of that fit.
+    pub c_max_background: Fitted,
+    /// `c1` of `C_max = c0 + c1 ln L`.
+    pub c_max_log_slope: Fitted,
+    /// The form with the smaller `χ² + 2k`: `log`, `power`, or empty when either failed.
+    pub c_max_preferred: String,
+    /// β/ν from `⟨|m|⟩(T_c(L)) = A L^{−β/ν}`.
+    pub beta_over_nu: Fitted,
+    /// ν from the shift fit (errors scaled by `√(χ²/dof)`).
+    pub nu: Fitted,
     /// ν from hyperscaling with α/ν.
-    pub nu_hyperscaling: f64,
-    /// Its error.
-    pub nu_hyperscaling_err: f64,
-    /// T_c(∞): Binder crossing of the two largest sizes when available, else the T_c(L) fit.
-    pub tc_infinity: f64,
-    /// Its error.
-    pub tc_infinity_err: f64,
+    pub nu_hyperscaling: Fitted,
+    /// T_c(∞), method: the shift fit `T_c(L) = T_c(∞) + s L^{−1/ν}` (errors scaled by `√(χ²/dof)`).
+    pub tc_shift: Fitted,
+    /// T_c(∞), method: the Binder crossings of consecutive sizes combined (jackknife covariance).
+    pub tc_crossings: Fitted,
 }
 
 struct Peak {
@@ -106,10 +158,76 @@ fn read_peaks(path: &Path) -> Result<Vec<Peak>, AnalyzeError> {
     Ok(out)
 }
 
+/// A Binder crossing of two sizes.
+struct CrossingRow {
+    layout: String,
+    sizes: (usize, usize),
+    t: Estimate,
+}
+
+/// The crossings and their covariance (`(layout, n1, n2, n3, n4) → cov`), where summarize wrote them.
+type Covariances = std::collections::BTreeMap<(String, usize, usize, usize, usize), f64>;
+
+fn read_crossings(dir: &Path) -> Result<(Vec<CrossingRow>, Covariances), AnalyzeError> {
+    let path = dir.join("crossings.csv");
+    let mut rows = Vec::new();
+    let mut cov = Covariances::new();
+    if !path.exists() {
+        return Ok((rows, cov));
+    }
+    let int = |t: &CsvTable, r: usize, c: usize| t.rows[r][c].parse::<usize>().map_err(|_| AnalyzeError::Data(format!("{}: line {}: column `{}`: not a size", t.path, r + 2, t.header[c])));
+    let t = CsvTable::read(&path).map_err(AnalyzeError::Data)?;
+    let col = |n: &str| t.column(n).map_err(AnalyzeError::Data);
+    let (lc, c1, c2, tc, te) = (col("layout")?, col("n_side_1")?, col("n_side_2")?, col("temperature")?, col("temperature_err")?);
+    for r in 0..t.rows.len() {
+        let value = t.float(r, tc).map_err(AnalyzeError::Data)?.unwrap_or(f64::NAN);
+        let error = t.float(r, te).map_err(AnalyzeError::Data)?.unwrap_or(f64::NAN);
+        rows.push(CrossingRow { layout: t.rows[r][lc].clone(), sizes: (int(&t, r, c1)?, int(&t, r, c2)?), t: Estimate { value, error } });
+    }
+    let cov_path = dir.join("crossings_covariance.csv");
+    if cov_path.exists() {
+        let t = CsvTable::read(&cov_path).map_err(AnalyzeError::Data)?;
+        let col = |n: &str| t.column(n).map_err(AnalyzeError::Data);
+        let (lc, cc) = (col("layout")?, col("covariance")?);
+        let ns = [col("n_side_1")?, col("n_side_2")?, col("n_side_3")?, col("n_side_4")?];
+        for r in 0..t.rows.len() {
+            let n: Vec<usize> = ns.iter().map(|&c| int(&t, r, c)).collect::<Result<_, _>>()?;
+            if let Some(v) = t.float(r, cc).map_err(AnalyzeError::Data)? {
+                cov.insert((t.rows[r][lc].clone(), n[0], n[1], n[2], n[3]), v);
+            }
+        }
+    }
+    Ok((rows, cov))
+}
+
+/// T_c(∞) from crossings `x_i ± σ_i`: `T = Σ w_i x_i`, `w_i ∝ 1/σ_i²`, `σ_T² = wᵀ C w` with `C` their
+/// covariance (the diagonal σ_i² where none is known), `χ² = Σ ((x_i − T)/σ_i)²`, dof `n − 1`.
+fn combine_crossings(layout: &str, found: &[&CrossingRow], cov: &Covariances) -> Fitted {
+    let used: Vec<&&CrossingRow> = found.iter().filter(|c| c.t.value.is_finite() && c.t.error.is_finite() && c.t.error > 0.0).collect();
+    if used.is_empty() {
+        return Fitted::failed(if found.is_empty() { "no Binder crossing of the selected sizes" } else { "no Binder crossing with an error" });
+    }
+    let inv: Vec<f64> = used.iter().map(|c| 1.0 / (c.t.error * c.t.error)).collect();
+    let total: f64 = inv.iter().sum();
+    let w: Vec<f64> = inv.iter().map(|v| v / total).collect();
+    let value: f64 = used.iter().zip(&w).map(|(c, w)| w * c.t.value).sum();
+    let mut var = 0.0;
+    for (i, a) in used.iter().enumerate() {
+        for (j, b) in used.iter().enumerate() {
+            let key = (layout.to_string(), a.sizes.0, a.sizes.1, b.sizes.0, b.sizes.1);
+            let c = cov.get(&key).copied().unwrap_or(if i == j { a.t.error * a.t.error } else { 0.0 });
+            var += w[i] * c * w[j];
+        }
+    }
+    let chi2 = used.iter().map(|c| ((c.t.value - value) / c.t.error).powi(2)).sum();
+    Fitted::ok(Estimate { value, error: var.max(0.0).sqrt() }, chi2, used.len() - 1)
+}
+
 /// Fit every layout of `summary_dir/peaks.csv` and write the exponent table and fit curves to `out`.
+/// A layout with too few sizes, or a fit that fails, gets `failed` statuses; the tables are written.
 pub fn fss(summary_dir: &Path, out: &Path, opts: &FssOptions) -> Result<Vec<Exponents>, AnalyzeError> {
     let peaks = read_peaks(&summary_dir.join("peaks.csv"))?;
-    let crossings = CsvTable::read(&summary_dir.join("crossings.csv")).ok();
+    let (crossings, covariances) = read_crossings(summary_dir)?;
     std::fs::create_dir_all(out).map_err(|e| AnalyzeError::Usage(format!("{}: {e}", out.display())))?;
     let mut layouts: Vec<String> = peaks.iter().map(|p| p.layout.clone()).collect();
     layouts.sort();
@@ -119,73 +237,133 @@ pub fn fss(summary_dir: &Path, out: &Path, opts: &FssOptions) -> Result<Vec<Expo
         let mut sel: Vec<&Peak> = peaks.iter().filter(|p| p.layout == layout && (opts.sizes.is_empty() || opts.sizes.contains(&p.n_side))).collect();
         sel.sort_by_key(|p| p.n_side);
         let sel: Vec<&Peak> = sel.into_iter().skip(opts.exclude_smallest).collect();
-        if sel.len() < 2 {
-            return Err(AnalyzeError::Data(format!("fss: layout {layout} has {} sizes with peaks after the selection; power laws need at least 2", sel.len())));
-        }
         let l: Vec<f64> = sel.iter().map(|p| p.n_side as f64 / 2.0).collect();
         let series = |k: usize| -> (Vec<f64>, Vec<f64>) { sel.iter().map(|p| (p.q[k].value, p.q[k].error.max(1e-12 * p.q[k].value.abs()))).unzip() };
-        let fit = |k: usize| {
+        let power = |k: usize| {
             let (y, s) = series(k);
             fit_power_law(&l, &y, &s)
         };
-        let (g, a, b) = (fit(1)?, fit(2)?, fit(3)?);
-        for (k, name, f) in [(1, "chi_prime_max", &g), (2, "c_max", &a), (3, "abs_m_at_tc", &b)] {
+        // Data rows and fitted curves for the figures (fit_value empty where the fit failed).
+        let mut curve = |name: &str, k: usize, f: &dyn Fn(f64) -> Option<f64>| {
             for (p, &li) in sel.iter().zip(&l) {
-                fit_rows.push(vec![layout.as_str().into(), p.n_side.into(), name.into(), p.q[k].value.into(), p.q[k].error.into(), (f.amplitude * li.powf(f.exponent)).into()]);
+                fit_rows.push(vec![layout.as_str().into(), p.n_side.into(), name.into(), p.q[k].value.into(), p.q[k].error.into(), f(li).into()]);
             }
-        }
+        };
+        let fitted_power = |r: &Result<crate::stats::PowerLawFit, crate::stats::StatsError>, sign: f64| match r {
+            Ok(f) => Fitted::ok(Estimate { value: sign * f.exponent, error: f.exponent_err }, f.line.chi2, f.line.dof),
+            Err(e) => Fitted::failed(e),
+        };
+        let (g, b) = (power(1), power(3));
+        curve("chi_prime_max", 1, &|li| g.as_ref().ok().map(|f| f.amplitude * li.powf(f.exponent)));
+        curve("abs_m_at_tc", 3, &|li| b.as_ref().ok().map(|f| f.amplitude * li.powf(f.exponent)));
+        let (c, cs) = series(2);
+        let c_pow = fit_offset_power_law(&l, &c, &cs);
+        let ln_l: Vec<f64> = l.iter().map(|v| v.ln()).collect();
+        let c_log = fit_line(&ln_l, &c, &cs);
+        curve("c_max", 2, &|li| c_pow.as_ref().ok().map(|f| f.c0.value + f.c1.value * li.powf(f.p.value)));
+        curve("c_max_log", 2, &|li| c_log.as_ref().ok().map(|f| f.intercept + f.slope * li.ln()));
+        let (alpha_over_nu, c_max_background) = match &c_pow {
+            Ok(f) => (Fitted::ok(f.p, f.chi2, f.dof), Fitted::ok(f.c0, f.chi2, f.dof)),
+            Err(e) => (Fitted::failed(e), Fitted::failed(e)),
+        };
+        let c_max_log_slope = match &c_log {
+            Ok(f) => Fitted::ok(Estimate { value: f.slope, error: f.slope_err }, f.chi2, f.dof),
+            Err(e) => Fitted::failed(e),
+        };
+        let c_max_preferred = match (&c_pow, &c_log) {
+            (Ok(p), Ok(lg)) => if lg.chi2 + 4.0 <= p.chi2 + 6.0 { "log" } else { "power" },
+            _ => "",
+        }.to_string();
         let (tc, tc_err) = series(0);
-        let tc_fit = (sel.len() >= 4).then(|| fit_tc_scaling(&l, &tc, &tc_err)).transpose()?;
-        for (p, &li) in sel.iter().zip(&l) {
-            let fitted = tc_fit.as_ref().map(|f| f.tc_infinity.value + f.s.value * li.powf(-1.0 / f.nu.value));
-            fit_rows.push(vec![layout.as_str().into(), p.n_side.into(), "tc_l".into(), p.q[0].value.into(), p.q[0].error.into(), fitted.into()]);
-        }
-        let hyper = nu_from_hyperscaling(Estimate { value: a.exponent, error: a.exponent_err })?;
-        // T_c(∞) from the Binder crossing of the two largest selected sizes, if summarize found it.
-        let (n1, n2) = (sel[sel.len() - 2].n_side.to_string(), sel[sel.len() - 1].n_side.to_string());
-        let crossing = crossings.as_ref().and_then(|t| {
-            let (lc, c1, c2, tc, te) = (t.column("layout").ok()?, t.column("n_side_1").ok()?, t.column("n_side_2").ok()?, t.column("temperature").ok()?, t.column("temperature_err").ok()?);
-            let r = (0..t.rows.len()).find(|&r| t.rows[r][lc] == layout && t.rows[r][c1] == n1 && t.rows[r][c2] == n2)?;
-            Some((t.float(r, tc).ok()??, t.float(r, te).ok()??))
-        });
-        let (tc_inf, tc_inf_err) = crossing.or_else(|| tc_fit.as_ref().map(|f| (f.tc_infinity.value, f.tc_infinity.error))).unwrap_or((f64::NAN, f64::NAN));
+        let tc_fit = if sel.len() >= 4 {
+            fit_tc_scaling(&l, &tc, &tc_err).map_err(|e| e.to_string())
+        } else {
+            Err(format!("the shift fit needs 4 sizes, got {}", sel.len()))
+        };
+        curve("tc_l", 0, &|li| tc_fit.as_ref().ok().map(|f| f.tc_infinity.value + f.s.value * li.powf(-1.0 / f.nu.value)));
+        let (nu, tc_shift) = match &tc_fit {
+            Ok(f) => {
+                let scale = |e: Estimate| Estimate { value: e.value, error: e.error * f.birge_ratio() };
+                (Fitted::ok(scale(f.nu), f.chi2, f.dof), Fitted::ok(scale(f.tc_infinity), f.chi2, f.dof))
+            }
+            Err(e) => (Fitted::failed(e), Fitted::failed(e)),
+        };
+        let nu_hyperscaling = if alpha_over_nu.is_ok() {
+            match nu_from_hyperscaling(Estimate { value: alpha_over_nu.value, error: alpha_over_nu.error }) {
+                Ok(h) => Fitted::ok(h, alpha_over_nu.chi2, alpha_over_nu.dof),
+                Err(e) => Fitted::failed(e),
+            }
+        } else {
+            Fitted::failed("α/ν failed")
+        };
+        let sizes: Vec<usize> = sel.iter().map(|p| p.n_side).collect();
+        let found: Vec<&CrossingRow> = crossings.iter().filter(|c| c.layout == layout && sizes.contains(&c.sizes.0) && sizes.contains(&c.sizes.1)).collect();
         results.push(Exponents {
             layout: layout.clone(),
-            sizes: sel.iter().map(|p| p.n_side).collect(),
-            gamma_over_nu: g.exponent,
-            gamma_over_nu_err: g.exponent_err,
-            alpha_over_nu: a.exponent,
-            alpha_over_nu_err: a.exponent_err,
-            beta_over_nu: -b.exponent,
-            beta_over_nu_err: b.exponent_err,
-            nu: tc_fit.as_ref().map_or(f64::NAN, |f| f.nu.value),
-            nu_err: tc_fit.as_ref().map_or(f64::NAN, |f| f.nu.error),
-            nu_hyperscaling: hyper.value,
-            nu_hyperscaling_err: hyper.error,
-            tc_infinity: tc_inf,
-            tc_infinity_err: tc_inf_err,
+            gamma_over_nu: fitted_power(&g, 1.0),
+            alpha_over_nu,
+            c_max_background,
+            c_max_log_slope,
+            c_max_preferred,
+            beta_over_nu: fitted_power(&b, -1.0),
+            nu,
+            nu_hyperscaling,
+            tc_shift,
+            tc_crossings: combine_crossings(&layout, &found, &covariances),
+            sizes,
         });
     }
-    let header = ["layout", "sizes", "gamma_over_nu", "gamma_over_nu_err", "alpha_over_nu", "alpha_over_nu_err", "beta_over_nu", "beta_over_nu_err",
-        "nu", "nu_err", "nu_hyperscaling", "nu_hyperscaling_err", "tc_infinity", "tc_infinity_err"];
-    let rows: Vec<Vec<Cell>> = results.iter().map(|e| vec![
-        e.layout.as_str().into(), e.sizes.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(" ").into(),
-        e.gamma_over_nu.into(), e.gamma_over_nu_err.into(), e.alpha_over_nu.into(), e.alpha_over_nu_err.into(), e.beta_over_nu.into(), e.beta_over_nu_err.into(),
-        e.nu.into(), e.nu_err.into(), e.nu_hyperscaling.into(), e.nu_hyperscaling_err.into(), e.tc_infinity.into(), e.tc_infinity_err.into(),
-    ]).collect();
+    write_exponents(out, &results)?;
+    write_table(&out.join("fits.csv"), &["layout", "n_side", "quantity", "value", "value_err", "fit_value"], &fit_rows)?;
+    Ok(results)
+}
+
+/// The fits of [`Exponents`] in table order: (column prefix, accessor).
+type FitColumn = (&'static str, fn(&Exponents) -> &Fitted);
+const FIT_COLUMNS: [FitColumn; 9] = [
+    ("gamma_over_nu", |e| &e.gamma_over_nu),
+    ("alpha_over_nu", |e| &e.alpha_over_nu),
+    ("c_max_background", |e| &e.c_max_background),
+    ("c_max_log_slope", |e| &e.c_max_log_slope),
+    ("beta_over_nu", |e| &e.beta_over_nu),
+    ("nu", |e| &e.nu),
+    ("nu_hyperscaling", |e| &e.nu_hyperscaling),
+    ("tc_shift", |e| &e.tc_shift),
+    ("tc_crossings", |e| &e.tc_crossings),
+];
+
+/// `exponents.csv`, `.json` and `.parquet`.
+fn write_exponents(out: &Path, results: &[Exponents]) -> Result<(), AnalyzeError> {
+    let fits = &FIT_COLUMNS;
+    let names: Vec<[String; 5]> = fits.iter().map(|(n, _)| [n.to_string(), format!("{n}_err"), format!("{n}_chi2"), format!("{n}_dof"), format!("{n}_status")]).collect();
+    let mut header: Vec<&str> = vec!["layout", "sizes"];
+    for n in &names {
+        header.extend(n.iter().map(String::as_str));
+    }
+    header.push("c_max_preferred");
+    let rows: Vec<Vec<Cell>> = results.iter().map(|e| {
+        let mut row: Vec<Cell> = vec![e.layout.as_str().into(), e.sizes.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(" ").into()];
+        for (_, get) in fits {
+            let f = get(e);
+            row.extend([f.value.into(), f.error.into(), f.chi2.into(), f.dof.into(), f.status.as_str().into()]);
+        }
+        row.push(e.c_max_preferred.as_str().into());
+        row
+    }).collect();
     write_table(&out.join("exponents.csv"), &header, &rows)?;
     let code: Vec<i64> = results.iter().map(|e| match e.layout.as_str() { "pristine" => 0, "positive" => 1, _ => 2 }).collect();
     let smallest: Vec<u64> = results.iter().map(|e| e.sizes.first().copied().unwrap_or(0) as u64).collect();
     let largest: Vec<u64> = results.iter().map(|e| e.sizes.last().copied().unwrap_or(0) as u64).collect();
-    let f = |g: fn(&Exponents) -> f64| results.iter().map(g).collect::<Vec<f64>>();
-    let cols = [f(|e| e.gamma_over_nu), f(|e| e.gamma_over_nu_err), f(|e| e.alpha_over_nu), f(|e| e.alpha_over_nu_err), f(|e| e.beta_over_nu), f(|e| e.beta_over_nu_err),
-        f(|e| e.nu), f(|e| e.nu_err), f(|e| e.nu_hyperscaling), f(|e| e.nu_hyperscaling_err), f(|e| e.tc_infinity), f(|e| e.tc_infinity_err)];
+    let parquet_fits = ["gamma_over_nu", "alpha_over_nu", "c_max_log_slope", "beta_over_nu", "nu", "nu_hyperscaling", "tc_shift", "tc_crossings"];
+    let cols: Vec<Vec<f64>> = parquet_fits.iter().flat_map(|name| {
+        let get = FIT_COLUMNS.iter().find(|(n, _)| n == name).map(|(_, g)| *g);
+        [results.iter().map(|e| get.map_or(f64::NAN, |g| g(e).value)).collect(), results.iter().map(|e| get.map_or(f64::NAN, |g| g(e).error)).collect()]
+    }).collect();
     let mut refs = vec![ColumnRef::I64(&code), ColumnRef::U64(&smallest), ColumnRef::U64(&largest)];
     refs.extend(cols.iter().map(|c| ColumnRef::F64(c)));
     write_parquet(&out.join("exponents.parquet"), &EXPONENTS_TABLE, &refs)?;
     let json = serde_json::json!({ "exponents": results, "ising_2d": ISING_2D.iter().map(|(k, v)| (k.to_string(), *v)).collect::<std::collections::BTreeMap<_, _>>() });
     let text = serde_json::to_string_pretty(&json).unwrap_or_default() + "\n";
     crate::table::write_bytes_atomic(&out.join("exponents.json"), text.as_bytes())?;
-    write_table(&out.join("fits.csv"), &["layout", "n_side", "quantity", "value", "value_err", "fit_value"], &fit_rows)?;
-    Ok(results)
+    Ok(())
 }
