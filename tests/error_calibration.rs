@@ -102,6 +102,9 @@ fn check_calibration(sets: Vec<Vec<PathBuf>>, root: &Path, expect: &str) {
     for (name, est) in CHECKED.iter().zip(&per_obs) {
         let spread = robust_z_spread(est);
         eprintln!("{name}: z spread {spread:.3} over {} estimates", est.len());
+    }
+    for (name, est) in CHECKED.iter().zip(&per_obs) {
+        let spread = robust_z_spread(est);
         assert!((0.75..=1.33).contains(&spread), "{name}: z spread {spread} outside 0.75–1.33");
     }
 }
@@ -120,9 +123,9 @@ fn single_run_block_errors_match_the_scatter_of_independent_runs() {
 #[test]
 #[ignore = "calibration (about 20 s in release): cargo test --release --test error_calibration -- --ignored"]
 fn run_jackknife_errors_match_the_scatter_of_independent_sets() {
-    // 24 sets of 8 independent runs of 20 000 steps (≈ 30 τ_int of m² each; the run jackknife needs
+    // 32 sets of 8 independent runs of 20 000 steps (≈ 30 τ_int of m² each; the run jackknife needs
     // independent runs, not long ones): each set's jackknife over its 8 runs.
     let dir = tempfile::tempdir().expect("tempdir");
-    let sets: Vec<Vec<PathBuf>> = (0..24).map(|s| (0..8).map(|k| simulate(dir.path(), 6101 + 8 * s + k, 20_000, 50)).collect()).collect();
+    let sets: Vec<Vec<PathBuf>> = (0..32).map(|s| (0..8).map(|k| simulate(dir.path(), 6101 + 8 * s + k, 20_000, 50)).collect()).collect();
     check_calibration(sets, dir.path(), "runs");
 }

@@ -88,8 +88,8 @@ fn reduce_summarize_fss_recovers_2d_ising_from_gsd() {
     let ex = fss(&summary, &dir.path().join("fss"), &FssOptions { sizes: vec![], exclude_smallest: 2 }).expect("fss");
     let e = &ex[0];
     eprintln!("{e:#?}");
-    let fits = [("γ/ν", &e.gamma_over_nu), ("α/ν", &e.alpha_over_nu), ("C_max ln L", &e.c_max_log_slope), ("β/ν", &e.beta_over_nu), ("ν", &e.nu),
-        ("ν hyperscaling", &e.nu_hyperscaling), ("T_c(∞) shift", &e.tc_shift), ("T_c(∞) crossings", &e.tc_crossings)];
+    let fits = [("γ/ν", &e.gamma_over_nu), ("α/ν", &e.alpha_over_nu), ("C_max ln L", &e.c_max_log_slope), ("β/ν", &e.beta_over_nu),
+        ("β/ν uncorrected", &e.beta_over_nu_uncorrected), ("ν", &e.nu), ("ν hyperscaling", &e.nu_hyperscaling), ("T_c(∞) shift", &e.tc_shift), ("T_c(∞) crossings", &e.tc_crossings)];
     for (name, f) in fits {
         assert!(f.is_ok(), "{name}: {}", f.status);
     }

@@ -189,7 +189,7 @@ pub fn run(cli: Cli) -> Result<String, AnalyzeError> {
                     text += &format!("  {label:<32} {f}\n");
                 }
                 if !e.c_max_preferred.is_empty() {
-                    text += &format!("  C_max form preferred by χ² + 2k: {}\n", e.c_max_preferred);
+                    text += &format!("  C_max form preferred (likelihood-ratio test, 95 %): {}\n", e.c_max_preferred);
                 }
             }
             text += "2D Ising  γ/ν = 1.75, α/ν = 0, β/ν = 0.125, ν = 1\n";

@@ -25,14 +25,14 @@
 //! | `fig3_heat_capacity_vs_T_{p}` | `observables.csv` heat_capacity, `reweighted.csv` | C per size, as above |
 //! | `fig3_snapshot_height_{p}`, `fig3_snapshot_staggered_{p}` | `snapshots/` kind=height / spin; T_c from `peaks.csv` (else the χ′ maximum) | height and staggered spin map of the snapshot nearest T_c(L) of the largest size |
 //! | `fig4_area_vs_T` | `observables.csv` area_ratio | ⟨A⟩/A0 per layout, largest size of each |
-//! | `fig4_alpha_T` | `alpha_t.csv`, `theory_alpha_t.csv` | α_T per layout and size, and the pristine theory line (MODEL.md §6) |
+//! | `fig4_alpha_T` | `alpha_t.csv`, `theory_alpha_t.csv` | α_T per layout and size, and the pristine theory line (MODEL.md §6); the title says how many runs each point's jackknife has |
 //! | `figS_equilibration_energy`, `figS_equilibration_mst` | `traces.csv` | E/N and m_st vs step, one line per trace (AFM vs disordered starts) |
 //! | `figS_chi_vs_chi_prime_{p}` | `observables.csv` chi, chi_prime | χ and χ′/(1 − 2/π) vs T, largest size (equal above T_c, MODEL.md §5) |
 //! | `figS_binder_{p}` | `observables.csv` binder, `reweighted.csv` | U_L vs T per size |
 //! | `figS_chi_prime_peak_fit` | `fss/fits.csv` chi_prime_max, `fss/exponents.csv` | log-log χ′_max vs L = L_N/2 with the fitted power law (γ/ν in the legend) |
-//! | `figS_heat_capacity_fit` | fits.csv c_max | C_max vs L (log L) with its fit (α/ν) |
+//! | `figS_heat_capacity_fit` | fits.csv c_max, c_max_log | C_max vs L (log L) with both fits, c0 + c1 L^{α/ν} (α/ν in the legend) and c0 + c1 ln L |
 //! | `figS_abs_m_fit` | fits.csv abs_m_at_tc | log-log ⟨\|m_st\|⟩(T_c(L)) vs L with its fit (β/ν) |
-//! | `figS_tc_fit` | fits.csv tc_l, exponents.csv tc_infinity | T_c(L) vs L with its fit (ν) and T_c(∞) |
+//! | `figS_tc_fit` | fits.csv tc_l, exponents.csv tc_shift, tc_crossings | T_c(L) vs L with the shift fit (ν) and T_c(∞) by each method, labelled |
 //! | `figS_height_spectrum_collapse_{l}` | `spectrum.csv` collapse | log-log collapse vs q/q_th, largest size, ≤ 6 temperatures spread over the range, harmonic line y = 1 |
 //! | `tableS_exponents` | fss/exponents.csv | γ/ν, α/ν, β/ν, ν, ν (hyperscaling) per layout ± err beside the 2D Ising values (short reference segments) |
 //!
@@ -1382,7 +1382,7 @@ fn fig4_alpha(inp: &Inputs) -> Result<Planned> {
     // sheet alone can miss it on a coarse temperature grid.
     let every_size: Vec<SizeCurve<'_>> = data.iter().map(|((l, n), pts)| (*l, *n, pts.as_slice())).collect();
     per_layout_series(&mut fig, &every_size, "");
-    fig.title = "Thermal expansion α_{T} = (1/A_{0}) d⟨A⟩/dT".to_string();
+    fig.title = format!("Thermal expansion α_{{T}} = (1/A_{{0}}) d⟨A⟩/dT{}", alpha_error_note(inp)?);
     if fig.series.is_empty() {
         return Ok(Planned::skip(
             name,
@@ -1405,6 +1405,29 @@ fn fig4_alpha(inp: &Inputs) -> Result<Planned> {
         fig,
         "values in column alpha_t of alpha_t.csv",
     ))
+}
+
+/// What the α_T error bars are, from the `n_runs` and `error_method` columns of alpha_t.csv (empty
+/// when the table has none): "; errors: jackknife over 3 runs per point" (or "2–4 runs", or "blocks of
+/// one run" where a point rests on single runs).
+fn alpha_error_note(inp: &Inputs) -> Result<String> {
+    let Ok((t, idx)) = inp.alpha_t.need(&["n_runs", "error_method"]) else {
+        return Ok(String::new());
+    };
+    let mut runs = Vec::with_capacity(t.rows.len());
+    let mut blocks = false;
+    for row in &t.rows {
+        runs.push(t.int(row, idx[0])?);
+        blocks |= row.fields[idx[1]] == "blocks";
+    }
+    let (lo, hi) = (runs.iter().copied().min(), runs.iter().copied().max());
+    Ok(match (lo, hi) {
+        (Some(lo), Some(hi)) if !blocks && lo == hi => format!("; errors: jackknife over {lo} runs per point"),
+        (Some(lo), Some(hi)) if !blocks => format!("; errors: jackknife over {lo}–{hi} runs per point"),
+        (Some(_), Some(hi)) if hi >= 2 => format!("; errors: jackknife over 1–{hi} runs per point (blocks of one run)"),
+        (Some(_), Some(_)) => "; errors: jackknife over blocks of one run per point".to_string(),
+        _ => String::new(),
+    })
 }
 
 #[derive(Clone, Copy)]
@@ -1588,7 +1611,7 @@ const FITS: [FssFit; 4] = [
     FssFit {
         name: "figS_heat_capacity_fit",
         quantity: "c_max",
-        title: "Peak specific heat C_{max} ∝ L^{α/ν}",
+        title: "Peak specific heat C_{max} = c_{0} + c_{1} L^{α/ν} and c_{0} + c_{1} ln L",
         y_label: "C_{max}",
         y_scale: Scale::Linear,
         exponent: ("alpha_over_nu", "α/ν"),
@@ -1604,7 +1627,7 @@ const FITS: [FssFit; 4] = [
     FssFit {
         name: "figS_tc_fit",
         quantity: "tc_l",
-        title: "Pseudo-critical T_{c}(L): L = c_{0}|T_{c}(L) − T_{c}(∞)|^{−ν}",
+        title: "Pseudo-critical T_{c}(L) = T_{c}(∞) + s L^{−1/ν}",
         y_label: "T_{c}(L)",
         y_scale: Scale::Linear,
         exponent: ("nu", "ν"),
@@ -1652,8 +1675,19 @@ fn fss_fit(inp: &Inputs, spec: &FssFit) -> Result<Planned> {
         ));
     }
     let exps = exponent_values(inp, spec.exponent.0)?;
-    let tc_inf = if spec.quantity == "tc_l" {
-        exponent_values(inp, "tc_infinity")?
+    // T_c(∞) by each method, labelled (the shift fit's is the intercept of the drawn fit).
+    let tc_inf: Vec<(&str, BTreeMap<Layout, (f64, f64)>)> = if spec.quantity == "tc_l" {
+        vec![("shift fit", exponent_values(inp, "tc_shift")?), ("Binder crossings", exponent_values(inp, "tc_crossings")?)]
+    } else {
+        Vec::new()
+    };
+    // The ln L form of C_max, drawn beside the power law.
+    let log_fit: BTreeMap<Layout, Vec<(u32, f64)>> = if spec.quantity == "c_max" {
+        let mut m: BTreeMap<Layout, Vec<(u32, f64)>> = BTreeMap::new();
+        for row in t.rows.iter().filter(|r| r.fields[idx[1]] == "c_max_log") {
+            m.entry(t.layout(row, idx[0])?).or_default().push((t.int(row, idx[2])?, t.num(row, idx[5])?));
+        }
+        m
     } else {
         BTreeMap::new()
     };
@@ -1696,17 +1730,28 @@ fn fss_fit(inp: &Inputs, spec: &FssFit) -> Result<Planned> {
             };
             fig.series.push(Series::line(label, x.clone(), fit));
         }
-        if let (Some((v, e)), Some(lo), Some(hi)) = (
-            tc_inf.get(layout),
-            x.iter().copied().reduce(f64::min),
-            x.iter().copied().reduce(f64::max),
-        ) && v.is_finite()
-        {
-            fig.series.push(Series::line(
-                format!("{prefix}T_{{c}}(∞) = {}", fmt_pm(*v, *e)),
-                vec![lo, hi],
-                vec![*v, *v],
-            ));
+        if let Some(pts) = log_fit.get(layout) {
+            let mut pts = pts.clone();
+            pts.sort_by_key(|p| p.0);
+            let y: Vec<f64> = pts.iter().map(|p| p.1).collect();
+            if has_finite(&y) {
+                let xs: Vec<f64> = pts.iter().map(|p| f64::from(p.0) / 2.0).collect();
+                fig.series.push(Series::line(format!("{prefix}fit c_{{0}} + c_{{1}} ln L"), xs, y));
+            }
+        }
+        for (method, values) in &tc_inf {
+            if let (Some((v, e)), Some(lo), Some(hi)) = (
+                values.get(layout),
+                x.iter().copied().reduce(f64::min),
+                x.iter().copied().reduce(f64::max),
+            ) && v.is_finite()
+            {
+                fig.series.push(Series::line(
+                    format!("{prefix}T_{{c}}(∞), {method} = {}", fmt_pm(*v, *e)),
+                    vec![lo, hi],
+                    vec![*v, *v],
+                ));
+            }
         }
     }
     if !several && let Some(layout) = by_layout.keys().next() {
@@ -1807,9 +1852,9 @@ fn spectrum_collapse(inp: &Inputs, layout: Layout) -> Result<Planned> {
 /// The exponents of exponents.csv: (column, symbol for figures, symbol for Markdown, 2D Ising value).
 const EXPONENTS: [(&str, &str, &str, f64); 5] = [
     ("gamma_over_nu", "γ/ν", "γ/ν", 7.0 / 4.0),
-    ("alpha_over_nu", "α/ν", "α/ν", 0.0),
+    ("alpha_over_nu", "α/ν", "α/ν (C_max = c0 + c1 L^(α/ν))", 0.0),
     ("beta_over_nu", "β/ν", "β/ν", 1.0 / 8.0),
-    ("nu", "ν", "ν (T_c(L) fit)", 1.0),
+    ("nu", "ν", "ν (shift fit T_c(L) = T_c(∞) + s L^(−1/ν))", 1.0),
     ("nu_hyperscaling", "ν_{hyp}", "ν = 1/(1 + (α/ν)/2)", 1.0),
 ];
 
@@ -1884,26 +1929,52 @@ fn exponents(inp: &Inputs) -> Result<(Planned, Option<String>)> {
     md.push_str("\n|---|---|");
     md.push_str(&"---|".repeat(rows.len()));
     md.push('\n');
+    // A failed fit shows its status (column `{name}_status`) instead of a number.
+    let cell = |layout: Layout, name: &str, (v, e): (f64, f64)| -> Result<String> {
+        if v.is_finite() {
+            return Ok(fmt_pm(v, e));
+        }
+        if let Ok((t2, i2)) = inp.exponents.need(&["layout", &format!("{name}_status")]) {
+            for row in &t2.rows {
+                if t2.layout(row, i2[0])? == layout {
+                    return Ok(row.fields[i2[1]].clone());
+                }
+            }
+        }
+        Ok("—".into())
+    };
     for (k, e) in EXPONENTS.iter().enumerate() {
         md.push_str(&format!("| {} | {} |", e.2, fmt_t(e.3)));
-        for (values, _) in rows.values() {
-            md.push_str(&format!(" {} |", fmt_pm(values[k].0, values[k].1)));
+        for (layout, (values, _)) in &rows {
+            md.push_str(&format!(" {} |", cell(*layout, e.0, values[k])?));
         }
         md.push('\n');
     }
-    if let Ok((t2, i2)) = inp
-        .exponents
-        .need(&["layout", "tc_infinity", "tc_infinity_err"])
-    {
-        md.push_str("| T_c(∞) | — |");
+    for (column, label) in [("c_max_log_slope", "c1 (C_max = c0 + c1 ln L)"), ("tc_shift", "T_c(∞), shift fit"), ("tc_crossings", "T_c(∞), Binder crossings combined")] {
+        let values = exponent_values(inp, column)?;
+        if values.is_empty() {
+            continue;
+        }
+        md.push_str(&format!("| {label} | — |"));
         for layout in rows.keys() {
-            let mut cell = String::from("—");
+            let c = match values.get(layout) {
+                Some(&v) => cell(*layout, column, v)?,
+                None => "—".into(),
+            };
+            md.push_str(&format!(" {c} |"));
+        }
+        md.push('\n');
+    }
+    if let Ok((t2, i2)) = inp.exponents.need(&["layout", "c_max_preferred"]) {
+        md.push_str("| C_max form preferred | ln L |");
+        for layout in rows.keys() {
+            let mut c = String::from("—");
             for row in &t2.rows {
-                if t2.layout(row, i2[0])? == *layout {
-                    cell = fmt_pm(t2.num(row, i2[1])?, t2.err(row, i2[2])?);
+                if t2.layout(row, i2[0])? == *layout && !row.fields[i2[1]].is_empty() {
+                    c = row.fields[i2[1]].clone();
                 }
             }
-            md.push_str(&format!(" {cell} |"));
+            md.push_str(&format!(" {c} |"));
         }
         md.push('\n');
     }

@@ -2,10 +2,15 @@
 //!
 //! With `L = L_I = L_N/2` spins per side, by weighted least squares with the jackknife errors of
 //! the peaks:
-//! - `χ′_max = A L^{γ/ν}` and `⟨|m|⟩(T_c(L)) = A L^{−β/ν}` (log-log lines);
+//! - `χ′_max = A L^{γ/ν}` (a log-log line);
+//! - `⟨|m|⟩(T_c(L)) = L^{−β/ν}(c0 + c1/L)`: the shift of T_c(L) by ~1/L gives ⟨|m|⟩ there a leading
+//!   1/L correction (2D Ising local slopes drift 0.164 → 0.137 over L = 8–48), so the pure power law
+//!   `A L^{−β/ν}` is reported beside it as `beta_over_nu_uncorrected`;
 //! - `C_max` two ways: `c0 + c1 ln L` (the 2D Ising form, α = 0) and `c0 + c1 L^{α/ν}` (a power law
 //!   over a regular background `c0`: membranes carry a phonon background of ≈ 1.5–1.7 per node), both
-//!   with χ²; the preferred form is the one with the smaller `χ² + 2k` (Akaike, k parameters);
+//!   with χ². The ln L form is the `α/ν → 0` limit of the power form (nested, one parameter fewer), so
+//!   it is preferred unless the power form lowers χ² by more than [`CHI2_1_95`] (the likelihood-ratio
+//!   test at 95 %: under the ln L form the drop is χ²-distributed with one degree of freedom);
 //! - `T_c(L) = T_c(∞) + s L^{−1/ν}` (the shift fit, ≥ 4 sizes), its errors scaled by `√(χ²/dof)`;
 //! - `T_c(∞)` also from the Binder crossings of all consecutive selected sizes combined: the mean
 //!   weighted by `1/σ_i²`, with the variance `wᵀ C w` from their jackknife covariance `C`
@@ -19,7 +24,7 @@ use std::path::Path;
 
 use crate::csv::{Cell, CsvTable, write_table};
 use crate::error::AnalyzeError;
-use crate::stats::{Estimate, fit_line, fit_offset_power_law, fit_power_law, fit_tc_scaling, nu_from_hyperscaling};
+use crate::stats::{Estimate, fit_corrected_power_law, fit_line, fit_offset_power_law, fit_power_law, fit_tc_scaling, nu_from_hyperscaling};
 use crate::table::{ColumnKind, ColumnRef, TableSpec, col, write_parquet};
 
 /// The exponent table as Parquet (`exponents.parquet`); Parquet columns are numeric, so the layout is
@@ -38,7 +43,7 @@ pub const EXPONENTS_TABLE: TableSpec = TableSpec {
         col("alpha_over_nu_err", ColumnKind::F64, "1", "its error"),
         col("c_max_log_slope", ColumnKind::F64, "1", "c1 of C_max = c0 + c1 ln L"),
         col("c_max_log_slope_err", ColumnKind::F64, "1", "its error"),
-        col("beta_over_nu", ColumnKind::F64, "1", "β/ν from ⟨|m|⟩(T_c(L)) ∝ L^(−β/ν)"),
+        col("beta_over_nu", ColumnKind::F64, "1", "β/ν from ⟨|m|⟩(T_c(L)) = L^(−β/ν)(c0 + c1/L)"),
         col("beta_over_nu_err", ColumnKind::F64, "1", "its error"),
         col("nu", ColumnKind::F64, "1", "ν from T_c(L) = T_c(∞) + s L^(−1/ν) (NaN below 4 sizes)"),
         col("nu_err", ColumnKind::F64, "1", "its error, scaled by √(χ²/dof)"),
@@ -50,6 +55,10 @@ pub const EXPONENTS_TABLE: TableSpec = TableSpec {
         col("tc_crossings_err", ColumnKind::F64, "temperature", "its error"),
     ],
 };
+
+/// The 95 % quantile of χ² with one degree of freedom: the drop in χ² the extra exponent of
+/// `c0 + c1 L^{α/ν}` must beat for that form to be preferred over `c0 + c1 ln L`.
+pub const CHI2_1_95: f64 = 3.841;
 
 /// 2D Ising exponents for comparison: γ/ν, α/ν, β/ν, ν.
 pub const ISING_2D: [(&str, f64); 4] = [("gamma_over_nu", 1.75), ("alpha_over_nu", 0.0), ("beta_over_nu", 0.125), ("nu", 1.0)];
@@ -120,10 +129,12 @@ pub struct Exponents {
     pub c_max_background: Fitted,
     /// `c1` of `C_max = c0 + c1 ln L`.
     pub c_max_log_slope: Fitted,
-    /// The form with the smaller `χ² + 2k`: `log`, `power`, or empty when either failed.
+    /// The preferred form of C_max ([`CHI2_1_95`]): `log`, `power`, or empty when either failed.
     pub c_max_preferred: String,
-    /// β/ν from `⟨|m|⟩(T_c(L)) = A L^{−β/ν}`.
+    /// β/ν from `⟨|m|⟩(T_c(L)) = L^{−β/ν}(c0 + c1/L)`.
     pub beta_over_nu: Fitted,
+    /// β/ν from the pure power law `⟨|m|⟩(T_c(L)) = A L^{−β/ν}`.
+    pub beta_over_nu_uncorrected: Fitted,
     /// ν from the shift fit (errors scaled by `√(χ²/dof)`).
     pub nu: Fitted,
     /// ν from hyperscaling with α/ν.
@@ -254,8 +265,10 @@ pub fn fss(summary_dir: &Path, out: &Path, opts: &FssOptions) -> Result<Vec<Expo
             Err(e) => Fitted::failed(e),
         };
         let (g, b) = (power(1), power(3));
+        let (m, ms) = series(3);
+        let b_corr = fit_corrected_power_law(&l, &m, &ms);
         curve("chi_prime_max", 1, &|li| g.as_ref().ok().map(|f| f.amplitude * li.powf(f.exponent)));
-        curve("abs_m_at_tc", 3, &|li| b.as_ref().ok().map(|f| f.amplitude * li.powf(f.exponent)));
+        curve("abs_m_at_tc", 3, &|li| b_corr.as_ref().ok().map(|f| li.powf(f.p.value) * (f.c0.value + f.c1.value / li)));
         let (c, cs) = series(2);
         let c_pow = fit_offset_power_law(&l, &c, &cs);
         let ln_l: Vec<f64> = l.iter().map(|v| v.ln()).collect();
@@ -271,7 +284,7 @@ pub fn fss(summary_dir: &Path, out: &Path, opts: &FssOptions) -> Result<Vec<Expo
             Err(e) => Fitted::failed(e),
         };
         let c_max_preferred = match (&c_pow, &c_log) {
-            (Ok(p), Ok(lg)) => if lg.chi2 + 4.0 <= p.chi2 + 6.0 { "log" } else { "power" },
+            (Ok(p), Ok(lg)) => if lg.chi2 - p.chi2 <= CHI2_1_95 { "log" } else { "power" },
             _ => "",
         }.to_string();
         let (tc, tc_err) = series(0);
@@ -305,7 +318,11 @@ pub fn fss(summary_dir: &Path, out: &Path, opts: &FssOptions) -> Result<Vec<Expo
             c_max_background,
             c_max_log_slope,
             c_max_preferred,
-            beta_over_nu: fitted_power(&b, -1.0),
+            beta_over_nu: match &b_corr {
+                Ok(f) => Fitted::ok(Estimate { value: -f.p.value, error: f.p.error }, f.chi2, f.dof),
+                Err(e) => Fitted::failed(e),
+            },
+            beta_over_nu_uncorrected: fitted_power(&b, -1.0),
             nu,
             nu_hyperscaling,
             tc_shift,
@@ -320,12 +337,13 @@ pub fn fss(summary_dir: &Path, out: &Path, opts: &FssOptions) -> Result<Vec<Expo
 
 /// The fits of [`Exponents`] in table order: (column prefix, accessor).
 type FitColumn = (&'static str, fn(&Exponents) -> &Fitted);
-const FIT_COLUMNS: [FitColumn; 9] = [
+const FIT_COLUMNS: [FitColumn; 10] = [
     ("gamma_over_nu", |e| &e.gamma_over_nu),
     ("alpha_over_nu", |e| &e.alpha_over_nu),
     ("c_max_background", |e| &e.c_max_background),
     ("c_max_log_slope", |e| &e.c_max_log_slope),
     ("beta_over_nu", |e| &e.beta_over_nu),
+    ("beta_over_nu_uncorrected", |e| &e.beta_over_nu_uncorrected),
     ("nu", |e| &e.nu),
     ("nu_hyperscaling", |e| &e.nu_hyperscaling),
     ("tc_shift", |e| &e.tc_shift),

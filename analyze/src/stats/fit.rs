@@ -12,7 +12,8 @@
 //!   takes the covariance of `(T_c(∞), s, θ)` from the full Jacobian at the optimum; `σ_ν = σ_θ/θ²`.
 //! - [`fit_offset_power_law`]: `y = c0 + c1 L^p` with `p` free, by the same variable projection (the
 //!   specific-heat peak over a regular background; `c0 + c1 ln L` is its `p → 0` limit, fitted as a
-//!   line in `ln L` with [`fit_line`]).
+//!   line in `ln L` with [`fit_line`]); [`fit_corrected_power_law`]: `y = L^p (c0 + c1/L)`, a power law
+//!   with its leading analytic correction, by the same method.
 //! - [`nu_from_hyperscaling`]: `ν = 1/(1 + (α/ν)/2)` in d = 2, `σ_ν = (ν²/2) σ_{α/ν}`.
 
 use super::linalg::invert;
@@ -224,6 +225,28 @@ fn offset_power(
     p_of: impl Fn(f64) -> f64,
     what: &'static str,
 ) -> Result<OffsetPowerFit, StatsError> {
+    power_fit(Model::Offset, l, y, sigma, us, p_of, what)
+}
+
+/// The two three-parameter models of this module, linear in `(c0, c1)` for fixed `p`.
+#[derive(Clone, Copy)]
+enum Model {
+    /// `y = c0 + c1 L^p`: a line in `L^p`.
+    Offset,
+    /// `y = L^p (c0 + c1/L)`: `y L^{−p}` is a line in `1/L` with errors `σ L^{−p}`.
+    Corrected,
+}
+
+/// Variable projection for either [`Model`] (see [`offset_power`]).
+fn power_fit(
+    model: Model,
+    l: &[f64],
+    y: &[f64],
+    sigma: &[f64],
+    us: &[f64],
+    p_of: impl Fn(f64) -> f64,
+    what: &'static str,
+) -> Result<OffsetPowerFit, StatsError> {
     check_data(l, y, sigma, 3)?;
     if let Some(&bad) = l.iter().find(|&&l| l <= 0.0) {
         return Err(StatsError::InvalidValue {
@@ -231,9 +254,17 @@ fn offset_power(
             value: bad,
         });
     }
-    let line = |p: f64| {
-        let x: Vec<f64> = l.iter().map(|l| l.powf(p)).collect();
-        fit_line(&x, y, sigma)
+    let line = |p: f64| match model {
+        Model::Offset => {
+            let x: Vec<f64> = l.iter().map(|l| l.powf(p)).collect();
+            fit_line(&x, y, sigma)
+        }
+        Model::Corrected => {
+            let x: Vec<f64> = l.iter().map(|l| 1.0 / l).collect();
+            let scaled: Vec<f64> = l.iter().zip(y).map(|(l, y)| y * l.powf(-p)).collect();
+            let s: Vec<f64> = l.iter().zip(sigma).map(|(l, s)| s * l.powf(-p)).collect();
+            fit_line(&x, &scaled, &s)
+        }
     };
     let mut best = (0, f64::INFINITY);
     for (i, &u) in us.iter().enumerate() {
@@ -263,7 +294,10 @@ fn offset_power(
     let mut jtj = [0.0; 9];
     for i in 0..l.len() {
         let x = l[i].powf(p);
-        let row = [1.0 / sigma[i], x / sigma[i], c1 * l[i].ln() * x / sigma[i]];
+        let row = match model {
+            Model::Offset => [1.0 / sigma[i], x / sigma[i], c1 * l[i].ln() * x / sigma[i]],
+            Model::Corrected => [x / sigma[i], x / l[i] / sigma[i], l[i].ln() * x * (c0 + c1 / l[i]) / sigma[i]],
+        };
         for a in 0..3 {
             for b in 0..3 {
                 jtj[a * 3 + b] += row[a] * row[b];
@@ -291,6 +325,16 @@ pub fn fit_offset_power_law(l: &[f64], y: &[f64], sigma: &[f64]) -> Result<Offse
     let (lo, hi) = ALPHA_NU_RANGE;
     let us: Vec<f64> = (0..601).map(|i| lo + (hi - lo) * i as f64 / 600.0).collect();
     offset_power(l, y, sigma, &us, |u| u, "best exponent (at an end of the search range −3–3)")
+}
+
+/// Fits `y = L^p (c0 + c1/L)` (≥ 3 sizes > 0; `c0`, `c1` and `p` in the fields of the same names of
+/// the result, `p` in [`ALPHA_NU_RANGE`] on the grid of [`fit_offset_power_law`]): a power law with its
+/// leading analytic correction, for `⟨|m|⟩(T_c(L)) = L^{−β/ν}(c0 + c1/L)`, where the shift of T_c(L)
+/// by ~1/L brings such a term. Errors: bad data, or the best `p` at an end of the range.
+pub fn fit_corrected_power_law(l: &[f64], y: &[f64], sigma: &[f64]) -> Result<OffsetPowerFit, StatsError> {
+    let (lo, hi) = ALPHA_NU_RANGE;
+    let us: Vec<f64> = (0..601).map(|i| lo + (hi - lo) * i as f64 / 600.0).collect();
+    power_fit(Model::Corrected, l, y, sigma, &us, |u| u, "best exponent (at an end of the search range −3–3)")
 }
 
 /// Fits `T_c(L) = T_c(∞) + s L^{−1/ν}` to pseudo-critical temperatures `tc ± sigma` at sizes `l`
@@ -474,6 +518,20 @@ mod tests {
         let mean = pulls.iter().sum::<f64>() / n;
         let std = (pulls.iter().map(|p| (p - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
         assert!(mean.abs() < 0.3 && (0.6..1.5).contains(&std), "pull mean {mean}, std {std}");
+    }
+
+    #[test]
+    fn corrected_power_law_recovers_its_parameters() {
+        // Exact y = L^{−0.125} (0.9 + 0.4/L): parameters to the optimiser's precision; a pure power law
+        // through the same points has a local exponent biased by the correction.
+        let sizes = [8.0, 12.0, 16.0, 24.0, 32.0];
+        let y: Vec<f64> = sizes.iter().map(|l: &f64| l.powf(-0.125) * (0.9 + 0.4 / l)).collect();
+        let sigma: Vec<f64> = y.iter().map(|v| 1e-3 * v).collect();
+        let f = fit_corrected_power_law(&sizes, &y, &sigma).unwrap();
+        assert!((f.p.value + 0.125).abs() < 1e-6 && (f.c0.value - 0.9).abs() < 1e-5 && (f.c1.value - 0.4).abs() < 1e-4, "{f:?}");
+        assert!(f.chi2 < 1e-8 && f.dof == 2);
+        let pure = fit_power_law(&sizes, &y, &sigma).unwrap();
+        assert!((pure.exponent + 0.125).abs() > 10.0 * pure.exponent_err, "{pure:?}");
     }
 
     #[test]

@@ -34,7 +34,7 @@ pub use autocorrelation::{IntegratedAutocorrelation, block_ranges, integrated_au
 pub use averages::{Averages, Sample};
 pub use curves::{Crossing, Peak, crossings, find_peak, finite_difference, steepest_crossing};
 pub use fit::{
-    LinearFit, OffsetPowerFit, PowerLawFit, TcFit, fit_line, fit_offset_power_law, fit_power_law,
+    LinearFit, OffsetPowerFit, PowerLawFit, TcFit, fit_corrected_power_law, fit_line, fit_offset_power_law, fit_power_law,
     fit_tc_scaling, nu_from_hyperscaling,
 };
 pub use jackknife::{JackknifeEstimate, jackknife, jackknife_covariance, jackknife_vec};
