@@ -112,6 +112,19 @@ pub enum Command {
         #[arg(long, default_value_t = 0)]
         exclude_smallest: usize,
     },
+    /// The temperature spacing a size needs for multi-histogram reweighting: ΔT ≲ 2T/√(C·N).
+    Spacing {
+        /// Nodes per side L_N (N = L_N² nodes).
+        #[arg(long)]
+        size: usize,
+        /// Temperatures (comma-separated).
+        #[arg(long, value_delimiter = ',', required = true)]
+        temperature: Vec<f64>,
+        /// Specific heat per node C (k_B = 1); a membrane's phonon background alone is ≈ 1.5–1.7, and
+        /// summarize writes the measured one into spacing.csv.
+        #[arg(long, default_value_t = 1.6)]
+        heat_capacity: f64,
+    },
     /// Every figure of MODEL.md §8 as SVG, with its data as CSV beside it.
     Figures(FiguresArgs),
     /// Compare two figure sets through their data, in units of the error bars; exit 1 if any moved.
@@ -194,6 +207,16 @@ pub fn run(cli: Cli) -> Result<String, AnalyzeError> {
             }
             text += "2D Ising  γ/ν = 1.75, α/ν = 0, β/ν = 0.125, ν = 1\n";
             Ok(text + &format!("wrote {}", out.display()))
+        }
+        Command::Spacing { size, temperature, heat_capacity } => {
+            let n = (size * size) as f64;
+            let mut text = format!("L_N = {size}, C = {heat_capacity} per node: neighbouring temperatures at most ΔT = 2T/√(C N) apart");
+            for t in temperature {
+                let dt = crate::stats::temperature_spacing(t, heat_capacity, n)
+                    .ok_or_else(|| AnalyzeError::Usage(format!("--temperature {t} and --heat-capacity {heat_capacity} must be positive")))?;
+                text += &format!("\nT = {t}: ΔT ≤ {dt:.5}");
+            }
+            Ok(text)
         }
         Command::Figures(FiguresArgs { summary, fss, out }) => {
             let outcomes = crate::figure_set::render_all(&summary, fss.as_deref(), &out).map_err(|e| AnalyzeError::Data(e.to_string()))?;

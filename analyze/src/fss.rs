@@ -240,14 +240,21 @@ pub fn fss(summary_dir: &Path, out: &Path, opts: &FssOptions) -> Result<Vec<Expo
     let peaks = read_peaks(&summary_dir.join("peaks.csv"))?;
     let (crossings, covariances) = read_crossings(summary_dir)?;
     std::fs::create_dir_all(out).map_err(|e| AnalyzeError::Usage(format!("{}: {e}", out.display())))?;
-    let mut layouts: Vec<String> = peaks.iter().map(|p| p.layout.clone()).collect();
+    let mut layouts: Vec<String> = peaks.iter().map(|p| p.layout.clone()).chain(crossings.iter().map(|c| c.layout.clone())).collect();
     layouts.sort();
     layouts.dedup();
     let (mut results, mut fit_rows) = (Vec::new(), Vec::new());
     for layout in layouts {
-        let mut sel: Vec<&Peak> = peaks.iter().filter(|p| p.layout == layout && (opts.sizes.is_empty() || opts.sizes.contains(&p.n_side))).collect();
+        // The layout's sizes (with a peak or a crossing), as selected; a size whose peak summarize could
+        // not find still counts for the exclusion and for its crossings.
+        let mut sizes: Vec<usize> = peaks.iter().filter(|p| p.layout == layout).map(|p| p.n_side)
+            .chain(crossings.iter().filter(|c| c.layout == layout).flat_map(|c| [c.sizes.0, c.sizes.1]))
+            .filter(|n| opts.sizes.is_empty() || opts.sizes.contains(n)).collect();
+        sizes.sort_unstable();
+        sizes.dedup();
+        let sizes: Vec<usize> = sizes.into_iter().skip(opts.exclude_smallest).collect();
+        let mut sel: Vec<&Peak> = peaks.iter().filter(|p| p.layout == layout && sizes.contains(&p.n_side)).collect();
         sel.sort_by_key(|p| p.n_side);
-        let sel: Vec<&Peak> = sel.into_iter().skip(opts.exclude_smallest).collect();
         let l: Vec<f64> = sel.iter().map(|p| p.n_side as f64 / 2.0).collect();
         let series = |k: usize| -> (Vec<f64>, Vec<f64>) { sel.iter().map(|p| (p.q[k].value, p.q[k].error.max(1e-12 * p.q[k].value.abs()))).unzip() };
         let power = |k: usize| {
@@ -291,7 +298,7 @@ pub fn fss(summary_dir: &Path, out: &Path, opts: &FssOptions) -> Result<Vec<Expo
         let tc_fit = if sel.len() >= 4 {
             fit_tc_scaling(&l, &tc, &tc_err).map_err(|e| e.to_string())
         } else {
-            Err(format!("the shift fit needs 4 sizes, got {}", sel.len()))
+            Err(format!("the shift fit needs 4 sizes with a peak, got {}", sel.len()))
         };
         curve("tc_l", 0, &|li| tc_fit.as_ref().ok().map(|f| f.tc_infinity.value + f.s.value * li.powf(-1.0 / f.nu.value)));
         let (nu, tc_shift) = match &tc_fit {
@@ -309,7 +316,6 @@ pub fn fss(summary_dir: &Path, out: &Path, opts: &FssOptions) -> Result<Vec<Expo
         } else {
             Fitted::failed("α/ν failed")
         };
-        let sizes: Vec<usize> = sel.iter().map(|p| p.n_side).collect();
         let found: Vec<&CrossingRow> = crossings.iter().filter(|c| c.layout == layout && sizes.contains(&c.sizes.0) && sizes.contains(&c.sizes.1)).collect();
         results.push(Exponents {
             layout: layout.clone(),

@@ -665,15 +665,22 @@ fn reweighted_tables(groups: &BTreeMap<Key, Vec<RunData>>, out: &Path, opts: &Su
         let best = size.reliable.iter().filter_map(|&(a, b)| {
             find_peak(|t| Ok::<_, StatsError>(mh.at_temperature(t)?.averages.chi_prime(n_spins, t)), a, b, 41).ok().map(|p| (a, b, p))
         }).max_by(|x, y| x.2.value.total_cmp(&y.2.value));
-        let located = match best {
+        let mut located = match best {
             Some((a, b, p)) if p.interior => Located::Reweighted(a, b),
             _ => Located::Grid,
         };
+        let peaks_at = |located: Located| {
+            jackknife_vec(&size.all(), |g: &[usize]| peak_quantities(&size, &size.curves(g, located != Located::Grid)?, located))
+        };
+        let mut est = peaks_at(located);
+        // A peak that leaves its interval in some jackknife subset is not held by it either.
+        if est.is_err() && located != Located::Grid {
+            located = Located::Grid;
+            est = peaks_at(located);
+        }
         if located == Located::Grid {
             report.notes.push(format!("peaks: {layout} L_N = {n_side}: the χ′ peak is not inside a reliably reweighted interval; grid estimate"));
         }
-        let reweight = located != Located::Grid;
-        let est = jackknife_vec(&size.all(), |g: &[usize]| peak_quantities(&size, &size.curves(g, reweight)?, located));
         let (s_lo, s_hi) = located.interval();
         match est {
             Ok(e) => peak_rows.push(vec![layout.as_str().into(), (*n_side).into(), e[0].value.into(), e[0].error.into(), e[1].value.into(), e[1].error.into(),
@@ -729,21 +736,36 @@ fn crossing_tables(sizes: &[SizeData], out: &Path, report: &mut SummaryReport) -
         if pairs.is_empty() {
             continue;
         }
-        let reweight: Vec<bool> = (0..ls.len()).map(|s| pairs.iter().any(|&(k, l)| (k == s || k + 1 == s) && l != Located::Grid)).collect();
         let n_groups = ls.iter().map(|s| s.groups.len()).max().unwrap_or(0);
         let indices: Vec<usize> = (0..n_groups).collect();
-        let est = jackknife_covariance(&indices, |g: &[usize]| {
-            let curves: Vec<Curves> = ls.iter().zip(&reweight).map(|(s, &rw)| s.curves(g, rw)).collect::<Result<_, _>>()?;
-            Ok::<_, StatsError>(pairs.iter().map(|&(k, at)| {
-                let (lo, hi) = match at {
-                    Located::Reweighted(lo, hi) => (lo, hi),
-                    Located::Grid => (ls[k].range.0.max(ls[k + 1].range.0), ls[k].range.1.min(ls[k + 1].range.1)),
-                };
-                let points = if at == Located::Grid { 201 } else { 31 };
-                crossings(|t| curves[k].binder(t, at), |t| curves[k + 1].binder(t, at), lo, hi, points)
-                    .and_then(|f| steepest_crossing(&f, lo, hi)).map_or(f64::NAN, |c| c.x)
-            }).collect())
-        });
+        let joint = |pairs: &[(usize, Located)]| {
+            let reweight: Vec<bool> = (0..ls.len()).map(|s| pairs.iter().any(|&(k, l)| (k == s || k + 1 == s) && l != Located::Grid)).collect();
+            jackknife_covariance(&indices, |g: &[usize]| {
+                let curves: Vec<Curves> = ls.iter().zip(&reweight).map(|(s, &rw)| s.curves(g, rw)).collect::<Result<_, _>>()?;
+                Ok::<_, StatsError>(pairs.iter().map(|&(k, at)| {
+                    let (lo, hi) = match at {
+                        Located::Reweighted(lo, hi) => (lo, hi),
+                        Located::Grid => (ls[k].range.0.max(ls[k + 1].range.0), ls[k].range.1.min(ls[k + 1].range.1)),
+                    };
+                    let points = if at == Located::Grid { 201 } else { 31 };
+                    crossings(|t| curves[k].binder(t, at), |t| curves[k + 1].binder(t, at), lo, hi, points)
+                        .and_then(|f| steepest_crossing(&f, lo, hi)).map_or(f64::NAN, |c| c.x)
+                }).collect())
+            })
+        };
+        let mut est = joint(&pairs);
+        // A reweighted crossing lost in some jackknife subset (it left its interval) falls back to the grid.
+        if let Ok((e, _)) = &est
+            && pairs.iter().zip(e).any(|(p, e)| p.1 != Located::Grid && !e.error.is_finite())
+        {
+            for (p, e) in pairs.iter_mut().zip(e) {
+                if p.1 != Located::Grid && !e.error.is_finite() {
+                    p.1 = Located::Grid;
+                    report.notes.push(format!("Binder crossing {layout} L_N = {} and {}: leaves its reliable interval in a jackknife subset; grid estimate", ls[p.0].n_side, ls[p.0 + 1].n_side));
+                }
+            }
+            est = joint(&pairs);
+        }
         let (est, cov) = match est {
             Ok(e) => e,
             Err(e) => {
