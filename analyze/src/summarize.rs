@@ -839,3 +839,53 @@ fn traces_table(groups: &BTreeMap<Key, Vec<RunData>>, disordered: &BTreeMap<Key,
     write_table(&out.join("traces.csv"), &["layout", "n_side", "temperature", "run", "init", "step", "energy_per_node", "m_st"], &rows)?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parabola_through_three_points() {
+        // y = 2 − 3(x − 0.21)² on a non-uniform grid: the vertex is exact, and the interpolant
+        // reproduces the quadratic anywhere.
+        let f = |x: f64| 2.0 - 3.0 * (x - 0.21).powi(2);
+        let x = [0.16, 0.2, 0.27];
+        let y = [f(x[0]), f(x[1]), f(x[2])];
+        let (v, top) = parabola_vertex(x, y).unwrap();
+        assert!((v - 0.21).abs() < 1e-14 && (top - 2.0).abs() < 1e-14);
+        assert!((quadratic_at(x, y, 0.33) - f(0.33)).abs() < 1e-14);
+        // A minimum (or a line) has no maximum vertex.
+        assert_eq!(parabola_vertex(x, [1.0, 0.0, 1.0]), None);
+        assert_eq!(parabola_vertex(x, [0.0, 1.0, 2.75]), None);
+    }
+
+    #[test]
+    fn reliable_intervals_are_runs_of_reliable_points() {
+        let grid = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7];
+        let ok = [true, true, false, true, false, true, true];
+        // A lone reliable point is no interval; runs of two or more are.
+        assert_eq!(reliable_intervals(&grid, &ok), vec![(0.1, 0.2), (0.6, 0.7)]);
+        assert_eq!(reliable_intervals(&grid, &[true; 7]), vec![(0.1, 0.7)]);
+        assert!(reliable_intervals(&grid, &[false; 7]).is_empty());
+        assert_eq!(intersect(&[(0.1, 0.4), (0.5, 0.9)], &[(0.3, 0.6)]), vec![(0.3, 0.4), (0.5, 0.6)]);
+        assert!(intersect(&[(0.1, 0.2)], &[(0.2, 0.3)]).is_empty());
+    }
+
+    #[test]
+    fn blocks_follow_the_slowest_time() {
+        // 2000 frames: τ = 10 allows 20 blocks of 10 τ (capped at 10), τ = 40 five, τ = 500 still 2.
+        assert_eq!(block_count(2000, 10.0, 10), 10);
+        assert_eq!(block_count(2000, 40.0, 10), 5);
+        assert_eq!(block_count(2000, 500.0, 10), 2);
+        let taus = RunTaus { m2: Some(3.0), energy: None, area: Some(7.5) };
+        assert_eq!(taus.slowest(), 7.5);
+        assert_eq!(RunTaus { m2: None, energy: None, area: None }.slowest(), 0.5);
+    }
+
+    #[test]
+    fn spacing_of_a_membrane() {
+        // L_N = 24, C = 1.6 per node, T = 0.2: ΔT = 0.4/√(1.6 · 576) = 0.01318.
+        let dt = temperature_spacing(0.2, 1.6, 576.0).unwrap();
+        assert!((dt - 0.4 / (1.6f64 * 576.0).sqrt()).abs() < 1e-15 && (dt - 0.01318).abs() < 1e-5);
+    }
+}
