@@ -1634,8 +1634,11 @@ const FITS: [FssFit; 4] = [
     },
 ];
 
+/// `(value, error)` of one column of exponents.csv for each layout.
+type ExponentValues = BTreeMap<Layout, (f64, f64)>;
+
 /// `(value, error)` of `column` in exponents.csv for each layout.
-fn exponent_values(inp: &Inputs, column: &str) -> Result<BTreeMap<Layout, (f64, f64)>> {
+fn exponent_values(inp: &Inputs, column: &str) -> Result<ExponentValues> {
     let mut out = BTreeMap::new();
     let err_col = format!("{column}_err");
     if let Ok((t, idx)) = inp.exponents.need(&["layout", column, &err_col]) {
@@ -1676,7 +1679,7 @@ fn fss_fit(inp: &Inputs, spec: &FssFit) -> Result<Planned> {
     }
     let exps = exponent_values(inp, spec.exponent.0)?;
     // T_c(∞) by each method, labelled (the shift fit's is the intercept of the drawn fit).
-    let tc_inf: Vec<(&str, BTreeMap<Layout, (f64, f64)>)> = if spec.quantity == "tc_l" {
+    let tc_inf: Vec<(&str, ExponentValues)> = if spec.quantity == "tc_l" {
         vec![("shift fit", exponent_values(inp, "tc_shift")?), ("Binder crossings", exponent_values(inp, "tc_crossings")?)]
     } else {
         Vec::new()

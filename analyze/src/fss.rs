@@ -16,6 +16,7 @@
 //!   weighted by `1/σ_i²`, with the variance `wᵀ C w` from their jackknife covariance `C`
 //!   (crossings sharing a size are correlated), and the diagonal χ² against it;
 //! - `ν = 1/(1 + (α/ν)/2)` from hyperscaling in d = 2.
+//!
 //! Each fit carries a `status`, `ok` or `failed: reason`; a failed fit leaves its values empty and
 //! never stops the others from being written. Every T_c(∞) is labelled with its method.
 
