@@ -94,7 +94,7 @@ pub enum Command {
         /// A0 for runs whose metadata has none.
         #[arg(long)]
         a0: Option<f64>,
-        /// Jackknife blocks (single runs; reweighted peaks).
+        /// Most jackknife blocks of a single run (fewer where its slowest τ_int asks for longer blocks).
         #[arg(long, default_value_t = 10)]
         blocks: usize,
     },

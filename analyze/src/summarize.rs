@@ -26,6 +26,9 @@
 //! temperature, group j holds the j-th run of each temperature; else block j of every run); the
 //! crossings of one layout share one jackknife, so their covariance is written too.
 //! [`temperature_spacing`] gives the spacing a size needs for its histograms to overlap.
+//!
+//! **Membrane.** κ_R(T, L) from the smallest-q height modes, and the flexural–Ising coupling g of
+//! α_T = α_pristine − (g/(μ+λ)) d⟨m²⟩/dT per puckered size (MODEL.md §6).
 //! Output tables: docs/summary-format.md.
 
 use std::collections::BTreeMap;
@@ -37,7 +40,7 @@ use crate::observables::{RadialBin, ThermalScale};
 use crate::stats::autocorrelation::BLOCK_TAU_FACTOR;
 use crate::stats::{
     Averages, MultiHistogram, Run, Sample, StatsError, block_ranges, crossings, find_peak, finite_difference,
-    integrated_autocorrelation, jackknife_covariance, jackknife_vec, merge_groups, split_into_blocks,
+    integrated_autocorrelation, jackknife, jackknife_covariance, jackknife_vec, merge_groups, split_into_blocks,
     steepest_crossing, temperature_spacing,
 };
 use crate::observables::FramesTable;
@@ -275,6 +278,8 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
     let mut area_series: BTreeMap<(String, usize), Vec<[f64; 4]>> = BTreeMap::new();
     // (layout, L_N) → (T, C per node) for the spacing table.
     let mut heat: BTreeMap<(String, usize), Vec<(f64, f64)>> = BTreeMap::new();
+    // (layout, L_N) → (T, ⟨m²⟩, error) for the coupling fit.
+    let mut m2_series: BTreeMap<(String, usize), Vec<[f64; 3]>> = BTreeMap::new();
     for (Key(layout, n_side, t), runs) in &groups {
         let (n_spins, n_nodes) = ((n_side * n_side) as f64 / 4.0, (n_side * n_side) as f64);
         let a0 = runs[0].a0;
@@ -309,11 +314,13 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
             area_series.entry((layout.clone(), *n_side)).or_default().push([*t, est[7].value, est[7].error, runs.len() as f64]);
         }
         heat.entry((layout.clone(), *n_side)).or_default().push((*t, est[5].value));
+        m2_series.entry((layout.clone(), *n_side)).or_default().push([*t, est[0].value, est[0].error]);
     }
     write_table(&out.join("observables.csv"), &header, &rows)?;
 
     // α_T by finite differences of ⟨A⟩/A0 over each size's temperature grid.
     let mut alpha_rows = Vec::new();
+    let mut alpha: BTreeMap<(String, usize), Vec<[f64; 3]>> = BTreeMap::new();
     for ((layout, n_side), pts) in &area_series {
         if pts.len() < 2 {
             report.notes.push(format!("alpha_t: {layout} L_N = {n_side} has one temperature; α_T needs two"));
@@ -328,9 +335,12 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
             let n_runs = pts[lo][3].min(pts[hi][3]) as usize;
             let method = if n_runs >= 2 { ErrorMethod::Runs } else { ErrorMethod::Blocks };
             alpha_rows.push(vec![layout.as_str().into(), (*n_side).into(), t[i].into(), d.value.into(), d.error.into(), n_runs.into(), method.name().into()]);
+            alpha.entry((layout.clone(), *n_side)).or_default().push([t[i], d.value, d.error]);
         }
     }
     write_table(&out.join("alpha_t.csv"), &["layout", "n_side", "temperature", "alpha_t", "alpha_t_err", "n_runs", "error_method"], &alpha_rows)?;
+
+    coupling_table(&groups, &alpha, &m2_series, out)?;
 
     // The spacing each size needs for reweighting (ΔT ≲ 2T/√(C N)) beside the spacing it has.
     let mut spacing_rows = Vec::new();
@@ -364,6 +374,72 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
     spectrum_table(&groups, out)?;
     traces_table(&groups, &disordered, out)?;
     Ok(report)
+}
+
+/// The flexural–Ising coupling of MODEL.md §6, `α_T = α_pristine − (g/(μ+λ)) d⟨m²⟩/dT` with
+/// `μ + λ = k`, per puckered (layout, L_N): `y_i = α_T(T_i) − α_pristine(T_i)` against
+/// `x_i = d⟨m²⟩/dT` (finite differences on the same grid), fitted as `y = −G x` through the origin by
+/// effective-variance least squares (`σ_i² = σ_y² + G² σ_x²`, iterated), `g = k G`, `σ_g = k σ_G`.
+/// α_pristine is the pristine sheet's own α_T at the same L_N and T where one was simulated
+/// (`pristine_source = data`), else the theory curve ([`pristine_alpha_t`], `theory`). The errors of
+/// x and y come from the same runs and are treated as independent.
+fn coupling_table(groups: &BTreeMap<Key, Vec<RunData>>, alpha: &BTreeMap<(String, usize), Vec<[f64; 3]>>, m2: &BTreeMap<(String, usize), Vec<[f64; 3]>>, out: &Path) -> Result<(), AnalyzeError> {
+    let mut rows = Vec::new();
+    for ((layout, n_side), pts) in alpha {
+        if layout == "pristine" {
+            continue;
+        }
+        let Some(meta) = groups.iter().find(|(k, _)| &k.0 == layout && k.1 == *n_side).map(|(_, r)| &r[0].meta) else { continue };
+        let pristine = alpha.get(&("pristine".to_string(), *n_side));
+        let Some(m) = m2.get(&(layout.clone(), *n_side)) else { continue };
+        let (t, v, e): (Vec<f64>, Vec<f64>, Vec<f64>) = (m.iter().map(|p| p[0]).collect(), m.iter().map(|p| p[1]).collect(), m.iter().map(|p| p[2].max(f64::MIN_POSITIVE)).collect());
+        let slope = finite_difference(&t, &v, &e)?;
+        let mut from_data = true;
+        let mut xy = Vec::new();
+        for p in pts {
+            let Some(i) = t.iter().position(|x| x.to_bits() == p[0].to_bits()) else { continue };
+            let base = pristine.and_then(|q| q.iter().find(|q| q[0].to_bits() == p[0].to_bits()));
+            let (a0, s0) = match base {
+                Some(q) => (q[1], q[2]),
+                None => {
+                    from_data = false;
+                    (pristine_alpha_t(meta.k, meta.kappa, p[0]), 0.0)
+                }
+            };
+            xy.push((slope[i].value, slope[i].error, p[1] - a0, (p[2] * p[2] + s0 * s0).sqrt()));
+        }
+        let fit = fit_through_origin(&xy);
+        let source = if from_data { "data" } else { "theory" };
+        let row: Vec<Cell> = match fit {
+            Ok((g, ge, chi2, dof)) => vec![layout.as_str().into(), (*n_side).into(), (meta.k * g).into(), (meta.k * ge).into(), chi2.into(), dof.into(), source.into(), "ok".into()],
+            Err(err) => vec![layout.as_str().into(), (*n_side).into(), Cell::Float(None), Cell::Float(None), Cell::Float(None), 0usize.into(), source.into(), format!("failed: {err}").replace(',', ";").into()],
+        };
+        rows.push(row);
+    }
+    write_table(&out.join("coupling.csv"), &["layout", "n_side", "g", "g_err", "chi2", "dof", "pristine_source", "status"], &rows)?;
+    Ok(())
+}
+
+/// `y = −G x` through `(x ± σ_x, y ± σ_y)` points by effective-variance least squares:
+/// `(G, σ_G, χ², dof)` with `G = −Σ w x y/Σ w x²`, `w = 1/(σ_y² + G² σ_x²)` iterated from `G` of
+/// `w = 1/σ_y²` (30 rounds; the fixed point is reached long before for well-determined slopes).
+fn fit_through_origin(points: &[(f64, f64, f64, f64)]) -> Result<(f64, f64, f64, usize), StatsError> {
+    let used: Vec<&(f64, f64, f64, f64)> = points.iter().filter(|p| p.0.is_finite() && p.2.is_finite() && p.3 > 0.0 && p.1.is_finite()).collect();
+    if used.len() < 2 {
+        return Err(StatsError::TooFew { what: "temperatures with α_T and d⟨m²⟩/dT", needed: 2, got: used.len() });
+    }
+    let mut g = 0.0;
+    let mut sums = (0.0, 0.0);
+    for round in 0..30 {
+        let w = |p: &(f64, f64, f64, f64)| 1.0 / (p.3 * p.3 + if round == 0 { 0.0 } else { g * g * p.1 * p.1 });
+        sums = used.iter().fold((0.0, 0.0), |(sxy, sxx), p| (sxy + w(p) * p.0 * p.2, sxx + w(p) * p.0 * p.0));
+        if sums.1 <= 0.0 {
+            return Err(StatsError::Singular("coupling fit (d⟨m²⟩/dT all zero)"));
+        }
+        g = -sums.0 / sums.1;
+    }
+    let chi2 = used.iter().map(|p| (p.2 + g * p.0).powi(2) / (p.3 * p.3 + g * g * p.1 * p.1)).sum();
+    Ok((g, 1.0 / sums.1.sqrt(), chi2, used.len() - 1))
 }
 
 /// Copy the last snapshot of the first run of each (layout, L_N, T) into `dir` as
@@ -791,25 +867,34 @@ fn crossing_tables(sizes: &[SizeData], out: &Path, report: &mut SummaryReport) -
     Ok(())
 }
 
-/// Radially binned height spectra averaged over the runs of each group, with the collapse.
+/// Radially binned height spectra averaged over the runs of each group, with the collapse; and the
+/// renormalized bending rigidity of the smallest non-zero q bin, `κ_R = k_B T/⟨|h(q)|² A q⁴⟩`
+/// (harmonic: `⟨|h_q|²⟩ = k_B T/(A κ q⁴)`), with its jackknife error over the group's runs.
 fn spectrum_table(groups: &BTreeMap<Key, Vec<RunData>>, out: &Path) -> Result<(), AnalyzeError> {
-    let mut rows = Vec::new();
+    let (mut rows, mut kappa_rows) = (Vec::new(), Vec::new());
     for (Key(layout, n_side, t), runs) in groups {
         let spectra: Vec<&Vec<RadialBin>> = runs.iter().filter_map(|r| r.spectrum.as_ref()).collect();
         let Some(first) = spectra.first() else { continue };
         let m = &runs[0].meta;
         let scale = ThermalScale::from_lattice_constants(m.k, m.kappa, *t);
+        let mut kappa_done = false;
         for (b, bin) in first.iter().enumerate() {
             let vals: Vec<(f64, f64, f64)> = spectra.iter().filter_map(|s| s.get(b)).map(|x| (x.q, x.power, x.area_q4_power)).collect();
             let n = vals.len() as f64;
             let mean = |f: &dyn Fn(&(f64, f64, f64)) -> f64| vals.iter().map(f).sum::<f64>() / n;
             let (q, power, aq4) = (mean(&|v| v.0), mean(&|v| v.1), mean(&|v| v.2));
             let err = (vals.len() >= 2).then(|| (vals.iter().map(|v| (v.1 - power).powi(2)).sum::<f64>() / (n * (n - 1.0))).sqrt());
-            let _ = bin;
             rows.push(vec![layout.as_str().into(), (*n_side).into(), (*t).into(), q.into(), (q / scale.q_th()).into(), power.into(), err.into(), (aq4 * m.kappa / t).into()]);
+            if !kappa_done && bin.q > 0.0 && aq4 > 0.0 {
+                kappa_done = true;
+                let per_run: Vec<f64> = vals.iter().map(|v| v.2).collect();
+                let err = jackknife(&per_run, |g: &[f64]| Ok::<_, StatsError>(t * g.len() as f64 / g.iter().sum::<f64>())).ok().map(|e| e.error);
+                kappa_rows.push(vec![layout.as_str().into(), (*n_side).into(), (*t).into(), q.into(), (t / aq4).into(), err.into(), (t / aq4 / m.kappa).into()]);
+            }
         }
     }
     write_table(&out.join("spectrum.csv"), &["layout", "n_side", "temperature", "q", "q_over_qth", "h2", "h2_err", "collapse"], &rows)?;
+    write_table(&out.join("kappa_r.csv"), &["layout", "n_side", "temperature", "q", "kappa_r", "kappa_r_err", "kappa_r_over_kappa"], &kappa_rows)?;
     Ok(())
 }
 
@@ -880,6 +965,19 @@ mod tests {
         let taus = RunTaus { m2: Some(3.0), energy: None, area: Some(7.5) };
         assert_eq!(taus.slowest(), 7.5);
         assert_eq!(RunTaus { m2: None, energy: None, area: None }.slowest(), 0.5);
+    }
+
+    #[test]
+    fn coupling_fit_recovers_a_known_slope() {
+        // y = −2.5 x exactly at four points with σ_y = 0.1, σ_x = 0: G = 2.5, σ_G = 0.1/√Σx², χ² = 0.
+        let pts: Vec<(f64, f64, f64, f64)> = [1.0, -2.0, 0.5, 3.0].iter().map(|&x| (x, 0.0, -2.5 * x, 0.1)).collect();
+        let (g, ge, chi2, dof) = fit_through_origin(&pts).unwrap();
+        assert!((g - 2.5).abs() < 1e-12 && (ge - 0.1 / 14.25f64.sqrt()).abs() < 1e-12 && chi2 < 1e-20 && dof == 3);
+        // Errors in x enter the weights as G² σ_x²: with σ_x = 0.04 everywhere σ_eff² = 0.01 + 0.01.
+        let noisy: Vec<(f64, f64, f64, f64)> = pts.iter().map(|p| (p.0, 0.04, p.2, p.3)).collect();
+        let (_, ge2, _, _) = fit_through_origin(&noisy).unwrap();
+        assert!((ge2 - 0.02f64.sqrt() / 14.25f64.sqrt()).abs() < 1e-9, "{ge2}");
+        assert!(fit_through_origin(&pts[..1]).is_err());
     }
 
     #[test]
