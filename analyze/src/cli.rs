@@ -116,7 +116,7 @@ pub enum Command {
         /// A0 for runs whose metadata has none.
         #[arg(long)]
         a0: Option<f64>,
-        /// Jackknife blocks (single runs; reweighted peaks).
+        /// Most jackknife blocks of a single run (fewer where its slowest τ_int asks for longer blocks).
         #[arg(long, default_value_t = 10)]
         blocks: usize,
     },
@@ -133,6 +133,19 @@ pub enum Command {
         /// Leave out this many of the smallest sizes (the original study left out 2).
         #[arg(long, default_value_t = 0)]
         exclude_smallest: usize,
+    },
+    /// The temperature spacing a size needs for multi-histogram reweighting: ΔT ≲ 2T/√(C·N).
+    Spacing {
+        /// Nodes per side L_N (N = L_N² nodes).
+        #[arg(long)]
+        size: usize,
+        /// Temperatures (comma-separated).
+        #[arg(long, value_delimiter = ',', required = true)]
+        temperature: Vec<f64>,
+        /// Specific heat per node C (k_B = 1); a membrane's phonon background alone is ≈ 1.5–1.7, and
+        /// summarize writes the measured one into spacing.csv.
+        #[arg(long, default_value_t = 1.6)]
+        heat_capacity: f64,
     },
     /// Every figure of docs/model.md §8 as SVG, with its data as CSV beside it.
     Figures(FiguresArgs),
@@ -213,14 +226,30 @@ pub fn run(cli: Cli) -> Result<String, AnalyzeError> {
         }
         Command::Fss { summary, out, sizes, exclude_smallest } => {
             let ex = fss(&summary, &out, &FssOptions { sizes, exclude_smallest })?;
-            let mut text = String::from("layout    sizes         γ/ν             α/ν             β/ν             ν (T_c fit)     T_c(∞)\n");
+            let mut text = String::new();
             for e in &ex {
-                text += &format!("{:<9} {:<13} {:.3} ± {:.3}   {:.3} ± {:.3}   {:.3} ± {:.3}   {:.3} ± {:.3}   {:.4} ± {:.4}\n",
-                    e.layout, e.sizes.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(","), e.gamma_over_nu, e.gamma_over_nu_err,
-                    e.alpha_over_nu, e.alpha_over_nu_err, e.beta_over_nu, e.beta_over_nu_err, e.nu, e.nu_err, e.tc_infinity, e.tc_infinity_err);
+                text += &format!("{} (L_N = {})\n", e.layout, e.sizes.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", "));
+                for (label, f) in [("γ/ν", &e.gamma_over_nu), ("α/ν (C_max = c0 + c1 L^(α/ν))", &e.alpha_over_nu), ("c1 (C_max = c0 + c1 ln L)", &e.c_max_log_slope),
+                    ("β/ν", &e.beta_over_nu), ("ν (shift fit)", &e.nu), ("ν (hyperscaling)", &e.nu_hyperscaling), ("T_c(∞) (shift fit)", &e.tc_shift),
+                    ("T_c(∞) (Binder crossings)", &e.tc_crossings)] {
+                    text += &format!("  {label:<32} {f}\n");
+                }
+                if !e.c_max_preferred.is_empty() {
+                    text += &format!("  C_max form preferred (likelihood-ratio test, 95 %): {}\n", e.c_max_preferred);
+                }
             }
             text += "2D Ising  γ/ν = 1.75, α/ν = 0, β/ν = 0.125, ν = 1\n";
             Ok(text + &format!("wrote {}", out.display()))
+        }
+        Command::Spacing { size, temperature, heat_capacity } => {
+            let n = (size * size) as f64;
+            let mut text = format!("L_N = {size}, C = {heat_capacity} per node: neighbouring temperatures at most ΔT = 2T/√(C N) apart");
+            for t in temperature {
+                let dt = crate::stats::temperature_spacing(t, heat_capacity, n)
+                    .ok_or_else(|| AnalyzeError::Usage(format!("--temperature {t} and --heat-capacity {heat_capacity} must be positive")))?;
+                text += &format!("\nT = {t}: ΔT ≤ {dt:.5}");
+            }
+            Ok(text)
         }
         Command::Figures(FiguresArgs { summary, fss, out }) => {
             let _lock = crate::lock::lock_output(&out)?;
