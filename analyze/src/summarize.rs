@@ -41,7 +41,7 @@ use std::path::{Path, PathBuf};
 
 use crate::csv::{Cell, write_table};
 use crate::error::AnalyzeError;
-use crate::observables::{RadialBin, ThermalScale};
+use crate::observables::{EnergySource, RadialBin, ThermalScale};
 use crate::stats::autocorrelation::BLOCK_TAU_FACTOR;
 use crate::stats::{
     Averages, MultiHistogram, Run, Sample, StatsError, block_ranges, crossings, find_peak, finite_difference,
@@ -94,7 +94,7 @@ pub struct RunTaus {
 impl RunTaus {
     /// τ_int of `m_st²`, `E` and `A` of a run's equilibrated frames.
     pub fn of(samples: &[Sample], area: &[f64]) -> Self {
-        let tau = |x: Vec<f64>| integrated_autocorrelation(&x).ok().map(|t| t.tau_int);
+        let tau = |x: Vec<f64>| integrated_autocorrelation(&x).ok().map(|t| t.tau_int).filter(|t| t.is_finite());
         RunTaus {
             m2: tau(samples.iter().map(|s| s.m * s.m).collect()),
             energy: tau(samples.iter().map(|s| s.energy).collect()),
@@ -363,7 +363,8 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
             let needed = temperature_spacing(t, c, n_nodes);
             let next = pts.get(i + 1).map(|p| p.0 - t);
             let ok = next.map(|d| needed.is_some_and(|n| d <= n));
-            if ok == Some(false) {
+            // Without a measured C (runs reduced with --energy none) nothing can be said.
+            if ok == Some(false) && c.is_finite() {
                 report.notes.push(format!("spacing: {layout} L_N = {n_side}: T = {t} → {:.4} is wider than the {:.4} its histograms allow", next.unwrap_or(f64::NAN), needed.unwrap_or(f64::NAN)));
             }
             spacing_rows.push(vec![layout.as_str().into(), (*n_side).into(), t.into(), c.into(), needed.into(), next.into(), ok.map(u64::from).map_or(Cell::Float(None), Cell::Int)]);
@@ -555,6 +556,8 @@ struct SizeData {
     reliable: Vec<(f64, f64)>,
     /// The simulated temperature range.
     range: (f64, f64),
+    /// Whether every run has energies (none reduced with `--energy none`), so that it can be reweighted.
+    energies: bool,
 }
 
 /// The curves of one size from a subset of its groups: the multi-histogram solution (when asked for)
@@ -732,31 +735,41 @@ fn reweighted_tables(groups: &BTreeMap<Key, Vec<RunData>>, out: &Path, opts: &Su
             continue;
         }
         let (jk, method) = size_groups(data, opts.blocks)?;
-        let size = SizeData { layout: layout.clone(), n_side: *n_side, groups: jk, method, reliable: Vec::new(), range: (lo, hi) };
-        let full = size.curves(&size.all(), true)?;
-        let mh = full.mh()?;
-        let weak: Vec<(f64, f64)> = mh.neighbour_overlaps().iter().filter(|o| o.overlap < MIN_OVERLAP).map(|o| (1.0 / o.beta_lo, 1.0 / o.beta_hi)).collect();
-        let (n_spins, n_nodes) = size.spins_nodes();
-        let (mut grid, mut ok) = (Vec::new(), Vec::new());
-        for i in 0..opts.grid_points {
-            let t = lo + (hi - lo) * i as f64 / (opts.grid_points - 1) as f64;
-            let r = mh.at_temperature(t)?;
-            let in_gap = weak.iter().any(|&(a, b)| t > a.min(b) && t < a.max(b));
-            let reliable = r.effective_samples >= MIN_EFFECTIVE_FRAMES && !in_gap;
-            let a = r.averages;
-            curve_rows.push(vec![layout.as_str().into(), (*n_side).into(), t.into(), a.chi_prime(n_spins, t).into(), a.specific_heat(n_nodes, t).into(),
-                a.binder().into(), a.abs_m.into(), a.m2.into(), u64::from(reliable).into()]);
-            grid.push(t);
-            ok.push(reliable);
-        }
-        let size = SizeData { reliable: reliable_intervals(&grid, &ok), ..size };
-        // The χ′ peak: in the reliable interval holding the highest one, if it lies inside it.
-        let best = size.reliable.iter().filter_map(|&(a, b)| {
-            find_peak(|t| Ok::<_, StatsError>(mh.at_temperature(t)?.averages.chi_prime(n_spins, t)), a, b, 41).ok().map(|p| (a, b, p))
-        }).max_by(|x, y| x.2.value.total_cmp(&y.2.value));
-        let mut located = match best {
-            Some((a, b, p)) if p.interior => Located::Reweighted(a, b),
-            _ => Located::Grid,
+        // Runs reduced with `--energy none` have no histograms to reweight: grid estimates only.
+        let energies = !data.iter().any(|r| r.meta.energy_source == EnergySource::None.name());
+        let size = SizeData { layout: layout.clone(), n_side: *n_side, groups: jk, method, reliable: Vec::new(), range: (lo, hi), energies };
+        let mut located = Located::Grid;
+        let size = if energies {
+            let full = size.curves(&size.all(), true)?;
+            let mh = full.mh()?;
+            let weak: Vec<(f64, f64)> = mh.neighbour_overlaps().iter().filter(|o| o.overlap < MIN_OVERLAP).map(|o| (1.0 / o.beta_lo, 1.0 / o.beta_hi)).collect();
+            let (n_spins, n_nodes) = size.spins_nodes();
+            let (mut grid, mut ok) = (Vec::new(), Vec::new());
+            for i in 0..opts.grid_points {
+                let t = lo + (hi - lo) * i as f64 / (opts.grid_points - 1) as f64;
+                let r = mh.at_temperature(t)?;
+                let in_gap = weak.iter().any(|&(a, b)| t > a.min(b) && t < a.max(b));
+                let reliable = r.effective_samples >= MIN_EFFECTIVE_FRAMES && !in_gap;
+                let a = r.averages;
+                curve_rows.push(vec![layout.as_str().into(), (*n_side).into(), t.into(), a.chi_prime(n_spins, t).into(), a.specific_heat(n_nodes, t).into(),
+                    a.binder().into(), a.abs_m.into(), a.m2.into(), u64::from(reliable).into()]);
+                grid.push(t);
+                ok.push(reliable);
+            }
+            let size = SizeData { reliable: reliable_intervals(&grid, &ok), ..size };
+            // The χ′ peak: in the reliable interval holding the highest one, if it lies inside it.
+            let best = size.reliable.iter().filter_map(|&(a, b)| {
+                find_peak(|t| Ok::<_, StatsError>(mh.at_temperature(t)?.averages.chi_prime(n_spins, t)), a, b, 41).ok().map(|p| (a, b, p))
+            }).max_by(|x, y| x.2.value.total_cmp(&y.2.value));
+            if let Some((a, b, p)) = best
+                && p.interior
+            {
+                located = Located::Reweighted(a, b);
+            }
+            size
+        } else {
+            report.notes.push(format!("reweighting: {layout} L_N = {n_side} has runs reduced without energies (--energy none): grid estimates only"));
+            size
         };
         let peaks_at = |located: Located| {
             jackknife_vec(&size.all(), |g: &[usize]| peak_quantities(&size, &size.curves(g, located != Located::Grid)?, located))
@@ -793,7 +806,7 @@ fn crossing_tables(sizes: &[SizeData], out: &Path, report: &mut SummaryReport) -
     layouts.dedup();
     for layout in layouts {
         let ls: Vec<&SizeData> = sizes.iter().filter(|s| s.layout == layout).collect();
-        let full: Vec<Curves> = ls.iter().map(|s| s.curves(&s.all(), true)).collect::<Result<_, _>>()?;
+        let full: Vec<Curves> = ls.iter().map(|s| s.curves(&s.all(), s.energies)).collect::<Result<_, _>>()?;
         // Each consecutive pair: searched in the overlap of both sizes' reliable intervals holding the
         // steepest crossing, else on the grid.
         let mut pairs: Vec<(usize, Located)> = Vec::new();

@@ -37,7 +37,8 @@ pub struct Averages {
 }
 
 impl Averages {
-    /// Plain averages of `samples` (each with weight 1). Errors: no samples, or a non-finite value.
+    /// Plain averages of `samples` (each with weight 1). Errors: no samples, or an infinite value or a
+    /// NaN order parameter (a NaN energy, "not measured", makes the energy averages NaN).
     pub fn of(samples: &[Sample]) -> Result<Self, StatsError> {
         Self::weighted_iter(samples.iter().map(|s| (*s, 1.0)))
     }
@@ -65,7 +66,11 @@ impl Averages {
         let (mut w_sum, mut e, mut m, mut m2, mut abs_m, mut m4) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
         let mut count = 0;
         for (s, w) in items.clone() {
-            super::finite("frame energy", s.energy)?;
+            // NaN is a run reduced without energies (`reduce --energy none`): its energy averages
+            // are NaN; an infinite energy is corrupt data.
+            if !s.energy.is_nan() {
+                super::finite("frame energy", s.energy)?;
+            }
             super::finite("frame order parameter", s.m)?;
             if !(w.is_finite() && w >= 0.0) {
                 return Err(StatsError::InvalidValue {
