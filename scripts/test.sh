@@ -1,13 +1,15 @@
 #!/usr/bin/env bash
 # The project's test command (README "Run the tests"): installs what the tests need on a fresh
-# Debian machine (HDF5 for the H5MD reader, Python's generic MCAP readers for the decode check),
-# then runs every Rust test and the Python decode test.
+# Debian machine (HDF5 for the H5MD reader, LAMMPS for the cross-engine checks, Python's generic
+# MCAP readers for the decode check, gsd and numpy for the HOOMD export check), then runs every
+# Rust test and the Python tests.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 need_apt=()
 dpkg -s libhdf5-dev >/dev/null 2>&1 || need_apt+=(libhdf5-dev)
 dpkg -s pkg-config >/dev/null 2>&1 || need_apt+=(pkg-config)
+command -v lmp >/dev/null 2>&1 || need_apt+=(lammps)
 if [ ${#need_apt[@]} -gt 0 ]; then
   apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need_apt[@]}" >/dev/null
 fi

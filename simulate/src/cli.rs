@@ -45,6 +45,21 @@ pub enum Command {
         #[command(flatten)]
         settings: Settings,
     },
+    /// Write one run (the flags of `run`) as input for another engine: LAMMPS or HOOMD-blue 4.
+    Export {
+        /// Engine to write for.
+        #[arg(long, value_enum)]
+        engine: crate::export::Engine,
+        /// TOML file with the same keys as the flags.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Print the summary as one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Settings; `--out` is the folder to write [default: out/export-ENGINE].
+        #[command(flatten)]
+        settings: Settings,
+    },
     /// Run every simulation of a study file (skips complete runs, resumes killed ones).
     Study {
         /// Study file (TOML), e.g. studies/quick.toml.
@@ -95,6 +110,21 @@ pub fn run(cli: Cli) -> Result<String, SimError> {
                 None => go()?,
             };
             Ok(format!("{} {} steps, A0 = {:.6}\nwrote {}", if s.resumed { "resumed;" } else { "ran" }, s.steps, s.relaxed_area, s.out))
+        }
+        Command::Export { engine, config, json, settings } => {
+            let settings = settings_with_file(settings, config.as_ref())?;
+            let dir = settings.out.clone().unwrap_or_else(|| PathBuf::from(format!("out/export-{}", engine.name())));
+            let cfg = RunConfig::resolve(settings, false)?;
+            let s = crate::export::export_command(&cfg, engine, &dir)?;
+            Ok(if json {
+                serde_json::to_string(&s).unwrap_or_default()
+            } else {
+                format!(
+                    "exported {} sheet, L_N = {}, T = {} for {}: E/N = {:.12}, A0 = {:.9}\nwrote {}\nrun it with: (cd {} && {})",
+                    cfg.model.layout, cfg.model.n_side, cfg.temperature, engine.name(), s.energy_per_node, s.a0,
+                    s.files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(", "), dir.display(), engine.command()
+                )
+            })
         }
         Command::Study { file } => {
             let study = crate::study::Study::from_file(&file)?;

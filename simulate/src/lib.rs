@@ -5,6 +5,7 @@
 //! - [`md`]: NVE and MTK NPT integrators;
 //! - [`config`]: settings from defaults, TOML files and flags;
 //! - [`run`]: the `relax` and `run` commands with streamed, resumable output;
+//! - [`export`]: one run as LAMMPS or HOOMD-blue input;
 //! - [`study`]: every simulation of a study file;
 //! - [`bench`]: throughput measurement.
 #![deny(missing_docs)]
@@ -13,6 +14,7 @@ pub mod bench;
 pub mod cli;
 pub mod config;
 pub mod error;
+pub mod export;
 pub mod md;
 pub mod relax;
 pub mod run;

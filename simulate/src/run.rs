@@ -170,7 +170,7 @@ pub fn relax_command(cfg: &RunConfig) -> Result<RelaxSummary, SimError> {
     Ok(summary)
 }
 
-fn create_parent(path: &Path) -> Result<(), SimError> {
+pub(crate) fn create_parent(path: &Path) -> Result<(), SimError> {
     match path.parent() {
         Some(dir) if !dir.as_os_str().is_empty() => std::fs::create_dir_all(dir)
             .map_err(|e| SimError::Config(format!("cannot create output folder {}: {e}", dir.display()))),
@@ -198,6 +198,39 @@ fn read_relaxed(path: &Path, cfg: &RunConfig) -> Result<(Vec<Vec3>, PeriodicBox,
     }
     let c = last.ok_or_else(|| SimError::Config(format!("{}: no relaxed state (checkpoint) in the file", path.display())))?;
     Ok((unflatten(&c.positions), PeriodicBox::new(c.lx, c.ly), info.relaxed_energy))
+}
+
+/// The state a run starts from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StartingState {
+    /// Node positions (relaxed, not wrapped into the box).
+    pub positions: Vec<Vec3>,
+    /// Maxwell–Boltzmann velocities at the run's temperature, zero total momentum.
+    pub velocities: Vec<Vec3>,
+    /// The relaxed box; its area is A0.
+    pub cell: PeriodicBox,
+    /// Energy of the relaxed state.
+    pub energy: f64,
+    /// Name of the initial state it was relaxed from (`file` for `--from`).
+    pub init_name: &'static str,
+}
+
+/// The state `run` starts from: relaxed from `--init` (or read from `--from`), with velocities
+/// drawn from the seed's stream after the initial jitter, so that every engine it is exported to
+/// starts from the same microstate.
+pub fn starting_state(cfg: &RunConfig) -> Result<StartingState, SimError> {
+    let (positions, cell, energy, init_name, mut rng) = match &cfg.from {
+        Some(path) => {
+            let (p, c, e) = read_relaxed(path, cfg)?;
+            (p, c, e, "file", Rng::new(cfg.seed))
+        }
+        None => {
+            let (_, p, c, r, rng) = relax_state(cfg)?;
+            (p, c, r.evaluation.energy, cfg.init.name(), rng)
+        }
+    };
+    let velocities = maxwell_boltzmann(positions.len(), cfg.temperature, &mut rng);
+    Ok(StartingState { positions, velocities, cell, energy, init_name })
 }
 
 /// What a finished `run` reports.
@@ -251,22 +284,12 @@ pub fn run_with_progress(cfg: &RunConfig, resume: bool, progress: Option<&indica
         if resume && cfg.out.exists() {
             return Ok(RunSummary { out: cfg.out.display().to_string(), steps: cfg.steps, relaxed_area: f64::NAN, resumed: false });
         }
-        let (positions, cell, e0, init_name, mut rng) = match &cfg.from {
-            Some(path) => {
-                let (p, c, e) = read_relaxed(path, cfg)?;
-                (p, c, e, "file", Rng::new(cfg.seed))
-            }
-            None => {
-                let (_, p, c, r, rng) = relax_state(cfg)?;
-                (p, c, r.evaluation.energy, cfg.init.name(), rng)
-            }
-        };
-        let velocities = maxwell_boltzmann(positions.len(), cfg.temperature, &mut rng);
-        let a0 = cell.area();
+        let start = starting_state(cfg)?;
+        let a0 = start.cell.area();
         let ensemble = match cfg.integrator.ensemble { Ensemble::Npt => "npt", Ensemble::Nve => "nve" };
-        let info = run_info(cfg, ensemble, init_name, a0, e0);
+        let info = run_info(cfg, ensemble, start.init_name, a0, start.energy);
         let writer = TrajectoryWriter::create_file(&cfg.out, &info, &writer_options(cfg))?;
-        let state = State::new(positions, velocities, cell, cfg.integrator.chain_length);
+        let state = State::new(start.positions, start.velocities, start.cell, cfg.integrator.chain_length);
         (state, writer, a0, false)
     };
 

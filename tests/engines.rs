@@ -1,0 +1,194 @@
+//! Cross-engine checks of `pucker-simulate export --engine lammps` with Debian's LAMMPS (`lmp`,
+//! which `scripts/test.sh` installs): at T = 0, LAMMPS' energy and in-plane virial stress of the
+//! exported relaxed state equal ours; a short NPT run's dump reads back through
+//! `pucker-analyze reduce`.
+//!
+//! Without `lmp` on the PATH these tests print why and pass, so that `cargo test` works on a
+//! machine without LAMMPS; CI installs it, so there they always run.
+
+use clap::Parser;
+use pucker::geometry::PeriodicBox;
+use pucker::lattice::{Lattice, ModelParams};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// Whether LAMMPS can be run; prints why not.
+fn have_lammps(test: &str) -> bool {
+    let ok = Command::new("lmp").arg("-h").output().is_ok_and(|o| o.status.success());
+    if !ok {
+        eprintln!("{test}: SKIPPED: LAMMPS (`lmp`) is not installed; `apt-get install lammps` (scripts/test.sh does)");
+    }
+    ok
+}
+
+/// `pucker-simulate ARGS`, returning what it prints.
+fn simulate(args: &[&str]) -> String {
+    let cli = pucker_simulate::cli::Cli::try_parse_from(std::iter::once("pucker-simulate").chain(args.iter().copied()))
+        .unwrap_or_else(|e| panic!("pucker-simulate {args:?}: {e}"));
+    pucker_simulate::cli::run(cli).unwrap_or_else(|e| panic!("pucker-simulate {args:?}: {e}"))
+}
+
+/// `pucker-analyze ARGS`.
+fn analyze(args: &[&str]) -> String {
+    let cli = pucker_analyze::cli::Cli::try_parse_from(std::iter::once("pucker-analyze").chain(args.iter().copied()))
+        .unwrap_or_else(|e| panic!("pucker-analyze {args:?}: {e}"));
+    pucker_analyze::cli::run(cli).unwrap_or_else(|e| panic!("pucker-analyze {args:?}: {e}"))
+}
+
+/// Export with `args` into `dir` and return the JSON summary.
+fn export(dir: &Path, args: &[&str]) -> serde_json::Value {
+    let out = dir.to_str().expect("utf-8 temp path");
+    let mut all = vec!["export", "--engine", "lammps", "--json", "--out", out];
+    all.extend_from_slice(args);
+    serde_json::from_str(&simulate(&all)).expect("export --json prints JSON")
+}
+
+/// Run `lmp -in in.lammps EXTRA` inside `dir`; returns the thermo rows of log.lammps as
+/// (column names, rows).
+fn run_lammps(dir: &Path, extra: &[&str]) -> (Vec<String>, Vec<Vec<f64>>) {
+    let out = Command::new("lmp").current_dir(dir).args(["-in", "in.lammps", "-log", "log.lammps", "-screen", "none"]).args(extra)
+        .output().expect("lmp runs");
+    let log = std::fs::read_to_string(dir.join("log.lammps")).unwrap_or_default();
+    assert!(out.status.success(), "lmp failed ({}):\n{}\n{log}", out.status, String::from_utf8_lossy(&out.stderr));
+    let mut lines = log.lines();
+    let header: Vec<String> = lines.by_ref().find(|l| l.trim_start().starts_with("Step "))
+        .unwrap_or_else(|| panic!("no thermo header in log.lammps:\n{log}"))
+        .split_whitespace().map(String::from).collect();
+    let rows = lines.map_while(|l| {
+        let v: Result<Vec<f64>, _> = l.split_whitespace().map(str::parse).collect();
+        v.ok().filter(|v| v.len() == header.len())
+    }).collect();
+    (header, rows)
+}
+
+fn column(header: &[String], name: &str) -> usize {
+    header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no thermo column {name} in {header:?}"))
+}
+
+fn number(v: &serde_json::Value, key: &str) -> f64 {
+    v[key].as_f64().unwrap_or_else(|| panic!("summary has no number {key}: {v}"))
+}
+
+#[test]
+fn lammps_run_zero_gives_our_energy_and_zero_stress() {
+    if !have_lammps("lammps_run_zero_gives_our_energy_and_zero_stress") {
+        return;
+    }
+    for layout in ["pristine", "positive", "negative"] {
+        let tmp = tempfile::tempdir().expect("temp dir");
+        let dir = tmp.path().join(layout);
+        // Relaxed far below the default tolerance, so that "zero stress" can be checked at 1e-8.
+        let summary = export(&dir, &["--size", "8", "--layout", layout, "--force-tolerance", "1e-11"]);
+        let (header, rows) = run_lammps(&dir, &["-var", "steps", "0"]);
+        let row = &rows[0];
+        let n = 64.0;
+        let pe = row[column(&header, "PotEng")] / n;
+        let ours = number(&summary, "energy_per_node");
+        // Same positions (full precision in the data file), same terms summed in another order:
+        // rounding only, ~1e-15 relative.
+        assert!((pe - ours).abs() < 1e-9, "{layout}: LAMMPS E/N {pe:.15} vs ours {ours:.15}");
+        if layout != "pristine" {
+            assert!(ours.abs() > 1e-3, "{layout}: a buckled state has energy, so the check is not trivial: {ours}");
+        }
+        // LAMMPS' pressure is per volume Lx·Ly·Lz; times Lz it is the in-plane stress W/A.
+        let lz = row[column(&header, "Lz")];
+        let stress = summary["stress"].as_array().expect("stress").iter().map(|s| s.as_f64().unwrap_or(f64::NAN)).collect::<Vec<_>>();
+        for (axis, name) in ["c_pvirial[1]", "c_pvirial[2]"].into_iter().enumerate() {
+            let p = row[column(&header, name)] * lz;
+            assert!((p - stress[axis]).abs() < 1e-10, "{layout} {name}: LAMMPS {p:e} vs ours {:e}", stress[axis]);
+            assert!(p.abs() < 1e-8, "{layout} {name}: in-plane stress {p:e} of the relaxed state is not zero");
+        }
+        let (lx, ly) = (row[column(&header, "Lx")], row[column(&header, "Ly")]);
+        assert_eq!((lx, ly), (number(&summary, "lx"), number(&summary, "ly")), "{layout}: box");
+    }
+}
+
+#[test]
+fn lammps_energy_matches_on_a_bent_state() {
+    // A state far from any minimum (bent and stretched): every bond and hinge term is nonzero,
+    // so a wrong coefficient or dihedral orientation shows at once.
+    if !have_lammps("lammps_energy_matches_on_a_bent_state") {
+        return;
+    }
+    for layout in ["positive", "negative"] {
+        let tmp = tempfile::tempdir().expect("temp dir");
+        let dir = tmp.path().join(layout);
+        let model = ModelParams::paper(8, pucker::lattice::Layout::from_name(layout).expect("layout"));
+        let lattice = Lattice::new(model).expect("valid");
+        let cell = PeriodicBox::new(8.3, 7.9);
+        let positions: Vec<[f64; 3]> = lattice.reference_positions().iter().map(|r| {
+            [r[0] * 8.3 / 8.0 + 0.05 * (r[1] * 0.7).sin(), r[1] * 7.9 / 8.0, 0.4 * (0.9 * r[0]).cos() * (0.6 * r[1]).sin()]
+        }).collect();
+        let settings = pucker_simulate::config::Settings { size: Some(8), layout: Some(layout.into()), ..Default::default() };
+        let cfg = pucker_simulate::config::RunConfig::resolve(settings, false).expect("config");
+        let start = pucker_simulate::run::StartingState {
+            velocities: vec![[0.0; 3]; positions.len()], positions: positions.clone(), cell, energy: f64::NAN, init_name: "test",
+        };
+        let summary = pucker_simulate::export::export_state(&cfg, pucker_simulate::export::Engine::Lammps, &dir, &start).expect("export");
+        let mut field = pucker::energy::ForceField::new(lattice);
+        let ours = field.energy(&positions, &cell) / 64.0;
+        assert!((summary.energy_per_node - ours).abs() < 1e-12, "{layout}: wrapping changed the energy");
+        let (header, rows) = run_lammps(&dir, &["-var", "steps", "0"]);
+        let pe = rows[0][column(&header, "PotEng")] / 64.0;
+        assert!(ours > 0.1, "{layout}: {ours}");
+        assert!((pe - ours).abs() < 1e-9, "{layout}: LAMMPS E/N {pe:.15} vs ours {ours:.15}");
+    }
+}
+
+/// Export a short NPT run, run it with LAMMPS; returns (export folder, summary).
+fn short_lammps_run(tmp: &Path) -> (PathBuf, serde_json::Value) {
+    let dir = tmp.join("positive_L8_T0.2_r0");
+    let summary = export(&dir, &["--size", "8", "--layout", "positive", "--temperature", "0.2", "--steps", "200", "--frame-every", "50", "--seed", "3"]);
+    let (header, rows) = run_lammps(&dir, &[]);
+    // The dynamics stayed sane: a finite energy at every thermo row.
+    assert!(rows.iter().all(|r| r[column(&header, "PotEng")].is_finite()), "{rows:?}");
+    (dir, summary)
+}
+
+#[test]
+fn lammps_dump_reduces_with_flags() {
+    if !have_lammps("lammps_dump_reduces_with_flags") {
+        return;
+    }
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let (dir, summary) = short_lammps_run(tmp.path());
+    let a0 = number(&summary, "a0");
+    let red = tmp.path().join("reduced");
+    let dump = dir.join("traj.lammpstrj");
+    analyze(&["reduce", dump.to_str().expect("utf-8"), "--out", red.to_str().expect("utf-8"), "--layout", "positive",
+        "--temperature", "0.2", "--a0", &a0.to_string(), "--dt", "0.002", "--run", "positive_L8_T0.2_r0"]);
+    check_reduced(&red, &summary);
+}
+
+// needs the sidecar reader: enable once `pucker-analyze reduce` reads `P.params.toml`.
+#[test]
+#[ignore = "needs the sidecar reader (traj.lammpstrj.params.toml) in pucker-analyze reduce"]
+fn lammps_dump_reduces_with_no_flags() {
+    if !have_lammps("lammps_dump_reduces_with_no_flags") {
+        return;
+    }
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let (dir, summary) = short_lammps_run(tmp.path());
+    let red = tmp.path().join("reduced");
+    let dump = dir.join("traj.lammpstrj");
+    analyze(&["reduce", dump.to_str().expect("utf-8"), "--out", red.to_str().expect("utf-8")]);
+    check_reduced(&red, &summary);
+}
+
+/// The reduction of the short run: 5 frames at steps 0..200, the model parameters of the export,
+/// and at step 0 our energy and area of the exported state.
+fn check_reduced(red: &Path, summary: &serde_json::Value) {
+    let meta = pucker_analyze::table::read_run_metadata(&red.join("positive_L8_T0.2_r0.meta.json")).expect("meta.json");
+    assert_eq!((meta.layout.as_str(), meta.n_side, meta.eps, meta.temperature), ("positive", 8, 0.1, Some(0.2)));
+    assert_eq!(meta.relaxed_area, Some(number(summary, "a0")));
+    assert_eq!(meta.frames_read, 5);
+    let frames = pucker_analyze::table::read_frames_table(&red.join("positive_L8_T0.2_r0.frames.parquet")).expect("frames");
+    assert_eq!(frames.step, vec![0, 50, 100, 150, 200]);
+    assert_eq!(frames.time[1], Some(50.0 * 0.002));
+    // The dump stores %.17g: the recomputed energy of frame 0 is ours to rounding.
+    let e0 = frames.energy[0] / 64.0;
+    assert!((e0 - number(summary, "energy_per_node")).abs() < 1e-9, "frame 0: E/N {e0} vs {}", number(summary, "energy_per_node"));
+    assert!((frames.area[0] / (number(summary, "lx") * number(summary, "ly")) - 1.0).abs() < 1e-12);
+    // The starting AFM checkerboard is still there after 200 steps at T = 0.2 < T_c.
+    assert!(frames.abs_m_st[0] == 1.0 && frames.abs_m_st[4] > 0.5, "{:?}", frames.abs_m_st);
+}
