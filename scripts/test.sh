@@ -13,8 +13,12 @@ command -v lmp >/dev/null 2>&1 || need_apt+=(lammps)
 if [ ${#need_apt[@]} -gt 0 ]; then
   apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need_apt[@]}" >/dev/null
 fi
-python3 -c "import mcap, mcap_protobuf, pytest" 2>/dev/null \
-  || python3 -m pip install -q mcap mcap-protobuf-support pytest
+python3 -c "import mcap, mcap_protobuf, pytest, gsd, numpy" 2>/dev/null \
+  || python3 -m pip install -q mcap mcap-protobuf-support pytest gsd numpy
 
 cargo nextest run --workspace --features pucker-analyze/h5md --no-fail-fast
-python3 -m pytest -q -p no:cacheprovider data-schema/tests/python
+# The HOOMD export check runs the pucker-simulate binary (already built for the integration tests).
+cargo build -q --workspace --features pucker-analyze/h5md --bins
+target_dir=$(cargo metadata --format-version 1 --no-deps | python3 -c 'import json, sys; print(json.load(sys.stdin)["target_directory"])')
+PUCKER_SIMULATE="$target_dir/debug/pucker-simulate" \
+  python3 -m pytest -q -p no:cacheprovider data-schema/tests/python simulate/tests/python

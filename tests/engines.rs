@@ -192,3 +192,25 @@ fn check_reduced(red: &Path, summary: &serde_json::Value) {
     // The starting AFM checkerboard is still there after 200 steps at T = 0.2 < T_c.
     assert!(frames.abs_m_st[0] == 1.0 && frames.abs_m_st[4] > 0.5, "{:?}", frames.abs_m_st);
 }
+
+#[test]
+fn hoomd_initial_frame_reads_back_through_our_gsd_reader() {
+    // The GSD writer against pucker-analyze's independent reader of the file layer: the frame holds
+    // the exported (f32) state, whose model energy is the one the export reports.
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let dir = tmp.path().join("hoomd");
+    let out = dir.to_str().expect("utf-8 temp path");
+    let summary: serde_json::Value = serde_json::from_str(&simulate(&["export", "--engine", "hoomd", "--json", "--out", out, "--size", "8", "--layout", "negative"]))
+        .expect("JSON");
+    let mut reader = pucker_analyze::formats::open(&dir.join("init.gsd"), None).expect("opens");
+    assert_eq!(reader.frame_count(), Some(1));
+    let mut frame = pucker_analyze::formats::Frame::new();
+    assert!(reader.read_next(&mut frame).expect("reads"));
+    assert_eq!((frame.lx, frame.ly), (number(&summary, "lx"), number(&summary, "ly")));
+    let cell = PeriodicBox::new(frame.lx, frame.ly);
+    assert!(frame.positions.iter().all(|r| r[0].abs() <= frame.lx / 2.0 && r[1].abs() <= frame.ly / 2.0), "wrapped into [-L/2, L/2)");
+    let lattice = Lattice::new(ModelParams::paper(8, pucker::lattice::Layout::Negative)).expect("valid");
+    let e = pucker::energy::ForceField::new(lattice).energy(&frame.positions, &cell);
+    assert_eq!(e, number(&summary, "energy"));
+    assert!(!reader.read_next(&mut frame).expect("clean end"));
+}
