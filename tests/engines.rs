@@ -124,7 +124,7 @@ fn lammps_energy_matches_on_a_bent_state() {
         let start = pucker_simulate::run::StartingState {
             velocities: vec![[0.0; 3]; positions.len()], positions: positions.clone(), cell, energy: f64::NAN, init_name: "test",
         };
-        let summary = pucker_simulate::export::export_state(&cfg, pucker_simulate::export::Engine::Lammps, &dir, &start).expect("export");
+        let summary = pucker_simulate::export::export_state(&cfg, pucker_simulate::export::Engine::Lammps, &dir, layout, &start).expect("export");
         let mut field = pucker::energy::ForceField::new(lattice);
         let ours = field.energy(&positions, &cell) / 64.0;
         assert!((summary.energy_per_node - ours).abs() < 1e-12, "{layout}: wrapping changed the energy");
@@ -213,4 +213,37 @@ fn hoomd_initial_frame_reads_back_through_our_gsd_reader() {
     let e = pucker::energy::ForceField::new(lattice).energy(&frame.positions, &cell);
     assert_eq!(e, number(&summary, "energy"));
     assert!(!reader.read_next(&mut frame).expect("clean end"));
+}
+
+#[test]
+fn lammps_study_array_reduces_through_its_manifest() {
+    if !have_lammps("lammps_study_array_reduces_through_its_manifest") {
+        return;
+    }
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let study = tmp.path().join("tiny.toml");
+    let out = tmp.path().join("tiny");
+    std::fs::write(&study, format!(
+        "name = \"tiny\"\nout = \"{}\"\nlayouts = [\"negative\"]\nsizes = [8]\ntemperatures = [0.15, 0.3]\nruns = 2\n\n[simulate]\nsteps = 200\nframe_every = 5\n",
+        out.display()
+    )).expect("writes");
+    simulate(&["study", study.to_str().expect("utf-8"), "--emit", "slurm", "--engine", "lammps"]);
+    for i in 0..4 {
+        let status = Command::new("bash").arg(out.join("task.sh")).arg(i.to_string()).status().expect("bash runs");
+        assert!(status.success(), "task {i}");
+        assert!(out.join(format!("runs/negative_L8/T{}_r{}/done", [0.15, 0.3][i / 2], i % 2)).exists(), "task {i} marked done");
+    }
+    let red = tmp.path().join("reduced");
+    analyze(&["reduce", "--manifest", out.join("manifest.csv").to_str().expect("utf-8"), "--out", red.to_str().expect("utf-8")]);
+    for (t, k) in [(0.15, 0), (0.15, 1), (0.3, 0), (0.3, 1)] {
+        let meta = pucker_analyze::table::read_run_metadata(&red.join(format!("negative_L8_T{t}_r{k}.meta.json"))).expect("meta.json");
+        assert_eq!((meta.layout.as_str(), meta.eps, meta.temperature, meta.frames_read), ("negative", -0.1, Some(t), 41));
+    }
+    // Different seeds, different runs.
+    let f = |k: u32| pucker_analyze::table::read_frames_table(&red.join(format!("negative_L8_T0.3_r{k}.frames.parquet"))).expect("frames").energy;
+    assert_ne!(f(0)[2], f(1)[2]);
+    // `pucker-analyze study` takes the runs from the emitted manifest, through to the summary.
+    analyze(&["study", study.to_str().expect("utf-8")]);
+    let observables = std::fs::read_to_string(out.join("summary/observables.csv")).expect("summary");
+    assert_eq!(observables.lines().filter(|l| l.starts_with("negative,8,")).count(), 2, "{observables}");
 }

@@ -3,8 +3,10 @@
 //!
 //! The study file is the one `pucker-simulate study` runs (see `pucker_simulate::study`); its
 //! `[analyze]` table holds `discard` (default ½), `blocks` (10), `exclude_smallest` (0) and
-//! `manifest` (external trajectories, a path relative to the study file). A run whose reduced tables
-//! are newer than its trajectory is not reduced again.
+//! `manifest` (external trajectories, a path relative to the study file). A study written as a job
+//! array (`pucker-simulate study FILE --emit slurm`) lists its runs, from any engine, in
+//! `out/<name>/manifest.csv`, which is used instead of the study's own run paths when present.
+//! A run whose reduced tables are newer than its trajectory is not reduced again.
 
 use std::path::{Path, PathBuf};
 
@@ -63,8 +65,14 @@ pub fn run_study(file: &Path) -> Result<StudyReport, AnalyzeError> {
     for (layout, n, path) in study.relaxed_states() {
         jobs.push((path, RunParams { run: Some(format!("{layout}_L{n}_relaxed")), ..RunParams::default() }));
     }
-    for r in study.runs() {
-        jobs.push((r.path.clone(), RunParams { run: Some(r.run_id.clone()), ..RunParams::default() }));
+    // A study emitted for a cluster lists its runs, whatever engine made them, in out/manifest.csv.
+    let emitted = out.join("manifest.csv");
+    if emitted.exists() {
+        jobs.extend(read_manifest(&emitted)?.into_iter().map(|row| (row.file.clone().unwrap_or_default(), row)));
+    } else {
+        for r in study.runs() {
+            jobs.push((r.path.clone(), RunParams { run: Some(r.run_id.clone()), ..RunParams::default() }));
+        }
     }
     if let Some(m) = &settings.manifest {
         let m = if m.is_relative() { file.parent().unwrap_or(Path::new("")).join(m) } else { m.clone() };

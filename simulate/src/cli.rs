@@ -60,10 +60,23 @@ pub enum Command {
         #[command(flatten)]
         settings: Settings,
     },
-    /// Run every simulation of a study file (skips complete runs, resumes killed ones).
+    /// Run every simulation of a study file (skips complete runs, resumes killed ones), or write
+    /// it as a job array for a cluster (`--emit slurm`).
     Study {
         /// Study file (TOML), e.g. studies/quick.toml.
         file: PathBuf,
+        /// Write a job array (array.slurm, task.sh, manifest.csv) instead of running.
+        #[arg(long, value_enum)]
+        emit: Option<Emit>,
+        /// Engine of the emitted tasks.
+        #[arg(long, value_enum, default_value = "pucker")]
+        engine: crate::cluster::StudyEngine,
+        /// Output folder [default: the study's, out/<name>].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Resources of each emitted task.
+        #[command(flatten)]
+        resources: crate::cluster::Resources,
     },
     /// Print force-evaluation and MD throughput (node-steps/s) and peak memory.
     Bench {
@@ -74,6 +87,13 @@ pub enum Command {
         #[arg(long, default_value_t = 2.0)]
         seconds: f64,
     },
+}
+
+/// What `study --emit` writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Emit {
+    /// A Slurm job array, one task per run.
+    Slurm,
 }
 
 fn settings_with_file(settings: Settings, config: Option<&PathBuf>) -> Result<Settings, SimError> {
@@ -115,7 +135,7 @@ pub fn run(cli: Cli) -> Result<String, SimError> {
             let settings = settings_with_file(settings, config.as_ref())?;
             let dir = settings.out.clone().unwrap_or_else(|| PathBuf::from(format!("out/export-{}", engine.name())));
             let cfg = RunConfig::resolve(settings, false)?;
-            let s = crate::export::export_command(&cfg, engine, &dir)?;
+            let s = crate::export::export_command(&cfg, engine, &dir, &crate::export::run_id(&dir))?;
             Ok(if json {
                 serde_json::to_string(&s).unwrap_or_default()
             } else {
@@ -126,10 +146,28 @@ pub fn run(cli: Cli) -> Result<String, SimError> {
                 )
             })
         }
-        Command::Study { file } => {
-            let study = crate::study::Study::from_file(&file)?;
-            let computed = crate::study::run_study(&study)?;
-            Ok(format!("study {}: {} runs computed, {} in all\nwrote {}", study.name, computed, study.runs().len(), study.out_dir().join("runs").display()))
+        Command::Study { file, emit, engine, out, resources } => {
+            let mut study = crate::study::Study::from_file(&file)?;
+            if out.is_some() {
+                study.out = out;
+            }
+            match emit {
+                Some(Emit::Slurm) => {
+                    let e = crate::cluster::emit_slurm(&study, engine, &study.out_dir(), &resources)?;
+                    let d = e.dir.display();
+                    Ok(format!(
+                        "study {}: {} tasks\nwrote {d}/array.slurm, {d}/task.sh, {d}/manifest.csv\nsubmit: sbatch {d}/array.slurm   (or: seq 0 {} | parallel bash {d}/task.sh {{}})",
+                        study.name, e.tasks, e.tasks.saturating_sub(1)
+                    ))
+                }
+                None if engine != crate::cluster::StudyEngine::Pucker => {
+                    Err(SimError::Config("--engine lammps or hoomd needs --emit slurm: the local runner uses pucker's own engine".into()))
+                }
+                None => {
+                    let computed = crate::study::run_study(&study)?;
+                    Ok(format!("study {}: {} runs computed, {} in all\nwrote {}", study.name, computed, study.runs().len(), study.out_dir().join("runs").display()))
+                }
+            }
         }
         Command::Bench { sizes, seconds } => {
             let rows = crate::bench::bench(&sizes, seconds).map_err(SimError::Config)?;

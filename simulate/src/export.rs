@@ -26,7 +26,8 @@
 //!   `md.dihedral.Periodic` (`½ k (1 + d cos(nφ − φ0))`) with k = 2κ̂, d = 1, n = 1, φ0 = 0.
 //!
 //! Sidecar (`P.params.toml` beside the trajectory `P`): a flat TOML table with `L_N`, `layout`,
-//! `eps`, `k`, `kappa`, `T`, `run` (the replicate id: the name of `DIR`), `a0` (relaxed area),
+//! `eps`, `k`, `kappa`, `T`, `run` (the replicate id: the name of `DIR` for a single export, the
+//! study's run id in a study), `a0` (relaxed area),
 //! `dt`, `seed`, `engine` and `source` (`pucker-simulate export <version>`).
 
 use pucker::energy::ForceField;
@@ -215,14 +216,14 @@ pub fn run_id(dir: &Path) -> String {
     dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "export".into())
 }
 
-/// `pucker-simulate export`: write the folder `dir` for `engine` (module docs).
-pub fn export_command(cfg: &RunConfig, engine: Engine, dir: &Path) -> Result<ExportSummary, SimError> {
+/// `pucker-simulate export`: write the folder `dir` for `engine` (module docs), as replicate `run`.
+pub fn export_command(cfg: &RunConfig, engine: Engine, dir: &Path, run: &str) -> Result<ExportSummary, SimError> {
     let start = starting_state(cfg)?;
-    export_state(cfg, engine, dir, &start)
+    export_state(cfg, engine, dir, run, &start)
 }
 
 /// Write the export folder for a given starting state.
-pub fn export_state(cfg: &RunConfig, engine: Engine, dir: &Path, start: &StartingState) -> Result<ExportSummary, SimError> {
+pub fn export_state(cfg: &RunConfig, engine: Engine, dir: &Path, run: &str, start: &StartingState) -> Result<ExportSummary, SimError> {
     let lattice = Lattice::new(cfg.model).map_err(|e| SimError::Config(e.to_string()))?;
     let topology = Topology::new(&lattice);
     std::fs::create_dir_all(dir).map_err(|e| SimError::Config(format!("cannot create output folder {}: {e}", dir.display())))?;
@@ -241,7 +242,7 @@ pub fn export_state(cfg: &RunConfig, engine: Engine, dir: &Path, start: &Startin
         ],
     };
     let trajectory = dir.join(engine.trajectory());
-    let sidecar = Sidecar::new(cfg, engine, &run_id(dir), start.cell.area());
+    let sidecar = Sidecar::new(cfg, engine, run, start.cell.area());
     let mut written = Vec::new();
     for (name, bytes) in files {
         written.push(write_atomic(&dir.join(name), &bytes)?);

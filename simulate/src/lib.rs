@@ -7,11 +7,13 @@
 //! - [`run`]: the `relax` and `run` commands with streamed, resumable output;
 //! - [`export`]: one run as LAMMPS or HOOMD-blue input;
 //! - [`study`]: every simulation of a study file;
+//! - [`cluster`]: a study as a Slurm job array;
 //! - [`bench`]: throughput measurement.
 #![deny(missing_docs)]
 
 pub mod bench;
 pub mod cli;
+pub mod cluster;
 pub mod config;
 pub mod error;
 pub mod export;

@@ -131,24 +131,32 @@ impl Study {
     }
 }
 
-/// Run every simulation of `study`; returns how many runs were computed (not skipped).
-pub fn run_study(study: &Study) -> Result<usize, SimError> {
-    // T = 0 states first: every run of a size starts from the same relaxed AFM state.
+/// Relax the T = 0 state of every (layout, L_N) that has none yet (every run of a size starts from it).
+pub fn relax_states(study: &Study) -> Result<(), SimError> {
     study.relaxed_states().par_iter().try_for_each(|(layout, n, path)| {
         if path.exists() {
             return Ok(());
         }
         let s = Settings { out: Some(path.clone()), init: Some("afm".into()), ..study.settings(layout, *n) };
         crate::run::relax_command(&RunConfig::resolve(s, true)?).map(|_| ())
-    })?;
+    })
+}
+
+/// The settings of one run of the study: the study's `[simulate]` table with the run's size,
+/// layout, temperature, seed, output and starting state.
+pub fn run_settings(study: &Study, r: &StudyRun) -> Settings {
+    let mut s = Settings { out: Some(r.path.clone()), temperature: Some(r.temperature), seed: Some(r.seed), from: r.from.clone(), ..study.settings(&r.layout, r.n_side) };
+    if r.from.is_none() {
+        s.init = Some("random".into());
+    }
+    s
+}
+
+/// Run every simulation of `study`; returns how many runs were computed (not skipped).
+pub fn run_study(study: &Study) -> Result<usize, SimError> {
+    relax_states(study)?;
     let runs = study.runs();
-    let configs: Vec<RunConfig> = runs.iter().map(|r| {
-        let mut s = Settings { out: Some(r.path.clone()), temperature: Some(r.temperature), seed: Some(r.seed), from: r.from.clone(), ..study.settings(&r.layout, r.n_side) };
-        if r.from.is_none() {
-            s.init = Some("random".into());
-        }
-        RunConfig::resolve(s, false)
-    }).collect::<Result<_, _>>()?;
+    let configs: Vec<RunConfig> = runs.iter().map(|r| RunConfig::resolve(run_settings(study, r), false)).collect::<Result<_, _>>()?;
     let todo: Vec<&RunConfig> = configs.iter().filter(|c| !c.out.exists()).collect();
     let total: u64 = todo.iter().map(|c| c.steps).sum();
     let bar = std::io::IsTerminal::is_terminal(&std::io::stderr()).then(|| {

@@ -4,8 +4,8 @@
 //! to 6 digits: every number is Rust's shortest representation that reads back to the same f64.
 //! Atoms are wrapped into the box `[0, Lx) × [0, Ly)` with zero image flags (LAMMPS takes bonds
 //! through the closest image; a periodic sheet has no consistent image flags, so LAMMPS warns
-//! "Inconsistent image flags", and for boxes under about 10 a0 also "Bond/angle/dihedral extent
-//! > half of periodic box length": both harmless here, the energies match ours); atom id = node + 1, molecule 1, type 1 ("A") or 2 (dilation sites
+//! "Inconsistent image flags", and for boxes under about 10 a0 also that a "Bond/angle/dihedral
+//! extent" exceeds half the box: both harmless here, the energies match ours); atom id = node + 1, molecule 1, type 1 ("A") or 2 (dilation sites
 //! "B" of puckered layouts), mass 1. The box is periodic in x and y and shrink-wrapped with a
 //! minimum (`m`) in z, whose data-file extent is `[−L_N/2, L_N/2]`.
 //!
