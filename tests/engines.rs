@@ -247,3 +247,65 @@ fn lammps_study_array_reduces_through_its_manifest() {
     let observables = std::fs::read_to_string(out.join("summary/observables.csv")).expect("summary");
     assert_eq!(observables.lines().filter(|l| l.starts_with("negative,8,")).count(), 2, "{observables}");
 }
+
+/// Mean over runs and its standard error (run-to-run scatter / √runs).
+fn mean_and_error(per_run: &[f64]) -> (f64, f64) {
+    let n = per_run.len() as f64;
+    let mean = per_run.iter().sum::<f64>() / n;
+    let var = per_run.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1.0);
+    (mean, (var / n).sqrt())
+}
+
+/// Opt-in (about 2 minutes in release; `.ci/run` runs it): zero-pressure NPT of a positive sheet at
+/// L_N = 24, T = 0.3, 4 independent runs per engine, pucker against LAMMPS on the same exported
+/// starting states. Both sample the NPT ensemble of the model (their thermostat and barostat
+/// masses differ, which changes only the dynamics), so ⟨E⟩/N, ⟨A⟩/A0 and ⟨m_st²⟩ must agree within
+/// 4 combined standard errors. Prints the table of docs/engines.md.
+#[test]
+#[ignore = "opt-in NPT cross-engine validation (cargo test --release --test engines -- --ignored npt)"]
+fn npt_averages_agree_between_pucker_and_lammps() {
+    if !have_lammps("npt_averages_agree_between_pucker_and_lammps") {
+        return;
+    }
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let common = ["--size", "24", "--layout", "positive", "--temperature", "0.3", "--steps", "100000", "--frame-every", "500", "--thermo-every", "1000"];
+    let red = tmp.path().join("reduced");
+    let red_s = red.to_str().expect("utf-8");
+    let mut rows: Vec<(&str, Vec<[f64; 3]>)> = vec![("pucker", vec![]), ("lammps", vec![])];
+    for seed in 1..=4u64 {
+        let s = seed.to_string();
+        let mcap = tmp.path().join(format!("pucker_{seed}.mcap"));
+        let mut args = vec!["run", "--out", mcap.to_str().expect("utf-8"), "--seed", &s];
+        args.extend_from_slice(&common);
+        simulate(&args);
+        let dir = tmp.path().join(format!("lammps_{seed}"));
+        let mut args = vec!["--seed", s.as_str()];
+        args.extend_from_slice(&common);
+        let summary = export(&dir, &args);
+        run_lammps(&dir, &[]);
+        let a0 = number(&summary, "a0").to_string();
+        analyze(&["reduce", mcap.to_str().expect("utf-8"), "--out", red_s, "--no-spectrum", "--run", &format!("pucker_{seed}")]);
+        analyze(&["reduce", dir.join("traj.lammpstrj").to_str().expect("utf-8"), "--out", red_s, "--no-spectrum", "--layout", "positive",
+            "--temperature", "0.3", "--a0", &a0, "--dt", "0.002", "--run", &format!("lammps_{seed}")]);
+        for (engine, per_run) in rows.iter_mut() {
+            let f = pucker_analyze::table::read_frames_table(&red.join(format!("{engine}_{seed}.frames.parquet"))).expect("frames");
+            // Second half of the frames: the first half is equilibration.
+            let half = f.step.len() / 2;
+            let avg = |v: &[f64]| v[half..].iter().sum::<f64>() / (v.len() - half) as f64;
+            let m2: Vec<f64> = f.m_st.iter().map(|m| m * m).collect();
+            let area: Vec<f64> = f.area.iter().map(|a| a / number(&summary, "a0")).collect();
+            per_run.push([avg(&f.energy) / 576.0, avg(&area), avg(&m2)]);
+        }
+    }
+    println!("| engine | ⟨E⟩/N | ⟨A⟩/A0 | ⟨m_st²⟩ |\n|---|---|---|---|");
+    let stats: Vec<Vec<(f64, f64)>> = rows.iter().map(|(engine, per_run)| {
+        let s: Vec<(f64, f64)> = (0..3).map(|q| mean_and_error(&per_run.iter().map(|r| r[q]).collect::<Vec<_>>())).collect();
+        println!("| {engine} | {:.5} ± {:.5} | {:.5} ± {:.5} | {:.4} ± {:.4} |", s[0].0, s[0].1, s[1].0, s[1].1, s[2].0, s[2].1);
+        s
+    }).collect();
+    for (q, name) in ["E/N", "A/A0", "m_st²"].into_iter().enumerate() {
+        let ((a, ea), (b, eb)) = (stats[0][q], stats[1][q]);
+        let sigma = (ea * ea + eb * eb).sqrt();
+        assert!((a - b).abs() < 4.0 * sigma, "{name}: pucker {a} ± {ea} vs LAMMPS {b} ± {eb}");
+    }
+}
