@@ -1,4 +1,4 @@
-//! Energy, forces and in-plane virial of the sheet (MODEL.md §2).
+//! Energy, forces and in-plane virial of the sheet (docs/model.md §2).
 //!
 //! `E = (k/2) Σ_bonds (|r_i − r_j| − a_ij)² + κ̂ Σ_hinges (1 − n_α·n_β)`
 //!
@@ -284,10 +284,15 @@ impl ForceField {
         total
     }
 
-    /// Energy alone (forces computed into internal scratch and discarded).
+    /// Total potential energy alone, by the kernel's energy-only path: no forces and no virial, less
+    /// than half the work of [`ForceField::evaluate`], and the same energy bit for bit (same blocks,
+    /// same expressions, same summation order). Nothing is allocated.
+    ///
+    /// Panics only if `positions` does not have one entry per node (a programming error).
     pub fn energy(&mut self, positions: &[Vec3], cell: &PeriodicBox) -> f64 {
-        let mut forces = vec![[0.0; 3]; positions.len()];
-        self.evaluate(positions, cell, &mut forces).energy
+        assert!(positions.len() == self.lattice.n_nodes(), "positions need one entry per node");
+        let parts = self.kernel.energy(positions, cell);
+        parts.stretching_energy + parts.bending_energy
     }
 }
 
@@ -298,6 +303,12 @@ mod tests {
     use crate::lattice::{Layout, ModelParams};
 
     const LAYOUTS: [Layout; 3] = [Layout::Pristine, Layout::Positive, Layout::Negative];
+
+    /// The `(L_N, seed)` cases valid for `layout`: sizes with odd `L_N/2` (partial lane groups in the
+    /// kernel) exist only for pristine sheets.
+    fn valid_cases<const K: usize>(layout: Layout, cases: [(usize, u64); K]) -> impl Iterator<Item = (usize, u64)> {
+        cases.into_iter().filter(move |&(n, _)| layout == Layout::Pristine || n.is_multiple_of(4))
+    }
 
     fn field(n: usize, layout: Layout) -> ForceField {
         ForceField::new(Lattice::new(ModelParams::paper(n, layout)).expect("valid parameters"))
@@ -348,7 +359,7 @@ mod tests {
     #[test]
     fn force_is_minus_gradient_of_energy() {
         for layout in LAYOUTS {
-            for (n, seed) in [(4, 1), (6, 2)] {
+            for (n, seed) in valid_cases(layout, [(4, 1), (6, 2), (8, 3)]) {
                 let mut ff = field(n, layout);
                 let (pos, cell) = perturbed(&ff, 0.15, seed);
                 let mut forces = vec![[0.0; 3]; pos.len()];
@@ -378,9 +389,9 @@ mod tests {
     #[test]
     fn energy_is_invariant_under_translation_rotation_and_reflection() {
         for layout in LAYOUTS {
-            let mut ff = field(6, layout);
+            let mut ff = field(8, layout);
             let mut rng = Rng::new(7);
-            let cell = PeriodicBox::new(6.0, 6.0);
+            let cell = PeriodicBox::new(8.0, 8.0);
             let pos: Vec<Vec3> = ff.lattice().reference_positions().into_iter()
                 .map(|r| r.map(|c| c + 0.2 * (2.0 * rng.uniform() - 1.0))).collect();
             let e0 = ff.energy(&pos, &cell);
@@ -398,7 +409,7 @@ mod tests {
     #[test]
     fn virial_is_minus_strain_derivative() {
         for layout in LAYOUTS {
-            let mut ff = field(6, layout);
+            let mut ff = field(8, layout);
             let (pos, cell) = perturbed(&ff, 0.15, 11);
             let mut forces = vec![[0.0; 3]; pos.len()];
             let ev = ff.evaluate(&pos, &cell, &mut forces);
@@ -491,7 +502,7 @@ mod tests {
     #[test]
     fn fast_kernel_agrees_with_reference() {
         for layout in LAYOUTS {
-            for (n, seed) in [(4, 21), (6, 22), (8, 23), (10, 24), (12, 25), (96, 26)] {
+            for (n, seed) in valid_cases(layout, [(4, 21), (6, 22), (8, 23), (10, 24), (12, 25), (96, 26)]) {
                 let mut ff = field(n, layout);
                 let (wrapped, cell_a) = perturbed(&ff, 0.15, seed);
                 let (unwrapped, cell_b) = perturbed_unwrapped(&ff, 0.15, seed);
@@ -515,6 +526,28 @@ mod tests {
                             assert!(close(f[c], g[c], scale_f), "{tag} node {node} comp {c}: {} vs {}", f[c], g[c]);
                         }
                     }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn energy_only_path_gives_the_energy_of_the_full_kernel_bit_for_bit() {
+        // The energy-only path sums the same expressions in the same order: equal bits, on one
+        // thread (L_N = 4, 12) and block-parallel (L_N = 40, 96), wrapped and unwrapped, and the
+        // reference loop agrees to rounding.
+        for layout in LAYOUTS {
+            for (n, seed) in [(4, 31), (12, 32), (40, 33), (96, 34)] {
+                let mut ff = field(n, layout);
+                let (wrapped, cell_a) = perturbed(&ff, 0.2, seed);
+                let (unwrapped, cell_b) = perturbed_unwrapped(&ff, 0.2, seed);
+                for (pos, cell) in [(wrapped, cell_a), (unwrapped, cell_b)] {
+                    let mut forces = vec![[0.0; 3]; pos.len()];
+                    let full = ff.evaluate(&pos, &cell, &mut forces).energy;
+                    let alone = ff.energy(&pos, &cell);
+                    assert_eq!(alone.to_bits(), full.to_bits(), "{layout} L={n}: {alone} vs {full}");
+                    let reference = ff.evaluate_reference(&pos, &cell, &mut forces).energy;
+                    assert!((alone - reference).abs() <= 1e-12 * reference, "{layout} L={n}: {alone} vs {reference}");
                 }
             }
         }
@@ -570,7 +603,7 @@ mod tests {
     #[test]
     fn evaluation_does_not_allocate() {
         // Sizes below the parallel threshold run on this thread, where the counter sees them.
-        for n in [4, 10, 30] {
+        for n in [4, 12, 28] {
             let mut ff = field(n, Layout::Positive);
             let (pos, cell) = perturbed(&ff, 0.1, 41);
             let mut forces = vec![[0.0; 3]; pos.len()];
@@ -587,7 +620,7 @@ mod tests {
     fn vector_and_portable_kernels_agree_bit_for_bit() {
         // No fused multiply–add anywhere, so every instruction set computes the same roundings.
         for layout in LAYOUTS {
-            let lattice = Lattice::new(ModelParams::paper(10, layout)).expect("valid parameters");
+            let lattice = Lattice::new(ModelParams::paper(12, layout)).expect("valid parameters");
             let mut vector = kernel::Kernel::new(&lattice);
             let mut portable = kernel::Kernel::new(&lattice).portable();
             let ff = ForceField::new(lattice);

@@ -155,15 +155,16 @@ fn lammps_dump_reduces_with_flags() {
     let a0 = number(&summary, "a0");
     let red = tmp.path().join("reduced");
     let dump = dir.join("traj.lammpstrj");
+    // Without the sidecar: the parameters come from the flags alone.
+    std::fs::remove_file(dir.join("traj.lammpstrj.params.toml")).expect("sidecar written");
     analyze(&["reduce", dump.to_str().expect("utf-8"), "--out", red.to_str().expect("utf-8"), "--layout", "positive",
-        "--temperature", "0.2", "--a0", &a0.to_string(), "--dt", "0.002", "--run", "positive_L8_T0.2_r0"]);
-    check_reduced(&red, &summary);
+        "--temperature", "0.2", "--a0", &a0.to_string(), "--dt", "0.002", "--run", "r0", "--name", "positive_L8_T0.2_r0"]);
+    check_reduced(&red, "positive_L8_T0.2_r0", &summary);
 }
 
-// needs the sidecar reader: enable once `pucker-analyze reduce` reads `P.params.toml`.
 #[test]
-#[ignore = "needs the sidecar reader (traj.lammpstrj.params.toml) in pucker-analyze reduce"]
 fn lammps_dump_reduces_with_no_flags() {
+    // Every parameter from the sidecar traj.lammpstrj.params.toml.
     if !have_lammps("lammps_dump_reduces_with_no_flags") {
         return;
     }
@@ -172,17 +173,17 @@ fn lammps_dump_reduces_with_no_flags() {
     let red = tmp.path().join("reduced");
     let dump = dir.join("traj.lammpstrj");
     analyze(&["reduce", dump.to_str().expect("utf-8"), "--out", red.to_str().expect("utf-8")]);
-    check_reduced(&red, &summary);
+    check_reduced(&red, "traj", &summary);
 }
 
 /// The reduction of the short run: 5 frames at steps 0..200, the model parameters of the export,
 /// and at step 0 our energy and area of the exported state.
-fn check_reduced(red: &Path, summary: &serde_json::Value) {
-    let meta = pucker_analyze::table::read_run_metadata(&red.join("positive_L8_T0.2_r0.meta.json")).expect("meta.json");
+fn check_reduced(red: &Path, name: &str, summary: &serde_json::Value) {
+    let meta = pucker_analyze::table::read_run_metadata(&red.join(format!("{name}.meta.json"))).expect("meta.json");
     assert_eq!((meta.layout.as_str(), meta.n_side, meta.eps, meta.temperature), ("positive", 8, 0.1, Some(0.2)));
     assert_eq!(meta.relaxed_area, Some(number(summary, "a0")));
     assert_eq!(meta.frames_read, 5);
-    let frames = pucker_analyze::table::read_frames_table(&red.join("positive_L8_T0.2_r0.frames.parquet")).expect("frames");
+    let frames = pucker_analyze::table::read_frames_table(&red.join(format!("{name}.frames.parquet"))).expect("frames");
     assert_eq!(frames.step, vec![0, 50, 100, 150, 200]);
     assert_eq!(frames.time[1], Some(50.0 * 0.002));
     // The dump stores %.17g: the recomputed energy of frame 0 is ours to rounding.
@@ -284,9 +285,9 @@ fn npt_averages_agree_between_pucker_and_lammps() {
         let summary = export(&dir, &args);
         run_lammps(&dir, &[]);
         let a0 = number(&summary, "a0").to_string();
-        analyze(&["reduce", mcap.to_str().expect("utf-8"), "--out", red_s, "--no-spectrum", "--run", &format!("pucker_{seed}")]);
+        analyze(&["reduce", mcap.to_str().expect("utf-8"), "--out", red_s, "--no-spectrum", "--name", &format!("pucker_{seed}")]);
         analyze(&["reduce", dir.join("traj.lammpstrj").to_str().expect("utf-8"), "--out", red_s, "--no-spectrum", "--layout", "positive",
-            "--temperature", "0.3", "--a0", &a0, "--dt", "0.002", "--run", &format!("lammps_{seed}")]);
+            "--temperature", "0.3", "--a0", &a0, "--dt", "0.002", "--name", &format!("lammps_{seed}")]);
         for (engine, per_run) in rows.iter_mut() {
             let f = pucker_analyze::table::read_frames_table(&red.join(format!("{engine}_{seed}.frames.parquet"))).expect("frames");
             // Second half of the frames: the first half is equilibration.

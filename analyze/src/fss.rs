@@ -1,4 +1,4 @@
-//! `pucker-analyze fss`: finite-size scaling of the reweighted peaks (MODEL.md §7).
+//! `pucker-analyze fss`: finite-size scaling of the reweighted peaks (docs/model.md §7).
 //!
 //! With `L = L_I = L_N/2` spins per side: `χ′_max ∝ L^{γ/ν}`, `C_max ∝ L^{α/ν}` and
 //! `⟨|m|⟩(T_c(L)) ∝ L^{−β/ν}` by weighted least squares in log-log; `T_c(L) = T_c(∞) + s L^{−1/ν}`
@@ -110,7 +110,7 @@ fn read_peaks(path: &Path) -> Result<Vec<Peak>, AnalyzeError> {
 pub fn fss(summary_dir: &Path, out: &Path, opts: &FssOptions) -> Result<Vec<Exponents>, AnalyzeError> {
     let peaks = read_peaks(&summary_dir.join("peaks.csv"))?;
     let crossings = CsvTable::read(&summary_dir.join("crossings.csv")).ok();
-    std::fs::create_dir_all(out).map_err(|e| AnalyzeError::Usage(format!("{}: {e}", out.display())))?;
+    let _lock = crate::lock::lock_output(out)?;
     let mut layouts: Vec<String> = peaks.iter().map(|p| p.layout.clone()).collect();
     layouts.sort();
     layouts.dedup();

@@ -1,4 +1,4 @@
-//! `pucker-analyze summarize`: ensemble statistics of reduced runs (MODEL.md §5–§7).
+//! `pucker-analyze summarize`: ensemble statistics of reduced runs (docs/model.md §5–§7).
 //!
 //! Runs are grouped by (layout, L_N, T) from their metadata. The first `discard` fraction of every
 //! run is dropped. Errors are delete-one jackknife errors over independent runs when a group has at
@@ -27,7 +27,7 @@ use crate::table::{self, RunMetadata};
 pub const MIN_EFFECTIVE_FRAMES: f64 = 100.0;
 /// Neighbouring runs whose energy histograms overlap less than this disconnect the reweighting.
 pub const MIN_OVERLAP: f64 = 0.03;
-/// Flory exponent η of the anharmonic height fluctuations (MODEL.md §5–§6).
+/// Flory exponent η of the anharmonic height fluctuations (docs/model.md §5–§6).
 pub const ETA: f64 = 0.8;
 
 /// Options of `summarize`.
@@ -121,7 +121,9 @@ fn load_run(meta_path: &Path, opts: &SummarizeOptions) -> Result<Option<RunData>
     if temperature <= 0.0 {
         return Ok(None); // a relaxed T = 0 state: snapshots only
     }
-    let frames = table::read_frames_table(&dir.join(format!("{stem}.frames.parquet")))?;
+    let frames_path = dir.join(format!("{stem}.frames.parquet"));
+    let frames = table::read_frames_table(&frames_path)?;
+    table::check_against_metadata(&meta, meta_path, table::FRAMES_TABLE.name, &frames_path, frames.len())?;
     let skip = ((frames.len() as f64) * opts.discard).floor() as usize;
     if frames.len() - skip < 2 {
         return Err(AnalyzeError::Data(format!("{}: {} frames, {} after discarding {}: too few", meta_path.display(), frames.len(), frames.len() - skip, opts.discard)));
@@ -129,7 +131,13 @@ fn load_run(meta_path: &Path, opts: &SummarizeOptions) -> Result<Option<RunData>
     let samples = (skip..frames.len()).map(|i| Sample { energy: frames.energy[i], m: frames.m_st[i] }).collect();
     let area = frames.area[skip..].to_vec();
     let spectrum_path = dir.join(format!("{stem}.spectrum.parquet"));
-    let spectrum = if spectrum_path.exists() { Some(table::read_spectrum_table(&spectrum_path)?) } else { None };
+    let spectrum = if spectrum_path.exists() {
+        let bins = table::read_spectrum_table(&spectrum_path)?;
+        table::check_against_metadata(&meta, meta_path, table::SPECTRUM_TABLE.name, &spectrum_path, bins.len())?;
+        Some(bins)
+    } else {
+        None
+    };
     let a0 = meta.relaxed_area.or(opts.a0);
     Ok(Some(RunData { meta, a0, temperature, samples, area, frames, spectrum }))
 }
@@ -168,7 +176,7 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
     if !(0.0..1.0).contains(&opts.discard) {
         return Err(AnalyzeError::Usage(format!("--discard must be in [0, 1), got {}", opts.discard)));
     }
-    std::fs::create_dir_all(out).map_err(|e| AnalyzeError::Usage(format!("{}: {e}", out.display())))?;
+    let _lock = crate::lock::lock_output(out)?;
     let mut report = SummaryReport::default();
     let mut groups: BTreeMap<Key, Vec<RunData>> = BTreeMap::new();
     let mut disordered: BTreeMap<Key, Vec<RunData>> = BTreeMap::new();
@@ -250,7 +258,7 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
     }
     write_table(&out.join("alpha_t.csv"), &["layout", "n_side", "temperature", "alpha_t", "alpha_t_err"], &alpha_rows)?;
 
-    // Pristine theory curve (MODEL.md §6) over the data's temperature range.
+    // Pristine theory curve (docs/model.md §6) over the data's temperature range.
     let any = groups.values().next().map(|r| &r[0].meta);
     let pristine = groups.iter().find(|(k, _)| k.0 == "pristine").map(|(_, r)| &r[0].meta).or(any);
     let (t_min, t_max) = groups.keys().fold((f64::INFINITY, 0.0f64), |(lo, hi), k| (lo.min(k.2), hi.max(k.2)));
@@ -282,7 +290,7 @@ fn export_snapshots(meta_path: &Path, dir: &Path, exported: &mut Vec<(String, us
         return Ok(());
     }
     exported.push(key);
-    std::fs::create_dir_all(dir).map_err(|e| AnalyzeError::Usage(format!("{}: {e}", dir.display())))?;
+    crate::lock::create_output_dir(dir)?;
     let as_u64 = |c: &table::ColumnData| match c { table::ColumnData::U64(v) => v.clone(), _ => Vec::new() };
     let as_f64 = |c: &table::ColumnData| match c {
         table::ColumnData::F64(v) => v.clone(),
@@ -310,7 +318,7 @@ fn export_snapshots(meta_path: &Path, dir: &Path, exported: &mut Vec<(String, us
 }
 
 /// Pristine α_T ≈ −(1/(4πκ)) [ln(l_th/a0) + 1/η − 1/2] with `l_th = √(16π³κ²/(3 Y T))`, `Y = 4k/3`,
-/// `κ = κ̂` (MODEL.md §6; k_B = 1, a0 = 1).
+/// `κ = κ̂` (docs/model.md §6; k_B = 1, a0 = 1).
 pub fn pristine_alpha_t(k: f64, kappa: f64, t: f64) -> f64 {
     let l_th = ThermalScale::from_lattice_constants(k, kappa, t).l_th();
     -(1.0 / (4.0 * std::f64::consts::PI * kappa)) * (l_th.ln() + 1.0 / ETA - 0.5)

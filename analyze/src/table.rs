@@ -774,8 +774,11 @@ pub struct RunMetadata {
     pub tool: String,
     /// Its version.
     pub tool_version: String,
-    /// Run identifier.
+    /// Run identifier: the file stem of its tables, unique in the folder.
     pub run_id: String,
+    /// Replicate id within (layout, L_N, eps, T), where one was given (manifest `run`).
+    #[serde(default)]
+    pub replicate: Option<String>,
     /// Input trajectory.
     pub source_file: String,
     /// Its format name (`mcap`, `gsd`, `lammps-dump`, `h5md`).
@@ -793,9 +796,23 @@ pub struct RunMetadata {
     pub kappa: f64,
     /// Temperature `k_B T`, where known.
     pub temperature: Option<f64>,
-    /// Projected area `A0` of the relaxed T = 0 state, where known (our MCAP run info, or a flag).
+    /// Projected area `A0` of the relaxed T = 0 state (our MCAP run info, a sidecar, a manifest or a
+    /// flag; else found by `reduce`, see `relaxed_area_source`).
     #[serde(default)]
     pub relaxed_area: Option<f64>,
+    /// How `reduce` found A0 when nothing gave it: `flat lattice L_N²` or `relaxed here …`.
+    #[serde(default)]
+    pub relaxed_area_source: Option<String>,
+    /// Model parameters the input did not give, taken at the paper's values (`k = 100`, …).
+    #[serde(default)]
+    pub defaults: Vec<String>,
+    /// The engine that wrote an external trajectory, from its sidecar.
+    #[serde(default)]
+    pub producer: Option<String>,
+    /// Set when the input was the partial output of a killed or running job: why its reading
+    /// stopped before the file's end (its complete chunks were reduced).
+    #[serde(default)]
+    pub partial: Option<String>,
     /// Initial state of the run (`afm`, `fm`, `random`, `file`), where known.
     #[serde(default)]
     pub init_state: Option<String>,
@@ -821,10 +838,12 @@ pub struct RunMetadata {
 }
 
 /// Where a run came from, given by the caller (reader and flags or manifest).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct RunSource {
-    /// Run identifier.
+    /// Run identifier (file stem of the tables).
     pub run_id: String,
+    /// Replicate id within (layout, L_N, eps, T), where given.
+    pub replicate: Option<String>,
     /// Input trajectory path as given.
     pub source_file: String,
     /// Format name.
@@ -833,10 +852,18 @@ pub struct RunSource {
     pub temperature: Option<f64>,
     /// Relaxed area A0, where known.
     pub relaxed_area: Option<f64>,
+    /// How A0 was found when nothing gave it.
+    pub relaxed_area_source: Option<String>,
+    /// Parameters taken at the paper's values.
+    pub defaults: Vec<String>,
     /// Initial state, where known.
     pub init_state: Option<String>,
     /// Seed, where known.
     pub seed: Option<u64>,
+    /// The engine that wrote an external trajectory.
+    pub producer: Option<String>,
+    /// Why the input ended before its end: the partial output of a killed or running job.
+    pub partial: Option<String>,
 }
 
 /// Which optional tables [`write_reduction`] writes.
@@ -926,6 +953,7 @@ pub fn write_reduction(
         tool: env!("CARGO_PKG_NAME").into(),
         tool_version: env!("CARGO_PKG_VERSION").into(),
         run_id: source.run_id.clone(),
+        replicate: source.replicate.clone(),
         source_file: source.source_file.clone(),
         format: source.format.clone(),
         layout: p.layout.name().into(),
@@ -935,6 +963,10 @@ pub fn write_reduction(
         kappa: p.kappa,
         temperature: source.temperature,
         relaxed_area: source.relaxed_area,
+        relaxed_area_source: source.relaxed_area_source.clone(),
+        defaults: source.defaults.clone(),
+        producer: source.producer.clone(),
+        partial: source.partial.clone(),
         init_state: source.init_state.clone(),
         seed: source.seed,
         frames_read: reduction.frames.len() as u64,
@@ -973,6 +1005,26 @@ pub fn write_run_metadata(path: &Path, meta: &RunMetadata) -> Result<(), TableEr
         serde_json::to_writer_pretty(&mut *out, meta).map_err(|source| TableError::Json { path: partial.clone(), source })?;
         out.write_all(b"\n").map_err(io_error(&partial, "write"))
     })
+}
+
+/// Check a table read back from `path` with `rows` rows against the run metadata `meta` (read
+/// from `meta_path`) that lists it as `name`: the metadata must record the table with that many
+/// rows, and for the frames table `frames_read` must agree. A mismatch means the folder holds
+/// tables of different reductions (two processes wrote it, or files were copied over).
+pub fn check_against_metadata(meta: &RunMetadata, meta_path: &Path, name: &str, path: &Path, rows: usize) -> Result<(), TableError> {
+    let mismatch = |what: String| {
+        schema_error(path, format!("{what}: the table and {} are not from the same reduction; reduce the run again", meta_path.display()))
+    };
+    let Some(record) = meta.tables.iter().find(|t| t.name == name) else {
+        return Err(mismatch(format!("the metadata lists no {name} table")));
+    };
+    if record.rows != rows as u64 {
+        return Err(mismatch(format!("{rows} rows, the metadata records {}", record.rows)));
+    }
+    if name == FRAMES_TABLE.name && meta.frames_read != rows as u64 {
+        return Err(mismatch(format!("{rows} frames, the metadata says frames_read = {}", meta.frames_read)));
+    }
+    Ok(())
 }
 
 /// Read run metadata written by [`write_run_metadata`].
@@ -1125,7 +1177,7 @@ mod tests {
             snapshots.feed(&view).expect("valid");
         }
         let (frames, spectrum, snapshots) = (series.finish(), spectrum.finish(), snapshots.finish());
-        let source = RunSource { run_id: "r7".into(), source_file: "in/r7.mcap".into(), format: "mcap".into(), temperature: Some(0.2), relaxed_area: None, init_state: None, seed: None };
+        let source = RunSource { run_id: "r7".into(), source_file: "in/r7.mcap".into(), format: "mcap".into(), temperature: Some(0.2), relaxed_area: None, ..RunSource::default() };
         let reduction = Reduction {
             params: &params,
             energy_source: EnergySource::Recomputed,
@@ -1156,6 +1208,19 @@ mod tests {
         assert_eq!(back.tables[0].columns.iter().map(|c| c.name.as_str()).collect::<Vec<_>>(), FRAMES_TABLE.columns.iter().map(|c| c.name).collect::<Vec<_>>());
         let json = fs::read_to_string(dir.join("r7.meta.json")).expect("readable");
         assert!(json.contains("\"L_N\": 8"), "{json}");
+        // summarize's check of a table against the metadata that lists it
+        let (meta_path, frames_path) = (dir.join("r7.meta.json"), dir.join("r7.frames.parquet"));
+        assert!(check_against_metadata(&back, &meta_path, "frames", &frames_path, 3).is_ok());
+        let mismatch = |meta: &RunMetadata, name: &str, rows: usize| {
+            check_against_metadata(meta, &meta_path, name, &frames_path, rows).err().map(|e| e.to_string()).unwrap_or_default()
+        };
+        let mut stale = back.clone();
+        stale.frames_read = 6;
+        assert!(mismatch(&stale, "frames", 3).contains("r7.frames.parquet: 3 frames, the metadata says frames_read = 6: the table and"));
+        stale.tables[0].rows = 6;
+        assert!(mismatch(&stale, "frames", 3).contains("3 rows, the metadata records 6"));
+        assert!(mismatch(&back, "spectrum", 128).contains("128 rows, the metadata records"));
+        assert!(mismatch(&back, "nothing", 1).contains("the metadata lists no nothing table"));
         let _ = fs::remove_dir_all(&dir);
     }
 }

@@ -7,14 +7,14 @@
 //! |---|---|
 //! | `array.slurm` | `sbatch DIR/array.slurm`: one array task per run, resources from the flags, logs in `DIR/logs/` |
 //! | `task.sh` | `bash DIR/task.sh I` runs task I (0 ≤ I < N) anywhere: under Slurm, GNU parallel (`seq 0 N-1 \| parallel bash DIR/task.sh {}`) or by hand |
-//! | `manifest.csv` | the trajectories and their parameters, for `pucker-analyze reduce --manifest` and `pucker-analyze study` |
+//! | `manifest.csv` | the trajectories, their parameters and output names (`out`, the study's run ids), for `pucker-analyze reduce --manifest` and `pucker-analyze study` |
 //! | `runs/<layout>_L<L_N>/relaxed.mcap` | the T = 0 state of each size, relaxed now (as the local runner does) |
 //!
 //! Per run, by engine: `pucker` — `runs/<layout>_L<L_N>/T<T>_r<k>.toml`, the run's full
 //! configuration, run as `pucker-simulate run --config … --resume` (a complete run is skipped, a
 //! killed one resumed from its last checkpoint, as the local runner does); `lammps` / `hoomd` — the
 //! folder `runs/<layout>_L<L_N>/T<T>_r<k>/` of `pucker-simulate export` (sidecar `run` = the
-//! study's run id), run with `lmp` / `python3 run.py`; the task writes `done` there when the
+//! replicate id `r<k>`), run with `lmp` / `python3 run.py`; the task writes `done` there when the
 //! engine exits successfully and skips the run on resubmission, while a killed run restarts from
 //! its beginning (these engines' scripts keep no checkpoint). The programs can be named with
 //! `PUCKER_SIMULATE`, `LMP` and `PYTHON` in the task's environment.
@@ -89,8 +89,8 @@ pub fn emit_slurm(study: &Study, engine: StudyEngine, dir: &Path, resources: &Re
     // Each run's task line and manifest row.
     let prepared: Vec<(String, String)> = runs.par_iter().map(|r| prepare(&study, engine, dir, r)).collect::<Result<_, _>>()?;
     let header = match engine {
-        StudyEngine::Pucker => "file,run",
-        StudyEngine::Lammps | StudyEngine::Hoomd => "file,L_N,layout,eps,k,kappa,T,run,a0",
+        StudyEngine::Pucker => "file,out",
+        StudyEngine::Lammps | StudyEngine::Hoomd => "file,L_N,layout,eps,k,kappa,T,run,a0,dt,out",
     };
     let mut manifest = format!("{header}\n");
     let mut cases = String::new();
@@ -114,9 +114,11 @@ fn prepare(study: &Study, engine: StudyEngine, dir: &Path, r: &StudyRun) -> Resu
     let exported = |engine: Engine| -> Result<(String, String), SimError> {
         let folder = r.path.with_extension("");
         let cfg = RunConfig::resolve(settings.clone(), false)?;
-        let summary = export_command(&cfg, engine, &folder, &r.run_id)?;
-        let s = Sidecar::new(&cfg, engine, &r.run_id, summary.a0);
-        let row = format!("{},{},{},{},{},{},{},{},{}\n", relative(&summary.trajectory, dir).display(), s.n_side, s.layout, s.eps, s.k, s.kappa, s.temperature, s.run, s.a0);
+        // The replicate id within (layout, L_N, T): the last part of the run id (`r0`, `random`).
+        let replicate = r.run_id.rsplit('_').next().unwrap_or(&r.run_id);
+        let summary = export_command(&cfg, engine, &folder, replicate)?;
+        let s = Sidecar::new(&cfg, engine, replicate, summary.a0);
+        let row = format!("{},{},{},{},{},{},{},{},{},{},{}\n", relative(&summary.trajectory, dir).display(), s.n_side, s.layout, s.eps, s.k, s.kappa, s.temperature, s.run, s.a0, s.dt, r.run_id);
         Ok((format!("{} {}", engine.name(), shell_word(&relative(&folder, dir))), row))
     };
     match engine {

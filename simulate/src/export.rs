@@ -26,8 +26,8 @@
 //!   `md.dihedral.Periodic` (`½ k (1 + d cos(nφ − φ0))`) with k = 2κ̂, d = 1, n = 1, φ0 = 0.
 //!
 //! Sidecar (`P.params.toml` beside the trajectory `P`): a flat TOML table with `L_N`, `layout`,
-//! `eps`, `k`, `kappa`, `T`, `run` (the replicate id: the name of `DIR` for a single export, the
-//! study's run id in a study), `a0` (relaxed area),
+//! `eps`, `k`, `kappa`, `T`, `run` (the replicate id: the name of `DIR` for a single export, `r<k>`
+//! in a study), `a0` (relaxed area),
 //! `dt`, `seed`, `engine` and `source` (`pucker-simulate export <version>`).
 
 use pucker::energy::ForceField;

@@ -52,7 +52,7 @@ fn emitted_tasks_reproduce_the_local_runner_and_skip_complete_runs() {
         assert!(array.contains(line), "{line} missing from\n{array}");
     }
     assert_eq!(std::fs::read_to_string(dir.join("cluster/manifest.csv")).expect("manifest"),
-        "file,run\nruns/positive_L8/T0.2_r0.mcap,positive_L8_T0.2_r0\nruns/positive_L8/T0.3_r0.mcap,positive_L8_T0.3_r0\n");
+        "file,out\nruns/positive_L8/T0.2_r0.mcap,positive_L8_T0.2_r0\nruns/positive_L8/T0.3_r0.mcap,positive_L8_T0.3_r0\n");
 
     // Run the tasks from another folder, as a cluster node would.
     for i in ["0", "1"] {

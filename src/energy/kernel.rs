@@ -9,7 +9,7 @@
 //! bottom edge (shared with the cell below) and its left edge (shared with the cell to the left).
 //! That is 3 bonds and 3 hinges per node, each counted once. With `i + j` even ("E" cells) the
 //! diagonal is `00–11` and the triangles are `T0 = [00, 10, 11]`, `T1 = [00, 11, 01]`; with `i + j`
-//! odd ("O" cells) it is `10–01` and `T0 = [00, 10, 01]`, `T1 = [10, 11, 01]` (MODEL.md §1). In both
+//! odd ("O" cells) it is `10–01` and `T0 = [00, 10, 01]`, `T1 = [10, 11, 01]` (docs/model.md §1). In both
 //! kinds T0 holds the bottom edge and T1 the top edge, so the neighbours of a cell's triangles are
 //!
 //! ```text
@@ -47,6 +47,11 @@
 //!    `f_c = G × e1`, `f_a = −f_b − f_c` with `G = κ̂ (M − (M·n) n)/|N|`, M the sum of the three
 //!    neighbouring unit normals (the same evaluators as the reference); these go to the four corners,
 //!    and node row j sums, in a fixed order, the corners of cell rows j and j − 1.
+//!
+//! Without forces ([`Kernel::energy`], the energy of a frame for `pucker-analyze reduce`), pass 2 also
+//! sums the bonds' stretching energy from the edges it takes for the normals, and pass 3 only sums
+//! the hinges' `κ̂ (1 − n·n)`: the same expressions in the same order, so the same energy bits, for
+//! about half the work.
 //!
 //! All three passes run block by block, in parallel, with [`block_rows`] cell rows per block (about
 //! eight blocks per sheet): a block packs its node rows plus one below and two above, computes the
@@ -256,18 +261,33 @@ impl<'a> CellCorners<'a> {
 }
 
 /// Pass 2 for the cells of one column parity in one row: unit normals and `1/|N|` of T0 and T1.
+/// With `BONDS` (the energy-only path), also the stretching energy of the cells' three bonds from
+/// the same edges, added to the per-lane sums `sums[c][0]` exactly as [`cell_forces`] adds it.
 #[inline(always)]
-fn cell_normals<const EVEN: bool>(s: &Setup, corners: CellCorners<'_>, out: [&mut [Lane]; 8]) {
+fn cell_normals<const EVEN: bool, const BONDS: bool>(
+    s: &Setup,
+    corners: CellCorners<'_>,
+    out: [&mut [Lane]; 8],
+    rest: [f64; 3],
+    sums: &mut [[Lane; SUMS]],
+) {
     let [n0x, n0y, n0z, inv0, n1x, n1y, n1z, inv1] = out;
+    let k = s.k;
     for c in 0..s.chunks {
         let (q00, q10, q01, q11) =
             (corners.p00.group(c), corners.p10.group(c), corners.p01.group(c), corners.p11.group(c));
         let mut o = [[0.0; LANES]; 8];
+        let mut stretch = [0.0; LANES];
         for l in 0..LANES {
             let e = cell_edges::<EVEN>(s.image, q00.at(l), q10.at(l), q01.at(l), q11.at(l));
             let ([n0, n1], [i0, i1]) = triangle_normals(&e);
             [o[0][l], o[1][l], o[2][l], o[3][l]] = [n0[0], n0[1], n0[2], i0];
             [o[4][l], o[5][l], o[6][l], o[7][l]] = [n1[0], n1[1], n1[2], i1];
+            if BONDS {
+                let [s_b, s_l, s_d] =
+                    [(e.bottom, rest[0]), (e.left, rest[1]), (e.diagonal, rest[2])].map(|(d, a)| dot(d, d).sqrt() - a);
+                stretch[l] = 0.5 * k * s_b * s_b + 0.5 * k * s_l * s_l + 0.5 * k * s_d * s_d;
+            }
         }
         n0x[c] = o[0];
         n0y[c] = o[1];
@@ -277,22 +297,36 @@ fn cell_normals<const EVEN: bool>(s: &Setup, corners: CellCorners<'_>, out: [&mu
         n1y[c] = o[5];
         n1z[c] = o[6];
         inv1[c] = o[7];
+        if BONDS {
+            for l in 0..LANES {
+                sums[c][0][l] += stretch[l];
+            }
+        }
     }
 }
 
 /// Pass 2 for one cell row (E cells in column A if `even`) between the packed node rows `lower`
-/// and `upper`: normals into `out` (one normal row), ghost lanes included.
+/// and `upper`: normals into `out` (one normal row), ghost lanes included; with `BONDS`, the
+/// stretching energy of the row (rest lengths `rest` of columns A and B) into `sums`.
 #[inline(always)]
-fn normals_row(s: &Setup, even: bool, lower: &[f64], upper: &[f64], out: &mut [f64]) {
+fn normals_row<const BONDS: bool>(
+    s: &Setup,
+    even: bool,
+    lower: &[f64],
+    upper: &[f64],
+    out: &mut [f64],
+    rest: [[f64; 3]; 2],
+    sums: &mut [[Lane; SUMS]],
+) {
     let (width, padded) = (s.normal_width, s.padded());
     let (a, b) = out.split_at_mut(8 * width);
     let (ca, cb) = (CellCorners::new(s, lower, upper, 0), CellCorners::new(s, lower, upper, 1));
     if even {
-        cell_normals::<true>(s, ca, lanes_mut(a, width, 1, s.chunks));
-        cell_normals::<false>(s, cb, lanes_mut(b, width, 1, s.chunks));
+        cell_normals::<true, BONDS>(s, ca, lanes_mut(a, width, 1, s.chunks), rest[0], sums);
+        cell_normals::<false, BONDS>(s, cb, lanes_mut(b, width, 1, s.chunks), rest[1], sums);
     } else {
-        cell_normals::<false>(s, ca, lanes_mut(a, width, 1, s.chunks));
-        cell_normals::<true>(s, cb, lanes_mut(b, width, 1, s.chunks));
+        cell_normals::<false, BONDS>(s, ca, lanes_mut(a, width, 1, s.chunks), rest[0], sums);
+        cell_normals::<true, BONDS>(s, cb, lanes_mut(b, width, 1, s.chunks), rest[1], sums);
     }
     // Ghost lanes: slot m + 1 holds lane m; slot 0 is lane half − 1, and slots past the padded
     // lanes continue the row periodically.
@@ -427,6 +461,24 @@ fn cell_forces<const EVEN: bool>(
     }
 }
 
+/// Pass 3 without forces, for [`Kernel::energy`]: the bending energy of the three owned hinges of
+/// the cells of one column parity in one row, into the per-lane sums (the stretching energy was
+/// added in pass 2; the virial sums stay zero). The expressions and their order are those of
+/// [`cell_forces`], so the energies agree bit for bit.
+#[inline(always)]
+fn cell_energies<const EVEN: bool>(s: &Setup, nrm: CellNormals<'_>, sums: &mut [[Lane; SUMS]]) {
+    let kappa = s.kappa;
+    for c in 0..s.chunks {
+        let (t0, t1, below1) = (nrm.t0.group(c), nrm.t1.group(c), nrm.below1.group(c));
+        let (side0, side1) = (nrm.side0.group(c), nrm.side1.group(c));
+        for l in 0..LANES {
+            let (n0, n1, nb) = (t0.at(l), t1.at(l), below1.at(l));
+            let own_left = if EVEN { hinge_energy(n1, side1.at(l), kappa) } else { hinge_energy(n0, side0.at(l), kappa) };
+            sums[c][1][l] += hinge_energy(n0, n1, kappa) + hinge_energy(n0, nb, kappa) + own_left;
+        }
+    }
+}
+
 /// Scratch of one block.
 #[derive(Clone)]
 struct BlockScratch {
@@ -494,13 +546,14 @@ fn combine_row(s: &Setup, a: &[f64], b: &[f64], tops: &mut [[Lane; 6]], first: b
     }
 }
 
-/// All three passes for the block of cell rows `rows`: forces on node rows `rows` into `out`
+/// All three passes for the block of cell rows `rows`: with `FORCES`, forces on node rows `rows` into `out`
 /// (their `L_N` nodes each; the first row still lacks the top corners of the cell row below), and
-/// the block's energy and virial. The block packs node rows `rows.start − 1 ..= rows.end + 1` and
+/// the block's energy and virial; without, only the energy (`out` is not touched, the virial is zero).
+/// The block packs node rows `rows.start − 1 ..= rows.end + 1` and
 /// computes the normals of cell rows `rows.start − 1 ..= rows.end` itself (periodically), so blocks
 /// are independent: the two extra normal rows are the price of a single parallel pass.
 #[inline(always)]
-fn evaluate_block(
+fn evaluate_block<const FORCES: bool>(
     s: &Setup,
     positions: &[Vec3],
     rows: std::ops::Range<usize>,
@@ -517,16 +570,23 @@ fn evaluate_block(
         let j = (first + l + t - 1) % l;
         pack_row(s, &positions[j * l..][..l], row);
     }
-    let packed = &scratch.packed;
-    for (t, out_row) in scratch.normals.chunks_exact_mut(nrm_row).take(count + 2).enumerate() {
-        // L_N is even, so cell row first − 1 + t (mod L_N) has the parity of first + 1 + t.
-        let even = (first + 1 + t) % 2 == 0;
-        normals_row(s, even, &packed[t * pos_row..][..pos_row], &packed[(t + 1) * pos_row..][..pos_row], out_row);
-    }
     for lane in scratch.sums.iter_mut() {
         *lane = [[0.0; LANES]; SUMS];
     }
-    for (t, out_row) in out.chunks_exact_mut(l).take(count).enumerate() {
+    let packed = &scratch.packed;
+    for (t, out_row) in scratch.normals.chunks_exact_mut(nrm_row).take(count + 2).enumerate() {
+        // L_N is even, so cell row first − 1 + t (mod L_N) has the parity of first + 1 + t.
+        let parity = (first + 1 + t) % 2;
+        let (lower, upper) = (&packed[t * pos_row..][..pos_row], &packed[(t + 1) * pos_row..][..pos_row]);
+        // Without forces, the block's own cell rows (t = 1..=count) add their stretching energy here,
+        // from the edges the normals need anyway, in the order pass 3 would.
+        if !FORCES && (1..=count).contains(&t) {
+            normals_row::<true>(s, parity == 0, lower, upper, out_row, s.rest[parity], &mut scratch.sums);
+        } else {
+            normals_row::<false>(s, parity == 0, lower, upper, out_row, s.rest[parity], &mut scratch.sums);
+        }
+    }
+    for t in 0..count {
         let j = first + t;
         let (lower, upper) = (&packed[(t + 1) * pos_row..][..pos_row], &packed[(t + 2) * pos_row..][..pos_row]);
         let normals = &scratch.normals;
@@ -539,6 +599,16 @@ fn evaluate_block(
         let pb = CellCorners::new(s, lower, upper, 1);
         let na = CellNormals::new(s, below, own, above, 0, even_a);
         let nb = CellNormals::new(s, below, own, above, 1, !even_a);
+        if !FORCES {
+            if even_a {
+                cell_energies::<true>(s, na, &mut scratch.sums);
+                cell_energies::<false>(s, nb, &mut scratch.sums);
+            } else {
+                cell_energies::<false>(s, na, &mut scratch.sums);
+                cell_energies::<true>(s, nb, &mut scratch.sums);
+            }
+            continue;
+        }
         let ca = lanes_mut(&mut scratch.corners_a, width, 0, s.chunks);
         let cb = lanes_mut(&mut scratch.corners_b, width, 1, s.chunks);
         if even_a {
@@ -551,7 +621,7 @@ fn evaluate_block(
         for plane in scratch.corners_b.chunks_exact_mut(width) {
             plane[0] = plane[s.half];
         }
-        combine_row(s, &scratch.corners_a, &scratch.corners_b, &mut scratch.top, t == 0, out_row);
+        combine_row(s, &scratch.corners_a, &scratch.corners_b, &mut scratch.top, t == 0, &mut out[t * l..][..l]);
     }
     let mut total = Evaluation::default();
     for (c, group) in scratch.sums.iter().enumerate() {
@@ -572,23 +642,23 @@ mod compiled {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f")]
-    pub(super) fn block_avx512(
+    pub(super) fn block_avx512<const FORCES: bool>(
         s: &Setup, positions: &[Vec3], rows: std::ops::Range<usize>, scratch: &mut BlockScratch, out: &mut [Vec3],
     ) -> Evaluation {
-        evaluate_block(s, positions, rows, scratch, out)
+        evaluate_block::<FORCES>(s, positions, rows, scratch, out)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    pub(super) fn block_avx2(
+    pub(super) fn block_avx2<const FORCES: bool>(
         s: &Setup, positions: &[Vec3], rows: std::ops::Range<usize>, scratch: &mut BlockScratch, out: &mut [Vec3],
     ) -> Evaluation {
-        evaluate_block(s, positions, rows, scratch, out)
+        evaluate_block::<FORCES>(s, positions, rows, scratch, out)
     }
 }
 
 impl Isa {
-    fn block(
+    fn block<const FORCES: bool>(
         self, s: &Setup, positions: &[Vec3], rows: std::ops::Range<usize>, scratch: &mut BlockScratch, out: &mut [Vec3],
     ) -> Evaluation {
         match self {
@@ -596,10 +666,10 @@ impl Isa {
             // `is_x86_feature_detected!` confirmed the instruction set on this CPU. (Measured at
             // L_N = 96 on one core: AVX-512 51 M node-evaluations/s, AVX2 35 M, SSE2 baseline 12 M.)
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => unsafe { compiled::block_avx512(s, positions, rows, scratch, out) },
+            Isa::Avx512 => unsafe { compiled::block_avx512::<FORCES>(s, positions, rows, scratch, out) },
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => unsafe { compiled::block_avx2(s, positions, rows, scratch, out) },
-            Isa::Portable => evaluate_block(s, positions, rows, scratch, out),
+            Isa::Avx2 => unsafe { compiled::block_avx2::<FORCES>(s, positions, rows, scratch, out) },
+            Isa::Portable => evaluate_block::<FORCES>(s, positions, rows, scratch, out),
         }
     }
 }
@@ -669,7 +739,7 @@ impl Kernel {
         let (s, isa, rows) = (self.setup, self.isa, self.block_rows);
         let l = s.n_side;
         let block = |(b, ((scratch, out), partial)): (usize, ((&mut BlockScratch, &mut [Vec3]), &mut Evaluation))| {
-            *partial = isa.block(&s, positions, b * rows..((b + 1) * rows).min(l), scratch, out);
+            *partial = isa.block::<true>(&s, positions, b * rows..((b + 1) * rows).min(l), scratch, out);
         };
         if l * l >= PARALLEL_NODES {
             self.blocks.par_iter_mut().zip(forces.par_chunks_mut(rows * l)).zip(self.partials.par_iter_mut())
@@ -690,6 +760,24 @@ impl Kernel {
                     row[2 * m + 1][comp] += group[3 + comp][lane];
                 }
             }
+        }
+        self.partials.iter().fold(Evaluation::default(), |a, &b| a.accumulate(b))
+    }
+
+    /// Energy parts alone (no forces, zero virial): passes 1 and 2 as in [`Kernel::evaluate`] and
+    /// pass 3 reduced to the energy terms, with the same blocks and summation order, so the energies
+    /// are bit for bit those of [`Kernel::evaluate`].
+    pub(super) fn energy(&mut self, positions: &[Vec3], cell: &PeriodicBox) -> Evaluation {
+        self.setup.image = MinImage::new(cell);
+        let (s, isa, rows) = (self.setup, self.isa, self.block_rows);
+        let l = s.n_side;
+        let block = |(b, (scratch, partial)): (usize, (&mut BlockScratch, &mut Evaluation))| {
+            *partial = isa.block::<false>(&s, positions, b * rows..((b + 1) * rows).min(l), scratch, &mut []);
+        };
+        if l * l >= PARALLEL_NODES {
+            self.blocks.par_iter_mut().zip(self.partials.par_iter_mut()).enumerate().for_each(block);
+        } else {
+            self.blocks.iter_mut().zip(self.partials.iter_mut()).enumerate().for_each(block);
         }
         self.partials.iter().fold(Evaluation::default(), |a, &b| a.accumulate(b))
     }

@@ -8,7 +8,7 @@
 //!
 //! External files carry no model parameters. [`infer_lattice`] recovers the sheet size
 //! `L_N` from the particle count (`N = L_N²`) and checks that the first frame's positions
-//! are in node order `n = i + L_N·j` (MODEL.md §1).
+//! are in node order `n = i + L_N·j` (docs/model.md §1).
 //!
 //! Conventions of a filled [`Frame`], whatever the format:
 //! - `positions[n]` is node `n`; lengths in the file's units (a0 = 1 for our runs);
@@ -19,9 +19,17 @@
 //! - z is the height, not periodic in the model; it is passed through as stored.
 //!
 //! No reader panics on file content: every problem is a [`FormatError`] naming the file and
-//! the byte offset, line, frame or dataset where it was found.
+//! the byte offset, line, frame or dataset where it was found. No reader allocates more than a
+//! small multiple of the bytes it has read or that the file's size vouches for, whatever counts
+//! the file announces.
+//!
+//! [`open_with`] wraps every reader in [`check_frame`], the checks every frame of every format
+//! must pass (steps increasing, the particle count of frame 0, coordinates within a bound set by
+//! the box). A file named `NAME.partial` (a run still being written, or a killed one) has the
+//! format of `NAME`.
 
 use std::fmt;
+use std::fs::File;
 use std::io;
 use std::path::{Path, PathBuf};
 
@@ -114,6 +122,11 @@ pub trait TrajectoryRead: Send {
     fn run_info(&self) -> Option<&pucker_schema::RunInfo> {
         None
     }
+    /// After the last frame of a partial file (`NAME.partial` of a run still being written or
+    /// killed), why the reading stopped before the file's end; `None` for a complete file.
+    fn partial(&self) -> Option<&str> {
+        None
+    }
 }
 
 /// Every format this crate knows, in the order used for messages.
@@ -141,12 +154,179 @@ pub fn open_with(
         None => format_by_extension(path)
             .map_err(|kind| FormatError::new(path, Position::None, kind))?,
     };
-    match metadata.name {
-        "mcap" => Ok(Box::new(mcap::McapReader::open(path, options)?)),
-        "gsd" => Ok(Box::new(gsd::GsdReader::open(path, options)?)),
-        "lammps" => Ok(Box::new(lammps::LammpsDumpReader::open(path, options)?)),
-        _ => h5md::open(path, options),
+    let inner: Box<dyn TrajectoryRead> = match metadata.name {
+        "mcap" => Box::new(mcap::McapReader::open(path, options)?),
+        "gsd" => Box::new(gsd::GsdReader::open(path, options)?),
+        "lammps" => Box::new(lammps::LammpsDumpReader::open(path, options)?),
+        _ => h5md::open(path, options)?,
+    };
+    Ok(Box::new(Checked {
+        inner,
+        previous: None,
+    }))
+}
+
+/// A reader whose every frame has passed [`check_frame`] against the frame before it.
+struct Checked {
+    inner: Box<dyn TrajectoryRead>,
+    /// Step and particle count of the previous frame.
+    previous: Option<(u64, usize)>,
+}
+
+impl TrajectoryRead for Checked {
+    fn read_next(&mut self, frame: &mut Frame) -> Result<bool, FormatError> {
+        if !self.inner.read_next(frame)? {
+            return Ok(false);
+        }
+        check_frame(self.inner.path(), frame, self.previous)?;
+        self.previous = Some((frame.step, frame.positions.len()));
+        Ok(true)
     }
+    fn metadata(&self) -> &'static FormatMetadata {
+        self.inner.metadata()
+    }
+    fn path(&self) -> &Path {
+        self.inner.path()
+    }
+    fn frame_count(&self) -> Option<u64> {
+        self.inner.frame_count()
+    }
+    fn run_info(&self) -> Option<&pucker_schema::RunInfo> {
+        self.inner.run_info()
+    }
+    fn partial(&self) -> Option<&str> {
+        self.inner.partial()
+    }
+}
+
+/// How far apart, in units of the longer box side `max(Lx, Ly)`, two nodes of one frame may be
+/// along any axis ([`check_frame`]).
+///
+/// In the plane, wrapped coordinates span less than one box length and unwrapped ones one box
+/// length plus a bond. Along z, any two nodes are joined by a lattice path of at most `L_N`
+/// bonds (minimum image: `L_N/2` along each axis), so their heights differ by at most `L_N`
+/// bond lengths, one box length `L` for bonds at their rest length `L/L_N`. The factor 2 leaves
+/// room for bonds stretched to twice their length; a sheet beyond it has come apart, and the
+/// coordinate is corrupt.
+pub const MAX_SPAN: f64 = 2.0;
+
+/// The checks every frame passes on its way out of [`open_with`]'s reader, whatever the format,
+/// given the step and particle count of the frame before it (`None` for frame 0):
+/// - its step is larger than the previous frame's (a repeated or reordered frame, or a
+///   duplicated chunk, is refused);
+/// - it has as many particles as the previous frame;
+/// - along each axis its coordinates span at most [`MAX_SPAN`]`·max(Lx, Ly)`, a bound that is
+///   blind to the box origin, to wrapping and to a global translation, and costs one pass of
+///   minima and maxima (frame 0 is also checked against the lattice by [`infer_lattice`]).
+///
+/// Readers refuse non-finite coordinates themselves, naming the byte or line.
+pub fn check_frame(
+    path: &Path,
+    frame: &Frame,
+    previous: Option<(u64, usize)>,
+) -> Result<(), FormatError> {
+    let invalid = |what: String| {
+        FormatError::new(
+            path,
+            Position::Frame(frame.index),
+            ErrorKind::Invalid(what),
+        )
+    };
+    if let Some((step, count)) = previous {
+        if frame.step <= step {
+            return Err(invalid(format!(
+                "step {} does not come after step {step} of the frame before: frames must be in \
+                 increasing step order (a repeated or reordered frame, a duplicated chunk, or a \
+                 file that does not record each frame's step)",
+                frame.step
+            )));
+        }
+        if frame.positions.len() != count {
+            return Err(invalid(format!(
+                "{} particles, the frame before has {count}",
+                frame.positions.len()
+            )));
+        }
+    }
+    let (lo, hi) = extent(&frame.positions);
+    let limit = MAX_SPAN * frame.lx.max(frame.ly);
+    for axis in 0..3 {
+        let span = hi[axis] - lo[axis];
+        // a NaN limit (a NaN box) is refused too
+        if !frame.positions.is_empty() && (span > limit || span.is_nan() || limit.is_nan()) {
+            let at = |value: f64| frame.positions.iter().position(|r| r[axis] == value).unwrap_or(0);
+            let name = ["x", "y", "z"][axis];
+            return Err(invalid(format!(
+                "the nodes span {span:.6e} along {name} (node {} at {name} = {}, node {} at {name} = {}), \
+                 more than {MAX_SPAN}·max(Lx, Ly) = {limit} for the box {} x {}: a coordinate is corrupt",
+                at(lo[axis]),
+                lo[axis],
+                at(hi[axis]),
+                hi[axis],
+                frame.lx,
+                frame.ly
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Per-axis minima and maxima of `positions` (NaN ignored). The coordinates are taken 24 at a
+/// time (8 nodes, lane `k` holding axis `k % 3`) so that the comparisons vectorise: one pass at
+/// memory speed.
+fn extent(positions: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
+    const LANES: usize = 24;
+    let coordinates = positions.as_flattened();
+    let chunks = coordinates.chunks_exact(LANES);
+    let rest = chunks.remainder();
+    let (mut lo, mut hi) = ([f64::INFINITY; LANES], [f64::NEG_INFINITY; LANES]);
+    for chunk in chunks {
+        for k in 0..LANES {
+            lo[k] = if chunk[k] < lo[k] { chunk[k] } else { lo[k] };
+            hi[k] = if chunk[k] > hi[k] { chunk[k] } else { hi[k] };
+        }
+    }
+    let (mut lo3, mut hi3) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    // LANES is a multiple of 3, so the remainder starts at axis 0 too
+    for (k, (&l, &h)) in lo.iter().zip(&hi).chain(rest.iter().zip(rest)).enumerate() {
+        lo3[k % 3] = lo3[k % 3].min(l);
+        hi3[k % 3] = hi3[k % 3].max(h);
+    }
+    (lo3, hi3)
+}
+
+/// The size of the regular file `file` at `path`, or an error saying that `format` needs one
+/// (it seeks): a pipe or a device cannot be read by the format's reader.
+pub(crate) fn seekable_size(path: &Path, file: &File, format: &str) -> Result<u64, FormatError> {
+    let metadata = file
+        .metadata()
+        .map_err(|e| FormatError::new(path, Position::None, ErrorKind::Io(e)))?;
+    if metadata.is_file() {
+        return Ok(metadata.len());
+    }
+    let kind = metadata.file_type();
+    #[cfg(unix)]
+    let special = {
+        use std::os::unix::fs::FileTypeExt;
+        if kind.is_fifo() {
+            Some("a pipe")
+        } else if kind.is_char_device() || kind.is_block_device() {
+            Some("a device")
+        } else {
+            None
+        }
+    };
+    #[cfg(not(unix))]
+    let special = None;
+    let what = special.unwrap_or(if kind.is_dir() { "a folder" } else { "not a regular file" });
+    Err(FormatError::new(
+        path,
+        Position::None,
+        ErrorKind::Unsupported(format!(
+            "{format} needs a seekable file; {} is {what} (copy it into a file first)",
+            path.display()
+        )),
+    ))
 }
 
 /// The format called `name` (case-insensitive).
@@ -161,8 +341,13 @@ pub fn format_by_name(name: &str) -> Result<&'static FormatMetadata, ErrorKind> 
         })
 }
 
-/// The format whose extension matches `path`'s (case-insensitive).
+/// The format whose extension matches `path`'s (case-insensitive); `NAME.partial` has the
+/// format of `NAME`.
 pub fn format_by_extension(path: &Path) -> Result<&'static FormatMetadata, ErrorKind> {
+    let path = match path.extension() {
+        Some(e) if e.eq_ignore_ascii_case("partial") => Path::new(path.file_stem().unwrap_or_default()),
+        _ => path,
+    };
     let extension = path
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase());
@@ -182,6 +367,47 @@ pub fn format_by_extension(path: &Path) -> Result<&'static FormatMetadata, Error
             suggestion: suggestion.map(|m| m.name),
         }
     })
+}
+
+/// Whether `path`, an entry of a folder given to `reduce`, is a trajectory this build reads: by its
+/// extension, else by the format's magic bytes (MCAP `\x89MCAP0\r\n`, GSD `0x65DF65DF65DF65DF`, HDF5
+/// `\x89HDF\r\n\x1a\n`, a LAMMPS dump's `ITEM: TIMESTEP`). With `format` given, only that format is
+/// taken. The error says why the file is not taken, for the list of skipped files.
+pub fn recognise(path: &Path, format: Option<&str>) -> Result<&'static FormatMetadata, String> {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    if !path.is_file() {
+        return Err("not a regular file".into());
+    }
+    if name.ends_with(".params.toml") {
+        return Err("a sidecar (read with its trajectory)".into());
+    }
+    if name.ends_with(".partial") {
+        return Err("the partial output of a killed or running job (give it by name to read its complete chunks)".into());
+    }
+    let by_extension = format_by_extension(path).ok();
+    let found = match by_extension {
+        Some(m) => Some(m),
+        None => {
+            let mut head = [0u8; 16];
+            let n = std::fs::File::open(path)
+                .and_then(|mut f| io::Read::read(&mut f, &mut head))
+                .map_err(|e| format!("cannot read: {e}"))?;
+            let head = &head[..n];
+            let magic: [(&[u8], &'static FormatMetadata); 4] = [
+                (b"\x89MCAP0\r\n", &mcap::METADATA),
+                (&0x65DF_65DF_65DF_65DFu64.to_le_bytes(), &gsd::METADATA),
+                (b"\x89HDF\r\n\x1a\n", &h5md::METADATA),
+                (b"ITEM: TIMESTEP", &lammps::METADATA),
+            ];
+            magic.into_iter().find(|(m, _)| head.starts_with(m)).map(|(_, f)| f)
+        }
+    };
+    match (found, format) {
+        (None, _) => Err("not a trajectory (no known extension or magic bytes)".into()),
+        (Some(m), Some(wanted)) if !m.name.eq_ignore_ascii_case(wanted) => Err(format!("a {} file, not {wanted}", m.name)),
+        (Some(m), _) if !m.available => Err(format!("a {} file, but this build has no {} reader (cargo feature {})", m.name, m.name, m.feature.unwrap_or("?"))),
+        (Some(m), _) => Ok(m),
+    }
 }
 
 /// The candidate within edit distance ≤ 2 (and less than half the word) of `word`.
@@ -236,7 +462,7 @@ pub const MAX_LATTICE_OFFSET: f64 = 0.5;
 
 /// Infer `L_N` from the particle count and check that `frame` is a sheet in node order.
 ///
-/// `N` must be `L_N²` with `L_N` even and ≥ 4 (MODEL.md §1). Node `n = i + L_N·j` must lie
+/// `N` must be `L_N²` with `L_N` even and ≥ 4 (docs/model.md §1). Node `n = i + L_N·j` must lie
 /// near `r_0 + (i·Lx/L_N, j·Ly/L_N)`: the in-plane minimum-image offset
 /// `d = r_n − r_0 − (i·Lx/L_N, j·Ly/L_N)` (wrapped into `[-L/2, L/2)`) must satisfy
 /// `|d_x| < 0.5·Lx/L_N` and `|d_y| < 0.5·Ly/L_N`. Taking node 0 as the origin makes the
@@ -584,6 +810,21 @@ mod tests {
                  order n = i + 4*j"
             )
         );
+    }
+
+    #[test]
+    fn extent_is_the_per_axis_minimum_and_maximum() {
+        // 11 nodes: one chunk of 8 and a remainder of 3, extremes in both
+        let positions: Vec<[f64; 3]> = (0..11)
+            .map(|n| {
+                let t = n as f64;
+                [t, -2.0 * t, (t - 9.0).powi(2)]
+            })
+            .collect();
+        assert_eq!(extent(&positions), ([0.0, -20.0, 0.0], [10.0, 0.0, 81.0]));
+        let mut with_nan = positions.clone();
+        with_nan[3][1] = f64::NAN;
+        assert_eq!(extent(&with_nan), extent(&positions));
     }
 
     #[test]
