@@ -122,7 +122,7 @@ fn lammps_energy_matches_on_a_bent_state() {
         let settings = pucker_simulate::config::Settings { size: Some(8), layout: Some(layout.into()), ..Default::default() };
         let cfg = pucker_simulate::config::RunConfig::resolve(settings, false).expect("config");
         let start = pucker_simulate::run::StartingState {
-            velocities: vec![[0.0; 3]; positions.len()], positions: positions.clone(), cell, energy: f64::NAN, init_name: "test",
+            velocities: vec![[0.0; 3]; positions.len()], positions: positions.clone(), cell, energy: f64::NAN, init_name: "test".into(),
         };
         let summary = pucker_simulate::export::export_state(&cfg, pucker_simulate::export::Engine::Lammps, &dir, layout, &start).expect("export");
         let mut field = pucker::energy::ForceField::new(lattice);
