@@ -310,3 +310,52 @@ fn npt_averages_agree_between_pucker_and_lammps() {
         assert!((a - b).abs() < 4.0 * sigma, "{name}: pucker {a} ± {ea} vs LAMMPS {b} ± {eb}");
     }
 }
+
+#[test]
+fn lammps_task_resumes_a_killed_run_from_its_checkpoint() {
+    if !have_lammps("lammps_task_resumes_a_killed_run_from_its_checkpoint") {
+        return;
+    }
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let study = tmp.path().join("kill.toml");
+    let out = tmp.path().join("kill");
+    std::fs::write(&study, format!(
+        "name = \"kill\"\nout = \"{}\"\nlayouts = [\"positive\"]\nsizes = [8]\ntemperatures = [0.2]\n\n[simulate]\nsteps = 300000\nframe_every = 1000\ncheckpoint_every = 20000\n",
+        out.display()
+    )).expect("writes");
+    simulate(&["study", study.to_str().expect("utf-8"), "--emit", "slurm", "--engine", "lammps"]);
+    let run = out.join("runs/positive_L8/T0.2_r0");
+    // Start LAMMPS as the task would and kill it once a checkpoint exists and frames follow it.
+    let mut lmp = Command::new("lmp").current_dir(&run).args(["-in", "in.lammps", "-log", "log.lammps", "-screen", "none"])
+        .spawn().expect("lmp starts");
+    let has_checkpoint = || std::fs::read_dir(&run).expect("folder").flatten()
+        .any(|e| e.file_name().to_string_lossy().starts_with("restart.") && e.file_name().to_string_lossy().ends_with(".lammps"));
+    while !has_checkpoint() {
+        assert!(lmp.try_wait().expect("status").is_none(), "LAMMPS ended before its first checkpoint");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    assert!(lmp.try_wait().expect("status").is_none(), "LAMMPS finished before it could be killed; lengthen the run");
+    lmp.kill().expect("kills lmp");
+    lmp.wait().expect("reaped");
+    let steps = |path: &Path| -> Vec<u64> {
+        let text = std::fs::read_to_string(path).expect("dump");
+        let mut lines = text.lines();
+        let mut v = Vec::new();
+        while let Some(l) = lines.next() {
+            if l == "ITEM: TIMESTEP" {
+                v.push(lines.next().and_then(|s| s.trim().parse().ok()).expect("a step"));
+            }
+        }
+        v
+    };
+    let killed = steps(&run.join("traj.lammpstrj"));
+    assert!(!run.join("done").exists() && killed.len() < 301, "{} frames", killed.len());
+    // The task resumes: every frame once, in order, and the run is marked complete.
+    let status = Command::new("bash").arg(out.join("task.sh")).arg("0").status().expect("bash runs");
+    assert!(status.success());
+    assert!(run.join("done").exists());
+    assert_eq!(steps(&run.join("traj.lammpstrj")), (0..=300).map(|i| i * 1000).collect::<Vec<u64>>());
+    let red = tmp.path().join("reduced");
+    analyze(&["reduce", run.join("traj.lammpstrj").to_str().expect("utf-8"), "--out", red.to_str().expect("utf-8")]);
+}

@@ -15,8 +15,10 @@
 //! killed one resumed from its last checkpoint, as the local runner does); `lammps` / `hoomd` — the
 //! folder `runs/<layout>_L<L_N>/T<T>_r<k>/` of `pucker-simulate export` (sidecar `run` = the
 //! replicate id `r<k>`), run with `lmp` / `python3 run.py`; the task writes `done` there when the
-//! engine exits successfully and skips the run on resubmission, while a killed run restarts from
-//! its beginning (these engines' scripts keep no checkpoint). The programs can be named with
+//! engine exits successfully and skips the run on resubmission. A killed LAMMPS run resumes from
+//! its newest checkpoint `restart.<step>.lammps` (the dump cut back to the frames before that
+//! step; see [`crate::export::lammps`]); a killed HOOMD run starts again (its script keeps no
+//! checkpoint). The programs can be named with
 //! `PUCKER_SIMULATE`, `LMP` and `PYTHON` in the task's environment.
 
 use rayon::prelude::*;
@@ -141,14 +143,30 @@ fn task_script(name: &str, n: usize, cases: &str) -> String {
         r#"#!/usr/bin/env bash
 # Task I of study {name} ({n} tasks, written by pucker-simulate study --emit slurm): bash task.sh I
 # Anywhere: under Slurm (array.slurm), GNU parallel (seq 0 {last} | parallel bash task.sh {{}}) or by
-# hand. Complete runs are skipped; killed pucker runs resume from their last checkpoint, killed
-# LAMMPS / HOOMD runs start again. Programs: $PUCKER_SIMULATE, $LMP, $PYTHON (defaults on the PATH).
+# hand. Complete runs are skipped; killed pucker and LAMMPS runs resume from their last checkpoint,
+# killed HOOMD runs start again. Programs: $PUCKER_SIMULATE, $LMP, $PYTHON (defaults on the PATH).
 set -euo pipefail
 cd "$(dirname "$0")"
 
 pucker() {{ "${{PUCKER_SIMULATE:-pucker-simulate}}" run --config "$1" --resume; }}
 # An exported run is complete once its engine exited successfully (the marker `done`).
-lammps() {{ finish "$1" "${{LMP:-lmp}}" -in in.lammps -log log.lammps -screen none; }}
+# A killed LAMMPS run resumes from its newest checkpoint restart.<step>.lammps, its dump cut
+# back to the frames before that step (LAMMPS writes the frame at the step again).
+lammps() {{ finish "$1" lammps_run; }}
+lammps_run() {{
+  local latest step
+  latest=$(ls restart.*.lammps 2>/dev/null | sort -t. -k2,2n | tail -n 1)
+  if [ -z "$latest" ]; then
+    "${{LMP:-lmp}}" -in in.lammps -log log.lammps -screen none
+    return
+  fi
+  step=${{latest#restart.}}; step=${{step%.lammps}}
+  if [ -e traj.lammpstrj ]; then
+    awk -v s="$step" '/^ITEM: TIMESTEP/ {{ getline t; if (t + 0 >= s) exit; print; print t; next }} {{ print }}' \
+      traj.lammpstrj > traj.lammpstrj.cut && mv traj.lammpstrj.cut traj.lammpstrj
+  fi
+  "${{LMP:-lmp}}" -in in.lammps -var resume 1 -var restart "$latest" -log log.lammps -screen none
+}}
 hoomd() {{ finish "$1" "${{PYTHON:-python3}}" run.py; }}
 finish() {{
   local folder=$1; shift

@@ -17,6 +17,14 @@
 //! including the virial part of the pressure (`c_pvirial`, per volume Lx·Ly·Lz: times lz it is
 //! the in-plane stress `W/A` of the model). `lmp -in in.lammps -var steps 0` evaluates the
 //! starting state only.
+//!
+//! The run goes in segments of `checkpoint_every` steps (`run N upto`), each ending in a
+//! checkpoint `restart.<step>.lammps` (`write_restart` under another name, then renamed; the
+//! previous checkpoint is then removed, so at most two exist). `-var resume 1 -var restart FILE`
+//! continues from one (`read_restart` keeps the `fix npt` state; the dump is appended to):
+//! `task.sh` of `study --emit slurm` does that for a killed run, after cutting the dump back to
+//! the frames before the checkpoint's step. A resumed run continues the same trajectory
+//! statistically, not bit for bit (LAMMPS re-wraps the atoms when it reads the checkpoint).
 
 use pucker::lattice::Lattice;
 use std::fmt::Write;
@@ -99,7 +107,7 @@ pub fn input_script(cfg: &RunConfig) -> String {
         Ensemble::Nve => "fix             integrate all nve".to_string(),
     };
     format!(
-        "# LAMMPS input: {layout} sheet, L_N = {l}, T = {t} ({TOOL_NAME} export {TOOL_VERSION}).
+        r#"# LAMMPS input: {layout} sheet, L_N = {l}, T = {t} ({TOOL_NAME} export {TOOL_VERSION}).
 # Run inside this folder:  lmp -in {SCRIPT}      (starting state only: lmp -in {SCRIPT} -var steps 0)
 # Model: E = (k/2) sum (r - a)^2 + kappa sum (1 - n_a . n_b), k = {k}, kappa = {kappa}, eps = {eps};
 # bonds and hinges with their coefficients (full precision) are in {DATA}. The velocities there
@@ -107,13 +115,16 @@ pub fn input_script(cfg: &RunConfig) -> String {
 # `{TOOL_NAME} run --seed {seed}`. pucker-analyze reduce reads {TRAJECTORY} with the parameters
 # of {TRAJECTORY}.params.toml.
 variable        steps index {steps}
+# Resume: task.sh passes the newest checkpoint, -var resume 1 -var restart restart.<step>.lammps.
+variable        resume index 0
+variable        restart index none
 units           lj
 dimension       3
 boundary        p p m
 atom_style      molecular
-bond_style      harmonic
-dihedral_style  harmonic
-read_data       {DATA}
+if              "${{resume}} == 0" then &
+                "bond_style harmonic" "dihedral_style harmonic" "read_data {DATA}" &
+                else "read_restart ${{restart}}"
 # No pair style: no neighbour bins to sort atoms by.
 atom_modify     sort 0 0.0
 # No pair style: ghost atoms must still cover every bonded quadruplet.
@@ -126,9 +137,26 @@ thermo_modify   norm no format float %.17g
 thermo          {thermo}
 dump            traj all custom {frames} {TRAJECTORY} id x y z
 dump_modify     traj sort id format float %.17g
-run             ${{steps}}
-",
+if              "${{resume}} == 1" then "dump_modify traj append yes"
+# Segments of {checkpoint} steps, each ending in a checkpoint restart.<step>.lammps (written
+# under another name, then renamed; the previous one, or the one resumed from, is removed).
+variable        next equal "step+{checkpoint}-(step+{checkpoint}-v_steps)*(step+{checkpoint}>v_steps)"
+variable        previous string $(step)
+# Nothing left to run (-var steps 0): evaluate the state once.
+if              "$(step) >= ${{steps}}" then "run 0"
+label           segment
+if              "$(step) >= ${{steps}}" then "jump SELF finished"
+run             ${{next}} upto
+write_restart   restart.partial
+shell           mv restart.partial restart.$(step).lammps
+if              "${{previous}} > 0" then "shell rm restart.${{previous}}.lammps"
+variable        previous delete
+variable        previous string $(step)
+jump            SELF segment
+label           finished
+"#,
         layout = m.layout, l = m.n_side, t = cfg.temperature, k = m.k, kappa = m.kappa, eps = m.effective_eps(),
         seed = cfg.seed, steps = cfg.steps, dt = s.dt, thermo = cfg.thermo_every, frames = cfg.frame_every,
+        checkpoint = cfg.checkpoint_every,
     )
 }
