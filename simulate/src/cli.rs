@@ -74,7 +74,7 @@ pub enum Command {
         /// Engine of the emitted tasks.
         #[arg(long, value_enum, default_value = "pucker")]
         engine: crate::cluster::StudyEngine,
-        /// Output folder [default: the study's, out/<name>].
+        /// Output folder [default: the study's, `out/NAME`].
         #[arg(long)]
         out: Option<PathBuf>,
         /// Resources of each emitted task.

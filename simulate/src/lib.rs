@@ -8,7 +8,7 @@
 //! - [`export`]: one run as LAMMPS or HOOMD-blue input;
 //! - [`study`]: every simulation of a study file;
 //! - [`cluster`]: a study as a Slurm job array;
-//! - [`bench`]: throughput measurement.
+//! - [`bench`](mod@bench): throughput measurement.
 #![deny(missing_docs)]
 
 pub mod bench;
