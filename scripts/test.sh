@@ -20,5 +20,5 @@ cargo nextest run --workspace --features pucker-analyze/h5md --no-fail-fast
 # The HOOMD export check runs the pucker-simulate binary (already built for the integration tests).
 cargo build -q --workspace --features pucker-analyze/h5md --bins
 target_dir=$(cargo metadata --format-version 1 --no-deps | python3 -c 'import json, sys; print(json.load(sys.stdin)["target_directory"])')
-PUCKER_SIMULATE="$target_dir/debug/pucker-simulate" \
+PUCKER_SIMULATE="$target_dir/debug/pucker-simulate" PUCKER_ANALYZE="$target_dir/debug/pucker-analyze" \
   python3 -m pytest -q -p no:cacheprovider data-schema/tests/python simulate/tests/python

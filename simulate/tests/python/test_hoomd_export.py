@@ -201,3 +201,34 @@ def test_independent_box_coupling_and_nve(tmp_path):
     folder, _ = export(tmp_path / "nve", "negative", "--ensemble", "nve")
     (method,) = run_script(folder).operations.integrator.methods
     assert isinstance(method, hoomd.ConstantVolume) and method.thermostat is None
+
+
+def analyze_binary():
+    path = Path(os.environ.get("PUCKER_ANALYZE", simulate_binary().with_name("pucker-analyze")))
+    if not path.exists():
+        pytest.fail(f"{path} not found: build it (cargo build) or set PUCKER_ANALYZE")
+    return path
+
+
+def test_a_hoomd_style_trajectory_reduces_with_the_sidecar_alone(tmp_path):
+    # traj.gsd as HOOMD-blue's GSD writer would leave it (frames of init.gsd's state, the logged
+    # potential energy), reduced with no flags: every parameter comes from traj.gsd.params.toml.
+    folder, summary = export(tmp_path, "positive")
+    with gsd.hoomd.open(folder / "init.gsd", "r") as trajectory:
+        start = trajectory[0]
+    with gsd.hoomd.open(folder / "traj.gsd", "w") as out:
+        for step in (0, 500, 1000):
+            frame = gsd.hoomd.Frame()
+            frame.configuration.step = step
+            frame.configuration.box = start.configuration.box
+            frame.particles.N = start.particles.N
+            frame.particles.types = start.particles.types
+            frame.particles.position = start.particles.position
+            frame.log["md/compute/ThermodynamicQuantities/potential_energy"] = numpy.array([summary["energy"]])
+            out.append(frame)
+    reduced = tmp_path / "reduced"
+    subprocess.run([str(analyze_binary()), "reduce", str(folder / "traj.gsd"), "--out", str(reduced),
+                    "--energy", "cross-check", "--energy-tolerance", "1e-9"], check=True, capture_output=True, text=True)
+    meta = json.loads((reduced / "traj.meta.json").read_text())
+    assert (meta["layout"], meta["L_N"], meta["eps"], meta["temperature"]) == ("positive", 8, 0.1, 0.25)
+    assert meta["relaxed_area"] == summary["a0"] and meta["frames_read"] == 3
