@@ -359,3 +359,19 @@ fn lammps_task_resumes_a_killed_run_from_its_checkpoint() {
     let red = tmp.path().join("reduced");
     analyze(&["reduce", run.join("traj.lammpstrj").to_str().expect("utf-8"), "--out", red.to_str().expect("utf-8")]);
 }
+
+#[test]
+fn an_export_folder_with_a_trajectory_takes_only_the_same_run_again() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let dir = tmp.path().join("run");
+    let args = ["--size", "8", "--layout", "positive", "--steps", "100"];
+    export(&dir, &args);
+    std::fs::write(dir.join("traj.lammpstrj"), "frames of this run").expect("writes");
+    export(&dir, &args);
+    let out = dir.to_str().expect("utf-8");
+    let cli = pucker_simulate::cli::Cli::try_parse_from(["pucker-simulate", "export", "--engine", "lammps", "--out", out, "--size", "8", "--layout", "positive", "--steps", "200"])
+        .expect("parses");
+    let err = pucker_simulate::cli::run(cli).expect_err("another run is refused");
+    assert!(err.to_string().contains("already holds the trajectory of another run"), "{err}");
+    assert_eq!(err.exit_code(), 2);
+}

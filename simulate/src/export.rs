@@ -243,11 +243,22 @@ pub fn export_state(cfg: &RunConfig, engine: Engine, dir: &Path, run: &str, star
     };
     let trajectory = dir.join(engine.trajectory());
     let sidecar = Sidecar::new(cfg, engine, run, start.cell.area());
-    let mut written = Vec::new();
-    for (name, bytes) in files {
-        written.push(write_atomic(&dir.join(name), &bytes)?);
+    let mut files: Vec<(PathBuf, Vec<u8>)> = files.into_iter().map(|(name, bytes)| (dir.join(name), bytes)).collect();
+    files.push((sidecar_path(&trajectory), sidecar.to_toml().into_bytes()));
+    // A folder whose engine has run keeps its inputs: exporting the same run again rewrites the
+    // same bytes, another run is refused (its trajectory and checkpoints belong to the old one).
+    if trajectory.exists() {
+        if let Some((path, _)) = files.iter().find(|(path, bytes)| std::fs::read(path).ok().as_ref() != Some(bytes)) {
+            return Err(SimError::Config(format!(
+                "{} already holds the trajectory of another run ({} differs); export into a new folder",
+                dir.display(), path.display()
+            )));
+        }
     }
-    written.push(write_atomic(&sidecar_path(&trajectory), sidecar.to_toml().as_bytes())?);
+    let mut written = Vec::new();
+    for (path, bytes) in &files {
+        written.push(write_atomic(path, bytes)?);
+    }
     let mut field = ForceField::new(lattice);
     let mut forces = vec![[0.0; 3]; exported.positions.len()];
     let ev = field.evaluate(&exported.positions, &exported.cell, &mut forces);
