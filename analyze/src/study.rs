@@ -3,8 +3,10 @@
 //!
 //! The study file is the one `pucker-simulate study` runs (see `pucker_simulate::study`); its
 //! `[analyze]` table holds `discard` (default ½), `blocks` (10), `exclude_smallest` (0) and
-//! `manifest` (external trajectories, a path relative to the study file). A run whose reduced tables
-//! are newer than its trajectory is not reduced again.
+//! `manifest` (external trajectories, a path relative to the study file). A study written as a job
+//! array (`pucker-simulate study FILE --emit slurm`) lists its runs, from any engine, in
+//! `out/<name>/manifest.csv`, which is used instead of the study's own run paths when present.
+//! A run whose reduced tables are newer than its trajectory is not reduced again.
 
 use std::path::{Path, PathBuf};
 
@@ -63,8 +65,14 @@ pub fn run_study(file: &Path) -> Result<StudyReport, AnalyzeError> {
     for (layout, n, path) in study.relaxed_states() {
         jobs.push(Job::new(path, RunParams { out: Some(format!("{layout}_L{n}_relaxed")), ..RunParams::default() }, "the study's relaxed states"));
     }
-    for r in study.runs() {
-        jobs.push(Job::new(&r.path, RunParams { out: Some(r.run_id.clone()), ..RunParams::default() }, format!("study run {}", r.run_id)));
+    // A study emitted for a cluster lists its runs, whatever engine made them, in out/manifest.csv.
+    let emitted = out.join("manifest.csv");
+    if emitted.exists() {
+        jobs.extend(read_manifest(&emitted)?);
+    } else {
+        for r in study.runs() {
+            jobs.push(Job::new(&r.path, RunParams { out: Some(r.run_id.clone()), ..RunParams::default() }, format!("study run {}", r.run_id)));
+        }
     }
     if let Some(m) = &settings.manifest {
         let m = if m.is_relative() { file.parent().unwrap_or(Path::new("")).join(m) } else { m.clone() };
