@@ -187,7 +187,11 @@ mod tests {
     #[test]
     fn bad_input_is_an_error() {
         assert!(Averages::of(&[]).is_err());
-        assert!(Averages::of(&[s(f64::NAN, 0.0)]).is_err());
+        assert!(Averages::of(&[s(f64::INFINITY, 0.0)]).is_err());
+        assert!(Averages::of(&[s(0.0, f64::NAN)]).is_err());
+        // A NaN energy is "not measured" (reduce --energy none): energy averages NaN, the rest stands.
+        let a = Averages::of(&[s(f64::NAN, 0.5), s(f64::NAN, -0.5)]).expect("no energies");
+        assert!(a.energy.is_nan() && a.energy_var.is_nan() && a.m2 == 0.25);
         assert!(Averages::weighted(&[s(0.0, 0.0)], &[1.0, 2.0]).is_err());
         assert!(Averages::weighted(&[s(0.0, 0.0)], &[-1.0]).is_err());
         assert!(Averages::weighted(&[s(0.0, 0.0)], &[0.0]).is_err());
