@@ -118,19 +118,26 @@ fn thirty_two_hoomd_style_files_reduce_the_same_at_any_thread_count() {
 }
 
 #[test]
-fn nested_runs_with_one_file_name_get_names_from_their_parameters_and_summarize() {
+fn nested_runs_with_one_file_name_get_names_from_their_parameters_summarize_and_fit() {
     // A job array's layout: T{T}/run{r}/trajectory.gsd. The stems collide, so names come from
     // (layout, L_N, T, run); the run ids 1, 2 repeat at every temperature.
     let dir = tempfile::tempdir().expect("tempdir");
     let data = dir.path().join("data");
     make_sheets(&data, 16, 12, 8, true);
+    // A second size in its own tree, so that the study can be fitted; one manifest for both.
+    let data24 = dir.path().join("data24");
+    make_sheets(&data24, 24, 12, 8, true);
+    let rows24: String = std::fs::read_to_string(data24.join("manifest.csv")).expect("manifest").lines().skip(1).map(|l| format!("../data24/{l}\n")).collect();
+    let mut text = std::fs::read_to_string(data.join("manifest.csv")).expect("manifest");
+    text += &rows24;
+    std::fs::write(data.join("manifest.csv"), text).expect("write");
     let manifest = data.join("manifest.csv").display().to_string();
     let reduced = dir.path().join("reduced").display().to_string();
     let (code, _, stderr) = analyze(&["reduce", "--manifest", &manifest, "--out", &reduced], DEADLINE);
     assert_eq!(code, 0, "{stderr}");
-    assert!(stderr.contains("A0 of 8 runs was found by relaxing the same sheet here"), "{stderr}");
+    assert!(stderr.contains("A0 of 16 runs was found by relaxing the same sheet here"), "{stderr}");
     let names: Vec<String> = contents(Path::new(&reduced)).into_iter().map(|(n, _)| n).filter(|n| n.ends_with(".meta.json")).collect();
-    assert_eq!(names.len(), 8);
+    assert_eq!(names.len(), 16);
     assert!(names.contains(&"positive_L16_T0.2_run2.meta.json".to_string()), "{names:?}");
     let meta = std::fs::read_to_string(dir.path().join("reduced/positive_L16_T0.2_run2.meta.json")).expect("meta");
     // A0 relaxed here is that of `pucker-simulate relax` (L_N = 16, positive: 16 × 4.06955² ≈ 265).
@@ -139,7 +146,18 @@ fn nested_runs_with_one_file_name_get_names_from_their_parameters_and_summarize(
     let summary = dir.path().join("summary").display().to_string();
     let (code, stdout, stderr) = analyze(&["summarize", &reduced, "--out", &summary, "--discard", "0"], DEADLINE);
     assert_eq!(code, 0, "{stderr}");
-    assert!(stdout.contains("summarized 8 runs in 4"), "{stdout}");
+    assert!(stdout.contains("summarized 16 runs in 8"), "{stdout}");
+    // Two runs per temperature: every error is a jackknife over the runs.
+    let observables = std::fs::read_to_string(dir.path().join("summary/observables.csv")).expect("observables");
+    assert_eq!(observables.lines().skip(1).filter(|l| l.contains(",runs,2")).count(), 8, "{observables}");
+    // …and fits: every fit is written with its status. Two sizes allow γ/ν and the crossing; the
+    // fits that need more sizes say so instead of stopping the others.
+    let fss = dir.path().join("fss").display().to_string();
+    let (code, _, stderr) = analyze(&["fss", &summary, "--out", &fss], DEADLINE);
+    assert_eq!(code, 0, "{stderr}");
+    let exponents = std::fs::read_to_string(dir.path().join("fss/exponents.csv")).expect("exponents");
+    assert_eq!(exponents.lines().count(), 2, "{exponents}");
+    assert!(exponents.contains(",ok,") && exponents.contains("failed: the shift fit needs 4 sizes with a peak; got 2"), "{exponents}");
     // The same rows given as FILES collide on their stem and cannot be named: an error naming both.
     let a = data.join("T0.2/run1/trajectory.gsd").display().to_string();
     let b = data.join("T0.3/run1/trajectory.gsd").display().to_string();
