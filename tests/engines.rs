@@ -257,19 +257,32 @@ fn mean_and_error(per_run: &[f64]) -> (f64, f64) {
     (mean, (var / n).sqrt())
 }
 
-/// Opt-in (about 2 minutes in release; `.ci/run` runs it): zero-pressure NPT of a positive sheet at
-/// L_N = 24, T = 0.3, 4 independent runs per engine, pucker against LAMMPS on the same exported
-/// starting states. Both sample the NPT ensemble of the model (their thermostat and barostat
+/// Opt-in (`.ci/run` runs it in release): zero-pressure NPT at L_N = 24 of a pristine sheet at
+/// T = 0.2, a positive one at T = 0.15 and 0.3 and a negative one at T = 0.2, 4 independent runs
+/// per engine and state, pucker against LAMMPS on the same exported starting states. Both sample the NPT ensemble of the model (their thermostat and barostat
 /// masses differ, which changes only the dynamics), so ⟨E⟩/N, ⟨A⟩/A0 and ⟨m_st²⟩ must agree within
-/// 4 combined standard errors. Prints the table of docs/engines.md.
+/// 3 combined standard errors of the mean over runs, for each of four states. Prints the table of
+/// docs/engines.md.
 #[test]
 #[ignore = "opt-in NPT cross-engine validation (cargo test --release --test engines -- --ignored npt)"]
 fn npt_averages_agree_between_pucker_and_lammps() {
     if !have_lammps("npt_averages_agree_between_pucker_and_lammps") {
         return;
     }
+    // The states of the issue: pristine near the transition temperature, puckered below and above
+    // T_c, and the negative layout at T_c.
+    let mut failures = Vec::new();
+    for (layout, t) in [("pristine", "0.2"), ("positive", "0.15"), ("positive", "0.3"), ("negative", "0.2")] {
+        failures.extend(npt_state(layout, t));
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// One state of [`npt_averages_agree_between_pucker_and_lammps`]: prints its rows of the table and
+/// returns the observables that differ by 3 combined run-to-run standard errors or more.
+fn npt_state(layout: &str, t: &str) -> Vec<String> {
     let tmp = tempfile::tempdir().expect("temp dir");
-    let common = ["--size", "24", "--layout", "positive", "--temperature", "0.3", "--steps", "100000", "--frame-every", "500", "--thermo-every", "1000"];
+    let common = ["--size", "24", "--layout", layout, "--temperature", t, "--steps", "100000", "--frame-every", "500", "--thermo-every", "1000"];
     let red = tmp.path().join("reduced");
     let red_s = red.to_str().expect("utf-8");
     let mut rows: Vec<(&str, Vec<[f64; 3]>)> = vec![("pucker", vec![]), ("lammps", vec![])];
@@ -286,8 +299,8 @@ fn npt_averages_agree_between_pucker_and_lammps() {
         run_lammps(&dir, &[]);
         let a0 = number(&summary, "a0").to_string();
         analyze(&["reduce", mcap.to_str().expect("utf-8"), "--out", red_s, "--no-spectrum", "--name", &format!("pucker_{seed}")]);
-        analyze(&["reduce", dir.join("traj.lammpstrj").to_str().expect("utf-8"), "--out", red_s, "--no-spectrum", "--layout", "positive",
-            "--temperature", "0.3", "--a0", &a0, "--dt", "0.002", "--name", &format!("lammps_{seed}")]);
+        analyze(&["reduce", dir.join("traj.lammpstrj").to_str().expect("utf-8"), "--out", red_s, "--no-spectrum", "--layout", layout,
+            "--temperature", t, "--a0", &a0, "--dt", "0.002", "--name", &format!("lammps_{seed}")]);
         for (engine, per_run) in rows.iter_mut() {
             let f = pucker_analyze::table::read_frames_table(&red.join(format!("{engine}_{seed}.frames.parquet"))).expect("frames");
             // Second half of the frames: the first half is equilibration.
@@ -298,17 +311,22 @@ fn npt_averages_agree_between_pucker_and_lammps() {
             per_run.push([avg(&f.energy) / 576.0, avg(&area), avg(&m2)]);
         }
     }
-    println!("| engine | ⟨E⟩/N | ⟨A⟩/A0 | ⟨m_st²⟩ |\n|---|---|---|---|");
     let stats: Vec<Vec<(f64, f64)>> = rows.iter().map(|(engine, per_run)| {
         let s: Vec<(f64, f64)> = (0..3).map(|q| mean_and_error(&per_run.iter().map(|r| r[q]).collect::<Vec<_>>())).collect();
-        println!("| {engine} | {:.5} ± {:.5} | {:.5} ± {:.5} | {:.4} ± {:.4} |", s[0].0, s[0].1, s[1].0, s[1].1, s[2].0, s[2].1);
+        println!("| {layout} | {t} | {engine} | {:.5} ± {:.5} | {:.5} ± {:.5} | {:.4} ± {:.4} |", s[0].0, s[0].1, s[1].0, s[1].1, s[2].0, s[2].1);
         s
     }).collect();
+    let mut failures = Vec::new();
     for (q, name) in ["E/N", "A/A0", "m_st²"].into_iter().enumerate() {
         let ((a, ea), (b, eb)) = (stats[0][q], stats[1][q]);
         let sigma = (ea * ea + eb * eb).sqrt();
-        assert!((a - b).abs() < 4.0 * sigma, "{name}: pucker {a} ± {ea} vs LAMMPS {b} ± {eb}");
+        println!("|   | | {name}: difference {:.2}σ |", (a - b).abs() / sigma);
+        // 3 combined standard errors of the mean over runs, as the issue asks.
+        if (a - b).abs() >= 3.0 * sigma {
+            failures.push(format!("{layout} T = {t}: {name}: pucker {a} ± {ea} vs LAMMPS {b} ± {eb}"));
+        }
     }
+    failures
 }
 
 #[test]

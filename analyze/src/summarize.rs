@@ -254,7 +254,24 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
     let mut disordered: BTreeMap<Key, Vec<RunData>> = BTreeMap::new();
     let mut eps_of: BTreeMap<String, (f64, PathBuf)> = BTreeMap::new();
     let mut exported = Vec::new();
-    for meta_path in find_runs(dirs)? {
+    let metas = find_runs(dirs)?;
+    // On a terminal: the runs loaded, then the phase (reweighting solves one multi-histogram
+    // problem per size and jackknife subset, the long part of a large study).
+    let bar = std::io::IsTerminal::is_terminal(&std::io::stderr()).then(|| {
+        let b = indicatif::ProgressBar::new(metas.len() as u64);
+        b.set_style(indicatif::ProgressStyle::with_template("summarize: {bar:40} {pos}/{len} runs  {msg}").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
+        b.set_message("loading");
+        b
+    });
+    let phase = |msg: &'static str| {
+        if let Some(b) = &bar {
+            b.set_message(msg);
+        }
+    };
+    for meta_path in metas {
+        if let Some(b) = &bar {
+            b.inc(1);
+        }
         export_snapshots(&meta_path, &out.join("snapshots"), &mut exported)?;
         if let Some(run) = load_run(&meta_path, opts)? {
             let (eps, first) = eps_of.entry(run.meta.layout.clone()).or_insert((run.meta.eps, meta_path.clone()));
@@ -277,6 +294,7 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
         return Err(AnalyzeError::Data("no finite-temperature runs to summarize".into()));
     }
     report.groups = groups.len();
+    phase("averages and α_T");
 
     // Ensemble averages per (layout, L_N, T).
     let mut header = vec!["layout", "n_side", "temperature", "n_runs", "n_frames"];
@@ -384,9 +402,14 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
         write_table(&out.join("theory_alpha_t.csv"), &["temperature", "alpha_t"], &theory)?;
     }
 
+    phase("reweighting, peaks and crossings");
     reweighted_tables(&groups, out, opts, &mut report)?;
+    phase("spectra and traces");
     spectrum_table(&groups, out)?;
     traces_table(&groups, &disordered, out)?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
     Ok(report)
 }
 

@@ -43,6 +43,10 @@ pub struct Study {
     /// Settings of every run (keys of `pucker-simulate run`).
     #[serde(default)]
     pub simulate: Settings,
+    /// Steps of the runs of some sizes, overriding `[simulate] steps` (TOML keys are the sizes:
+    /// `[steps_by_size]` then `"120" = 20000000`).
+    #[serde(default)]
+    pub steps_by_size: std::collections::BTreeMap<String, u64>,
     /// Analysis settings, read by `pucker-analyze study`.
     #[serde(default)]
     pub analyze: Option<toml::Value>,
@@ -82,6 +86,17 @@ impl Study {
         let study: Study = toml::from_str(&text).map_err(|e| SimError::Config(format!("{}: {}", path.display(), e.message().trim())))?;
         if study.layouts.is_empty() || study.sizes.is_empty() || study.temperatures.is_empty() || study.runs == 0 {
             return Err(SimError::Config(format!("{}: layouts, sizes, temperatures and runs must not be empty", path.display())));
+        }
+        for (key, &steps) in &study.steps_by_size {
+            match key.parse::<usize>() {
+                Ok(n) if study.sizes.contains(&n) && steps > 0 => {}
+                _ => {
+                    return Err(SimError::Config(format!(
+                        "{}: steps_by_size.{key} = {steps}: keys are sizes of the study ({:?}) and steps are positive",
+                        path.display(), study.sizes
+                    )));
+                }
+            }
         }
         Ok(study)
     }
@@ -127,7 +142,8 @@ impl Study {
     }
 
     fn settings(&self, layout: &str, n: usize) -> Settings {
-        Settings { size: Some(n), layout: Some(layout.to_string()), ..self.simulate.clone() }
+        let steps = self.steps_by_size.get(&n.to_string()).copied().or(self.simulate.steps);
+        Settings { size: Some(n), layout: Some(layout.to_string()), steps, ..self.simulate.clone() }
     }
 }
 
@@ -169,4 +185,28 @@ pub fn run_study(study: &Study) -> Result<usize, SimError> {
         b.finish_and_clear();
     }
     Ok(todo.len())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn study(text: &str) -> Result<Study, SimError> {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("s.toml");
+        std::fs::write(&path, text).expect("write");
+        Study::from_file(&path)
+    }
+
+    #[test]
+    fn steps_by_size_override_the_simulate_steps() {
+        let s = study("name = \"s\"\nlayouts = [\"positive\"]\nsizes = [24, 120]\ntemperatures = [0.2]\n\n[simulate]\nsteps = 1000\n\n[steps_by_size]\n\"120\" = 2000\n")
+            .expect("valid");
+        let steps: Vec<(usize, Option<u64>)> = s.runs().iter().map(|r| (r.n_side, run_settings(&s, r).steps)).collect();
+        assert_eq!(steps, [(24, Some(1000)), (120, Some(2000))]);
+        let Err(SimError::Config(m)) = study("name = \"s\"\nlayouts = [\"positive\"]\nsizes = [24]\ntemperatures = [0.2]\n\n[steps_by_size]\n\"48\" = 2000\n") else {
+            panic!("a size not in the study")
+        };
+        assert!(m.ends_with("steps_by_size.48 = 2000: keys are sizes of the study ([24]) and steps are positive"), "{m}");
+    }
 }
