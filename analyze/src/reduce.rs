@@ -413,25 +413,22 @@ fn merge_own(path: &Path, own: &RunParams, given: &RunParams, origin: &str) -> R
     };
     let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(b.abs());
     for (key, a, b) in [("eps", own.eps, given.eps), ("k", own.k, given.k), ("kappa", own.kappa, given.kappa), ("T", own.temperature, given.temperature), ("a0", own.a0, given.a0), ("dt", own.dt, given.dt)] {
-        if let (Some(a), Some(b)) = (a, b) {
-            if !close(a, b) {
-                return clash(key, &a, &b);
-            }
+        if let (Some(a), Some(b)) = (a, b)
+            && !close(a, b)
+        {
+            return clash(key, &a, &b);
         }
     }
-    if let (Some(a), Some(b)) = (own.n_side, given.n_side) {
-        if a != b {
-            return clash("L_N", &a, &b);
-        }
+    if let (Some(a), Some(b)) = (own.n_side, given.n_side)
+        && a != b
+    {
+        return clash("L_N", &a, &b);
     }
-    if let (Some(a), Some(b)) = (&own.layout, &given.layout) {
-        if a != b {
-            return clash("layout", a, b);
-        }
-    }
-    if let (Some(a), Some(b)) = (&own.run, &given.run) {
-        if a != b {
-            return clash("run", a, b);
+    for (key, a, b) in [("layout", &own.layout, &given.layout), ("run", &own.run, &given.run)] {
+        if let (Some(a), Some(b)) = (a, b)
+            && a != b
+        {
+            return clash(key, a, b);
         }
     }
     Ok(own.clone().or(given))
@@ -477,9 +474,11 @@ fn recorded(path: &Path, reader: &dyn formats::TrajectoryRead) -> Result<Recorde
     }
 }
 
-/// Relaxed areas found here, by (layout, L_N, ε, k, κ̂) bit patterns: each is relaxed once per
-/// process.
-static RELAXED_AREAS: Mutex<BTreeMap<(String, usize, u64, u64, u64), f64>> = Mutex::new(BTreeMap::new());
+/// A sheet as the key of [`RELAXED_AREAS`]: layout, L_N and the bit patterns of ε, k, κ̂.
+type SheetKey = (String, usize, u64, u64, u64);
+
+/// Relaxed areas found here, by sheet: each is relaxed once per process.
+static RELAXED_AREAS: Mutex<BTreeMap<SheetKey, f64>> = Mutex::new(BTreeMap::new());
 
 /// A0 of the sheet `params`: `L_N²` for a pristine sheet (the flat lattice), else the area of the
 /// relaxed AFM ground state, relaxed as `pucker-simulate relax` does (cached per process).

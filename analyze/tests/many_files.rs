@@ -50,9 +50,12 @@ fn analyze(args: &[&str], deadline: Duration) -> (i32, String, String) {
     (o.status.code().unwrap_or(-1), String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
 }
 
+/// The files of a folder with their bytes, sorted by name.
+type Listing = Vec<(String, Vec<u8>)>;
+
 /// Every file of `dir` with its bytes, sorted by name (not the lock file `.pucker-analyze.lock`).
-fn contents(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+fn contents(dir: &Path) -> Listing {
+    let mut files: Listing = std::fs::read_dir(dir)
         .expect("output folder")
         .flatten()
         .map(|e| (e.file_name().to_string_lossy().into_owned(), std::fs::read(e.path()).expect("read")))
@@ -79,7 +82,8 @@ fn thirty_two_hoomd_style_files_reduce_the_same_at_any_thread_count() {
     files.sort();
     assert_eq!(files.len(), 32);
     let manifest = data.join("manifest.csv").display().to_string();
-    let mut reference: [Option<Vec<(String, Vec<u8>)>>; 2] = [None, None];
+    // The first thread count's outputs, as FILES and as a manifest.
+    let mut reference: [Option<Listing>; 2] = [None, None];
     for threads in ["1", "2", "8"] {
         // As FILES, with the flags of an external file (A0 given, so nothing is relaxed).
         let out = dir.path().join(format!("files_{threads}"));

@@ -247,13 +247,13 @@ pub fn export_state(cfg: &RunConfig, engine: Engine, dir: &Path, run: &str, star
     files.push((sidecar_path(&trajectory), sidecar.to_toml().into_bytes()));
     // A folder whose engine has run keeps its inputs: exporting the same run again rewrites the
     // same bytes, another run is refused (its trajectory and checkpoints belong to the old one).
-    if trajectory.exists() {
-        if let Some((path, _)) = files.iter().find(|(path, bytes)| std::fs::read(path).ok().as_ref() != Some(bytes)) {
-            return Err(SimError::Config(format!(
-                "{} already holds the trajectory of another run ({} differs); export into a new folder",
-                dir.display(), path.display()
-            )));
-        }
+    if trajectory.exists()
+        && let Some((path, _)) = files.iter().find(|(path, bytes)| std::fs::read(path).ok().as_ref() != Some(bytes))
+    {
+        return Err(SimError::Config(format!(
+            "{} already holds the trajectory of another run ({} differs); export into a new folder",
+            dir.display(), path.display()
+        )));
     }
     let mut written = Vec::new();
     for (path, bytes) in &files {
