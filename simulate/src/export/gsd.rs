@@ -1,7 +1,7 @@
-//! A minimal writer of one-frame GSD files (file layer 2.1, glotzerlab/gsd
-//! `doc/file-layer.rst`), enough for a HOOMD-blue initial state.
+//! A minimal writer of GSD files (file layer 2.1, glotzerlab/gsd `doc/file-layer.rst`), enough for
+//! a HOOMD-blue initial state and for test trajectories written as HOOMD writes them.
 //!
-//! Layout written: the 256-byte header; the data chunks in the order given; the index (32-byte
+//! Layout written: the 256-byte header; the data chunks, frame by frame, in the order given; the index (32-byte
 //! entries `u64 frame, u64 N, i64 location, u32 M, u16 id, u8 type, u8 flags`, sorted by frame
 //! and name id as file layer 2 requires, zero-padded to a multiple of 128 entries); the name list
 //! (NUL-terminated names in order of id, zero-padded to a multiple of 64 bytes with at least one
@@ -20,6 +20,8 @@ pub enum ChunkData {
     I8(Vec<i8>),
     /// GSD type 9, `float`.
     F32(Vec<f32>),
+    /// GSD type 10, `double` (e.g. a logged energy).
+    F64(Vec<f64>),
 }
 
 impl ChunkData {
@@ -30,6 +32,7 @@ impl ChunkData {
             ChunkData::U64(_) => 4,
             ChunkData::I8(_) => 5,
             ChunkData::F32(_) => 9,
+            ChunkData::F64(_) => 10,
         }
     }
 
@@ -40,6 +43,7 @@ impl ChunkData {
             ChunkData::U64(v) => v.len(),
             ChunkData::I8(v) => v.len(),
             ChunkData::F32(v) => v.len(),
+            ChunkData::F64(v) => v.len(),
         }
     }
 
@@ -50,6 +54,7 @@ impl ChunkData {
             ChunkData::U64(v) => v.iter().for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
             ChunkData::I8(v) => v.iter().for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
             ChunkData::F32(v) => v.iter().for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
+            ChunkData::F64(v) => v.iter().for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
         }
     }
 }
@@ -94,21 +99,31 @@ fn version(major: u32, minor: u32) -> u32 {
     (major << 16) | minor
 }
 
-/// The bytes of a GSD file holding `chunks` as frame 0, for `application` and schema `schema`
-/// `schema_version` (major, minor). Names must be distinct.
-pub fn one_frame_file(application: &str, schema: &str, schema_version: (u32, u32), chunks: &[Chunk]) -> Vec<u8> {
+/// The bytes of a GSD file holding `frames` (each a list of chunks with distinct names), for
+/// `application` and schema `schema` `schema_version` (major, minor). Name ids follow the order in
+/// which names first appear; within a frame the index is sorted by id, as file layer 2 requires.
+pub fn file(application: &str, schema: &str, schema_version: (u32, u32), frames: &[Vec<Chunk>]) -> Vec<u8> {
+    let mut names: Vec<&str> = Vec::new();
     let mut data = Vec::new();
-    let mut entries = Vec::with_capacity(chunks.len());
-    for (id, c) in chunks.iter().enumerate() {
-        let location = (HEADER_BYTES + data.len()) as u64;
-        c.data.append_to(&mut data);
-        let rows = (c.data.len() / c.m.max(1) as usize) as u64;
-        entries.push((rows, location, c.m, id as u16, c.data.type_code()));
+    let mut entries = Vec::new();
+    for (frame, chunks) in frames.iter().enumerate() {
+        let first = entries.len();
+        for c in chunks {
+            let id = names.iter().position(|n| *n == c.name).unwrap_or_else(|| {
+                names.push(&c.name);
+                names.len() - 1
+            });
+            let location = (HEADER_BYTES + data.len()) as u64;
+            c.data.append_to(&mut data);
+            let rows = (c.data.len() / c.m.max(1) as usize) as u64;
+            entries.push((frame as u64, rows, location, c.m, id as u16, c.data.type_code()));
+        }
+        entries[first..].sort_by_key(|e| e.4);
     }
     let index_location = HEADER_BYTES + data.len();
     let index_entries = entries.len().div_ceil(128).max(1) * 128;
     let namelist_location = index_location + index_entries * INDEX_ENTRY_BYTES;
-    let mut names: Vec<u8> = chunks.iter().flat_map(|c| c.name.bytes().chain([0])).collect();
+    let mut names: Vec<u8> = names.iter().flat_map(|n| n.bytes().chain([0])).collect();
     // At least one NUL after the last name: an empty name ends the list.
     let name_slots = (names.len() + 1).div_ceil(NAME_SLOT);
     names.resize(name_slots * NAME_SLOT, 0);
@@ -128,8 +143,8 @@ pub fn one_frame_file(application: &str, schema: &str, schema_version: (u32, u32
     }
     out.resize(HEADER_BYTES, 0);
     out.extend_from_slice(&data);
-    for &(rows, location, m, id, ty) in &entries {
-        out.extend_from_slice(&0u64.to_le_bytes());
+    for &(frame, rows, location, m, id, ty) in &entries {
+        out.extend_from_slice(&frame.to_le_bytes());
         out.extend_from_slice(&rows.to_le_bytes());
         out.extend_from_slice(&(location as i64).to_le_bytes());
         out.extend_from_slice(&m.to_le_bytes());

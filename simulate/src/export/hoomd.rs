@@ -21,7 +21,7 @@
 use pucker::geometry::PeriodicBox;
 use pucker::lattice::Lattice;
 
-use super::gsd::{Chunk, ChunkData, one_frame_file, type_names};
+use super::gsd::{Chunk, ChunkData, file, type_names};
 use super::{Topology, atom_type, atom_type_count, wrap};
 use crate::config::RunConfig;
 use crate::md::{Coupling, Ensemble};
@@ -84,7 +84,7 @@ pub fn initial_frame(lattice: &Lattice, topology: &Topology, state: &StartingSta
         Chunk::new("dihedrals/typeid", 1, ChunkData::U32(vec![0; topology.dihedrals.len()])),
         Chunk::new("dihedrals/group", 4, ChunkData::U32(topology.dihedrals.iter().flatten().copied().collect())),
     ];
-    one_frame_file(&format!("{TOOL_NAME} export {TOOL_VERSION}"), "hoomd", (1, 4), &chunks)
+    file(&format!("{TOOL_NAME} export {TOOL_VERSION}"), "hoomd", (1, 4), &[chunks.to_vec()])
 }
 
 /// The HOOMD-blue 4 script (module docs).
