@@ -19,6 +19,7 @@ pub mod formats;
 pub mod fss;
 pub mod lock;
 pub mod observables;
+pub(crate) mod pipeline;
 pub mod reduce;
 pub mod stats;
 pub mod study;

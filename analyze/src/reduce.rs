@@ -27,14 +27,14 @@
 //! - A pipeline takes the next job from a shared counter, so at most `P` files are open and decoded
 //!   at once, and stores the result in that job's slot: the results are in input order, whichever
 //!   pipeline reduced which file.
-//! - Per file, the pipeline thread starts a **reader thread** (scoped `std`) that decodes frames and
-//!   feeds the series and snapshots while the frame is in its core's cache, and sends the frame over a
-//!   bounded channel (2 frames) to the pipeline thread, which feeds the spectrum and sends the frame
-//!   back to be refilled. Both block only on each other, through these channels, and on the join.
-//! - The kernels (energy, spin pass, FFT) call rayon's global pool from these `std` threads. Pool
-//!   workers run only those kernels' blocks and never wait on a channel or a join, so the pool always
-//!   drains: there is no cycle (the deadlock of issue 10 was pipelines running *inside* the pool,
-//!   blocked on channels while their reader threads waited for a free worker).
+//! - Per file, the pipeline thread runs the frame pipeline of `crate::pipeline`: a **reader
+//!   thread** (scoped `std`) decodes frames into a bounded set of slots and hands each to rayon's
+//!   global pool as a task (`rayon::spawn`); the tasks measure their frames (energy, spins,
+//!   spectrum) and send them back; the pipeline thread adds them in stream order and returns the
+//!   slots to the reader. The reader waits only for a free slot, the pipeline thread only for the
+//!   next frame and on the joins; pool workers never wait on a channel or a join of ours, so the
+//!   pool always drains: there is no cycle (the deadlock of issue 10 was pipelines running *inside*
+//!   the pool, blocked on channels while their reader threads waited for a free worker).
 //! - Nothing here depends on which thread ran what: the tables are the same bytes for any `threads`.
 
 use std::collections::BTreeMap;
@@ -48,7 +48,8 @@ use pucker::lattice::{Lattice, Layout, ModelParams};
 
 use crate::error::AnalyzeError;
 use crate::formats::{self, Frame, OpenOptions};
-use crate::observables::{EnergySource, FrameSeries, FrameView, HeightSpectrum, Snapshots};
+use crate::observables::{EnergySource, FramesTable, HeightSpectrum, Snapshots};
+use crate::pipeline;
 use crate::table::{self, OutputOptions, Reduction, RunMetadata, RunSource};
 
 /// What is known about a run besides its frames; every field optional. Manifest columns, TOML
@@ -508,11 +509,6 @@ fn relaxed_area(params: &ModelParams) -> Result<f64, AnalyzeError> {
     Ok(cell.area())
 }
 
-/// The reducers' view of a decoded frame whose box is `cell` (made by the caller from `lx`, `ly`).
-fn view_of<'a>(frame: &'a Frame, cell: &'a PeriodicBox) -> FrameView<'a> {
-    FrameView { step: frame.step, time: frame.time, cell, positions: &frame.positions, logged_energy: frame.potential_energy }
-}
-
 /// Reduce one trajectory with parameters `given` (from `origin`, for messages) into the tables
 /// named `name`; returns its metadata. `progress` counts frames, or files when `by_file`.
 fn reduce_one(job: &Job, name: &str, opts: &ReduceOptions, progress: Option<(&ProgressBar, bool)>) -> Result<RunMetadata, AnalyzeError> {
@@ -557,70 +553,33 @@ fn reduce_one(job: &Job, name: &str, opts: &ReduceOptions, progress: Option<(&Pr
         EnergyChoice::CrossCheck(tolerance) => EnergySource::CrossCheck { tolerance },
         EnergyChoice::None => EnergySource::None,
     };
-    let mut series = FrameSeries::new(lattice.clone(), source);
+    let mut table = FramesTable::default();
     let mut spectrum = opts.spectrum.then(|| HeightSpectrum::new(&lattice));
     let mut steps = vec![frame.step];
     steps.extend(&opts.snapshot_steps);
     let mut snapshots = Snapshots::new(lattice.clone(), &steps);
     let observe = |e: crate::observables::ObservableError| AnalyzeError::Observable(format!("{}: {e}", path.display()));
     let format_name = reader.metadata().name;
-    // Two stages, one frame apart (see the module docs): the reader thread decodes a frame and feeds
-    // the series and snapshots while it is in that core's cache; this thread feeds the spectrum.
-    // Frames come back to the reader to be refilled (no allocation per frame).
-    let (to_spectrum, frames_in) = std::sync::mpsc::sync_channel::<Frame>(2);
-    let (recycle, recycled) = std::sync::mpsc::channel::<Frame>();
-    let mut last = Frame::new();
-    let consumed = std::thread::scope(|scope| {
-        let (series, snapshots) = (&mut series, &mut snapshots);
-        // Returns why the file ended early, for the partial output of a killed run.
-        let producer = scope.spawn(move || -> Result<Option<String>, AnalyzeError> {
-            loop {
-                let cell = PeriodicBox::new(frame.lx, frame.ly);
-                let view = view_of(&frame, &cell);
-                series.feed(&view).map_err(observe)?;
-                snapshots.feed(&view).map_err(observe)?;
-                if let Some((bar, false)) = progress {
-                    bar.inc(1);
-                }
-                // A send fails only once the spectrum stage has stopped on an error of its own.
-                if to_spectrum.send(frame).is_err() {
-                    return Ok(None);
-                }
-                frame = recycled.try_recv().unwrap_or_default();
-                if !reader.read_next(&mut frame)? {
-                    return Ok(reader.partial().map(str::to_string));
-                }
-            }
-        });
-        let mut result = Ok(());
-        for next in &frames_in {
-            if let Some(s) = spectrum.as_mut() {
-                let cell = PeriodicBox::new(next.lx, next.ly);
-                result = s.feed(&view_of(&next, &cell)).map_err(observe);
-            }
-            // A send fails only once the reader has stopped, and then the frame is not needed.
-            let _ = recycle.send(std::mem::replace(&mut last, next));
-            if result.is_err() {
-                break;
-            }
+    let sinks = pipeline::Sinks { table: &mut table, spectrum: spectrum.as_mut(), snapshots: &mut snapshots };
+    let on_frame = || {
+        if let Some((bar, false)) = progress {
+            bar.inc(1);
         }
-        drop(frames_in);
-        let produced = producer.join().unwrap_or_else(|_| Err(AnalyzeError::Data(format!("{}: the reader thread failed", path.display()))));
-        result.and(produced)
-    });
-    let partial = consumed?;
+    };
+    let ending = pipeline::run(reader.as_mut(), frame, &lattice, source, sinks, on_frame, observe)?;
+    let (last, partial) = (ending.last, ending.partial);
     if let Some((bar, true)) = progress {
         bar.inc(1);
     }
-    // The last frame (now in `last`) is always a snapshot: the most equilibrated picture.
+    // The last frame is always a snapshot: the most equilibrated picture.
     let mut snaps = snapshots.finish();
     if !snaps.snapshots.iter().any(|s| s.step == last.step) {
         let mut final_snap = Snapshots::new(lattice.clone(), &[last.step]);
         let cell = PeriodicBox::new(last.lx, last.ly);
-        final_snap.feed(&view_of(&last, &cell)).map_err(observe)?;
+        final_snap.feed(&pipeline::view_of(&last, &cell)).map_err(observe)?;
         snaps.snapshots.extend(final_snap.finish().snapshots);
     }
-    let frames = series.finish();
+    let frames = table;
     let spectrum = spectrum.map(HeightSpectrum::finish);
     let run_source = RunSource {
         run_id: name.to_string(),
@@ -641,7 +600,7 @@ fn reduce_one(job: &Job, name: &str, opts: &ReduceOptions, progress: Option<(&Pr
 }
 
 /// Reduce one trajectory with parameters `given` into the tables named by `given.out` (else the
-/// file stem) in `opts.out`, on the calling thread and one reader thread; returns its metadata.
+/// file stem) in `opts.out`, by the frame pipeline (the calling thread, a reader thread and the pool); returns its metadata.
 pub fn reduce_file(path: &Path, given: &RunParams, opts: &ReduceOptions, progress: Option<&ProgressBar>) -> Result<RunMetadata, AnalyzeError> {
     given.validate(&path.display().to_string())?;
     let name = given.out.clone().unwrap_or_else(|| stem(path));

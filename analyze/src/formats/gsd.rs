@@ -28,7 +28,7 @@ use std::path::{Path, PathBuf};
 
 use super::{
     Capabilities, ErrorKind, FormatError, FormatMetadata, Frame, OpenOptions, Position,
-    TrajectoryRead, check_finite,
+    TrajectoryRead,
 };
 
 /// Static description of the GSD format.
@@ -447,6 +447,9 @@ pub struct GsdReader {
     buf: Vec<u8>,
     /// particles/N of frame 0, read with the first frame.
     n0: Option<u64>,
+    /// File offset and bytes per particle of the last frame's position chunk (for
+    /// [`TrajectoryRead::locate`]).
+    positions_at: (u64, u64),
 }
 
 impl GsdReader {
@@ -509,6 +512,7 @@ impl GsdReader {
             dt: options.dt,
             buf: Vec::new(),
             n0: None,
+            positions_at: (0, 0),
         })
     }
 
@@ -711,11 +715,7 @@ impl TrajectoryRead for GsdReader {
                 }
             }
         }
-        frame.index = f;
-        let element = 3 * position.ty.size();
-        check_finite(&path, frame, |p| {
-            Position::Byte(position.location + p as u64 * element)
-        })?;
+        self.positions_at = (position.location, 3 * position.ty.size());
 
         frame.potential_energy = match chunks.energy.or(first.energy) {
             Some(entry) => {
@@ -744,5 +744,10 @@ impl TrajectoryRead for GsdReader {
 
     fn frame_count(&self) -> Option<u64> {
         Some(self.frames.len() as u64)
+    }
+
+    fn locate(&self, _frame: &Frame, particle: usize) -> Position {
+        let (location, element) = self.positions_at;
+        Position::Byte(location + particle as u64 * element)
     }
 }

@@ -127,6 +127,11 @@ pub trait TrajectoryRead: Send {
     fn partial(&self) -> Option<&str> {
         None
     }
+    /// Where in the file particle `particle`'s coordinates of the frame just read (`frame`) are,
+    /// for errors; the frame itself where the format cannot say more.
+    fn locate(&self, frame: &Frame, _particle: usize) -> Position {
+        Position::Frame(frame.index)
+    }
 }
 
 /// Every format this crate knows, in the order used for messages.
@@ -178,7 +183,8 @@ impl TrajectoryRead for Checked {
         if !self.inner.read_next(frame)? {
             return Ok(false);
         }
-        check_frame(self.inner.path(), frame, self.previous)?;
+        let inner = &self.inner;
+        check_frame(inner.path(), frame, self.previous, |particle| inner.locate(frame, particle))?;
         self.previous = Some((frame.step, frame.positions.len()));
         Ok(true)
     }
@@ -197,6 +203,9 @@ impl TrajectoryRead for Checked {
     fn partial(&self) -> Option<&str> {
         self.inner.partial()
     }
+    fn locate(&self, frame: &Frame, particle: usize) -> Position {
+        self.inner.locate(frame, particle)
+    }
 }
 
 /// How far apart, in units of the longer box side `max(Lx, Ly)`, two nodes of one frame may be
@@ -211,7 +220,9 @@ impl TrajectoryRead for Checked {
 pub const MAX_SPAN: f64 = 2.0;
 
 /// The checks every frame passes on its way out of [`open_with`]'s reader, whatever the format,
-/// given the step and particle count of the frame before it (`None` for frame 0):
+/// given the step and particle count of the frame before it (`None` for frame 0), and where
+/// particle `p`'s coordinates are in the file (`locate(p)`, for the error):
+/// - every coordinate is finite;
 /// - its step is larger than the previous frame's (a repeated or reordered frame, or a
 ///   duplicated chunk, is refused);
 /// - it has as many particles as the previous frame;
@@ -219,11 +230,12 @@ pub const MAX_SPAN: f64 = 2.0;
 ///   blind to the box origin, to wrapping and to a global translation, and costs one pass of
 ///   minima and maxima (frame 0 is also checked against the lattice by [`infer_lattice`]).
 ///
-/// Readers refuse non-finite coordinates themselves, naming the byte or line.
+/// Finiteness and the span are found in the same pass over the coordinates.
 pub fn check_frame(
     path: &Path,
     frame: &Frame,
     previous: Option<(u64, usize)>,
+    locate: impl Fn(usize) -> Position,
 ) -> Result<(), FormatError> {
     let invalid = |what: String| {
         FormatError::new(
@@ -232,6 +244,10 @@ pub fn check_frame(
             ErrorKind::Invalid(what),
         )
     };
+    let (lo, hi, finite) = extent(&frame.positions);
+    if !finite {
+        check_finite(path, frame, locate)?;
+    }
     if let Some((step, count)) = previous {
         if frame.step <= step {
             return Err(invalid(format!(
@@ -248,7 +264,6 @@ pub fn check_frame(
             )));
         }
     }
-    let (lo, hi) = extent(&frame.positions);
     let limit = MAX_SPAN * frame.lx.max(frame.ly);
     for axis in 0..3 {
         let span = hi[axis] - lo[axis];
@@ -271,28 +286,31 @@ pub fn check_frame(
     Ok(())
 }
 
-/// Per-axis minima and maxima of `positions` (NaN ignored). The coordinates are taken 24 at a
-/// time (8 nodes, lane `k` holding axis `k % 3`) so that the comparisons vectorise: one pass at
-/// memory speed.
-fn extent(positions: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
+/// Per-axis minima and maxima of `positions` (NaN ignored), and whether every coordinate is
+/// finite. The coordinates are taken 24 at a time (8 nodes, lane `k` holding axis `k % 3`) so that
+/// the comparisons vectorise: one pass at memory speed. Finiteness as in
+/// [`pucker::geometry::first_non_finite`]: `c·0` is 0 for a finite `c` and NaN otherwise.
+fn extent(positions: &[[f64; 3]]) -> ([f64; 3], [f64; 3], bool) {
     const LANES: usize = 24;
     let coordinates = positions.as_flattened();
     let chunks = coordinates.chunks_exact(LANES);
     let rest = chunks.remainder();
-    let (mut lo, mut hi) = ([f64::INFINITY; LANES], [f64::NEG_INFINITY; LANES]);
+    let (mut lo, mut hi, mut zero) = ([f64::INFINITY; LANES], [f64::NEG_INFINITY; LANES], [0.0; LANES]);
     for chunk in chunks {
         for k in 0..LANES {
             lo[k] = if chunk[k] < lo[k] { chunk[k] } else { lo[k] };
             hi[k] = if chunk[k] > hi[k] { chunk[k] } else { hi[k] };
+            zero[k] += chunk[k] * 0.0;
         }
     }
+    let finite = zero.iter().chain(rest).fold(0.0, |s, &c| s + c * 0.0) == 0.0;
     let (mut lo3, mut hi3) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
     // LANES is a multiple of 3, so the remainder starts at axis 0 too
     for (k, (&l, &h)) in lo.iter().zip(&hi).chain(rest.iter().zip(rest)).enumerate() {
         lo3[k % 3] = lo3[k % 3].min(l);
         hi3[k % 3] = hi3[k % 3].max(h);
     }
-    (lo3, hi3)
+    (lo3, hi3, finite)
 }
 
 /// The size of the regular file `file` at `path`, or an error saying that `format` needs one
@@ -821,10 +839,18 @@ mod tests {
                 [t, -2.0 * t, (t - 9.0).powi(2)]
             })
             .collect();
-        assert_eq!(extent(&positions), ([0.0, -20.0, 0.0], [10.0, 0.0, 81.0]));
-        let mut with_nan = positions.clone();
-        with_nan[3][1] = f64::NAN;
-        assert_eq!(extent(&with_nan), extent(&positions));
+        assert_eq!(extent(&positions), ([0.0, -20.0, 0.0], [10.0, 0.0, 81.0], true));
+        // a NaN or infinity, in a chunk or in the remainder, is ignored by the extremes and
+        // makes the frame non-finite
+        for (node, value) in [(3, f64::NAN), (9, f64::INFINITY), (10, f64::NEG_INFINITY)] {
+            let mut bad = positions.clone();
+            bad[node][1] = value;
+            let (lo, hi, finite) = extent(&bad);
+            assert!(!finite, "node {node}");
+            if value.is_nan() {
+                assert_eq!((lo, hi), ([0.0, -20.0, 0.0], [10.0, 0.0, 81.0]));
+            }
+        }
     }
 
     #[test]

@@ -12,6 +12,11 @@
 //!
 //! Every `feed` checks the frame first ([`FrameView::check`]): one position per node, all finite,
 //! a finite positive box. Errors name the frame (0-based position in the stream) and its step.
+//!
+//! The per-frame work of [`FrameSeries`] and [`HeightSpectrum`] is also available apart from
+//! their accumulation ([`FrameMeter`] gives a frame's row, [`HeightTransform`] its spectrum),
+//! on a [`CheckedFrame`]: frames can then be measured on several threads in any order and the
+//! results added in stream order, with the same bits as `feed` (see `crate::pipeline`).
 
 use pucker::geometry::{PeriodicBox, Vec3};
 use std::fmt;
@@ -20,9 +25,9 @@ pub mod series;
 pub mod snapshots;
 pub mod spectrum;
 
-pub use series::{EnergySource, FrameSeries, FramesTable};
+pub use series::{EnergySource, FrameMeter, FrameRow, FrameSeries, FramesTable};
 pub use snapshots::{Snapshot, Snapshots, SnapshotsResult};
-pub use spectrum::{CollapsePoint, HeightSpectrum, HeightSpectrumResult, RadialBin, ThermalScale, fft_wavenumber};
+pub use spectrum::{CollapsePoint, FramePower, HeightSpectrum, HeightTransform, HeightSpectrumResult, RadialBin, ThermalScale, fft_wavenumber};
 
 /// Largest box aspect ratio `max(Lx/Ly, Ly/Lx)` accepted. The sheet is a square lattice of
 /// `L_N × L_N` nodes: beyond 16 (bonds strained 4:1 each way) a box is a corrupt value, not a
@@ -44,11 +49,20 @@ pub struct FrameView<'a> {
     pub logged_energy: Option<f64>,
 }
 
-impl FrameView<'_> {
+impl<'a> FrameView<'a> {
     /// Check that the frame fits a lattice of `n_nodes` nodes: one position per node, every
     /// coordinate finite, box lengths finite and positive with an aspect ratio up to [`MAX_ASPECT`]. `frame` is the frame's 0-based index in
     /// the stream, used in the error.
     pub fn check(&self, n_nodes: usize, frame: u64) -> Result<(), ObservableError> {
+        self.check_shape(n_nodes, frame)?;
+        if let Some(node) = pucker::geometry::first_non_finite(self.positions) {
+            return Err(ObservableError::NonFinitePosition { frame, step: self.step, node });
+        }
+        Ok(())
+    }
+
+    /// The checks of [`FrameView::check`] but the coordinates' finiteness.
+    fn check_shape(&self, n_nodes: usize, frame: u64) -> Result<(), ObservableError> {
         if self.positions.len() != n_nodes {
             return Err(ObservableError::NodeCount {
                 frame,
@@ -64,10 +78,43 @@ impl FrameView<'_> {
         if !(lx / ly <= MAX_ASPECT && ly / lx <= MAX_ASPECT) {
             return Err(ObservableError::ExtremeAspect { frame, step: self.step, lx, ly });
         }
-        if let Some(node) = pucker::geometry::first_non_finite(self.positions) {
-            return Err(ObservableError::NonFinitePosition { frame, step: self.step, node });
-        }
         Ok(())
+    }
+
+    /// The frame as one that passed [`FrameView::check`], for the measurements that take only
+    /// checked frames (so that a frame measured several ways is checked once).
+    pub fn checked(self, n_nodes: usize, frame: u64) -> Result<CheckedFrame<'a>, ObservableError> {
+        self.check(n_nodes, frame)?;
+        Ok(CheckedFrame { view: self, index: frame })
+    }
+
+    /// [`FrameView::checked`] for a frame read through [`crate::formats::open_with`], whose
+    /// coordinates its reader has already found finite ([`crate::formats::check_frame`]): the node
+    /// count and the box are checked, the coordinates are not scanned again.
+    pub(crate) fn checked_from_reader(self, n_nodes: usize, frame: u64) -> Result<CheckedFrame<'a>, ObservableError> {
+        debug_assert!(pucker::geometry::first_non_finite(self.positions).is_none());
+        self.check_shape(n_nodes, frame)?;
+        Ok(CheckedFrame { view: self, index: frame })
+    }
+}
+
+/// A frame that passed [`FrameView::check`], with its 0-based index in the stream (made only by
+/// [`FrameView::checked`], or for a reader's frames `FrameView::checked_from_reader`).
+#[derive(Clone, Copy, Debug)]
+pub struct CheckedFrame<'a> {
+    view: FrameView<'a>,
+    index: u64,
+}
+
+impl<'a> CheckedFrame<'a> {
+    /// The frame.
+    pub fn view(&self) -> &FrameView<'a> {
+        &self.view
+    }
+
+    /// Its 0-based index in the stream.
+    pub fn index(&self) -> u64 {
+        self.index
     }
 }
 

@@ -1,9 +1,10 @@
 //! The per-frame series: spins, staggered magnetization, energy and projected area of every frame.
 
-use super::{FrameView, ObservableError};
+use super::{CheckedFrame, FrameView, ObservableError};
 use pucker::energy::ForceField;
 use pucker::lattice::Lattice;
 use pucker::spins::assign_spins;
+use std::sync::Arc;
 
 /// Where the `energy` column comes from.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -87,35 +88,72 @@ impl FramesTable {
     }
 }
 
-/// Accumulator of the frames table.
+/// One row of the frames table (see [`FramesTable`] for the columns).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FrameRow {
+    /// Simulation step.
+    pub step: u64,
+    /// Simulation time, where the file records it.
+    pub time: Option<f64>,
+    /// Staggered magnetization per spin.
+    pub m_st: f64,
+    /// Uniform magnetization per spin.
+    pub m_uniform: f64,
+    /// Total potential energy.
+    pub energy: f64,
+    /// Projected area `Lx·Ly`.
+    pub area: f64,
+    /// Spin sites with spin 0.
+    pub ties: u64,
+    /// Buckling amplitude.
+    pub h0: f64,
+}
+
+impl FramesTable {
+    /// Append one row.
+    pub fn push(&mut self, row: &FrameRow) {
+        self.step.push(row.step);
+        self.time.push(row.time);
+        self.m_st.push(row.m_st);
+        self.abs_m_st.push(row.m_st.abs());
+        self.m_uniform.push(row.m_uniform);
+        self.energy.push(row.energy);
+        self.area.push(row.area);
+        self.ties.push(row.ties);
+        self.h0.push(row.h0);
+    }
+}
+
+/// The measurement of one frame's row, with its scratch (a force field when energies are
+/// recomputed, the spin buffer). Rows depend on the frame alone, so any number of meters may
+/// measure the frames of one stream in any order.
 ///
 /// Per frame: spins by the local-plane rule ([`pucker::spins::SPIN_RULE`]) giving `m_st`,
 /// `m_uniform`, the tie count and `h0`; the projected area `Lx·Ly`; the energy per
 /// [`EnergySource`].
-pub struct FrameSeries {
-    lattice: Lattice,
+pub struct FrameMeter {
+    lattice: Arc<Lattice>,
     source: EnergySource,
     /// Evaluator, present when the source recomputes energies.
     field: Option<ForceField>,
     spins: Vec<i8>,
-    table: FramesTable,
 }
 
-impl FrameSeries {
-    /// A series for frames of `lattice`, with energies from `source`.
-    pub fn new(lattice: Lattice, source: EnergySource) -> FrameSeries {
+impl FrameMeter {
+    /// A meter for frames of `lattice` (shared by the meters of one stream), with energies from
+    /// `source`.
+    pub fn new(lattice: Arc<Lattice>, source: EnergySource) -> FrameMeter {
         let field = match source {
             EnergySource::Logged | EnergySource::None => None,
-            EnergySource::Recomputed | EnergySource::CrossCheck { .. } => Some(ForceField::new(lattice.clone())),
+            EnergySource::Recomputed | EnergySource::CrossCheck { .. } => Some(ForceField::new(Lattice::clone(&lattice))),
         };
         let spins = vec![0; lattice.spin_sites.len()];
-        FrameSeries { lattice, source, field, spins, table: FramesTable::default() }
+        FrameMeter { lattice, source, field, spins }
     }
 
-    /// Reduce one frame into one row.
-    pub fn feed(&mut self, frame: &FrameView<'_>) -> Result<(), ObservableError> {
-        let index = self.table.len() as u64;
-        frame.check(self.lattice.n_nodes(), index)?;
+    /// The row of one checked frame.
+    pub fn measure(&mut self, checked: &CheckedFrame<'_>) -> Result<FrameRow, ObservableError> {
+        let (frame, index) = (checked.view(), checked.index());
         let logged = match frame.logged_energy {
             Some(value) if !value.is_finite() => {
                 return Err(ObservableError::NonFiniteEnergy { frame: index, step: frame.step, value });
@@ -149,16 +187,36 @@ impl FrameSeries {
             }
         };
         let summary = assign_spins(&self.lattice, frame.positions, frame.cell, &mut self.spins);
-        let t = &mut self.table;
-        t.step.push(frame.step);
-        t.time.push(frame.time);
-        t.m_st.push(summary.staggered_magnetization);
-        t.abs_m_st.push(summary.staggered_magnetization.abs());
-        t.m_uniform.push(summary.magnetization);
-        t.energy.push(energy);
-        t.area.push(frame.cell.area());
-        t.ties.push(summary.ties as u64);
-        t.h0.push(summary.mean_abs_displacement);
+        Ok(FrameRow {
+            step: frame.step,
+            time: frame.time,
+            m_st: summary.staggered_magnetization,
+            m_uniform: summary.magnetization,
+            energy,
+            area: frame.cell.area(),
+            ties: summary.ties as u64,
+            h0: summary.mean_abs_displacement,
+        })
+    }
+}
+
+/// Accumulator of the frames table: a [`FrameMeter`] and the rows it measured, in feeding order.
+pub struct FrameSeries {
+    meter: FrameMeter,
+    table: FramesTable,
+}
+
+impl FrameSeries {
+    /// A series for frames of `lattice`, with energies from `source`.
+    pub fn new(lattice: Lattice, source: EnergySource) -> FrameSeries {
+        FrameSeries { meter: FrameMeter::new(Arc::new(lattice), source), table: FramesTable::default() }
+    }
+
+    /// Reduce one frame into one row.
+    pub fn feed(&mut self, frame: &FrameView<'_>) -> Result<(), ObservableError> {
+        let checked = frame.checked(self.meter.lattice.n_nodes(), self.table.len() as u64)?;
+        let row = self.meter.measure(&checked)?;
+        self.table.push(&row);
         Ok(())
     }
 
@@ -169,7 +227,7 @@ impl FrameSeries {
 
     /// The energy source this series was configured with.
     pub fn energy_source(&self) -> EnergySource {
-        self.source
+        self.meter.source
     }
 
     /// The frames table.

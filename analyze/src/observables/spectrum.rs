@@ -37,7 +37,7 @@
 //! `|h(q)|² · A · q⁴` with the frame's A and the mode's q, which gives the collapse without the bias
 //! of putting a bin-mean q into `q⁴` ([`HeightSpectrumResult::collapse`]).
 
-use super::{FrameView, ObservableError};
+use super::{CheckedFrame, FrameView, ObservableError};
 use pucker::lattice::Lattice;
 use realfft::{RealFftPlanner, RealToComplex};
 use rustfft::num_complex::Complex;
@@ -74,16 +74,31 @@ fn radial_bin(x: f64) -> u32 {
     (x + 4_503_599_627_370_496.0).to_bits() as u32
 }
 
-/// Accumulator of `⟨|h(q)|²⟩` (see the module documentation for the definitions).
-///
-/// Modes are kept on the half plane `k_x ∈ 0..=L/2` (the other half is the mirror `−q`),
-/// transposed: index `k_x·L + k_y`, so the column FFTs run on contiguous memory. Per mode, sums
-/// over frames of `|q|`, `|h(q)|²` and `|h(q)|²·A·q⁴` are *pending* while every frame puts every
-/// mode in the same radial bin (always, for a square box); when a frame's box moves some mode to
-/// another bin, the pending sums are first added into the bins (a flush). So the per-frame work is
-/// vectorisable arithmetic on a few arrays, and the scatter into bins runs once per change of
-/// binning.
-pub struct HeightSpectrum {
+/// The height spectrum of one frame on the half plane `k_x ∈ 0..=L/2` (the other half is the
+/// mirror `−q`), transposed: index `k_x·L + k_y`. Made by [`HeightTransform::transform`], added
+/// into the averages by [`HeightSpectrum::add`].
+#[derive(Clone, Debug)]
+pub struct FramePower {
+    /// Projected area `Lx·Ly` of the frame (a0²).
+    area: f64,
+    /// Per mode: `|q|` (1/a0), radial bin of `|q|·√A/2π`, `|h(q)|²` (a0², normalised by `1/N²`)
+    /// and `|h(q)|²·A·q⁴`.
+    q: Vec<f64>,
+    bin: Vec<u32>,
+    power: Vec<f64>,
+    area_q4_power: Vec<f64>,
+}
+
+impl FramePower {
+    /// An empty frame spectrum for sheets of `L_N = n_side`.
+    pub fn new(n_side: usize) -> FramePower {
+        let half_len = (n_side / 2 + 1) * n_side;
+        FramePower { area: 0.0, q: vec![0.0; half_len], bin: vec![0; half_len], power: vec![0.0; half_len], area_q4_power: vec![0.0; half_len] }
+    }
+}
+
+/// The FFT of one frame's height field, with its plans and buffers (made once per size).
+pub struct HeightTransform {
     n_side: usize,
     rows: Arc<dyn RealToComplex<f64>>,
     columns: Arc<dyn Fft<f64>>,
@@ -93,12 +108,91 @@ pub struct HeightSpectrum {
     /// This frame's transform on the half plane.
     half: Vec<Complex<f64>>,
     column_scratch: Vec<Complex<f64>>,
+    /// This frame's `q_y²` per `k_y`.
+    qy2: Vec<f64>,
+}
+
+impl HeightTransform {
+    /// A transform for frames of `lattice` (only its size `L_N` matters).
+    pub fn new(lattice: &Lattice) -> HeightTransform {
+        HeightTransform::with_side(lattice.n_side())
+    }
+
+    fn with_side(l: usize) -> HeightTransform {
+        let rows = RealFftPlanner::<f64>::new().plan_fft_forward(l);
+        let columns = FftPlanner::<f64>::new().plan_fft_forward(l);
+        HeightTransform {
+            n_side: l,
+            row_in: rows.make_input_vec(),
+            row_out: rows.make_output_vec(),
+            row_scratch: rows.make_scratch_vec(),
+            column_scratch: vec![Complex::default(); columns.get_inplace_scratch_len()],
+            rows,
+            columns,
+            half: vec![Complex::default(); (l / 2 + 1) * l],
+            qy2: vec![0.0; l],
+        }
+    }
+
+    /// One checked frame's spectrum into `out` (made by [`FramePower::new`] for this size).
+    pub fn transform(&mut self, checked: &CheckedFrame<'_>, out: &mut FramePower) {
+        let frame = checked.view();
+        let l = self.n_side;
+        let n = l * l;
+        let mean_z = super::mean_height(frame.positions);
+        for j in 0..l {
+            for (h, r) in self.row_in.iter_mut().zip(&frame.positions[j * l..(j + 1) * l]) {
+                *h = r[2] - mean_z;
+            }
+            self.rows
+                .process_with_scratch(&mut self.row_in, &mut self.row_out, &mut self.row_scratch)
+                .expect("buffers were made by the plan");
+            for (kx, c) in self.row_out.iter().enumerate() {
+                self.half[kx * l + j] = *c;
+            }
+        }
+        self.columns.process_with_scratch(&mut self.half, &mut self.column_scratch);
+
+        let (lx, ly) = (frame.cell.lx, frame.cell.ly);
+        let area = lx * ly;
+        out.area = area;
+        let (dqx, dqy) = (TAU / lx, TAU / ly);
+        for (ky, qy2) in self.qy2.iter_mut().enumerate() {
+            *qy2 = (dqy * fft_wavenumber(ky, l) as f64).powi(2);
+        }
+        let bin_scale = area.sqrt() / TAU;
+        let norm = 1.0 / (n as f64 * n as f64);
+        for kx in 0..=l / 2 {
+            let qx2 = (dqx * kx as f64).powi(2);
+            let column = kx * l..(kx + 1) * l;
+            let modes = out.q[column.clone()]
+                .iter_mut()
+                .zip(&mut out.bin[column.clone()])
+                .zip(out.power[column.clone()].iter_mut().zip(&mut out.area_q4_power[column.clone()]));
+            for (((q, bin), (power, apq4)), (h, qy2)) in modes.zip(self.half[column].iter().zip(&self.qy2)) {
+                let q2 = qx2 + qy2;
+                *q = q2.sqrt();
+                *bin = radial_bin(*q * bin_scale);
+                *power = h.norm_sqr() * norm;
+                *apq4 = *power * area * q2 * q2;
+            }
+        }
+    }
+}
+
+/// Accumulator of `⟨|h(q)|²⟩` (see the module documentation for the definitions).
+///
+/// Modes are kept on the half plane of [`FramePower`]. Per mode, sums over frames of `|q|`,
+/// `|h(q)|²` and `|h(q)|²·A·q⁴` are *pending* while every frame puts every mode in the same
+/// radial bin (always, for a square box); when a frame's box moves some mode to another bin, the
+/// pending sums are first added into the bins (a flush). So the per-frame work is vectorisable
+/// arithmetic on a few arrays, and the scatter into bins runs once per change of binning.
+pub struct HeightSpectrum {
+    n_side: usize,
+    /// The transform and frame buffer of [`HeightSpectrum::feed`], made on its first call.
+    own: Option<(HeightTransform, FramePower)>,
     frames: u64,
     mean_area: f64,
-    /// This frame's `q_y²` per `k_y`, and `|q|` and radial bin per mode.
-    qy2: Vec<f64>,
-    frame_q: Vec<f64>,
-    frame_bin: Vec<u32>,
     /// Radial bin of every mode in the pending frames.
     mode_bin: Vec<u32>,
     pending_frames: u64,
@@ -116,23 +210,12 @@ impl HeightSpectrum {
     /// A spectrum accumulator for frames of `lattice` (only its size `L_N` matters).
     pub fn new(lattice: &Lattice) -> HeightSpectrum {
         let l = lattice.n_side();
-        let rows = RealFftPlanner::<f64>::new().plan_fft_forward(l);
-        let columns = FftPlanner::<f64>::new().plan_fft_forward(l);
         let half_len = (l / 2 + 1) * l;
         HeightSpectrum {
             n_side: l,
-            row_in: rows.make_input_vec(),
-            row_out: rows.make_output_vec(),
-            row_scratch: rows.make_scratch_vec(),
-            column_scratch: vec![Complex::default(); columns.get_inplace_scratch_len()],
-            rows,
-            columns,
-            half: vec![Complex::default(); half_len],
+            own: None,
             frames: 0,
             mean_area: 0.0,
-            qy2: vec![0.0; l],
-            frame_q: vec![0.0; half_len],
-            frame_bin: vec![0; half_len],
             mode_bin: vec![0; half_len],
             pending_frames: 0,
             pending_q: vec![0.0; half_len],
@@ -146,64 +229,34 @@ impl HeightSpectrum {
 
     /// Add one frame's `|h(q)|²` to the averages.
     pub fn feed(&mut self, frame: &FrameView<'_>) -> Result<(), ObservableError> {
+        let checked = frame.checked(self.n_side * self.n_side, self.frames)?;
         let l = self.n_side;
-        let n = l * l;
-        frame.check(n, self.frames)?;
-        let mean_z = super::mean_height(frame.positions);
-        for j in 0..l {
-            for (h, r) in self.row_in.iter_mut().zip(&frame.positions[j * l..(j + 1) * l]) {
-                *h = r[2] - mean_z;
-            }
-            self.rows
-                .process_with_scratch(&mut self.row_in, &mut self.row_out, &mut self.row_scratch)
-                .expect("buffers were made by the plan");
-            for (kx, c) in self.row_out.iter().enumerate() {
-                self.half[kx * l + j] = *c;
-            }
-        }
-        self.columns.process_with_scratch(&mut self.half, &mut self.column_scratch);
-
-        self.frames += 1;
-        let (lx, ly) = (frame.cell.lx, frame.cell.ly);
-        let area = lx * ly;
-        self.mean_area += (area - self.mean_area) / self.frames as f64;
-        let (dqx, dqy) = (TAU / lx, TAU / ly);
-        for (ky, qy2) in self.qy2.iter_mut().enumerate() {
-            *qy2 = (dqy * fft_wavenumber(ky, l) as f64).powi(2);
-        }
-        let bin_scale = area.sqrt() / TAU;
-        for kx in 0..=l / 2 {
-            let qx2 = (dqx * kx as f64).powi(2);
-            let column = kx * l..(kx + 1) * l;
-            for ((q, bin), qy2) in self.frame_q[column.clone()].iter_mut().zip(&mut self.frame_bin[column]).zip(&self.qy2) {
-                *q = (qx2 + qy2).sqrt();
-                *bin = radial_bin(*q * bin_scale);
-            }
-        }
-        if self.frame_bin != self.mode_bin {
-            self.flush();
-            std::mem::swap(&mut self.mode_bin, &mut self.frame_bin);
-        }
-        let norm = 1.0 / (n as f64 * n as f64);
-        self.pending_frames += 1;
-        for kx in 0..=l / 2 {
-            let qx2 = (dqx * kx as f64).powi(2);
-            let column = kx * l..(kx + 1) * l;
-            let sums = self.pending_q[column.clone()]
-                .iter_mut()
-                .zip(&mut self.pending_power[column.clone()])
-                .zip(&mut self.pending_area_q4_power[column.clone()]);
-            for ((((sum_q, sum_p), sum_apq4), (h, q)), qy2) in
-                sums.zip(self.half[column.clone()].iter().zip(&self.frame_q[column])).zip(&self.qy2)
-            {
-                let power = h.norm_sqr() * norm;
-                let q2 = qx2 + qy2;
-                *sum_q += q;
-                *sum_p += power;
-                *sum_apq4 += power * area * q2 * q2;
-            }
-        }
+        let mut own = self.own.take().unwrap_or_else(|| (HeightTransform::with_side(l), FramePower::new(l)));
+        own.0.transform(&checked, &mut own.1);
+        self.add(&own.1);
+        self.own = Some(own);
         Ok(())
+    }
+
+    /// Add one frame's spectrum (of this size) to the averages; frames are averaged in the order
+    /// they are added.
+    pub fn add(&mut self, frame: &FramePower) {
+        self.frames += 1;
+        self.mean_area += (frame.area - self.mean_area) / self.frames as f64;
+        if frame.bin != self.mode_bin {
+            self.flush();
+            self.mode_bin.copy_from_slice(&frame.bin);
+        }
+        self.pending_frames += 1;
+        for (sum, q) in self.pending_q.iter_mut().zip(&frame.q) {
+            *sum += q;
+        }
+        for (sum, p) in self.pending_power.iter_mut().zip(&frame.power) {
+            *sum += p;
+        }
+        for (sum, apq4) in self.pending_area_q4_power.iter_mut().zip(&frame.area_q4_power) {
+            *sum += apq4;
+        }
     }
 
     /// Add the pending per-mode sums into the bins of `mode_bin` and into the per-mode totals.
