@@ -16,8 +16,9 @@
 //!   κ̂) in a process; a pristine sheet's A0 is the flat lattice's `L_N²`.
 //!
 //! Each run is written under a name unique in the output folder: the manifest's `out`, else the
-//! file stem when no other input has the same stem, else `LAYOUT_LNN_TT_runR` from its parameters
-//! (with `_epsE` when ε is not the layout's default). `run` is the replicate id of the run within
+//! file stem when no other input has the same stem, else `LAYOUT_LNN_TT_runR` from its given
+//! parameters (with `_epsE` when ε is not the layout's default), else `FOLDER_STEM` from the file's
+//! parent folder (a study's `runs/positive_L24/T0.2_r1.mcap` is `positive_L24_T0.2_r1`). `run` is the replicate id of the run within
 //! (layout, L_N, ε, T), recorded in the metadata as `replicate`; two inputs with the same (layout,
 //! L_N, ε, T, run) are an error naming both.
 //!
@@ -669,7 +670,7 @@ pub fn output_names(jobs: &[Job]) -> Result<Vec<String>, AnalyzeError> {
         .map(|j| match &j.given.out {
             Some(out) => out.clone(),
             None if stems[&stem(&j.path)] == 1 => stem(&j.path),
-            None => parametric(j).unwrap_or_else(|| stem(&j.path)),
+            None => parametric(j).or_else(|| in_folder(&j.path)).unwrap_or_else(|| stem(&j.path)),
         })
         .collect();
     let mut seen: BTreeMap<&str, usize> = BTreeMap::new();
@@ -684,6 +685,13 @@ pub fn output_names(jobs: &[Job]) -> Result<Vec<String>, AnalyzeError> {
         seen.insert(n, i);
     }
     Ok(names)
+}
+
+/// `FOLDER_STEM` for a file `…/FOLDER/STEM.ext` (a study's `runs/positive_L24/T0.2_r1.mcap` is
+/// `positive_L24_T0.2_r1`), when it has a named parent folder.
+fn in_folder(path: &Path) -> Option<String> {
+    let folder = path.parent()?.file_name()?.to_string_lossy();
+    Some(format!("{folder}_{}", stem(path)))
 }
 
 /// Two inputs claiming the same replicate of the same state are an error naming both.
@@ -873,9 +881,13 @@ mod tests {
         let mut out = job("z/traj.gsd", "positive", 0.2, "1");
         out.given.out = Some("chosen".into());
         assert_eq!(output_names(&[out, job("w/traj.gsd", "positive", 0.2, "2")]).expect("names")[0], "chosen");
-        let anonymous = [Job::new("p/traj.gsd", RunParams::default(), "argument 1"), Job::new("q/traj.gsd", RunParams::default(), "argument 2")];
-        let Err(AnalyzeError::Usage(m)) = output_names(&anonymous) else { panic!("collision") };
-        assert!(m.starts_with("p/traj.gsd (argument 1) and q/traj.gsd (argument 2) would both be written as `traj`"), "{m}");
+        // Without parameters, the parent folder tells files of the same stem apart (a study's
+        // runs/LAYOUT_LNN/TT_rR.mcap), and where it does not either, the collision is an error.
+        let anonymous = |a: &str, b: &str| [Job::new(a, RunParams::default(), "argument 1"), Job::new(b, RunParams::default(), "argument 2")];
+        let study = anonymous("runs/positive_L24/T0.2_r0.mcap", "runs/negative_L24/T0.2_r0.mcap");
+        assert_eq!(output_names(&study).expect("names"), ["positive_L24_T0.2_r0", "negative_L24_T0.2_r0"]);
+        let Err(AnalyzeError::Usage(m)) = output_names(&anonymous("a/p/traj.gsd", "b/p/traj.gsd")) else { panic!("collision") };
+        assert!(m.starts_with("b/p/traj.gsd (argument 2) and ") || m.starts_with("a/p/traj.gsd (argument 1) and b/p/traj.gsd (argument 2) would both be written as `p_traj`"), "{m}");
     }
 
     #[test]

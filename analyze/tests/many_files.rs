@@ -162,12 +162,13 @@ fn nested_runs_with_one_file_name_get_names_from_their_parameters_summarize_and_
     let exponents = std::fs::read_to_string(dir.path().join("fss/exponents.csv")).expect("exponents");
     assert_eq!(exponents.lines().count(), 2, "{exponents}");
     assert!(exponents.contains(",ok,") && exponents.contains("failed: the shift fit needs 4 sizes with a peak; got 2"), "{exponents}");
-    // The same rows given as FILES collide on their stem and cannot be named: an error naming both.
+    // The same rows given as FILES collide on their stem and on their folder (run1) and cannot be
+    // named: an error naming both.
     let a = data.join("T0.2/run1/trajectory.gsd").display().to_string();
     let b = data.join("T0.3/run1/trajectory.gsd").display().to_string();
     let (code, _, stderr) = analyze(&["reduce", &a, &b, "--layout", "positive", "--out", &reduced], DEADLINE);
     assert_eq!(code, 2, "{stderr}");
-    assert!(stderr.contains(&format!("{a} (argument 1) and {b} (argument 2) would both be written as `trajectory`")), "{stderr}");
+    assert!(stderr.contains(&format!("{a} (argument 1) and {b} (argument 2) would both be written as `run1_trajectory`")), "{stderr}");
 }
 
 #[test]

@@ -416,11 +416,17 @@ impl GsdFile {
 
     /// Read the raw little-endian bytes of `entry` into `buf` (resized to fit).
     pub fn read_chunk(&mut self, entry: &IndexEntry, buf: &mut Vec<u8>) -> Result<(), FormatError> {
-        // byte_len was bounded by the file size in for_each_entry
-        buf.resize(entry.byte_len() as usize, 0);
+        // byte_len was bounded by the file size in for_each_entry. `read_to_end` fills the
+        // buffer's spare capacity without zeroing it first (a position chunk is most of a frame).
+        let len = entry.byte_len();
+        buf.clear();
         self.file
             .seek(SeekFrom::Start(entry.location))
-            .and_then(|_| self.file.read_exact(buf))
+            .and_then(|_| (&mut self.file).take(len).read_to_end(buf))
+            .and_then(|read| match read as u64 == len {
+                true => Ok(()),
+                false => Err(std::io::ErrorKind::UnexpectedEof.into()),
+            })
             .map_err(|e| {
                 FormatError::new(&self.path, Position::Byte(entry.location), ErrorKind::Io(e))
             })
@@ -704,11 +710,7 @@ impl TrajectoryRead for GsdReader {
         frame.positions.resize(n as usize, [0.0; 3]);
         let coordinates = frame.positions.as_flattened_mut();
         match position.ty {
-            ChunkType::F32 => {
-                for (x, c) in coordinates.iter_mut().zip(self.buf.chunks_exact(4)) {
-                    *x = f64::from(f32::from_le_bytes([c[0], c[1], c[2], c[3]]));
-                }
-            }
+            ChunkType::F32 => widen(&self.buf, coordinates),
             _ => {
                 for (x, c) in coordinates.iter_mut().zip(self.buf.chunks_exact(8)) {
                     *x = f64::from_le_bytes([c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]]);
@@ -751,3 +753,29 @@ impl TrajectoryRead for GsdReader {
         Position::Byte(location + particle as u64 * element)
     }
 }
+
+/// Little-endian f32 values in `bytes` into `out` as f64 (exact), compiled for AVX-512F where the
+/// CPU has it (the same conversions in wider registers).
+fn widen(bytes: &[u8], out: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU has AVX-512F (checked just above).
+        return unsafe { widen_avx512(bytes, out) };
+    }
+    widen_portable(bytes, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn widen_avx512(bytes: &[u8], out: &mut [f64]) {
+    widen_portable(bytes, out)
+}
+
+#[inline(always)]
+fn widen_portable(bytes: &[u8], out: &mut [f64]) {
+    for (x, c) in out.iter_mut().zip(bytes.chunks_exact(4)) {
+        *x = f64::from(f32::from_le_bytes([c[0], c[1], c[2], c[3]]));
+    }
+}
+
+

@@ -291,6 +291,23 @@ pub fn check_frame(
 /// the comparisons vectorise: one pass at memory speed. Finiteness as in
 /// [`pucker::geometry::first_non_finite`]: `c·0` is 0 for a finite `c` and NaN otherwise.
 fn extent(positions: &[[f64; 3]]) -> ([f64; 3], [f64; 3], bool) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU has AVX-512F (checked just above).
+        return unsafe { extent_avx512(positions) };
+    }
+    extent_portable(positions)
+}
+
+/// [`extent`] compiled for AVX-512F (comparisons and products in wider registers: the same result).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn extent_avx512(positions: &[[f64; 3]]) -> ([f64; 3], [f64; 3], bool) {
+    extent_portable(positions)
+}
+
+#[inline(always)]
+fn extent_portable(positions: &[[f64; 3]]) -> ([f64; 3], [f64; 3], bool) {
     const LANES: usize = 24;
     let coordinates = positions.as_flattened();
     let chunks = coordinates.chunks_exact(LANES);

@@ -120,6 +120,7 @@ impl<'a> CheckedFrame<'a> {
 
 /// Mean height `(1/N) Σ_j z_j` of the nodes (a0), summed in four interleaved partial sums (a
 /// quarter of the dependency chain of one running sum).
+#[inline(always)]
 pub(crate) fn mean_height(positions: &[Vec3]) -> f64 {
     let chunks = positions.chunks_exact(4);
     let rest: f64 = chunks.remainder().iter().map(|r| r[2]).sum();

@@ -136,6 +136,24 @@ impl HeightTransform {
 
     /// One checked frame's spectrum into `out` (made by [`FramePower::new`] for this size).
     pub fn transform(&mut self, checked: &CheckedFrame<'_>, out: &mut FramePower) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F (checked just above).
+            return unsafe { self.transform_avx512(checked, out) };
+        }
+        self.transform_portable(checked, out)
+    }
+
+    /// [`HeightTransform::transform`] compiled for AVX-512F: the same operations in wider
+    /// registers (no fused multiply–add is enabled), so the same bits.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    fn transform_avx512(&mut self, checked: &CheckedFrame<'_>, out: &mut FramePower) {
+        self.transform_portable(checked, out)
+    }
+
+    #[inline(always)]
+    fn transform_portable(&mut self, checked: &CheckedFrame<'_>, out: &mut FramePower) {
         let frame = checked.view();
         let l = self.n_side;
         let n = l * l;
