@@ -18,6 +18,7 @@
 //! and box, computed from the minimum-image relative vectors of each term. The in-plane pressure
 //! tensor is `P_ab = (Σ m v_a v_b + W_ab)/A`.
 
+use std::sync::Arc;
 use crate::geometry::{PeriodicBox, Vec3, add, cross, dot, norm, scale, sub};
 use crate::lattice::Lattice;
 use rayon::prelude::*;
@@ -126,7 +127,8 @@ const PARALLEL_NODES: usize = 4096;
 
 /// Energy and force evaluator for one lattice, owning its scratch buffers.
 pub struct ForceField {
-    lattice: Lattice,
+    /// Shared with the other evaluators of the same sheet (a lattice of L_N = 192 is ~13 MB).
+    lattice: Arc<Lattice>,
     frames: Vec<TriangleFrame>,
     /// Reference scratch: per-triangle frames, force contribution of each triangle's bending on its vertex slots 0, 1, 2.
     slot_forces: Vec<[Vec3; 3]>,
@@ -136,8 +138,9 @@ pub struct ForceField {
 }
 
 impl ForceField {
-    /// An evaluator for this lattice.
-    pub fn new(lattice: Lattice) -> ForceField {
+    /// An evaluator for this lattice (owned, or shared with other evaluators).
+    pub fn new(lattice: impl Into<Arc<Lattice>>) -> ForceField {
+        let lattice = lattice.into();
         ForceField {
             kernel: kernel::Kernel::new(&lattice),
             lattice,

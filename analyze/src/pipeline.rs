@@ -127,7 +127,7 @@ pub struct Ending {
 pub fn run(
     reader: &mut dyn TrajectoryRead,
     first: Frame,
-    lattice: &Lattice,
+    lattice: &Arc<Lattice>,
     source: EnergySource,
     sinks: Sinks<'_>,
     on_frame: impl Fn(),
@@ -137,7 +137,7 @@ pub fn run(
     let capacity = slots();
     let want_spectrum = sinks.spectrum.is_some();
     let n_side = lattice.n_side();
-    let workshop = Arc::new(Workshop { lattice: Arc::new(lattice.clone()), source, spectrum: want_spectrum, spare: Mutex::new(Vec::new()) });
+    let workshop = Arc::new(Workshop { lattice: Arc::clone(lattice), source, spectrum: want_spectrum, spare: Mutex::new(Vec::new()) });
     let (free, free_slots) = mpsc::channel::<Slot>();
     let (done, measured) = mpsc::channel::<Slot>();
     std::thread::scope(|scope| {

@@ -40,7 +40,7 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use indicatif::{ProgressBar, ProgressStyle};
@@ -542,7 +542,8 @@ fn reduce_one(job: &Job, name: &str, opts: &ReduceOptions, progress: Option<(&Pr
             None => defaults.push(format!("{key} = {slot}")),
         }
     }
-    let lattice = Lattice::new(params).map_err(|e| AnalyzeError::Usage(format!("{}: {e}", path.display())))?;
+    // One lattice for every reducer and task of this file (shared: ~13 MB at L_N = 192).
+    let lattice = Arc::new(Lattice::new(params).map_err(|e| AnalyzeError::Usage(format!("{}: {e}", path.display())))?);
     let (a0, a0_source) = match p.a0 {
         Some(a0) => (a0, None),
         None => (relaxed_area(&params)?, Some(if layout == Layout::Pristine { "flat lattice L_N²" } else { "relaxed here (FIRE with the box, pucker-simulate relax settings)" })),
@@ -558,7 +559,7 @@ fn reduce_one(job: &Job, name: &str, opts: &ReduceOptions, progress: Option<(&Pr
     let mut spectrum = opts.spectrum.then(|| HeightSpectrum::new(&lattice));
     let mut steps = vec![frame.step];
     steps.extend(&opts.snapshot_steps);
-    let mut snapshots = Snapshots::new(lattice.clone(), &steps);
+    let mut snapshots = Snapshots::new(Arc::clone(&lattice), &steps);
     let observe = |e: crate::observables::ObservableError| AnalyzeError::Observable(format!("{}: {e}", path.display()));
     let format_name = reader.metadata().name;
     let sinks = pipeline::Sinks { table: &mut table, spectrum: spectrum.as_mut(), snapshots: &mut snapshots };
@@ -575,7 +576,7 @@ fn reduce_one(job: &Job, name: &str, opts: &ReduceOptions, progress: Option<(&Pr
     // The last frame is always a snapshot: the most equilibrated picture.
     let mut snaps = snapshots.finish();
     if !snaps.snapshots.iter().any(|s| s.step == last.step) {
-        let mut final_snap = Snapshots::new(lattice.clone(), &[last.step]);
+        let mut final_snap = Snapshots::new(Arc::clone(&lattice), &[last.step]);
         let cell = PeriodicBox::new(last.lx, last.ly);
         final_snap.feed(&pipeline::view_of(&last, &cell)).map_err(observe)?;
         snaps.snapshots.extend(final_snap.finish().snapshots);

@@ -145,7 +145,7 @@ impl FrameMeter {
     pub fn new(lattice: Arc<Lattice>, source: EnergySource) -> FrameMeter {
         let field = match source {
             EnergySource::Logged | EnergySource::None => None,
-            EnergySource::Recomputed | EnergySource::CrossCheck { .. } => Some(ForceField::new(Lattice::clone(&lattice))),
+            EnergySource::Recomputed | EnergySource::CrossCheck { .. } => Some(ForceField::new(Arc::clone(&lattice))),
         };
         let spins = vec![0; lattice.spin_sites.len()];
         FrameMeter { lattice, source, field, spins }

@@ -1,5 +1,6 @@
 //! Spin-map and height-map snapshots at requested steps (docs/model.md §8, figures 2–3).
 
+use std::sync::Arc;
 use super::{FrameView, ObservableError};
 use pucker::geometry::PeriodicBox;
 use pucker::lattice::Lattice;
@@ -39,7 +40,7 @@ impl Snapshot {
 /// Accumulator of snapshots at a set of steps. A step that occurs more than once in the stream is
 /// taken the first time.
 pub struct Snapshots {
-    lattice: Lattice,
+    lattice: Arc<Lattice>,
     /// Requested steps, sorted, without repeats.
     requested: Vec<u64>,
     frames: u64,
@@ -48,7 +49,8 @@ pub struct Snapshots {
 
 impl Snapshots {
     /// Snapshots of frames of `lattice` at the given steps (any order, repeats ignored).
-    pub fn new(lattice: Lattice, steps: &[u64]) -> Snapshots {
+    pub fn new(lattice: impl Into<Arc<Lattice>>, steps: &[u64]) -> Snapshots {
+        let lattice = lattice.into();
         let mut requested = steps.to_vec();
         requested.sort_unstable();
         requested.dedup();
