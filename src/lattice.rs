@@ -9,7 +9,14 @@
 use std::fmt;
 
 /// Which sites carry dilations and which of them buckle (docs/model.md §1, §4).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+///
+/// The one layout type of the workspace: files, flags and tables spell it by [`Layout::name`]
+/// (`pristine`, `positive`, `negative`; serde and clap with the cargo features of the same names),
+/// and it orders as declared (pristine < positive < negative), the order of every table and figure.
+/// The trajectory schema's protobuf enum converts to and from it in `pucker-schema` only.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(rename_all = "lowercase"))]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Layout {
     /// No dilations: every rest length is that of the flat square lattice.
     Pristine,
@@ -20,6 +27,9 @@ pub enum Layout {
 }
 
 impl Layout {
+    /// Every layout, in order.
+    pub const ALL: [Layout; 3] = [Layout::Pristine, Layout::Positive, Layout::Negative];
+
     /// Lower-case name used in files and on the command line.
     pub fn name(self) -> &'static str {
         match self {
@@ -40,9 +50,18 @@ impl Layout {
     }
 }
 
+impl std::str::FromStr for Layout {
+    type Err = String;
+
+    /// [`Layout::from_name`], with a message naming the value and the choices.
+    fn from_str(name: &str) -> Result<Layout, String> {
+        Layout::from_name(name).ok_or_else(|| format!("unknown layout `{name}` (pristine, positive or negative)"))
+    }
+}
+
 impl fmt::Display for Layout {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
+        f.pad(self.name())
     }
 }
 

@@ -78,7 +78,7 @@ fn lammps_run_zero_gives_our_energy_and_zero_stress() {
         let tmp = tempfile::tempdir().expect("temp dir");
         let dir = tmp.path().join(layout);
         // Relaxed far below the default tolerance, so that "zero stress" can be checked at 1e-8.
-        let summary = export(&dir, &["--size", "8", "--layout", layout, "--force-tolerance", "1e-11"]);
+        let summary = export(&dir, &["--n-side", "8", "--layout", layout, "--force-tolerance", "1e-11"]);
         let (header, rows) = run_lammps(&dir, &["-var", "steps", "0"]);
         let row = &rows[0];
         let n = 64.0;
@@ -119,7 +119,8 @@ fn lammps_energy_matches_on_a_bent_state() {
         let positions: Vec<[f64; 3]> = lattice.reference_positions().iter().map(|r| {
             [r[0] * 8.3 / 8.0 + 0.05 * (r[1] * 0.7).sin(), r[1] * 7.9 / 8.0, 0.4 * (0.9 * r[0]).cos() * (0.6 * r[1]).sin()]
         }).collect();
-        let settings = pucker_simulate::config::Settings { size: Some(8), layout: Some(layout.into()), ..Default::default() };
+        let mut settings = pucker_simulate::config::Settings::default();
+        (settings.sheet.n_side, settings.sheet.layout) = (Some(8), Some(model.layout));
         let cfg = pucker_simulate::config::RunConfig::resolve(settings, false).expect("config");
         let start = pucker_simulate::run::StartingState {
             velocities: vec![[0.0; 3]; positions.len()], positions: positions.clone(), cell, energy: f64::NAN, init_name: "test".into(),
@@ -138,7 +139,7 @@ fn lammps_energy_matches_on_a_bent_state() {
 /// Export a short NPT run, run it with LAMMPS; returns (export folder, summary).
 fn short_lammps_run(tmp: &Path) -> (PathBuf, serde_json::Value) {
     let dir = tmp.join("positive_L8_T0.2_r0");
-    let summary = export(&dir, &["--size", "8", "--layout", "positive", "--temperature", "0.2", "--steps", "200", "--frame-every", "50", "--seed", "3"]);
+    let summary = export(&dir, &["--n-side", "8", "--layout", "positive", "--temperature", "0.2", "--steps", "200", "--frame-every", "50", "--seed", "3"]);
     let (header, rows) = run_lammps(&dir, &[]);
     // The dynamics stayed sane: a finite energy at every thermo row.
     assert!(rows.iter().all(|r| r[column(&header, "PotEng")].is_finite()), "{rows:?}");
@@ -180,7 +181,7 @@ fn lammps_dump_reduces_with_no_flags() {
 /// and at step 0 our energy and area of the exported state.
 fn check_reduced(red: &Path, name: &str, summary: &serde_json::Value) {
     let meta = pucker_analyze::table::read_run_metadata(&red.join(format!("{name}.meta.json"))).expect("meta.json");
-    assert_eq!((meta.layout.as_str(), meta.n_side, meta.eps, meta.temperature), ("positive", 8, 0.1, Some(0.2)));
+    assert_eq!((meta.layout.name(), meta.n_side, meta.eps, meta.temperature), ("positive", 8, 0.1, Some(0.2)));
     assert_eq!(meta.relaxed_area, Some(number(summary, "a0")));
     assert_eq!(meta.frames_read, 5);
     let frames = pucker_analyze::table::read_frames_table(&red.join(format!("{name}.frames.parquet"))).expect("frames");
@@ -201,7 +202,7 @@ fn hoomd_initial_frame_reads_back_through_our_gsd_reader() {
     let tmp = tempfile::tempdir().expect("temp dir");
     let dir = tmp.path().join("hoomd");
     let out = dir.to_str().expect("utf-8 temp path");
-    let summary: serde_json::Value = serde_json::from_str(&simulate(&["export", "--engine", "hoomd", "--json", "--out", out, "--size", "8", "--layout", "negative"]))
+    let summary: serde_json::Value = serde_json::from_str(&simulate(&["export", "--engine", "hoomd", "--json", "--out", out, "--n-side", "8", "--layout", "negative"]))
         .expect("JSON");
     let mut reader = pucker_analyze::formats::open(&dir.join("init.gsd"), None).expect("opens");
     assert_eq!(reader.frame_count(), Some(1));
@@ -238,7 +239,7 @@ fn lammps_study_array_reduces_through_its_manifest() {
     analyze(&["reduce", "--manifest", out.join("manifest.csv").to_str().expect("utf-8"), "--out", red.to_str().expect("utf-8")]);
     for (t, k) in [(0.15, 0), (0.15, 1), (0.3, 0), (0.3, 1)] {
         let meta = pucker_analyze::table::read_run_metadata(&red.join(format!("negative_L8_T{t}_r{k}.meta.json"))).expect("meta.json");
-        assert_eq!((meta.layout.as_str(), meta.eps, meta.temperature, meta.frames_read), ("negative", -0.1, Some(t), 41));
+        assert_eq!((meta.layout.name(), meta.eps, meta.temperature, meta.frames_read), ("negative", -0.1, Some(t), 41));
     }
     // Different seeds, different runs.
     let f = |k: u32| pucker_analyze::table::read_frames_table(&red.join(format!("negative_L8_T0.3_r{k}.frames.parquet"))).expect("frames").energy;
@@ -282,7 +283,7 @@ fn npt_averages_agree_between_pucker_and_lammps() {
 /// returns the observables that differ by 3 combined run-to-run standard errors or more.
 fn npt_state(layout: &str, t: &str) -> Vec<String> {
     let tmp = tempfile::tempdir().expect("temp dir");
-    let common = ["--size", "24", "--layout", layout, "--temperature", t, "--steps", "100000", "--frame-every", "500", "--thermo-every", "1000"];
+    let common = ["--n-side", "24", "--layout", layout, "--temperature", t, "--steps", "100000", "--frame-every", "500", "--thermo-every", "1000"];
     let red = tmp.path().join("reduced");
     let red_s = red.to_str().expect("utf-8");
     let mut rows: Vec<(&str, Vec<[f64; 3]>)> = vec![("pucker", vec![]), ("lammps", vec![])];
@@ -382,12 +383,12 @@ fn lammps_task_resumes_a_killed_run_from_its_checkpoint() {
 fn an_export_folder_with_a_trajectory_takes_only_the_same_run_again() {
     let tmp = tempfile::tempdir().expect("temp dir");
     let dir = tmp.path().join("run");
-    let args = ["--size", "8", "--layout", "positive", "--steps", "100"];
+    let args = ["--n-side", "8", "--layout", "positive", "--steps", "100"];
     export(&dir, &args);
     std::fs::write(dir.join("traj.lammpstrj"), "frames of this run").expect("writes");
     export(&dir, &args);
     let out = dir.to_str().expect("utf-8");
-    let cli = pucker_simulate::cli::Cli::try_parse_from(["pucker-simulate", "export", "--engine", "lammps", "--out", out, "--size", "8", "--layout", "positive", "--steps", "200"])
+    let cli = pucker_simulate::cli::Cli::try_parse_from(["pucker-simulate", "export", "--engine", "lammps", "--out", out, "--n-side", "8", "--layout", "positive", "--steps", "200"])
         .expect("parses");
     let err = pucker_simulate::cli::run(cli).expect_err("another run is refused");
     assert!(err.to_string().contains("already holds the trajectory of another run"), "{err}");

@@ -13,7 +13,8 @@
 use pucker_analyze::csv::CsvTable;
 use pucker_analyze::reduce::{EnergyChoice, ReduceOptions, reduce};
 use pucker_analyze::summarize::{SummarizeOptions, summarize};
-use pucker_simulate::config::{RunConfig, Settings};
+use pucker::Layout;
+use pucker_simulate::config::{MdSettings, RunConfig, Settings, SheetSettings};
 use pucker_simulate::run::run_command;
 use std::path::{Path, PathBuf};
 
@@ -23,19 +24,17 @@ const CHECKED: [&str; 3] = ["area_ratio", "energy_per_node", "m2"];
 /// One MD run of the calibration state, written to `dir/run{seed}.mcap`.
 fn simulate(dir: &Path, seed: u64, steps: u64, frame_every: u64) -> PathBuf {
     let out = dir.join(format!("run{seed}.mcap"));
-    let settings = Settings {
-        size: Some(8),
-        layout: Some("positive".into()),
+    let sheet = SheetSettings { n_side: Some(8), layout: Some(Layout::Positive), seed: Some(seed), out: Some(out.clone()), ..SheetSettings::default() };
+    let md = MdSettings {
         temperature: Some(0.3),
         steps: Some(steps),
         dt: Some(0.005),
-        seed: Some(seed),
         frame_every: Some(frame_every),
         thermo_every: Some(frame_every),
         checkpoint_every: Some(steps),
-        out: Some(out.clone()),
-        ..Settings::default()
+        ..MdSettings::default()
     };
+    let settings = Settings { sheet, md, ..Settings::default() };
     let cfg = RunConfig::resolve(settings, false).expect("configuration");
     run_command(&cfg, false).expect("MD run");
     out

@@ -1,6 +1,6 @@
 //! Command-line interface of `pucker-analyze`.
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::path::PathBuf;
 
 use crate::error::AnalyzeError;
@@ -15,6 +15,21 @@ pub struct Cli {
     /// What to do.
     #[command(subcommand)]
     pub command: Command,
+}
+
+/// The command line, with `--version` naming the git revision and the schema version
+/// ([`pucker_schema::version_text`]).
+pub fn command() -> clap::Command {
+    // clap keeps the version as a `&'static str`; this runs once per process.
+    let version: &'static str = Box::leak(pucker_schema::version_text(env!("CARGO_PKG_VERSION")).into_boxed_str());
+    Cli::command().version(version)
+}
+
+/// Parse the process's arguments through [`command`] (exits with clap's message and code 2 on
+/// bad flags, and prints help or version with code 0).
+pub fn parse() -> Cli {
+    let matches = command().get_matches();
+    Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit())
 }
 
 /// Sub-commands.
@@ -48,12 +63,12 @@ pub enum Command {
         /// Manifest (CSV or TOML) with columns file, L_N, layout, eps, T, run (and k, kappa, a0, out, dt).
         #[arg(long)]
         manifest: Option<PathBuf>,
-        /// L_N for external files (checked against the particle count).
-        #[arg(long)]
-        size: Option<usize>,
-        /// Layout for external files: pristine, positive or negative.
-        #[arg(long)]
-        layout: Option<String>,
+        /// Nodes per side L_N for external files (checked against the particle count).
+        #[arg(long, alias = "size")]
+        n_side: Option<usize>,
+        /// Layout for external files.
+        #[arg(long, value_enum)]
+        layout: Option<pucker::Layout>,
         /// Dilation strain for external files [default: ±0.1 by layout].
         #[arg(long, allow_hyphen_values = true)]
         eps: Option<f64>,
@@ -63,10 +78,10 @@ pub enum Command {
         /// Bending rigidity for external files [default: 1].
         #[arg(long)]
         kappa: Option<f64>,
-        /// Temperature for external files.
+        /// Temperature T for external files.
         #[arg(long)]
         temperature: Option<f64>,
-        /// Replicate id within (layout, L_N, eps, T), for one file.
+        /// Replicate id within (layout, n_side, eps, temperature), for one file.
         #[arg(long)]
         run: Option<String>,
         /// Output name (file stem of the tables), for one file [default: the input's file stem].
@@ -80,9 +95,9 @@ pub enum Command {
         /// cross-check or none (no energy column values, no heat capacity).
         #[arg(long, default_value = "auto")]
         energy: String,
-        /// Relative tolerance of --energy cross-check.
-        #[arg(long, default_value_t = 1e-6)]
-        energy_tolerance: f64,
+        /// Relative tolerance between logged and recomputed energies of --energy cross-check.
+        #[arg(long, alias = "energy-tolerance", default_value_t = 1e-6)]
+        cross_check_tolerance: f64,
         /// Also write CSV copies of every table.
         #[arg(long)]
         csv: bool,
@@ -127,9 +142,9 @@ pub enum Command {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
-        /// Sizes L_N to fit (default: all).
-        #[arg(long, value_delimiter = ',')]
-        sizes: Vec<usize>,
+        /// Sizes L_N to fit, comma-separated (default: all).
+        #[arg(long, alias = "sizes", value_delimiter = ',')]
+        n_side: Vec<usize>,
         /// Leave out this many of the smallest sizes (the original study left out 2).
         #[arg(long, default_value_t = 0)]
         exclude_smallest: usize,
@@ -137,8 +152,8 @@ pub enum Command {
     /// The temperature spacing a size needs for multi-histogram reweighting: ΔT ≲ 2T/√(C·N).
     Spacing {
         /// Nodes per side L_N (N = L_N² nodes).
-        #[arg(long)]
-        size: usize,
+        #[arg(long, alias = "size")]
+        n_side: usize,
         /// Temperatures (comma-separated).
         #[arg(long, value_delimiter = ',', required = true)]
         temperature: Vec<f64>,
@@ -155,9 +170,9 @@ pub enum Command {
         old: PathBuf,
         /// New figure folder.
         new: PathBuf,
-        /// Points with error bars move when |Δy| > k·√(σ_old² + σ_new²).
-        #[arg(long, default_value_t = 3.0)]
-        k: f64,
+        /// Points with error bars move when |Δy| > SIGMAS·√(σ_old² + σ_new²).
+        #[arg(long, alias = "k", default_value_t = 3.0)]
+        sigmas: f64,
         /// Relative tolerance for points without error bars.
         #[arg(long, default_value_t = 1e-9)]
         rel_tol: f64,
@@ -188,12 +203,12 @@ pub struct FiguresArgs {
 /// Run the command line; returns what to print on success.
 pub fn run(cli: Cli) -> Result<String, AnalyzeError> {
     match cli.command {
-        Command::Reduce { inputs, out, format, manifest, size, layout, eps, k, kappa, temperature, run, name, a0, energy, energy_tolerance, csv, no_spectrum, spectrum_grid, snapshot_steps, dt, threads } => {
+        Command::Reduce { inputs, out, format, manifest, n_side, layout, eps, k, kappa, temperature, run, name, a0, energy, cross_check_tolerance, csv, no_spectrum, spectrum_grid, snapshot_steps, dt, threads } => {
             let energy = match energy.as_str() {
                 "auto" => EnergyChoice::Auto,
                 "logged" => EnergyChoice::Logged,
                 "recompute" => EnergyChoice::Recompute,
-                "cross-check" => EnergyChoice::CrossCheck(energy_tolerance),
+                "cross-check" => EnergyChoice::CrossCheck(cross_check_tolerance),
                 "none" => EnergyChoice::None,
                 other => return Err(AnalyzeError::Usage(format!("--energy {other}: expected auto, logged, recompute, cross-check or none"))),
             };
@@ -207,7 +222,7 @@ pub fn run(cli: Cli) -> Result<String, AnalyzeError> {
                 // Only the first pool setting of a process takes effect; the CLI sets it once.
                 let _ = rayon::ThreadPoolBuilder::new().num_threads(n).build_global();
             }
-            let flags = RunParams { file: None, n_side: size, layout, eps, k, kappa, temperature, run, a0, out: name, dt: None };
+            let flags = RunParams { file: None, n_side, layout, eps, k, kappa, temperature, run, a0, out: name, dt: None };
             let opts = ReduceOptions { out: out.clone(), format, flags, manifest, energy, csv, spectrum: !no_spectrum, spectrum_grid, snapshot_steps, dt, threads: threads.unwrap_or(0) };
             let report = reduce(&inputs, &opts)?;
             for line in report.skipped.iter().chain(&report.notes) {
@@ -224,8 +239,8 @@ pub fn run(cli: Cli) -> Result<String, AnalyzeError> {
             }
             Ok(text)
         }
-        Command::Fss { summary, out, sizes, exclude_smallest } => {
-            let ex = fss(&summary, &out, &FssOptions { sizes, exclude_smallest })?;
+        Command::Fss { summary, out, n_side, exclude_smallest } => {
+            let ex = fss(&summary, &out, &FssOptions { sizes: n_side, exclude_smallest })?;
             let mut text = String::new();
             for e in &ex {
                 text += &format!("{} (L_N = {})\n", e.layout, e.sizes.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", "));
@@ -241,9 +256,9 @@ pub fn run(cli: Cli) -> Result<String, AnalyzeError> {
             text += "2D Ising  γ/ν = 1.75, α/ν = 0, β/ν = 0.125, ν = 1\n";
             Ok(text + &format!("wrote {}", out.display()))
         }
-        Command::Spacing { size, temperature, heat_capacity } => {
-            let n = (size * size) as f64;
-            let mut text = format!("L_N = {size}, C = {heat_capacity} per node: neighbouring temperatures at most ΔT = 2T/√(C N) apart");
+        Command::Spacing { n_side, temperature, heat_capacity } => {
+            let n = (n_side * n_side) as f64;
+            let mut text = format!("L_N = {n_side}, C = {heat_capacity} per node: neighbouring temperatures at most ΔT = 2T/√(C N) apart");
             for t in temperature {
                 let dt = crate::stats::temperature_spacing(t, heat_capacity, n)
                     .ok_or_else(|| AnalyzeError::Usage(format!("--temperature {t} and --heat-capacity {heat_capacity} must be positive")))?;
@@ -264,11 +279,11 @@ pub fn run(cli: Cli) -> Result<String, AnalyzeError> {
             }
             Ok(text + &format!("{written} figures\nwrote {}", out.display()))
         }
-        Command::Diff { old, new, k, rel_tol, overlay } => {
+        Command::Diff { old, new, sigmas, rel_tol, overlay } => {
             if let Some(dir) = &overlay {
                 crate::lock::create_output_dir(dir)?;
             }
-            let opts = crate::figures::DiffOptions { k_sigma: k, rel_tol, overlay_dir: overlay, ..crate::figures::DiffOptions::default() };
+            let opts = crate::figures::DiffOptions { k_sigma: sigmas, rel_tol, overlay_dir: overlay, ..crate::figures::DiffOptions::default() };
             let report = crate::figures::diff(&old, &new, &opts)?;
             if report.is_clean() {
                 Ok(format!("{report}\nno figure moved beyond tolerance"))

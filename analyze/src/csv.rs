@@ -17,6 +17,19 @@ pub enum Cell {
     Float(Option<f64>),
 }
 
+impl From<pucker::Layout> for Cell {
+    /// A layout is written by its name.
+    fn from(v: pucker::Layout) -> Cell {
+        Cell::Text(v.name().into())
+    }
+}
+
+impl From<&pucker::Layout> for Cell {
+    fn from(v: &pucker::Layout) -> Cell {
+        Cell::from(*v)
+    }
+}
+
 impl From<f64> for Cell {
     fn from(v: f64) -> Cell {
         Cell::Float(Some(v))

@@ -1,9 +1,7 @@
 //! `pucker-analyze`: see `pucker-analyze --help`.
 
-use clap::Parser;
-
 fn main() {
-    let cli = pucker_analyze::cli::Cli::parse();
+    let cli = pucker_analyze::cli::parse();
     match pucker_analyze::cli::run(cli) {
         Ok(text) => println!("{text}"),
         Err(e) => {

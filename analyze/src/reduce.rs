@@ -52,19 +52,20 @@ use crate::observables::{EnergySource, FrameSeries, FrameView, HeightSpectrum, S
 use crate::table::{self, OutputOptions, Reduction, RunMetadata, RunSource};
 
 /// What is known about a run besides its frames; every field optional. Manifest columns, TOML
-/// manifest keys and sidecar keys are these field names (`L_N` and `T` as written).
+/// manifest keys and sidecar keys are these field names (`n_side` and `temperature`; the older
+/// `L_N` and `T` are read as well).
 #[derive(Clone, Debug, Default, PartialEq, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RunParams {
     /// Trajectory path (manifest rows only).
     #[serde(default)]
     pub file: Option<PathBuf>,
-    /// Nodes per side.
-    #[serde(default, rename = "L_N")]
+    /// Nodes per side L_N.
+    #[serde(default, alias = "L_N")]
     pub n_side: Option<usize>,
-    /// Layout name.
+    /// Layout.
     #[serde(default)]
-    pub layout: Option<String>,
+    pub layout: Option<Layout>,
     /// Dilation strain.
     #[serde(default)]
     pub eps: Option<f64>,
@@ -74,8 +75,8 @@ pub struct RunParams {
     /// Bending rigidity κ̂.
     #[serde(default)]
     pub kappa: Option<f64>,
-    /// Temperature.
-    #[serde(default, rename = "T")]
+    /// Temperature T.
+    #[serde(default, alias = "T")]
     pub temperature: Option<f64>,
     /// Replicate id of the run within (layout, L_N, ε, T): a name or a number.
     #[serde(default, deserialize_with = "name_or_number")]
@@ -96,17 +97,17 @@ pub struct RunParams {
 #[derive(Clone, Debug, Default, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 struct Sidecar {
-    #[serde(default, rename = "L_N")]
+    #[serde(default, alias = "L_N")]
     n_side: Option<usize>,
     #[serde(default)]
-    layout: Option<String>,
+    layout: Option<Layout>,
     #[serde(default)]
     eps: Option<f64>,
     #[serde(default)]
     k: Option<f64>,
     #[serde(default)]
     kappa: Option<f64>,
-    #[serde(default, rename = "T")]
+    #[serde(default, alias = "T")]
     temperature: Option<f64>,
     #[serde(default, deserialize_with = "name_or_number")]
     run: Option<String>,
@@ -146,7 +147,7 @@ impl RunParams {
         RunParams {
             file: self.file.or(base.file.clone()),
             n_side: self.n_side.or(base.n_side),
-            layout: self.layout.or(base.layout.clone()),
+            layout: self.layout.or(base.layout),
             eps: self.eps.or(base.eps),
             k: self.k.or(base.k),
             kappa: self.kappa.or(base.kappa),
@@ -163,7 +164,7 @@ impl RunParams {
     pub fn validate(&self, at: &str) -> Result<(), AnalyzeError> {
         let bad = |what: String| Err(AnalyzeError::Usage(format!("{at}: {what}")));
         if let Some(t) = self.temperature.filter(|t| !(t.is_finite() && *t >= 0.0)) {
-            return bad(format!("T = {t}: a temperature must be finite and ≥ 0"));
+            return bad(format!("temperature = {t}: a temperature must be finite and ≥ 0"));
         }
         for (key, v) in [("k", self.k), ("kappa", self.kappa), ("a0", self.a0), ("dt", self.dt)] {
             if let Some(v) = v.filter(|v| !(v.is_finite() && *v > 0.0)) {
@@ -172,9 +173,6 @@ impl RunParams {
         }
         if let Some(e) = self.eps.filter(|e| !e.is_finite()) {
             return bad(format!("eps = {e}: must be finite"));
-        }
-        if let Some(l) = &self.layout {
-            Layout::from_name(l).ok_or_else(|| AnalyzeError::Usage(format!("{at}: unknown layout `{l}` (pristine, positive or negative)")))?;
         }
         for (key, v) in [("run", &self.run), ("out", &self.out)] {
             if let Some(v) = v {
@@ -292,9 +290,10 @@ pub struct ReduceReport {
     pub notes: Vec<String>,
 }
 
-/// Read a manifest: CSV with a header naming columns among file, L_N, layout, eps, T, run, k,
-/// kappa, a0, out, dt; or TOML with `[[run]]` tables of the same keys. `run` is the replicate id
-/// within (layout, L_N, eps, T); `out` names the run's tables. Relative file paths are relative
+/// Read a manifest: CSV with a header naming columns among file, n_side, layout, eps,
+/// temperature, run, k, kappa, a0, out, dt (`L_N` and `T` are read as n_side and temperature); or
+/// TOML with `[[run]]` tables of the same keys. `run` is the replicate id within (layout, n_side,
+/// eps, temperature); `out` names the run's tables. Relative file paths are relative
 /// to the manifest. Every listed file must exist; values are checked ([`RunParams::validate`]).
 /// Returns each row with where it was written (`manifest FILE line N` / `entry N`).
 pub fn read_manifest(path: &Path) -> Result<Vec<Job>, AnalyzeError> {
@@ -329,11 +328,22 @@ pub fn read_manifest(path: &Path) -> Result<Vec<Job>, AnalyzeError> {
 /// The CSV form of [`read_manifest`]: a header line, then one row per run; blank lines and lines
 /// starting with `#` are skipped; fields are trimmed (no quoting).
 fn parse_csv_manifest(path: &Path, text: &str) -> Result<Vec<(String, RunParams)>, AnalyzeError> {
-    const COLUMNS: &str = "file, L_N, layout, eps, T, run, k, kappa, a0, out, dt";
+    const COLUMNS: &str = "file, n_side, layout, eps, temperature, run, k, kappa, a0, out, dt";
+    let canonical = |c: &'static str| match c {
+        "L_N" => "n_side",
+        "T" => "temperature",
+        c => c,
+    };
     let name = path.display();
     let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
     let Some((_, header)) = lines.next() else { return Err(AnalyzeError::Usage(format!("manifest {name}: empty"))) };
-    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+    let mut cols: Vec<&str> = Vec::new();
+    for c in header.split(',').map(str::trim) {
+        let Some(known) = COLUMNS.split(", ").chain(["L_N", "T"]).find(|k| *k == c) else {
+            return Err(AnalyzeError::Usage(format!("manifest {name}: unknown column `{c}` (known: {COLUMNS})")));
+        };
+        cols.push(canonical(known));
+    }
     for (i, c) in cols.iter().enumerate() {
         if !COLUMNS.split(", ").any(|k| k == *c) {
             return Err(AnalyzeError::Usage(format!("manifest {name}: unknown column `{c}` (known: {COLUMNS})")));
@@ -357,12 +367,12 @@ fn parse_csv_manifest(path: &Path, text: &str) -> Result<Vec<(String, RunParams)
             }
             match *c {
                 "file" => row.file = Some(PathBuf::from(v)),
-                "L_N" => row.n_side = Some(v.parse().map_err(|_| AnalyzeError::Usage(format!("{at}: column L_N: `{v}` is not a positive integer")))?),
-                "layout" => row.layout = Some(v.to_string()),
+                "n_side" => row.n_side = Some(v.parse().map_err(|_| AnalyzeError::Usage(format!("{at}: column n_side: `{v}` is not a positive integer")))?),
+                "layout" => row.layout = Some(v.parse().map_err(|e| AnalyzeError::Usage(format!("{at}: {e}")))?),
                 "eps" => row.eps = Some(num(v)?),
                 "k" => row.k = Some(num(v)?),
                 "kappa" => row.kappa = Some(num(v)?),
-                "T" => row.temperature = Some(num(v)?),
+                "temperature" => row.temperature = Some(num(v)?),
                 "run" => row.run = Some(v.to_string()),
                 "a0" => row.a0 = Some(num(v)?),
                 "out" => row.out = Some(v.to_string()),
@@ -412,7 +422,7 @@ fn merge_own(path: &Path, own: &RunParams, given: &RunParams, origin: &str) -> R
         Err(AnalyzeError::Usage(format!("{}: {origin} says {key} = {said}, but the file records {key} = {recorded}", path.display())))
     };
     let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(b.abs());
-    for (key, a, b) in [("eps", own.eps, given.eps), ("k", own.k, given.k), ("kappa", own.kappa, given.kappa), ("T", own.temperature, given.temperature), ("a0", own.a0, given.a0), ("dt", own.dt, given.dt)] {
+    for (key, a, b) in [("eps", own.eps, given.eps), ("k", own.k, given.k), ("kappa", own.kappa, given.kappa), ("temperature", own.temperature, given.temperature), ("a0", own.a0, given.a0), ("dt", own.dt, given.dt)] {
         if let (Some(a), Some(b)) = (a, b)
             && !close(a, b)
         {
@@ -422,9 +432,14 @@ fn merge_own(path: &Path, own: &RunParams, given: &RunParams, origin: &str) -> R
     if let (Some(a), Some(b)) = (own.n_side, given.n_side)
         && a != b
     {
-        return clash("L_N", &a, &b);
+        return clash("n_side", &a, &b);
     }
-    for (key, a, b) in [("layout", &own.layout, &given.layout), ("run", &own.run, &given.run)] {
+    if let (Some(a), Some(b)) = (own.layout, given.layout)
+        && a != b
+    {
+        return clash("layout", &a, &b);
+    }
+    for (key, a, b) in [("run", &own.run, &given.run)] {
         if let (Some(a), Some(b)) = (a, b)
             && a != b
         {
@@ -432,15 +447,6 @@ fn merge_own(path: &Path, own: &RunParams, given: &RunParams, origin: &str) -> R
         }
     }
     Ok(own.clone().or(given))
-}
-
-fn layout_of(info: i32) -> Option<&'static str> {
-    match pucker_schema::Layout::try_from(info).ok()? {
-        pucker_schema::Layout::Pristine => Some("pristine"),
-        pucker_schema::Layout::Positive => Some("positive"),
-        pucker_schema::Layout::Negative => Some("negative"),
-        pucker_schema::Layout::Unspecified => None,
-    }
 }
 
 /// What a trajectory records about itself: our MCAP's run info, or an external file's sidecar.
@@ -458,7 +464,7 @@ fn recorded(path: &Path, reader: &dyn formats::TrajectoryRead) -> Result<Recorde
         Some(info) => Ok(Recorded {
             params: RunParams {
                 n_side: Some(info.n_side as usize),
-                layout: layout_of(info.layout).map(str::to_string),
+                layout: info.model_layout(),
                 eps: Some(info.eps),
                 k: Some(info.k),
                 kappa: Some(info.kappa),
@@ -475,7 +481,7 @@ fn recorded(path: &Path, reader: &dyn formats::TrajectoryRead) -> Result<Recorde
 }
 
 /// A sheet as the key of [`RELAXED_AREAS`]: layout, L_N and the bit patterns of ε, k, κ̂.
-type SheetKey = (String, usize, u64, u64, u64);
+type SheetKey = (Layout, usize, u64, u64, u64);
 
 /// Relaxed areas found here, by sheet: each is relaxed once per process.
 static RELAXED_AREAS: Mutex<BTreeMap<SheetKey, f64>> = Mutex::new(BTreeMap::new());
@@ -486,21 +492,17 @@ fn relaxed_area(params: &ModelParams) -> Result<f64, AnalyzeError> {
     if params.layout == Layout::Pristine || params.eps == 0.0 {
         return Ok((params.n_side * params.n_side) as f64);
     }
-    let key = (params.layout.name().to_string(), params.n_side, params.eps.to_bits(), params.k.to_bits(), params.kappa.to_bits());
+    let key = (params.layout, params.n_side, params.eps.to_bits(), params.k.to_bits(), params.kappa.to_bits());
     // Holding the lock while relaxing: another pipeline asking for the same sheet waits for it
     // instead of relaxing it again (std threads only; no rayon worker waits here).
     let mut cache = RELAXED_AREAS.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
     if let Some(&a0) = cache.get(&key) {
         return Ok(a0);
     }
-    let settings = pucker_simulate::config::Settings {
-        size: Some(params.n_side),
-        layout: Some(params.layout.name().into()),
-        eps: Some(params.eps),
-        k: Some(params.k),
-        kappa: Some(params.kappa),
-        ..Default::default()
-    };
+    let mut settings = pucker_simulate::config::Settings::default();
+    let sheet = &mut settings.sheet;
+    (sheet.n_side, sheet.layout) = (Some(params.n_side), Some(params.layout));
+    (sheet.eps, sheet.k, sheet.kappa) = (Some(params.eps), Some(params.k), Some(params.kappa));
     let relax_error = |e: pucker_simulate::error::SimError| AnalyzeError::Data(format!("relaxing the {} sheet of L_N = {} for A0: {e}", params.layout, params.n_side));
     let cfg = pucker_simulate::config::RunConfig::resolve(settings, true).map_err(relax_error)?;
     let (_, _, cell, _, _) = pucker_simulate::run::relax_state(&cfg).map_err(relax_error)?;
@@ -534,8 +536,7 @@ fn reduce_one(job: &Job, name: &str, opts: &ReduceOptions, progress: Option<(&Pr
     if let Some(n) = p.n_side.filter(|&n| n != fit.l_n) {
         return Err(AnalyzeError::Usage(format!("{}: L_N = {n} was given but the file holds {} = {}² nodes", path.display(), fit.l_n * fit.l_n, fit.l_n)));
     }
-    let layout_name = p.layout.clone().ok_or_else(|| AnalyzeError::Usage(format!("{}: the layout is unknown: give --layout, a manifest row or a sidecar {}.params.toml", path.display(), path.display())))?;
-    let layout = Layout::from_name(&layout_name).ok_or_else(|| AnalyzeError::Usage(format!("{}: unknown layout `{layout_name}` (pristine, positive or negative)", path.display())))?;
+    let layout = p.layout.ok_or_else(|| AnalyzeError::Usage(format!("{}: the layout is unknown: give --layout, a manifest row or a sidecar {}.params.toml", path.display(), path.display())))?;
     let mut params = ModelParams::paper(fit.l_n, layout);
     let mut defaults = Vec::new();
     for (key, given, slot) in [("eps", p.eps, &mut params.eps), ("k", p.k, &mut params.k), ("kappa", p.kappa, &mut params.kappa)] {
@@ -698,7 +699,7 @@ pub fn output_names(jobs: &[Job]) -> Result<Vec<String>, AnalyzeError> {
     }
     let parametric = |j: &Job| -> Option<String> {
         let g = &j.given;
-        let layout = Layout::from_name(g.layout.as_deref()?)?;
+        let layout = g.layout?;
         let mut name = format!("{}_L{}", layout.name(), g.n_side?);
         if let Some(eps) = g.eps.filter(|&e| e != ModelParams::paper(4, layout).eps) {
             name += &format!("_eps{eps}");
@@ -729,14 +730,14 @@ pub fn output_names(jobs: &[Job]) -> Result<Vec<String>, AnalyzeError> {
 
 /// Two inputs claiming the same replicate of the same state are an error naming both.
 fn check_replicates(jobs: &[Job]) -> Result<(), AnalyzeError> {
-    let mut seen: BTreeMap<(String, usize, u64, u64, String), usize> = BTreeMap::new();
+    let mut seen: BTreeMap<(Layout, usize, u64, u64, String), usize> = BTreeMap::new();
     for (i, j) in jobs.iter().enumerate() {
         let g = &j.given;
-        let (Some(layout), Some(n), Some(t), Some(run)) = (g.layout.as_deref().and_then(Layout::from_name), g.n_side, g.temperature, &g.run) else {
+        let (Some(layout), Some(n), Some(t), Some(run)) = (g.layout, g.n_side, g.temperature, &g.run) else {
             continue;
         };
         let eps = g.eps.unwrap_or(ModelParams::paper(4, layout).eps);
-        let key = (layout.name().to_string(), n, eps.to_bits(), t.to_bits(), run.clone());
+        let key = (layout, n, eps.to_bits(), t.to_bits(), run.clone());
         if let Some(&first) = seen.get(&key) {
             let a = &jobs[first];
             return Err(AnalyzeError::Usage(format!(
@@ -881,9 +882,10 @@ mod tests {
 
     #[test]
     fn bad_manifest_values_are_refused_with_their_line() {
-        let m = usage(manifest("file,T,T\na.gsd,0.2,0.3\n"));
-        assert!(m.ends_with("column `T` appears twice in the header"), "{m}");
-        for (t, why) in [("NaN", "T = NaN: a temperature must be finite and ≥ 0"), ("-5", "T = -5: a temperature must be finite and ≥ 0")] {
+        // `T` is the older spelling of `temperature`: the two are one column.
+        let m = usage(manifest("file,temperature,T\na.gsd,0.2,0.3\n"));
+        assert!(m.ends_with("column `temperature` appears twice in the header"), "{m}");
+        for (t, why) in [("NaN", "temperature = NaN: a temperature must be finite and ≥ 0"), ("-5", "temperature = -5: a temperature must be finite and ≥ 0")] {
             let m = usage(manifest(&format!("file,T\na.gsd,{t}\n")));
             assert!(m.ends_with(&format!("m.csv line 2: {why}")), "{m}");
         }
@@ -898,7 +900,7 @@ mod tests {
     }
 
     fn job(path: &str, layout: &str, t: f64, run: &str) -> Job {
-        let given = RunParams { n_side: Some(8), layout: Some(layout.into()), temperature: Some(t), run: Some(run.into()), ..RunParams::default() };
+        let given = RunParams { n_side: Some(8), layout: Some(layout.parse().expect("layout")), temperature: Some(t), run: Some(run.into()), ..RunParams::default() };
         Job::new(path, given, format!("row {path}"))
     }
 
@@ -928,12 +930,12 @@ mod tests {
 
     #[test]
     fn a_given_value_that_contradicts_the_file_is_an_error() {
-        let own = RunParams { temperature: Some(0.2), layout: Some("positive".into()), ..RunParams::default() };
+        let own = RunParams { temperature: Some(0.2), layout: Some(Layout::Positive), ..RunParams::default() };
         let given = RunParams { temperature: Some(0.2 + 1e-12), a0: Some(600.0), ..RunParams::default() };
         let merged = merge_own(Path::new("f.mcap"), &own, &given, "manifest m.csv line 2").expect("within rounding");
         assert_eq!((merged.temperature, merged.a0), (Some(0.2), Some(600.0)));
         let given = RunParams { temperature: Some(0.3), ..RunParams::default() };
         let Err(AnalyzeError::Usage(m)) = merge_own(Path::new("f.mcap"), &own, &given, "manifest m.csv line 2") else { panic!("clash") };
-        assert_eq!(m, "f.mcap: manifest m.csv line 2 says T = 0.3, but the file records T = 0.2");
+        assert_eq!(m, "f.mcap: manifest m.csv line 2 says temperature = 0.3, but the file records temperature = 0.2");
     }
 }

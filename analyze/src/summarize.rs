@@ -36,6 +36,7 @@
 //! α_T = α_pristine − (g/(μ+λ)) d⟨m²⟩/dT per puckered size (docs/model.md §6).
 //! Output tables: docs/summary-format.md.
 
+use pucker::Layout;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -138,7 +139,7 @@ impl RunData {
 
 /// Group key: layout, L_N and T (ordered by T's value); ε is one per layout (checked on loading).
 #[derive(Clone, Debug, PartialEq)]
-struct Key(String, usize, f64);
+struct Key(Layout, usize, f64);
 
 impl Eq for Key {}
 impl Ord for Key {
@@ -252,7 +253,7 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
     let mut report = SummaryReport::default();
     let mut groups: BTreeMap<Key, Vec<RunData>> = BTreeMap::new();
     let mut disordered: BTreeMap<Key, Vec<RunData>> = BTreeMap::new();
-    let mut eps_of: BTreeMap<String, (f64, PathBuf)> = BTreeMap::new();
+    let mut eps_of: BTreeMap<Layout, (f64, PathBuf)> = BTreeMap::new();
     let mut exported = Vec::new();
     let metas = find_runs(dirs)?;
     // On a terminal: the runs loaded, then the phase (reweighting solves one multi-histogram
@@ -274,13 +275,13 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
         }
         export_snapshots(&meta_path, &out.join("snapshots"), &mut exported)?;
         if let Some(run) = load_run(&meta_path, opts)? {
-            let (eps, first) = eps_of.entry(run.meta.layout.clone()).or_insert((run.meta.eps, meta_path.clone()));
+            let (eps, first) = eps_of.entry(run.meta.layout).or_insert((run.meta.eps, meta_path.clone()));
             if eps.to_bits() != run.meta.eps.to_bits() {
                 return Err(AnalyzeError::Data(format!("{}: ε = {} but {} of the same layout {} has ε = {eps}; summarize one ε per layout at a time",
                     meta_path.display(), run.meta.eps, first.display(), run.meta.layout)));
             }
             report.runs += 1;
-            let key = Key(run.meta.layout.clone(), run.meta.n_side, run.temperature);
+            let key = Key(run.meta.layout, run.meta.n_side, run.temperature);
             // A disordered start below T_c does not equilibrate in a run's time (domains): such runs
             // feed the equilibration traces only, not the ensemble averages.
             if run.meta.init_state.as_deref() == Some("random") {
@@ -306,11 +307,11 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
     header.extend(["tau_int_m2", "tau_int_energy", "tau_int_area", "a0", "short_run", "error_method", "n_groups"]);
     let mut rows = Vec::new();
     // (layout, L_N) → (T, ⟨A⟩/A0, error, runs) points.
-    let mut area_series: BTreeMap<(String, usize), Vec<[f64; 4]>> = BTreeMap::new();
+    let mut area_series: BTreeMap<(Layout, usize), Vec<[f64; 4]>> = BTreeMap::new();
     // (layout, L_N) → (T, C per node) for the spacing table.
-    let mut heat: BTreeMap<(String, usize), Vec<(f64, f64)>> = BTreeMap::new();
+    let mut heat: BTreeMap<(Layout, usize), Vec<(f64, f64)>> = BTreeMap::new();
     // (layout, L_N) → (T, ⟨m²⟩, error) for the coupling fit.
-    let mut m2_series: BTreeMap<(String, usize), Vec<[f64; 3]>> = BTreeMap::new();
+    let mut m2_series: BTreeMap<(Layout, usize), Vec<[f64; 3]>> = BTreeMap::new();
     for (Key(layout, n_side, t), runs) in &groups {
         let (n_spins, n_nodes) = ((n_side * n_side) as f64 / 4.0, (n_side * n_side) as f64);
         let a0 = runs[0].a0;
@@ -328,7 +329,7 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
         if short {
             report.notes.push(format!("{layout} L_N = {n_side} T = {t}: shorter than {SHORT_RUN_TAUS} τ_int (slowest of m², E, A): short_run = 1"));
         }
-        let mut row: Vec<Cell> = vec![layout.as_str().into(), (*n_side).into(), (*t).into(), runs.len().into(), runs.iter().map(|r| r.samples.len()).sum::<usize>().into()];
+        let mut row: Vec<Cell> = vec![layout.into(), (*n_side).into(), (*t).into(), runs.len().into(), runs.iter().map(|r| r.samples.len()).sum::<usize>().into()];
         for e in &est {
             row.push(e.value.into());
             row.push(e.error.into());
@@ -342,16 +343,16 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
         row.push(jk_groups.len().into());
         rows.push(row);
         if a0.is_some() {
-            area_series.entry((layout.clone(), *n_side)).or_default().push([*t, est[7].value, est[7].error, runs.len() as f64]);
+            area_series.entry((*layout, *n_side)).or_default().push([*t, est[7].value, est[7].error, runs.len() as f64]);
         }
-        heat.entry((layout.clone(), *n_side)).or_default().push((*t, est[5].value));
-        m2_series.entry((layout.clone(), *n_side)).or_default().push([*t, est[0].value, est[0].error]);
+        heat.entry((*layout, *n_side)).or_default().push((*t, est[5].value));
+        m2_series.entry((*layout, *n_side)).or_default().push([*t, est[0].value, est[0].error]);
     }
     write_table(&out.join("observables.csv"), &header, &rows)?;
 
     // α_T by finite differences of ⟨A⟩/A0 over each size's temperature grid.
     let mut alpha_rows = Vec::new();
-    let mut alpha: BTreeMap<(String, usize), Vec<[f64; 3]>> = BTreeMap::new();
+    let mut alpha: BTreeMap<(Layout, usize), Vec<[f64; 3]>> = BTreeMap::new();
     for ((layout, n_side), pts) in &area_series {
         if pts.len() < 2 {
             report.notes.push(format!("alpha_t: {layout} L_N = {n_side} has one temperature; α_T needs two"));
@@ -365,8 +366,8 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
             let (lo, hi) = (i.saturating_sub(1), (i + 1).min(pts.len() - 1));
             let n_runs = pts[lo][3].min(pts[hi][3]) as usize;
             let method = if n_runs >= 2 { ErrorMethod::Runs } else { ErrorMethod::Blocks };
-            alpha_rows.push(vec![layout.as_str().into(), (*n_side).into(), t[i].into(), d.value.into(), d.error.into(), n_runs.into(), method.name().into()]);
-            alpha.entry((layout.clone(), *n_side)).or_default().push([t[i], d.value, d.error]);
+            alpha_rows.push(vec![layout.into(), (*n_side).into(), t[i].into(), d.value.into(), d.error.into(), n_runs.into(), method.name().into()]);
+            alpha.entry((*layout, *n_side)).or_default().push([t[i], d.value, d.error]);
         }
     }
     write_table(&out.join("alpha_t.csv"), &["layout", "n_side", "temperature", "alpha_t", "alpha_t_err", "n_runs", "error_method"], &alpha_rows)?;
@@ -385,14 +386,14 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
             if ok == Some(false) && c.is_finite() {
                 report.notes.push(format!("spacing: {layout} L_N = {n_side}: T = {t} → {:.4} is wider than the {:.4} its histograms allow", next.unwrap_or(f64::NAN), needed.unwrap_or(f64::NAN)));
             }
-            spacing_rows.push(vec![layout.as_str().into(), (*n_side).into(), t.into(), c.into(), needed.into(), next.into(), ok.map(u64::from).map_or(Cell::Float(None), Cell::Int)]);
+            spacing_rows.push(vec![layout.into(), (*n_side).into(), t.into(), c.into(), needed.into(), next.into(), ok.map(u64::from).map_or(Cell::Float(None), Cell::Int)]);
         }
     }
     write_table(&out.join("spacing.csv"), &["layout", "n_side", "temperature", "heat_capacity", "max_spacing", "spacing", "spacing_ok"], &spacing_rows)?;
 
     // Pristine theory curve (docs/model.md §6) over the data's temperature range.
     let any = groups.values().next().map(|r| &r[0].meta);
-    let pristine = groups.iter().find(|(k, _)| k.0 == "pristine").map(|(_, r)| &r[0].meta).or(any);
+    let pristine = groups.iter().find(|(k, _)| k.0 == Layout::Pristine).map(|(_, r)| &r[0].meta).or(any);
     let (t_min, t_max) = groups.keys().fold((f64::INFINITY, 0.0f64), |(lo, hi), k| (lo.min(k.2), hi.max(k.2)));
     if let Some(m) = pristine {
         let theory: Vec<Vec<Cell>> = (0..50).map(|i| {
@@ -420,15 +421,15 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
 /// α_pristine is the pristine sheet's own α_T at the same L_N and T where one was simulated
 /// (`pristine_source = data`), else the theory curve ([`pristine_alpha_t`], `theory`). The errors of
 /// x and y come from the same runs and are treated as independent.
-fn coupling_table(groups: &BTreeMap<Key, Vec<RunData>>, alpha: &BTreeMap<(String, usize), Vec<[f64; 3]>>, m2: &BTreeMap<(String, usize), Vec<[f64; 3]>>, out: &Path) -> Result<(), AnalyzeError> {
+fn coupling_table(groups: &BTreeMap<Key, Vec<RunData>>, alpha: &BTreeMap<(Layout, usize), Vec<[f64; 3]>>, m2: &BTreeMap<(Layout, usize), Vec<[f64; 3]>>, out: &Path) -> Result<(), AnalyzeError> {
     let mut rows = Vec::new();
     for ((layout, n_side), pts) in alpha {
-        if layout == "pristine" {
+        if *layout == Layout::Pristine {
             continue;
         }
         let Some(meta) = groups.iter().find(|(k, _)| &k.0 == layout && k.1 == *n_side).map(|(_, r)| &r[0].meta) else { continue };
-        let pristine = alpha.get(&("pristine".to_string(), *n_side));
-        let Some(m) = m2.get(&(layout.clone(), *n_side)) else { continue };
+        let pristine = alpha.get(&(Layout::Pristine, *n_side));
+        let Some(m) = m2.get(&(*layout, *n_side)) else { continue };
         let (t, v, e): (Vec<f64>, Vec<f64>, Vec<f64>) = (m.iter().map(|p| p[0]).collect(), m.iter().map(|p| p[1]).collect(), m.iter().map(|p| p[2].max(f64::MIN_POSITIVE)).collect());
         let slope = finite_difference(&t, &v, &e)?;
         let mut from_data = true;
@@ -448,8 +449,8 @@ fn coupling_table(groups: &BTreeMap<Key, Vec<RunData>>, alpha: &BTreeMap<(String
         let fit = fit_through_origin(&xy);
         let source = if from_data { "data" } else { "theory" };
         let row: Vec<Cell> = match fit {
-            Ok((g, ge, chi2, dof)) => vec![layout.as_str().into(), (*n_side).into(), (meta.k * g).into(), (meta.k * ge).into(), chi2.into(), dof.into(), source.into(), "ok".into()],
-            Err(err) => vec![layout.as_str().into(), (*n_side).into(), Cell::Float(None), Cell::Float(None), Cell::Float(None), 0usize.into(), source.into(), format!("failed: {err}").replace(',', ";").into()],
+            Ok((g, ge, chi2, dof)) => vec![layout.into(), (*n_side).into(), (meta.k * g).into(), (meta.k * ge).into(), chi2.into(), dof.into(), source.into(), "ok".into()],
+            Err(err) => vec![layout.into(), (*n_side).into(), Cell::Float(None), Cell::Float(None), Cell::Float(None), 0usize.into(), source.into(), format!("failed: {err}").replace(',', ";").into()],
         };
         rows.push(row);
     }
@@ -482,10 +483,10 @@ fn fit_through_origin(points: &[(f64, f64, f64, f64)]) -> Result<(f64, f64, f64,
 /// Copy the last snapshot of the first run of each (layout, L_N, T) into `dir` as
 /// `LAYOUT_L{L_N}_T{T}_{kind}.csv` with a `# layout=…,n_side=…,temperature=…,step=…,kind=…` line and
 /// `ix,iy,value` rows: kind `relaxed_height` (T = 0 states) or `height`, and `spin`.
-fn export_snapshots(meta_path: &Path, dir: &Path, exported: &mut Vec<(String, usize, u64)>) -> Result<(), AnalyzeError> {
+fn export_snapshots(meta_path: &Path, dir: &Path, exported: &mut Vec<(Layout, usize, u64)>) -> Result<(), AnalyzeError> {
     let meta = table::read_run_metadata(meta_path)?;
     let t = meta.temperature.unwrap_or(f64::NAN);
-    let key = (meta.layout.clone(), meta.n_side, t.to_bits());
+    let key = (meta.layout, meta.n_side, t.to_bits());
     let base = meta_path.parent().unwrap_or(Path::new("."));
     let heights = base.join(format!("{}.height_maps.parquet", meta.run_id));
     let spins = base.join(format!("{}.spin_maps.parquet", meta.run_id));
@@ -507,7 +508,7 @@ fn export_snapshots(meta_path: &Path, dir: &Path, exported: &mut Vec<(String, us
         let Some(&last) = step.iter().max() else { continue };
         // No spin maps of pristine sheets (no puckers) or of T = 0 states (fig. 1 shows their heights);
         // a tied spin has no colour on a ±1 map (the tie count is in the frames table).
-        if kind == "spin" && (meta.layout == "pristine" || relaxed || (0..step.len()).any(|r| step[r] == last && value[r] == 0.0)) {
+        if kind == "spin" && (meta.layout == Layout::Pristine || relaxed || (0..step.len()).any(|r| step[r] == last && value[r] == 0.0)) {
             continue;
         }
         let mut text = format!("# layout={},n_side={},temperature={t},step={last},kind={kind}\nix,iy,value\n", meta.layout, meta.n_side);
@@ -571,7 +572,7 @@ impl Located {
 
 /// One size's runs cut into jackknife groups, and its reliable reweighting intervals.
 struct SizeData {
-    layout: String,
+    layout: Layout,
     n_side: usize,
     groups: Vec<Vec<Run>>,
     method: ErrorMethod,
@@ -742,14 +743,14 @@ fn intersect(a: &[(f64, f64)], b: &[(f64, f64)]) -> Vec<(f64, f64)> {
 
 /// Reweighted curves, peaks and Binder crossings per layout and size.
 fn reweighted_tables(groups: &BTreeMap<Key, Vec<RunData>>, out: &Path, opts: &SummarizeOptions, report: &mut SummaryReport) -> Result<(), AnalyzeError> {
-    let mut by_size: BTreeMap<(String, usize), Vec<&RunData>> = BTreeMap::new();
+    let mut by_size: BTreeMap<(Layout, usize), Vec<&RunData>> = BTreeMap::new();
     for (k, runs) in groups {
         by_size.entry((k.0.clone(), k.1)).or_default().extend(runs.iter());
     }
     let (mut curve_rows, mut peak_rows) = (Vec::new(), Vec::new());
     let mut sizes: Vec<SizeData> = Vec::new();
     for ((layout, n_side), data) in &by_size {
-        if layout == "pristine" {
+        if *layout == Layout::Pristine {
             continue; // no puckers, no spins: nothing to reweight for χ′ or U_L
         }
         let (lo, hi) = data.iter().fold((f64::INFINITY, 0.0f64), |(a, b), r| (a.min(r.temperature), b.max(r.temperature)));
@@ -760,7 +761,7 @@ fn reweighted_tables(groups: &BTreeMap<Key, Vec<RunData>>, out: &Path, opts: &Su
         let (jk, method) = size_groups(data, opts.blocks)?;
         // Runs reduced with `--energy none` have no histograms to reweight: grid estimates only.
         let energies = !data.iter().any(|r| r.meta.energy_source == EnergySource::None.name());
-        let size = SizeData { layout: layout.clone(), n_side: *n_side, groups: jk, method, reliable: Vec::new(), range: (lo, hi), energies };
+        let size = SizeData { layout: *layout, n_side: *n_side, groups: jk, method, reliable: Vec::new(), range: (lo, hi), energies };
         let mut located = Located::Grid;
         let size = if energies {
             let full = size.curves(&size.all(), true)?;
@@ -774,7 +775,7 @@ fn reweighted_tables(groups: &BTreeMap<Key, Vec<RunData>>, out: &Path, opts: &Su
                 let in_gap = weak.iter().any(|&(a, b)| t > a.min(b) && t < a.max(b));
                 let reliable = r.effective_samples >= MIN_EFFECTIVE_FRAMES && !in_gap;
                 let a = r.averages;
-                curve_rows.push(vec![layout.as_str().into(), (*n_side).into(), t.into(), a.chi_prime(n_spins, t).into(), a.specific_heat(n_nodes, t).into(),
+                curve_rows.push(vec![layout.into(), (*n_side).into(), t.into(), a.chi_prime(n_spins, t).into(), a.specific_heat(n_nodes, t).into(),
                     a.binder().into(), a.abs_m.into(), a.m2.into(), u64::from(reliable).into()]);
                 grid.push(t);
                 ok.push(reliable);
@@ -808,7 +809,7 @@ fn reweighted_tables(groups: &BTreeMap<Key, Vec<RunData>>, out: &Path, opts: &Su
         }
         let (s_lo, s_hi) = located.interval();
         match est {
-            Ok(e) => peak_rows.push(vec![layout.as_str().into(), (*n_side).into(), e[0].value.into(), e[0].error.into(), e[1].value.into(), e[1].error.into(),
+            Ok(e) => peak_rows.push(vec![layout.into(), (*n_side).into(), e[0].value.into(), e[0].error.into(), e[1].value.into(), e[1].error.into(),
                 e[2].value.into(), e[2].error.into(), e[3].value.into(), e[3].error.into(), located.name().into(), s_lo.into(), s_hi.into(),
                 size.method.name().into(), size.groups.len().into()]),
             Err(e) => report.notes.push(format!("peaks: {layout} L_N = {n_side}: {e}")),
@@ -825,7 +826,7 @@ fn reweighted_tables(groups: &BTreeMap<Key, Vec<RunData>>, out: &Path, opts: &Su
 /// every size left out together) so that crossings sharing a size carry their covariance.
 fn crossing_tables(sizes: &[SizeData], out: &Path, report: &mut SummaryReport) -> Result<(), AnalyzeError> {
     let (mut rows, mut cov_rows) = (Vec::new(), Vec::new());
-    let mut layouts: Vec<&str> = sizes.iter().map(|s| s.layout.as_str()).collect();
+    let mut layouts: Vec<Layout> = sizes.iter().map(|s| s.layout).collect();
     layouts.dedup();
     for layout in layouts {
         let ls: Vec<&SizeData> = sizes.iter().filter(|s| s.layout == layout).collect();
@@ -933,12 +934,12 @@ fn spectrum_table(groups: &BTreeMap<Key, Vec<RunData>>, out: &Path) -> Result<()
             let mean = |f: &dyn Fn(&(f64, f64, f64)) -> f64| vals.iter().map(f).sum::<f64>() / n;
             let (q, power, aq4) = (mean(&|v| v.0), mean(&|v| v.1), mean(&|v| v.2));
             let err = (vals.len() >= 2).then(|| (vals.iter().map(|v| (v.1 - power).powi(2)).sum::<f64>() / (n * (n - 1.0))).sqrt());
-            rows.push(vec![layout.as_str().into(), (*n_side).into(), (*t).into(), q.into(), (q / scale.q_th()).into(), power.into(), err.into(), (aq4 * m.kappa / t).into()]);
+            rows.push(vec![layout.into(), (*n_side).into(), (*t).into(), q.into(), (q / scale.q_th()).into(), power.into(), err.into(), (aq4 * m.kappa / t).into()]);
             if !kappa_done && bin.q > 0.0 && aq4 > 0.0 {
                 kappa_done = true;
                 let per_run: Vec<f64> = vals.iter().map(|v| v.2).collect();
                 let err = jackknife(&per_run, |g: &[f64]| Ok::<_, StatsError>(t * g.len() as f64 / g.iter().sum::<f64>())).ok().map(|e| e.error);
-                kappa_rows.push(vec![layout.as_str().into(), (*n_side).into(), (*t).into(), q.into(), (t / aq4).into(), err.into(), (t / aq4 / m.kappa).into()]);
+                kappa_rows.push(vec![layout.into(), (*n_side).into(), (*t).into(), q.into(), (t / aq4).into(), err.into(), (t / aq4 / m.kappa).into()]);
             }
         }
     }
@@ -965,7 +966,7 @@ fn traces_table(groups: &BTreeMap<Key, Vec<RunData>>, disordered: &BTreeMap<Key,
             seen.push(init.clone());
             let n = (n_side * n_side) as f64;
             for i in 0..r.frames.len() {
-                rows.push(vec![layout.as_str().into(), (*n_side).into(), (*t).into(), k.into(), init.as_str().into(),
+                rows.push(vec![layout.into(), (*n_side).into(), (*t).into(), k.into(), init.as_str().into(),
                     r.frames.step[i].into(), (r.frames.energy[i] / n).into(), r.frames.m_st[i].into()]);
             }
         }

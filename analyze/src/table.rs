@@ -23,7 +23,7 @@ use parquet::file::properties::{EnabledStatistics, WriterProperties};
 use parquet::file::reader::{FileReader, SerializedFileReader};
 use parquet::file::writer::SerializedFileWriter;
 use parquet::schema::types::Type;
-use pucker::lattice::{ModelParams, TOPOLOGY_RULE};
+use pucker::lattice::{Layout, ModelParams, TOPOLOGY_RULE};
 use pucker::spins::SPIN_RULE;
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -783,10 +783,10 @@ pub struct RunMetadata {
     pub source_file: String,
     /// Its format name (`mcap`, `gsd`, `lammps-dump`, `h5md`).
     pub format: String,
-    /// Dilation layout (`pristine`, `positive`, `negative`).
-    pub layout: String,
-    /// Nodes per side.
-    #[serde(rename = "L_N")]
+    /// Dilation layout.
+    pub layout: Layout,
+    /// Nodes per side L_N (`L_N` in files of before issue 15).
+    #[serde(alias = "L_N")]
     pub n_side: usize,
     /// Dilation strain ε.
     pub eps: f64,
@@ -956,7 +956,7 @@ pub fn write_reduction(
         replicate: source.replicate.clone(),
         source_file: source.source_file.clone(),
         format: source.format.clone(),
-        layout: p.layout.name().into(),
+        layout: p.layout,
         n_side: p.n_side,
         eps: p.effective_eps(),
         k: p.k,
@@ -1203,11 +1203,11 @@ mod tests {
         // The metadata reads back as written and carries what summarize needs.
         let back = read_run_metadata(&dir.join("r7.meta.json")).expect("reads");
         assert_eq!(back, meta);
-        assert_eq!((back.n_side, back.layout.as_str(), back.eps, back.temperature), (8, "positive", 0.1, Some(0.2)));
+        assert_eq!((back.n_side, back.layout, back.eps, back.temperature), (8, Layout::Positive, 0.1, Some(0.2)));
         assert_eq!((back.frames_read, back.spin_rule.as_str(), back.energy_source.as_str()), (3, SPIN_RULE, "recomputed"));
         assert_eq!(back.tables[0].columns.iter().map(|c| c.name.as_str()).collect::<Vec<_>>(), FRAMES_TABLE.columns.iter().map(|c| c.name).collect::<Vec<_>>());
         let json = fs::read_to_string(dir.join("r7.meta.json")).expect("readable");
-        assert!(json.contains("\"L_N\": 8"), "{json}");
+        assert!(json.contains("\"n_side\": 8"), "{json}");
         // summarize's check of a table against the metadata that lists it
         let (meta_path, frames_path) = (dir.join("r7.meta.json"), dir.join("r7.frames.parquet"));
         assert!(check_against_metadata(&back, &meta_path, "frames", &frames_path, 3).is_ok());

@@ -61,3 +61,25 @@ fn a_misspelt_format_gets_a_suggestion() {
     assert_eq!(status, Some(3));
     assert!(stderr.contains("unknown format 'gds' (did you mean 'gsd'?)"), "{stderr}");
 }
+
+#[test]
+fn version_names_the_git_revision_and_the_schema() {
+    let o = Command::new(env!("CARGO_BIN_EXE_pucker-analyze")).arg("--version").output().expect("binary runs");
+    assert!(o.status.success());
+    let expected = format!("pucker-analyze {} (git {}, schema pucker.trajectory v{})\n", env!("CARGO_PKG_VERSION"), pucker_schema::GIT_REVISION, pucker_schema::SCHEMA_VERSION);
+    assert_eq!(String::from_utf8_lossy(&o.stdout), expected);
+}
+
+#[test]
+fn old_flag_spellings_still_parse_and_are_not_listed() {
+    use clap::Parser;
+    use pucker_analyze::cli::{Cli, Command as Sub};
+    let cli = Cli::try_parse_from(["pucker-analyze", "diff", "a", "b", "--k", "2"]).expect("--k is the old --sigmas");
+    assert!(matches!(cli.command, Sub::Diff { sigmas, .. } if sigmas == 2.0));
+    let cli = Cli::try_parse_from(["pucker-analyze", "spacing", "--size", "48", "--temperature", "0.2"]).expect("--size is the old --n-side");
+    assert!(matches!(cli.command, Sub::Spacing { n_side: 48, .. }));
+    let help = Command::new(env!("CARGO_BIN_EXE_pucker-analyze")).args(["reduce", "--help"]).output().expect("binary runs");
+    let help = String::from_utf8_lossy(&help.stdout);
+    assert!(help.contains("--n-side") && help.contains("--cross-check-tolerance"), "{help}");
+    assert!(!help.contains("--size") && !help.contains("--energy-tolerance"), "{help}");
+}

@@ -192,5 +192,5 @@ fn a_folder_reduces_every_trajectory_it_recognises_and_says_what_it_skipped() {
     // A flag that contradicts the sidecar is an error, not silently ignored.
     let (code, _, stderr) = analyze(&["reduce", &data_s, "--layout", "positive", "--temperature", "0.3", "--out", &out], DEADLINE);
     assert_eq!(code, 2, "{stderr}");
-    assert!(stderr.contains("says T = 0.3, but the file records T = 0.15"), "{stderr}");
+    assert!(stderr.contains("says temperature = 0.3, but the file records temperature = 0.15"), "{stderr}");
 }

@@ -42,7 +42,7 @@ fn every_format_gives_the_same_observables() {
     std::fs::create_dir_all(&opts.out).expect("mkdir");
     let mut tables = Vec::new();
     for (k, f) in files.iter().enumerate() {
-        let params = RunParams { layout: Some("positive".into()), temperature: Some(0.2), out: Some(format!("run{k}")), ..RunParams::default() };
+        let params = RunParams { layout: Some(pucker::Layout::Positive), temperature: Some(0.2), out: Some(format!("run{k}")), ..RunParams::default() };
         reduce_file(f, &params, &opts, None).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
         tables.push(read_frames_table(&opts.out.join(format!("run{k}.frames.parquet"))).expect("frames table"));
     }

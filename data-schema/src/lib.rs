@@ -52,6 +52,41 @@ pub mod proto {
 
 pub use proto::{Checkpoint, Frame, Layout, PositionPrecision, RunInfo, Thermo};
 
+/// The git revision the workspace was built from (12 hex digits), or `unknown` when it was built
+/// outside a git checkout or without git (see `build.rs`).
+pub const GIT_REVISION: &str = env!("PUCKER_GIT_REVISION");
+
+/// What `--version` prints after a binary's name: its version, the git revision and the schema,
+/// e.g. `0.1.0 (git 1a2b3c4d5e6f, schema pucker.trajectory v1)`.
+pub fn version_text(tool_version: &str) -> String {
+    format!("{tool_version} (git {GIT_REVISION}, schema {SCHEMA_NAME} v{SCHEMA_VERSION})")
+}
+
+/// The one conversion from the core's [`pucker::Layout`] to the wire enum (whose numeric codes
+/// are the schema's, `Unspecified = 0`, and never change).
+impl From<pucker::Layout> for Layout {
+    fn from(layout: pucker::Layout) -> Layout {
+        match layout {
+            pucker::Layout::Pristine => Layout::Pristine,
+            pucker::Layout::Positive => Layout::Positive,
+            pucker::Layout::Negative => Layout::Negative,
+        }
+    }
+}
+
+impl RunInfo {
+    /// The sheet's layout as the core's type; `None` when the file records `Unspecified` or a
+    /// code this version does not know.
+    pub fn model_layout(&self) -> Option<pucker::Layout> {
+        match Layout::try_from(self.layout).ok()? {
+            Layout::Pristine => Some(pucker::Layout::Pristine),
+            Layout::Positive => Some(pucker::Layout::Positive),
+            Layout::Negative => Some(pucker::Layout::Negative),
+            Layout::Unspecified => None,
+        }
+    }
+}
+
 /// Value of [`RunInfo::schema_name`] in every pucker trajectory.
 pub const SCHEMA_NAME: &str = "pucker.trajectory";
 

@@ -18,8 +18,8 @@ use crate::md::{Ensemble, Integrator, IntegratorSettings, State, maxwell_boltzma
 pub struct BenchRow {
     /// L_N.
     pub n_side: usize,
-    /// Layout name.
-    pub layout: &'static str,
+    /// Layout.
+    pub layout: Layout,
     /// Threads used.
     pub threads: usize,
     /// Energy+force evaluations per second.
@@ -81,7 +81,7 @@ pub fn bench(sizes: &[usize], seconds: f64) -> Result<Vec<BenchRow>, String> {
                     let nodes = (n * n) as f64;
                     BenchRow {
                         n_side: n,
-                        layout: layout.name(),
+                        layout,
                         threads,
                         evaluations_per_s: evals,
                         node_evaluations_per_s: evals * nodes,

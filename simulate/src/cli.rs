@@ -1,9 +1,9 @@
 //! Command-line interface of `pucker-simulate`.
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::path::PathBuf;
 
-use crate::config::{RunConfig, Settings};
+use crate::config::{MdSettings, RelaxSettings, RunConfig, Settings, SheetSettings};
 use crate::error::SimError;
 
 /// Zero-temperature relaxation and zero-pressure NPT molecular dynamics of puckered sheets.
@@ -15,20 +15,38 @@ pub struct Cli {
     pub command: Command,
 }
 
+/// The command line, with `--version` naming the git revision and the schema version
+/// ([`pucker_schema::version_text`]).
+pub fn command() -> clap::Command {
+    // clap keeps the version as a `&'static str`; this runs once per process.
+    let version: &'static str = Box::leak(pucker_schema::version_text(env!("CARGO_PKG_VERSION")).into_boxed_str());
+    Cli::command().version(version)
+}
+
+/// Parse the process's arguments through [`command`] (exits with clap's message and code 2 on
+/// bad flags, and prints help or version with code 0).
+pub fn parse() -> Cli {
+    let matches = command().get_matches();
+    Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit())
+}
+
 /// Sub-commands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Relax positions and box to zero force and stress (FIRE) and write the relaxed state.
     Relax {
-        /// TOML file with the same keys as the flags.
+        /// TOML file with the same keys as the flags (flags win; keys of `run` are ignored).
         #[arg(long)]
         config: Option<PathBuf>,
         /// Print the summary as one JSON object.
         #[arg(long)]
         json: bool,
-        /// Settings.
+        /// The sheet.
         #[command(flatten)]
-        settings: Settings,
+        sheet: SheetSettings,
+        /// The relaxation.
+        #[command(flatten)]
+        relax: RelaxSettings,
     },
     /// Relax (or read --from), then run NPT at zero in-plane pressure (or NVE) and write MCAP.
     Run {
@@ -44,9 +62,15 @@ pub enum Command {
         /// Worker threads (results do not depend on it) [default: all cores].
         #[arg(long)]
         threads: Option<usize>,
-        /// Settings.
+        /// The sheet.
         #[command(flatten)]
-        settings: Settings,
+        sheet: SheetSettings,
+        /// The dynamics.
+        #[command(flatten)]
+        md: MdSettings,
+        /// The relaxation before the dynamics.
+        #[command(flatten)]
+        relax: RelaxSettings,
     },
     /// Write one run (the flags of `run`) as input for another engine: LAMMPS or HOOMD-blue 4.
     Export {
@@ -59,9 +83,15 @@ pub enum Command {
         /// Print the summary as one JSON object.
         #[arg(long)]
         json: bool,
-        /// Settings; `--out` is the folder to write [default: out/export-ENGINE].
+        /// The sheet; `--out` is the folder to write [default: out/export-ENGINE].
         #[command(flatten)]
-        settings: Settings,
+        sheet: SheetSettings,
+        /// The dynamics the other engine runs.
+        #[command(flatten)]
+        md: MdSettings,
+        /// The relaxation of the starting state.
+        #[command(flatten)]
+        relax: RelaxSettings,
     },
     /// Run every simulation of a study file (skips complete runs, resumes killed ones), or write
     /// it as a job array for a cluster (`--emit slurm`).
@@ -84,8 +114,8 @@ pub enum Command {
     /// Print force-evaluation and MD throughput (node-steps/s) and peak memory.
     Bench {
         /// Sizes L_N to measure.
-        #[arg(long, value_delimiter = ',', default_value = "48,96,192")]
-        sizes: Vec<usize>,
+        #[arg(long, alias = "sizes", value_delimiter = ',', default_value = "48,96,192")]
+        n_side: Vec<usize>,
         /// Seconds per measurement.
         #[arg(long, default_value_t = 2.0)]
         seconds: f64,
@@ -109,8 +139,11 @@ fn settings_with_file(settings: Settings, config: Option<&PathBuf>) -> Result<Se
 /// Run the command line; returns what to print on success.
 pub fn run(cli: Cli) -> Result<String, SimError> {
     match cli.command {
-        Command::Relax { config, json, settings } => {
-            let cfg = RunConfig::resolve(settings_with_file(settings, config.as_ref())?, true)?;
+        Command::Relax { config, json, sheet, relax } => {
+            let settings = Settings { sheet, relax, md: MdSettings::default() };
+            let mut settings = settings_with_file(settings, config.as_ref())?;
+            settings.md = MdSettings::default();
+            let cfg = RunConfig::resolve(settings, true)?;
             let s = crate::run::relax_command(&cfg)?;
             Ok(if json {
                 serde_json::to_string(&s).unwrap_or_default()
@@ -121,7 +154,8 @@ pub fn run(cli: Cli) -> Result<String, SimError> {
                 )
             })
         }
-        Command::Run { config, resume, force, threads, settings } => {
+        Command::Run { config, resume, force, threads, sheet, md, relax } => {
+            let settings = Settings { sheet, md, relax };
             let cfg = RunConfig::resolve(settings_with_file(settings, config.as_ref())?.with_relaxed_state()?, false)?;
             if cfg.out.exists() && !resume && !force {
                 return Err(SimError::Config(format!("{} exists: give --force to overwrite it, or --resume to check that it is complete", cfg.out.display())));
@@ -140,9 +174,9 @@ pub fn run(cli: Cli) -> Result<String, SimError> {
             }
             Ok(format!("{} {} steps, A0 = {:.6}\nwrote {}", if s.resumed { "resumed;" } else { "ran" }, s.steps, s.relaxed_area, s.out))
         }
-        Command::Export { engine, config, json, settings } => {
-            let settings = settings_with_file(settings, config.as_ref())?;
-            let dir = settings.out.clone().unwrap_or_else(|| PathBuf::from(format!("out/export-{}", engine.name())));
+        Command::Export { engine, config, json, sheet, md, relax } => {
+            let settings = settings_with_file(Settings { sheet, md, relax }, config.as_ref())?;
+            let dir = settings.sheet.out.clone().unwrap_or_else(|| PathBuf::from(format!("out/export-{}", engine.name())));
             let cfg = RunConfig::resolve(settings, false)?;
             let s = crate::export::export_command(&cfg, engine, &dir, &crate::export::run_id(&dir))?;
             Ok(if json {
@@ -178,8 +212,8 @@ pub fn run(cli: Cli) -> Result<String, SimError> {
                 }
             }
         }
-        Command::Bench { sizes, seconds } => {
-            let rows = crate::bench::bench(&sizes, seconds).map_err(SimError::Config)?;
+        Command::Bench { n_side, seconds } => {
+            let rows = crate::bench::bench(&n_side, seconds).map_err(SimError::Config)?;
             let mut out = String::from("L_N  layout    threads  evals/s    M node-evals/s  M node-steps/s\n");
             for r in rows {
                 out += &format!(

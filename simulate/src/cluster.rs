@@ -92,7 +92,7 @@ pub fn emit_slurm(study: &Study, engine: StudyEngine, dir: &Path, resources: &Re
     let prepared: Vec<(String, String)> = runs.par_iter().map(|r| prepare(&study, engine, dir, r)).collect::<Result<_, _>>()?;
     let header = match engine {
         StudyEngine::Pucker => "file,out",
-        StudyEngine::Lammps | StudyEngine::Hoomd => "file,L_N,layout,eps,k,kappa,T,run,a0,dt,out",
+        StudyEngine::Lammps | StudyEngine::Hoomd => "file,n_side,layout,eps,k,kappa,temperature,run,a0,dt,out",
     };
     let mut manifest = format!("{header}\n");
     let mut cases = String::new();
@@ -126,7 +126,8 @@ fn prepare(study: &Study, engine: StudyEngine, dir: &Path, r: &StudyRun) -> Resu
     match engine {
         StudyEngine::Pucker => {
             // Paths in the configuration are relative to DIR, where the task runs.
-            let local = crate::config::Settings { out: Some(relative(&r.path, dir)), from: r.from.as_deref().map(|f| relative(f, dir)), ..settings };
+            let mut local = settings;
+            (local.sheet.out, local.md.from) = (Some(relative(&r.path, dir)), r.from.as_deref().map(|f| relative(f, dir)));
             let config = r.path.with_extension("toml");
             let text = toml::to_string(&local).map_err(|e| SimError::Config(format!("{}: {e}", config.display())))?;
             write_atomic(&config, text.as_bytes())?;

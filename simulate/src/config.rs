@@ -14,15 +14,35 @@ use crate::md::{Coupling, Ensemble, IntegratorSettings};
 use crate::relax::FireSettings;
 
 /// Every setting of a run; each `None` falls back to the next source (file, then default).
-#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq, clap::Args)]
-#[serde(deny_unknown_fields)]
+///
+/// The settings come in three groups, so that each command takes (and its `--help` lists) only
+/// its own: [`SheetSettings`] (every command), [`RelaxSettings`] (FIRE: `relax`, and `run` and
+/// `export` when they relax first) and [`MdSettings`] (`run`, `export`). A TOML file holds the keys
+/// of all three in one flat table (see [`Settings::from_table`]).
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
 pub struct Settings {
-    /// Nodes per side L_N (even, ≥ 4) [default: 24].
-    #[arg(long)]
-    pub size: Option<usize>,
-    /// Dilation layout: pristine, positive or negative [default: positive].
-    #[arg(long)]
-    pub layout: Option<String>,
+    /// The sheet, its start and the output.
+    #[serde(flatten)]
+    pub sheet: SheetSettings,
+    /// The molecular dynamics.
+    #[serde(flatten)]
+    pub md: MdSettings,
+    /// The FIRE relaxation.
+    #[serde(flatten)]
+    pub relax: RelaxSettings,
+}
+
+/// The sheet, its initial state and the output file: the settings of every command.
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq, clap::Args)]
+#[command(next_help_heading = "Sheet")]
+pub struct SheetSettings {
+    /// Nodes per side L_N (even, ≥ 4; a multiple of 4 for puckered layouts) [default: 24].
+    #[arg(long, alias = "size")]
+    #[serde(alias = "size", alias = "L_N")]
+    pub n_side: Option<usize>,
+    /// Dilation layout [default: positive].
+    #[arg(long, value_enum)]
+    pub layout: Option<Layout>,
     /// Dilation strain ε [default: +0.1 for positive, −0.1 for negative, 0 for pristine].
     #[arg(long, allow_hyphen_values = true)]
     pub eps: Option<f64>,
@@ -32,8 +52,33 @@ pub struct Settings {
     /// Bending rigidity κ̂ [default: 1].
     #[arg(long)]
     pub kappa: Option<f64>,
+    /// Random seed for the jitter and the velocities [default: 1].
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Initial state: afm, fm or random [default: afm].
+    #[arg(long)]
+    pub init: Option<String>,
+    /// Box coupling: coupled (Lx = Ly) or independent, in FIRE and the barostat [default: coupled].
+    #[arg(long)]
+    pub coupling: Option<String>,
+    /// Output trajectory (MCAP) [default: out/run.mcap, or out/relaxed.mcap for relax].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Stored position precision: f32 or f64 [default: f32; relax writes f64].
+    #[arg(long)]
+    pub precision: Option<String>,
+    /// Chunk compression: zstd or none [default: zstd].
+    #[arg(long)]
+    pub compression: Option<String>,
+}
+
+/// Molecular dynamics: the settings of `run` and `export`.
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq, clap::Args)]
+#[command(next_help_heading = "Molecular dynamics")]
+pub struct MdSettings {
     /// Temperature T (k_B = 1) [default: 0.2].
     #[arg(long)]
+    #[serde(alias = "T")]
     pub temperature: Option<f64>,
     /// MD steps after the start [default: 100000].
     #[arg(long)]
@@ -41,21 +86,9 @@ pub struct Settings {
     /// MD time step [default: 0.002, the largest within 3σ of dt = 0.001 in docs/accuracy.md].
     #[arg(long)]
     pub dt: Option<f64>,
-    /// Random seed for the jitter and the velocities [default: 1].
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Initial state: afm, fm or random [default: afm].
-    #[arg(long)]
-    pub init: Option<String>,
     /// Start from the relaxed state in this MCAP file instead of relaxing first.
     #[arg(long)]
     pub from: Option<PathBuf>,
-    /// Output trajectory (MCAP) [default: out/run.mcap, or out/relaxed.mcap for relax].
-    #[arg(long)]
-    pub out: Option<PathBuf>,
-    /// Stored position precision: f32 or f64 [default: f32; relax writes f64].
-    #[arg(long)]
-    pub precision: Option<String>,
     /// Steps between frames [default: 1000].
     #[arg(long)]
     pub frame_every: Option<u64>,
@@ -74,64 +107,95 @@ pub struct Settings {
     /// Barostat time constant τ_P [default: 1.0].
     #[arg(long)]
     pub tau_p: Option<f64>,
-    /// Box coupling: coupled (Lx = Ly) or independent [default: coupled].
-    #[arg(long)]
-    pub coupling: Option<String>,
     /// Length of each Nosé–Hoover chain [default: 3].
     #[arg(long)]
     pub chain_length: Option<usize>,
+}
+
+/// The FIRE relaxation of positions and box.
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq, clap::Args)]
+#[command(next_help_heading = "Relaxation (FIRE)")]
+pub struct RelaxSettings {
     /// FIRE initial time step [default: 0.005].
     #[arg(long)]
     pub fire_dt: Option<f64>,
     /// FIRE force and stress tolerance [default: 1e-6].
     #[arg(long)]
     pub force_tolerance: Option<f64>,
-    /// FIRE energy-change tolerance per node [default: 1e-10].
+    /// FIRE energy-change tolerance per node between iterations [default: 1e-10].
     #[arg(long)]
     pub energy_tolerance: Option<f64>,
     /// FIRE iteration limit [default: 1000000].
     #[arg(long)]
     pub max_iterations: Option<u64>,
-    /// Chunk compression: zstd or none [default: zstd].
-    #[arg(long)]
-    pub compression: Option<String>,
 }
+
+/// Each group's `or`: `self` with every unset key taken from `base`.
+macro_rules! or_each {
+    ($t:ident { $($f:ident),* }) => {
+        impl $t {
+            /// `self` with every unset key taken from `base`.
+            pub fn or(self, base: $t) -> $t {
+                $t { $($f: self.$f.or(base.$f)),* }
+            }
+        }
+    };
+}
+or_each!(SheetSettings { n_side, layout, eps, k, kappa, seed, init, coupling, out, precision, compression });
+or_each!(MdSettings { temperature, steps, dt, from, frame_every, thermo_every, checkpoint_every, ensemble, tau, tau_p, chain_length });
+or_each!(RelaxSettings { fire_dt, force_tolerance, energy_tolerance, max_iterations });
+
+/// The keys (and their old spellings) a configuration table may hold: the ids of the flags.
+fn known_keys() -> Vec<String> {
+    use clap::Args;
+    let cmd = MdSettings::augment_args(RelaxSettings::augment_args(SheetSettings::augment_args(clap::Command::new("settings"))));
+    cmd.get_arguments().map(|a| a.get_id().to_string()).collect()
+}
+
+/// The older spellings of keys, still read (docs/vocabulary.md).
+const OLD_KEYS: [&str; 3] = ["size", "L_N", "T"];
 
 impl Settings {
     /// Read a TOML configuration file.
     pub fn from_file(path: &Path) -> Result<Settings, SimError> {
         let text = std::fs::read_to_string(path).map_err(|e| SimError::Config(format!("{}: {e}", path.display())))?;
-        toml::from_str(&text).map_err(|e| SimError::Config(format!("{}: {}", path.display(), e.message().trim())))
+        let table: toml::Table = toml::from_str(&text).map_err(|e| SimError::Config(format!("{}: {}", path.display(), e.message().trim())))?;
+        Settings::from_table(table).map_err(|e| SimError::Config(format!("{}: {e}", path.display())))
     }
 
-    /// With `from` set, the sheet's keys (size, layout, eps, k, kappa) that are unset taken from the
-    /// relaxed-state file's run info, so `run --from relaxed.mcap` needs no other flag; a key that
-    /// is set and contradicts the file is an error naming both values.
+    /// Settings from a flat TOML table whose keys are the flags' names with `_` for `-`; an
+    /// unknown key is an error naming it (serde's `deny_unknown_fields` does not combine with the
+    /// flattened groups, so the keys are checked here).
+    pub fn from_table(table: toml::Table) -> Result<Settings, String> {
+        let known = known_keys();
+        if let Some(key) = table.keys().find(|k| !known.contains(k) && !OLD_KEYS.contains(&k.as_str())) {
+            return Err(format!("unknown key `{key}` (expected one of {})", known.join(", ")));
+        }
+        Settings::deserialize(toml::Value::Table(table)).map_err(|e| e.message().trim().to_string())
+    }
+
+    /// With `from` set, the sheet's keys (n_side, layout, eps, k, kappa) that are unset taken from
+    /// the relaxed-state file's run info, so `run --from relaxed.mcap` needs no other flag; a key
+    /// that is set and contradicts the file is an error naming both values.
     pub fn with_relaxed_state(mut self) -> Result<Settings, SimError> {
-        let Some(path) = self.from.clone() else { return Ok(self) };
+        let Some(path) = self.md.from.clone() else { return Ok(self) };
         let reader = pucker_schema::TrajectoryReader::open(&path)?;
         let info = reader.run_info();
-        let layout = match info.layout() {
-            pucker_schema::Layout::Pristine => "pristine",
-            pucker_schema::Layout::Positive => "positive",
-            pucker_schema::Layout::Negative => "negative",
-            pucker_schema::Layout::Unspecified => {
-                return Err(SimError::Config(format!("{}: the file records no layout", path.display())));
-            }
-        };
+        let layout = info.model_layout().ok_or_else(|| SimError::Config(format!("{}: the file records no layout", path.display())))?;
         let clash = |key: &str, given: &dyn std::fmt::Display, recorded: &dyn std::fmt::Display| {
             SimError::Config(format!("{key} = {given} contradicts --from {}, which is a relaxed state with {key} = {recorded}", path.display()))
         };
-        let size = info.n_side as usize;
-        match self.size {
-            Some(n) if n != size => return Err(clash("size", &n, &size)),
-            _ => self.size = Some(size),
+        let sheet = &mut self.sheet;
+        let n_side = info.n_side as usize;
+        match sheet.n_side {
+            Some(n) if n != n_side => return Err(clash("n_side", &n, &n_side)),
+            _ => sheet.n_side = Some(n_side),
         }
-        match &self.layout {
-            Some(l) if l != layout => return Err(clash("layout", l, &layout)),
-            _ => self.layout = Some(layout.into()),
+        match sheet.layout {
+            Some(l) if l != layout => return Err(clash("layout", &l, &layout)),
+            _ => sheet.layout = Some(layout),
         }
-        for (key, slot, recorded) in [("eps", &mut self.eps, info.eps), ("k", &mut self.k, info.k), ("kappa", &mut self.kappa, info.kappa)] {
+        for (key, slot, recorded) in [("eps", &mut sheet.eps, info.eps), ("k", &mut sheet.k, info.k), ("kappa", &mut sheet.kappa, info.kappa)] {
             match *slot {
                 Some(v) if v != recorded => return Err(clash(key, &v, &recorded)),
                 _ => *slot = Some(recorded),
@@ -142,12 +206,7 @@ impl Settings {
 
     /// `self` with every unset key taken from `base`.
     pub fn or(self, base: Settings) -> Settings {
-        macro_rules! pick {
-            ($($f:ident),*) => { Settings { $($f: self.$f.or(base.$f)),* } };
-        }
-        pick!(size, layout, eps, k, kappa, temperature, steps, dt, seed, init, from, out, precision, frame_every,
-            thermo_every, checkpoint_every, ensemble, tau, tau_p, coupling, chain_length, fire_dt, force_tolerance,
-            energy_tolerance, max_iterations, compression)
+        Settings { sheet: self.sheet.or(base.sheet), md: self.md.or(base.md), relax: self.relax.or(base.relax) }
     }
 }
 
@@ -194,66 +253,71 @@ impl RunConfig {
     /// Resolve settings against the defaults; `relax` selects the relax defaults (f64 output,
     /// out/relaxed.mcap).
     pub fn resolve(settings: Settings, relax: bool) -> Result<RunConfig, SimError> {
-        let layout_name = settings.layout.clone().unwrap_or_else(|| "positive".into());
-        let layout = Layout::from_name(&layout_name).ok_or_else(|| bad("layout", &layout_name, "pristine, positive or negative"))?;
+        let layout = settings.sheet.layout.unwrap_or(Layout::Positive);
         let default_eps = ModelParams::paper(4, layout).eps;
         let md_defaults = IntegratorSettings::new(Ensemble::Npt, 0.002, 0.2);
         let s = settings.or(Settings {
-            size: Some(24),
-            layout: Some(layout_name),
-            eps: Some(default_eps),
-            k: Some(100.0),
-            kappa: Some(1.0),
-            temperature: Some(md_defaults.temperature),
-            steps: Some(100_000),
-            dt: Some(md_defaults.dt),
-            seed: Some(1),
-            init: Some("afm".into()),
-            from: None,
-            out: Some(PathBuf::from(if relax { "out/relaxed.mcap" } else { "out/run.mcap" })),
-            precision: Some(if relax { "f64" } else { "f32" }.into()),
-            frame_every: Some(1000),
-            thermo_every: Some(100),
-            checkpoint_every: Some(10_000),
-            ensemble: Some("npt".into()),
-            tau: Some(md_defaults.tau),
-            tau_p: Some(md_defaults.tau_p),
-            coupling: Some("coupled".into()),
-            chain_length: Some(md_defaults.chain_length),
-            fire_dt: Some(0.005),
-            force_tolerance: Some(1e-6),
-            energy_tolerance: Some(1e-10),
-            max_iterations: Some(1_000_000),
-            compression: Some("zstd".into()),
+            sheet: SheetSettings {
+                n_side: Some(24),
+                layout: Some(layout),
+                eps: Some(default_eps),
+                k: Some(100.0),
+                kappa: Some(1.0),
+                seed: Some(1),
+                init: Some("afm".into()),
+                coupling: Some("coupled".into()),
+                out: Some(PathBuf::from(if relax { "out/relaxed.mcap" } else { "out/run.mcap" })),
+                precision: Some(if relax { "f64" } else { "f32" }.into()),
+                compression: Some("zstd".into()),
+            },
+            md: MdSettings {
+                temperature: Some(md_defaults.temperature),
+                steps: Some(100_000),
+                dt: Some(md_defaults.dt),
+                from: None,
+                frame_every: Some(1000),
+                thermo_every: Some(100),
+                checkpoint_every: Some(10_000),
+                ensemble: Some("npt".into()),
+                tau: Some(md_defaults.tau),
+                tau_p: Some(md_defaults.tau_p),
+                chain_length: Some(md_defaults.chain_length),
+            },
+            relax: RelaxSettings {
+                fire_dt: Some(0.005),
+                force_tolerance: Some(1e-6),
+                energy_tolerance: Some(1e-10),
+                max_iterations: Some(1_000_000),
+            },
         });
         // Every key is Some after `or` with a full default, except `from`.
         let get = |v: Option<f64>, key: &str| v.ok_or_else(|| SimError::Config(format!("missing {key}")));
         let model = ModelParams {
-            n_side: s.size.unwrap_or(24),
+            n_side: s.sheet.n_side.unwrap_or(24),
             layout,
-            eps: get(s.eps, "eps")?,
-            k: get(s.k, "k")?,
-            kappa: get(s.kappa, "kappa")?,
+            eps: get(s.sheet.eps, "eps")?,
+            k: get(s.sheet.k, "k")?,
+            kappa: get(s.sheet.kappa, "kappa")?,
         };
         model.validate().map_err(|e| SimError::Config(e.to_string()))?;
-        let init_name = s.init.clone().unwrap_or_default();
+        let init_name = s.sheet.init.clone().unwrap_or_default();
         let init = InitialState::from_name(&init_name).ok_or_else(|| bad("init", &init_name, "afm, fm or random"))?;
-        let f64_positions = match s.precision.as_deref() {
+        let f64_positions = match s.sheet.precision.as_deref() {
             Some("f32") => false,
             Some("f64") => true,
             other => return Err(bad("precision", other.unwrap_or(""), "f32 or f64")),
         };
-        let ensemble = match s.ensemble.as_deref() {
+        let ensemble = match s.md.ensemble.as_deref() {
             Some("npt") => Ensemble::Npt,
             Some("nve") => Ensemble::Nve,
             other => return Err(bad("ensemble", other.unwrap_or(""), "npt or nve")),
         };
-        let coupling = match s.coupling.as_deref() {
+        let coupling = match s.sheet.coupling.as_deref() {
             Some("coupled") => Coupling::Coupled,
             Some("independent") => Coupling::Independent,
             other => return Err(bad("coupling", other.unwrap_or(""), "coupled or independent")),
         };
-        let zstd = match s.compression.as_deref() {
+        let zstd = match s.sheet.compression.as_deref() {
             Some("zstd") => true,
             Some("none") => false,
             other => return Err(bad("compression", other.unwrap_or(""), "zstd or none")),
@@ -272,40 +336,40 @@ impl RunConfig {
                 None => Err(SimError::Config(format!("missing {key}"))),
             }
         };
-        let temperature = positive("temperature", s.temperature)?;
+        let temperature = positive("temperature", s.md.temperature)?;
         let integrator = IntegratorSettings {
             ensemble,
-            dt: positive("dt", s.dt)?,
+            dt: positive("dt", s.md.dt)?,
             temperature,
-            tau: positive("tau", s.tau)?,
-            tau_p: positive("tau_p", s.tau_p)?,
+            tau: positive("tau", s.md.tau)?,
+            tau_p: positive("tau_p", s.md.tau_p)?,
             pressure: 0.0,
             coupling,
-            chain_length: match s.chain_length {
+            chain_length: match s.md.chain_length {
                 Some(m) if (1..=10).contains(&m) => m,
                 other => return Err(bad("chain_length", other.unwrap_or(0), "1 to 10")),
             },
         };
         let fire = FireSettings {
-            dt: positive("fire_dt", s.fire_dt)?,
-            dt_max: 10.0 * positive("fire_dt", s.fire_dt)?,
-            force_tolerance: positive("force_tolerance", s.force_tolerance)?,
-            energy_tolerance: positive("energy_tolerance", s.energy_tolerance)?,
-            max_iterations: stride("max_iterations", s.max_iterations)?,
+            dt: positive("fire_dt", s.relax.fire_dt)?,
+            dt_max: 10.0 * positive("fire_dt", s.relax.fire_dt)?,
+            force_tolerance: positive("force_tolerance", s.relax.force_tolerance)?,
+            energy_tolerance: positive("energy_tolerance", s.relax.energy_tolerance)?,
+            max_iterations: stride("max_iterations", s.relax.max_iterations)?,
             box_relaxation: Some(coupling),
         };
         Ok(RunConfig {
             model,
             temperature,
-            steps: s.steps.unwrap_or(0),
-            seed: s.seed.unwrap_or(1),
+            steps: s.md.steps.unwrap_or(0),
+            seed: s.sheet.seed.unwrap_or(1),
             init,
-            from: s.from.clone(),
-            out: s.out.clone().unwrap_or_default(),
+            from: s.md.from.clone(),
+            out: s.sheet.out.clone().unwrap_or_default(),
             f64_positions,
-            frame_every: stride("frame_every", s.frame_every)?,
-            thermo_every: stride("thermo_every", s.thermo_every)?,
-            checkpoint_every: stride("checkpoint_every", s.checkpoint_every)?,
+            frame_every: stride("frame_every", s.md.frame_every)?,
+            thermo_every: stride("thermo_every", s.md.thermo_every)?,
+            checkpoint_every: stride("checkpoint_every", s.md.checkpoint_every)?,
             integrator,
             fire,
             zstd,
@@ -316,7 +380,8 @@ impl RunConfig {
     /// The resolved configuration as TOML text, without `out`: where a file is written is not part
     /// of what it contains, so the same configuration gives the same bytes under any name.
     pub fn to_toml(&self) -> String {
-        let stored = Settings { out: None, ..self.resolved.clone() };
+        let mut stored = self.resolved.clone();
+        stored.sheet.out = None;
         toml::to_string(&stored).unwrap_or_default()
     }
 }

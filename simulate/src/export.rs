@@ -126,19 +126,17 @@ pub fn atom_type_count(lattice: &Lattice) -> usize {
 /// The sidecar `P.params.toml` (module docs): what `pucker-analyze reduce` needs to read `P`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Sidecar {
-    /// Nodes per side.
-    #[serde(rename = "L_N")]
+    /// Nodes per side L_N.
     pub n_side: usize,
-    /// Layout name.
-    pub layout: String,
+    /// Layout.
+    pub layout: Layout,
     /// Dilation strain ε.
     pub eps: f64,
     /// Spring constant k.
     pub k: f64,
     /// Bending rigidity κ̂.
     pub kappa: f64,
-    /// Temperature.
-    #[serde(rename = "T")]
+    /// Temperature T.
     pub temperature: f64,
     /// Replicate id.
     pub run: String,
@@ -160,7 +158,7 @@ impl Sidecar {
         let m = &cfg.model;
         Sidecar {
             n_side: m.n_side,
-            layout: m.layout.name().into(),
+            layout: m.layout,
             eps: m.effective_eps(),
             k: m.k,
             kappa: m.kappa,

@@ -1,9 +1,7 @@
 //! `pucker-simulate`: see `pucker-simulate --help`.
 
-use clap::Parser;
-
 fn main() {
-    let cli = pucker_simulate::cli::Cli::parse();
+    let cli = pucker_simulate::cli::parse();
     match pucker_simulate::cli::run(cli) {
         Ok(text) => println!("{text}"),
         Err(e) => {

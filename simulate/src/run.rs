@@ -62,14 +62,6 @@ pub struct RelaxSummary {
     pub iterations: u64,
 }
 
-fn layout_code(layout: Layout) -> pucker_schema::Layout {
-    match layout {
-        Layout::Pristine => pucker_schema::Layout::Pristine,
-        Layout::Positive => pucker_schema::Layout::Positive,
-        Layout::Negative => pucker_schema::Layout::Negative,
-    }
-}
-
 fn flatten(v: &[Vec3]) -> Vec<f64> {
     v.iter().flatten().copied().collect()
 }
@@ -108,7 +100,7 @@ fn run_info(cfg: &RunConfig, ensemble: &str, init_state: &str, a0: f64, e0: f64)
         config_toml: cfg.to_toml(),
         ..RunInfo::default()
     };
-    info.set_layout(layout_code(m.layout));
+    info.set_layout(m.layout.into());
     info.set_position_precision(if cfg.f64_positions { PositionPrecision::F64 } else { PositionPrecision::F32 });
     info
 }
@@ -205,10 +197,10 @@ fn read_relaxed(path: &Path, cfg: &RunConfig) -> Result<(Vec<Vec3>, PeriodicBox,
     let mut reader = TrajectoryReader::open(path)?;
     let info = reader.run_info().clone();
     let m = &cfg.model;
-    if info.n_side as usize != m.n_side || info.layout() != layout_code(m.layout) || info.eps != m.eps || info.k != m.k || info.kappa != m.kappa {
+    if info.n_side as usize != m.n_side || info.model_layout() != Some(m.layout) || info.eps != m.eps || info.k != m.k || info.kappa != m.kappa {
         return Err(SimError::Config(format!(
-            "{}: relaxed state is L_N = {}, layout {:?}, eps {}, k {}, kappa {}; the run asks for L_N = {}, {}, eps {}, k {}, kappa {}",
-            path.display(), info.n_side, info.layout(), info.eps, info.k, info.kappa, m.n_side, m.layout, m.eps, m.k, m.kappa
+            "{}: relaxed state is L_N = {}, layout {}, eps {}, k {}, kappa {}; the run asks for L_N = {}, {}, eps {}, k {}, kappa {}",
+            path.display(), info.n_side, info.model_layout().map_or("unspecified", Layout::name), info.eps, info.k, info.kappa, m.n_side, m.layout, m.eps, m.k, m.kappa
         )));
     }
     let mut last = None;

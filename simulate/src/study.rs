@@ -13,6 +13,8 @@ use rayon::prelude::*;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
+use pucker::Layout;
+
 use crate::config::{RunConfig, Settings};
 use crate::error::SimError;
 
@@ -25,8 +27,8 @@ pub struct Study {
     /// Output folder.
     #[serde(default)]
     pub out: Option<PathBuf>,
-    /// Layouts (`pristine`, `positive`, `negative`).
-    pub layouts: Vec<String>,
+    /// Layouts.
+    pub layouts: Vec<Layout>,
     /// Sizes L_N.
     pub sizes: Vec<usize>,
     /// Temperatures.
@@ -41,7 +43,7 @@ pub struct Study {
     #[serde(default)]
     pub random_start: Vec<f64>,
     /// Settings of every run (keys of `pucker-simulate run`).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "strict_settings")]
     pub simulate: Settings,
     /// Steps of the runs of some sizes, overriding `[simulate] steps` (TOML keys are the sizes:
     /// `[steps_by_size]` then `"120" = 20000000`).
@@ -50,6 +52,11 @@ pub struct Study {
     /// Analysis settings, read by `pucker-analyze study`.
     #[serde(default)]
     pub analyze: Option<toml::Value>,
+}
+
+/// The `[simulate]` table through [`Settings::from_table`], which refuses unknown keys.
+fn strict_settings<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Settings, D::Error> {
+    Settings::from_table(toml::Table::deserialize(d)?).map_err(serde::de::Error::custom)
 }
 
 fn one() -> usize {
@@ -64,7 +71,7 @@ fn one_u64() -> u64 {
 #[derive(Clone, Debug, PartialEq)]
 pub struct StudyRun {
     /// Layout.
-    pub layout: String,
+    pub layout: Layout,
     /// L_N.
     pub n_side: usize,
     /// Temperature.
@@ -107,16 +114,16 @@ impl Study {
     }
 
     /// Folder of one (layout, L_N).
-    pub fn size_dir(&self, layout: &str, n_side: usize) -> PathBuf {
+    pub fn size_dir(&self, layout: Layout, n_side: usize) -> PathBuf {
         self.out_dir().join("runs").join(format!("{layout}_L{n_side}"))
     }
 
     /// The relaxed-state files, one per (layout, L_N).
-    pub fn relaxed_states(&self) -> Vec<(String, usize, PathBuf)> {
+    pub fn relaxed_states(&self) -> Vec<(Layout, usize, PathBuf)> {
         let mut v = Vec::new();
-        for layout in &self.layouts {
+        for &layout in &self.layouts {
             for &n in &self.sizes {
-                v.push((layout.clone(), n, self.size_dir(layout, n).join("relaxed.mcap")));
+                v.push((layout, n, self.size_dir(layout, n).join("relaxed.mcap")));
             }
         }
         v
@@ -126,24 +133,26 @@ impl Study {
     pub fn runs(&self) -> Vec<StudyRun> {
         let mut v = Vec::new();
         for (layout, n, relaxed) in self.relaxed_states() {
-            let dir = self.size_dir(&layout, n);
+            let dir = self.size_dir(layout, n);
             for &t in &self.temperatures {
                 for k in 0..self.runs {
                     let run_id = format!("{layout}_L{n}_T{t}_r{k}");
-                    v.push(StudyRun { layout: layout.clone(), n_side: n, temperature: t, path: dir.join(format!("T{t}_r{k}.mcap")), run_id, from: Some(relaxed.clone()), seed: self.seed + k as u64 });
+                    v.push(StudyRun { layout, n_side: n, temperature: t, path: dir.join(format!("T{t}_r{k}.mcap")), run_id, from: Some(relaxed.clone()), seed: self.seed + k as u64 });
                 }
             }
             for &t in &self.random_start {
                 let run_id = format!("{layout}_L{n}_T{t}_random");
-                v.push(StudyRun { layout: layout.clone(), n_side: n, temperature: t, path: dir.join(format!("T{t}_random.mcap")), run_id, from: None, seed: self.seed });
+                v.push(StudyRun { layout, n_side: n, temperature: t, path: dir.join(format!("T{t}_random.mcap")), run_id, from: None, seed: self.seed });
             }
         }
         v
     }
 
-    fn settings(&self, layout: &str, n: usize) -> Settings {
-        let steps = self.steps_by_size.get(&n.to_string()).copied().or(self.simulate.steps);
-        Settings { size: Some(n), layout: Some(layout.to_string()), steps, ..self.simulate.clone() }
+    fn settings(&self, layout: Layout, n: usize) -> Settings {
+        let mut s = self.simulate.clone();
+        s.md.steps = self.steps_by_size.get(&n.to_string()).copied().or(s.md.steps);
+        (s.sheet.n_side, s.sheet.layout) = (Some(n), Some(layout));
+        s
     }
 }
 
@@ -153,7 +162,8 @@ pub fn relax_states(study: &Study) -> Result<(), SimError> {
         if path.exists() {
             return Ok(());
         }
-        let s = Settings { out: Some(path.clone()), init: Some("afm".into()), ..study.settings(layout, *n) };
+        let mut s = study.settings(*layout, *n);
+        (s.sheet.out, s.sheet.init) = (Some(path.clone()), Some("afm".into()));
         crate::run::relax_command(&RunConfig::resolve(s, true)?).map(|_| ())
     })
 }
@@ -161,9 +171,11 @@ pub fn relax_states(study: &Study) -> Result<(), SimError> {
 /// The settings of one run of the study: the study's `[simulate]` table with the run's size,
 /// layout, temperature, seed, output and starting state.
 pub fn run_settings(study: &Study, r: &StudyRun) -> Settings {
-    let mut s = Settings { out: Some(r.path.clone()), temperature: Some(r.temperature), seed: Some(r.seed), from: r.from.clone(), ..study.settings(&r.layout, r.n_side) };
+    let mut s = study.settings(r.layout, r.n_side);
+    (s.sheet.out, s.sheet.seed) = (Some(r.path.clone()), Some(r.seed));
+    (s.md.temperature, s.md.from) = (Some(r.temperature), r.from.clone());
     if r.from.is_none() {
-        s.init = Some("random".into());
+        s.sheet.init = Some("random".into());
     }
     s
 }
@@ -202,7 +214,7 @@ mod tests {
     fn steps_by_size_override_the_simulate_steps() {
         let s = study("name = \"s\"\nlayouts = [\"positive\"]\nsizes = [24, 120]\ntemperatures = [0.2]\n\n[simulate]\nsteps = 1000\n\n[steps_by_size]\n\"120\" = 2000\n")
             .expect("valid");
-        let steps: Vec<(usize, Option<u64>)> = s.runs().iter().map(|r| (r.n_side, run_settings(&s, r).steps)).collect();
+        let steps: Vec<(usize, Option<u64>)> = s.runs().iter().map(|r| (r.n_side, run_settings(&s, r).md.steps)).collect();
         assert_eq!(steps, [(24, Some(1000)), (120, Some(2000))]);
         let Err(SimError::Config(m)) = study("name = \"s\"\nlayouts = [\"positive\"]\nsizes = [24]\ntemperatures = [0.2]\n\n[steps_by_size]\n\"48\" = 2000\n") else {
             panic!("a size not in the study")

@@ -21,7 +21,7 @@ fn records(path: &Path) -> Vec<Record> {
 #[test]
 fn relax_json_reports_the_ground_state() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let text = ok(dir.path(), &["relax", "--size", "8", "--json", "--out", "r.mcap"]);
+    let text = ok(dir.path(), &["relax", "--n-side", "8", "--json", "--out", "r.mcap"]);
     let v: serde_json::Value = serde_json::from_str(text.trim()).expect("one JSON object");
     for key in ["energy_per_node", "energy_per_spin", "lx", "ly", "area", "h0", "m_st", "converged", "iterations"] {
         assert!(v.get(key).is_some(), "missing {key} in {text}");
@@ -38,7 +38,7 @@ fn relax_json_reports_the_ground_state() {
 fn same_seed_gives_same_bytes_whatever_the_thread_count() {
     // L_N = 64 so that the force loop takes its parallel path.
     let dir = tempfile::tempdir().expect("tempdir");
-    let common = ["run", "--size", "64", "--steps", "60", "--frame-every", "20", "--thermo-every", "10", "--force-tolerance", "1e-3", "--seed", "9"];
+    let common = ["run", "--n-side", "64", "--steps", "60", "--frame-every", "20", "--thermo-every", "10", "--force-tolerance", "1e-3", "--seed", "9"];
     ok(dir.path(), &[&common[..], &["--threads", "1", "--out", "one.mcap"]].concat());
     ok(dir.path(), &[&common[..], &["--threads", "2", "--out", "two.mcap"]].concat());
     let one = std::fs::read(dir.path().join("one.mcap")).expect("read");
@@ -51,7 +51,7 @@ fn chunks_end_at_their_position_budget_between_checkpoints() {
     // L_N = 64 in f32: 49 152 bytes of positions per frame, so a chunk ends after 171 frames. 400
     // steps with a frame at each and no checkpoint between step 0 and the last step.
     let dir = tempfile::tempdir().expect("tempdir");
-    ok(dir.path(), &["run", "--size", "64", "--steps", "400", "--frame-every", "1", "--force-tolerance", "1e-3", "--out", "long.mcap"]);
+    ok(dir.path(), &["run", "--n-side", "64", "--steps", "400", "--frame-every", "1", "--force-tolerance", "1e-3", "--out", "long.mcap"]);
     let bytes = std::fs::read(dir.path().join("long.mcap")).expect("read");
     let summary = mcap::Summary::read(&bytes).expect("summary parses").expect("the file has a summary");
     let frame_bytes = 64 * 64 * 3 * 4;
@@ -106,20 +106,20 @@ fn killed_run_resumes_to_the_same_bytes(args: &[&str]) {
 
 #[test]
 fn a_killed_run_resumes_to_the_same_bytes() {
-    killed_run_resumes_to_the_same_bytes(&["--size", "16", "--steps", "30000", "--frame-every", "500", "--thermo-every", "100", "--checkpoint-every", "1000", "--seed", "4"]);
+    killed_run_resumes_to_the_same_bytes(&["--n-side", "16", "--steps", "30000", "--frame-every", "500", "--thermo-every", "100", "--checkpoint-every", "1000", "--seed", "4"]);
 }
 
 #[test]
 fn a_killed_run_with_budget_chunks_resumes_to_the_same_bytes() {
     // L_N = 64, a frame every step: chunks end at the position budget (171 frames) between
     // checkpoints every 250 steps, and the resumed run must end them at the same frames.
-    killed_run_resumes_to_the_same_bytes(&["--size", "64", "--steps", "700", "--frame-every", "1", "--checkpoint-every", "250", "--force-tolerance", "1e-3", "--seed", "4"]);
+    killed_run_resumes_to_the_same_bytes(&["--n-side", "64", "--steps", "700", "--frame-every", "1", "--checkpoint-every", "250", "--force-tolerance", "1e-3", "--seed", "4"]);
 }
 
 #[test]
 fn near_zero_temperature_stays_at_the_relaxed_state() {
     let dir = tempfile::tempdir().expect("tempdir");
-    ok(dir.path(), &["run", "--size", "8", "--temperature", "1e-6", "--steps", "2000", "--frame-every", "1000", "--out", "cold.mcap"]);
+    ok(dir.path(), &["run", "--n-side", "8", "--temperature", "1e-6", "--steps", "2000", "--frame-every", "1000", "--out", "cold.mcap"]);
     let recs = records(&dir.path().join("cold.mcap"));
     let Record::RunInfo(info) = &recs[0] else { panic!("run info first") };
     let (a0, e0) = (info.relaxed_area, info.relaxed_energy);
@@ -137,7 +137,7 @@ fn near_zero_temperature_stays_at_the_relaxed_state() {
 #[test]
 fn hot_sheets_run_and_never_write_nan() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let out = simulate(dir.path(), &["run", "--size", "12", "--temperature", "2", "--steps", "3000", "--frame-every", "100", "--out", "hot.mcap"]);
+    let out = simulate(dir.path(), &["run", "--n-side", "12", "--temperature", "2", "--steps", "3000", "--frame-every", "100", "--out", "hot.mcap"]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     let path = if out.status.success() { dir.path().join("hot.mcap") } else {
         assert!(stderr.contains("unstable dynamics"), "clear message: {stderr}");
@@ -153,7 +153,7 @@ fn hot_sheets_run_and_never_write_nan() {
 #[test]
 fn an_unstable_time_step_is_reported_and_the_trajectory_kept() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let out = simulate(dir.path(), &["run", "--size", "8", "--dt", "0.075", "--steps", "2000", "--frame-every", "1", "--out", "blow.mcap"]);
+    let out = simulate(dir.path(), &["run", "--n-side", "8", "--dt", "0.075", "--steps", "2000", "--frame-every", "1", "--out", "blow.mcap"]);
     assert_eq!(out.status.code(), Some(4));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("unstable dynamics") && stderr.contains("blow.mcap.partial"), "{stderr}");
@@ -167,10 +167,10 @@ fn an_unstable_time_step_is_reported_and_the_trajectory_kept() {
 #[test]
 fn smallest_and_largest_sheets_work() {
     let dir = tempfile::tempdir().expect("tempdir");
-    ok(dir.path(), &["run", "--size", "4", "--steps", "500", "--out", "l4.mcap"]);
+    ok(dir.path(), &["run", "--n-side", "4", "--steps", "500", "--out", "l4.mcap"]);
     // L_N = 384: start from the relaxed L_N = 24 ground state tiled 16 × 16 (exactly stationary), so
     // the test does not spend minutes in FIRE; run a few NPT steps.
-    ok(dir.path(), &["relax", "--size", "24", "--out", "r24.mcap"]);
+    ok(dir.path(), &["relax", "--n-side", "24", "--out", "r24.mcap"]);
     let recs = records(&dir.path().join("r24.mcap"));
     let (Some(Record::RunInfo(info)), Some(Record::Checkpoint(c))) = (recs.first(), recs.last()) else { panic!("layout") };
     let mut big_info = info.clone();
@@ -187,7 +187,7 @@ fn smallest_and_largest_sheets_work() {
     let mut w = pucker_schema::TrajectoryWriter::create_file(dir.path().join("r384.mcap"), &big_info, &Default::default()).expect("create");
     w.write_checkpoint(&pucker_schema::Checkpoint { lx: 16.0 * c.lx, ly: 16.0 * c.ly, velocities: vec![0.0; pos.len()], positions: pos, ..Default::default() }).expect("write");
     w.finish_file().expect("finish");
-    ok(dir.path(), &["run", "--size", "384", "--from", "r384.mcap", "--steps", "10", "--frame-every", "10", "--out", "l384.mcap"]);
+    ok(dir.path(), &["run", "--n-side", "384", "--from", "r384.mcap", "--steps", "10", "--frame-every", "10", "--out", "l384.mcap"]);
     let frames = records(&dir.path().join("l384.mcap")).into_iter().filter(|r| matches!(r, Record::Frame(_))).count();
     assert_eq!(frames, 2);
 }
@@ -199,7 +199,8 @@ fn bad_configuration_is_named() {
     let out = simulate(dir.path(), &["run", "--config", "bad.toml"]);
     assert_eq!(out.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("bad.toml: unknown field `layuot`"), "{stderr}");
+    assert!(stderr.contains("bad.toml: unknown key `layuot` (expected one of n_side, layout,"), "{stderr}");
+    // `--size` is the older spelling of `--n-side`.
     let out = simulate(dir.path(), &["run", "--size", "7"]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("L_N must be even and at least 4, got 7"));
     let out = simulate(dir.path(), &["run", "--from", "missing.mcap"]);
@@ -210,7 +211,7 @@ fn bad_configuration_is_named() {
 #[test]
 fn run_from_a_relaxed_file_takes_the_sheet_from_it() {
     let dir = tempfile::tempdir().expect("tempdir");
-    ok(dir.path(), &["relax", "--size", "8", "--layout", "negative", "--out", "r.mcap"]);
+    ok(dir.path(), &["relax", "--n-side", "8", "--layout", "negative", "--out", "r.mcap"]);
     // No --size, --layout or --eps: the file says what it is.
     ok(dir.path(), &["run", "--from", "r.mcap", "--steps", "20", "--frame-every", "10", "--out", "t.mcap"]);
     let recs = records(&dir.path().join("t.mcap"));
@@ -219,10 +220,10 @@ fn run_from_a_relaxed_file_takes_the_sheet_from_it() {
     // The initial state is the one the relaxed state was relaxed from, not "file".
     assert_eq!(info.init_state, "afm");
     // A flag that contradicts the file stays an error.
-    let out = simulate(dir.path(), &["run", "--from", "r.mcap", "--size", "12", "--out", "u.mcap"]);
+    let out = simulate(dir.path(), &["run", "--from", "r.mcap", "--n-side", "12", "--out", "u.mcap"]);
     assert_eq!(out.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("size = 12 contradicts --from r.mcap, which is a relaxed state with size = 8"), "{stderr}");
+    assert!(stderr.contains("n_side = 12 contradicts --from r.mcap, which is a relaxed state with n_side = 8"), "{stderr}");
     assert!(!dir.path().join("u.mcap").exists() && !dir.path().join("u.mcap.partial").exists());
 }
 
@@ -231,14 +232,14 @@ fn temperatures_near_zero_raise_no_false_alarm() {
     // The blow-up limit N_f·T is 2e-18 here, far below the round-off and FIRE residual of the
     // conserved quantity (~1e-7 measured); the documented floor (DRIFT_FLOOR·N·k) holds it.
     let dir = tempfile::tempdir().expect("tempdir");
-    ok(dir.path(), &["run", "--size", "8", "--temperature", "1e-20", "--steps", "2000", "--frame-every", "1000", "--out", "frozen.mcap"]);
+    ok(dir.path(), &["run", "--n-side", "8", "--temperature", "1e-20", "--steps", "2000", "--frame-every", "1000", "--out", "frozen.mcap"]);
     assert!(dir.path().join("frozen.mcap").exists());
 }
 
 #[test]
 fn a_refused_resume_changes_nothing() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let args = ["run", "--size", "8", "--dt", "0.075", "--steps", "2000", "--frame-every", "1", "--out", "blow.mcap"];
+    let args = ["run", "--n-side", "8", "--dt", "0.075", "--steps", "2000", "--frame-every", "1", "--out", "blow.mcap"];
     assert_eq!(simulate(dir.path(), &args).status.code(), Some(4));
     let partial = dir.path().join("blow.mcap.partial");
     let before = std::fs::read(&partial).expect("the unstable run keeps its partial file");
@@ -257,7 +258,7 @@ fn a_full_disk_is_named_with_the_file() {
     if std::os::unix::fs::symlink("/dev/full", dir.path().join("full.mcap.partial")).is_err() || !Path::new("/dev/full").exists() {
         return;
     }
-    let out = simulate(dir.path(), &["run", "--size", "8", "--steps", "200", "--out", "full.mcap"]);
+    let out = simulate(dir.path(), &["run", "--n-side", "8", "--steps", "200", "--out", "full.mcap"]);
     assert_eq!(out.status.code(), Some(3));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("full.mcap.partial: writing: No space left on device"), "{stderr}");
@@ -267,7 +268,7 @@ fn a_full_disk_is_named_with_the_file() {
 fn an_unwritable_output_folder_exits_3() {
     let dir = tempfile::tempdir().expect("tempdir");
     std::fs::write(dir.path().join("file"), "").expect("write");
-    let out = simulate(dir.path(), &["run", "--size", "8", "--steps", "10", "--out", "file/sub/x.mcap"]);
+    let out = simulate(dir.path(), &["run", "--n-side", "8", "--steps", "10", "--out", "file/sub/x.mcap"]);
     assert_eq!(out.status.code(), Some(3));
     assert!(String::from_utf8_lossy(&out.stderr).contains("file/sub: creating the output folder"), "{}", String::from_utf8_lossy(&out.stderr));
 }
@@ -275,7 +276,7 @@ fn an_unwritable_output_folder_exits_3() {
 #[test]
 fn an_existing_trajectory_is_never_overwritten_without_force_and_a_finished_run_is_not_extended() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let args = ["run", "--size", "8", "--steps", "20", "--frame-every", "10", "--out", "t.mcap"];
+    let args = ["run", "--n-side", "8", "--steps", "20", "--frame-every", "10", "--out", "t.mcap"];
     ok(dir.path(), &args);
     let before = std::fs::read(dir.path().join("t.mcap")).expect("read");
     let out = simulate(dir.path(), &[&args[..], &["--seed", "5"]].concat());
@@ -286,10 +287,50 @@ fn an_existing_trajectory_is_never_overwritten_without_force_and_a_finished_run_
     let text = ok(dir.path(), &[&args[..], &["--resume"]].concat());
     assert!(text.contains("t.mcap is complete already (20 steps, A0 = ") && !text.contains("NaN"), "{text}");
     // --resume --steps 40 of a finished 20-step run: it cannot be extended in place, and says so.
-    let out = simulate(dir.path(), &["run", "--size", "8", "--steps", "40", "--frame-every", "10", "--out", "t.mcap", "--resume"]);
+    let out = simulate(dir.path(), &["run", "--n-side", "8", "--steps", "40", "--frame-every", "10", "--out", "t.mcap", "--resume"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("is a finished run of another configuration and cannot be extended in place"));
     // --force replaces it.
     ok(dir.path(), &[&args[..], &["--seed", "5", "--force"]].concat());
     assert!(std::fs::read(dir.path().join("t.mcap")).expect("read") != before);
+}
+
+/// The long flag names `--help` lists (`--name` at the start of an option line).
+fn listed_flags(help: &str) -> Vec<String> {
+    help.lines()
+        .filter_map(|l| l.trim_start().split([' ', ',', '=']).find(|w| w.starts_with("--")).map(str::to_string))
+        .collect()
+}
+
+#[test]
+fn each_subcommand_lists_only_its_own_flags() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let md = ["--temperature", "--steps", "--dt", "--from", "--frame-every", "--thermo-every", "--checkpoint-every", "--ensemble", "--tau", "--tau-p", "--chain-length"];
+    let sheet_and_fire = ["--n-side", "--layout", "--eps", "--k", "--kappa", "--seed", "--init", "--out", "--fire-dt", "--force-tolerance", "--energy-tolerance", "--max-iterations", "--config"];
+    let relax = listed_flags(&ok(dir.path(), &["relax", "--help"]));
+    for flag in sheet_and_fire {
+        assert!(relax.iter().any(|f| f == flag), "relax --help lacks {flag}: {relax:?}");
+    }
+    for flag in md.iter().chain(&["--resume", "--force", "--threads", "--size"]) {
+        assert!(!relax.iter().any(|f| f == flag), "relax --help lists {flag}");
+    }
+    // An MD flag is refused by relax (exit 2, clap's usage error), not ignored.
+    assert_eq!(simulate(dir.path(), &["relax", "--temperature", "0.2"]).status.code(), Some(2));
+    let run = listed_flags(&ok(dir.path(), &["run", "--help"]));
+    for flag in md.iter().chain(&sheet_and_fire).chain(&["--resume", "--force", "--threads"]) {
+        assert!(run.iter().any(|f| f == flag), "run --help lacks {flag}");
+    }
+    let bench = listed_flags(&ok(dir.path(), &["bench", "--help"]));
+    assert!(bench.iter().any(|f| f == "--n-side") && !bench.iter().any(|f| f == "--temperature" || f == "--config"), "{bench:?}");
+}
+
+#[test]
+fn version_names_the_git_revision_and_the_schema() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let text = ok(dir.path(), &["--version"]);
+    let expected = format!("pucker-simulate {} (git {}, schema pucker.trajectory v{})\n", env!("CARGO_PKG_VERSION"), pucker_schema::GIT_REVISION, pucker_schema::SCHEMA_VERSION);
+    assert_eq!(text, expected);
+    // Built from this checkout: a revision of 12 hex digits, or `unknown` where git is absent.
+    let rev = pucker_schema::GIT_REVISION;
+    assert!(rev == "unknown" || (rev.len() == 12 && rev.chars().all(|c| c.is_ascii_hexdigit())), "{rev}");
 }

@@ -47,7 +47,7 @@ def simulate_binary():
 def export(tmp_path, layout, *extra):
     out = tmp_path / layout
     args = [str(simulate_binary()), "export", "--engine", "hoomd", "--json", "--out", str(out),
-            "--size", str(L_N), "--layout", layout, "--temperature", "0.25", "--dt", "0.001",
+            "--n-side", str(L_N), "--layout", layout, "--temperature", "0.25", "--dt", "0.001",
             "--steps", "5000", "--frame-every", "500", "--tau", "0.3", "--tau-p", "1.5", *extra]
     summary = json.loads(subprocess.run(args, check=True, capture_output=True, text=True).stdout)
     return out, summary
@@ -189,7 +189,7 @@ def test_gsd_frame_and_script_parameters(tmp_path):
 
     sidecar = tomllib.loads((folder / "traj.gsd.params.toml").read_text())
     assert sidecar == {
-        "L_N": 8, "layout": "positive", "eps": 0.1, "k": 100.0, "kappa": 1.0, "T": 0.25, "run": "positive",
+        "n_side": 8, "layout": "positive", "eps": 0.1, "k": 100.0, "kappa": 1.0, "temperature": 0.25, "run": "positive",
         "a0": summary["a0"], "dt": 0.001, "seed": 1, "engine": "hoomd", "source": sidecar["source"],
     }
     assert sidecar["source"].startswith("pucker-simulate export ")
@@ -228,7 +228,7 @@ def test_a_hoomd_style_trajectory_reduces_with_the_sidecar_alone(tmp_path):
             out.append(frame)
     reduced = tmp_path / "reduced"
     subprocess.run([str(analyze_binary()), "reduce", str(folder / "traj.gsd"), "--out", str(reduced),
-                    "--energy", "cross-check", "--energy-tolerance", "1e-9"], check=True, capture_output=True, text=True)
+                    "--energy", "cross-check", "--cross-check-tolerance", "1e-9"], check=True, capture_output=True, text=True)
     meta = json.loads((reduced / "traj.meta.json").read_text())
-    assert (meta["layout"], meta["L_N"], meta["eps"], meta["temperature"]) == ("positive", 8, 0.1, 0.25)
+    assert (meta["layout"], meta["n_side"], meta["eps"], meta["temperature"]) == ("positive", 8, 0.1, 0.25)
     assert meta["relaxed_area"] == summary["a0"] and meta["frames_read"] == 3
