@@ -26,10 +26,10 @@ impl PeriodicBox {
         self.lx * self.ly
     }
 
-    /// Minimum-image separation: `d − L·round(d/L)` in x and y, z unchanged.
+    /// Minimum-image separation: [`minimum_image`] in x and y, z unchanged.
     #[inline(always)]
     pub fn minimum_image(&self, d: Vec3) -> Vec3 {
-        [d[0] - self.lx * round_nearest(d[0] / self.lx), d[1] - self.ly * round_nearest(d[1] / self.ly), d[2]]
+        [minimum_image(d[0], self.lx, 1.0 / self.lx), minimum_image(d[1], self.ly, 1.0 / self.ly), d[2]]
     }
 
     /// Minimum-image separation `r_b − r_a`.
@@ -55,6 +55,15 @@ pub fn first_non_finite(positions: &[Vec3]) -> Option<usize> {
     } else {
         positions.iter().position(|r| !r.iter().all(|c| c.is_finite()))
     }
+}
+
+/// The workspace's one minimum-image rule, along one periodic axis of length `l` (`inv_l = 1/l`,
+/// passed so that hot loops divide once per box): `d − l·round(d/l)` with ties to even, in
+/// `[−l/2, l/2]`. Every separation of the core (energy, forces, spins, through
+/// [`PeriodicBox::minimum_image`] and the vector kernels) and of the readers goes through it.
+#[inline(always)]
+pub fn minimum_image(d: f64, l: f64, inv_l: f64) -> f64 {
+    d - l * round_nearest(d * inv_l)
 }
 
 /// `x` rounded to the nearest integer (ties to even) for `|x| < 2⁵¹`, by adding and subtracting

@@ -428,11 +428,8 @@ mod tests {
             let l = lat.n_side() as f64;
             for t in &lat.triangles {
                 let d = |a: u32, b: u32| {
-                    let mut v = [pos[b as usize][0] - pos[a as usize][0], pos[b as usize][1] - pos[a as usize][1]];
-                    for c in &mut v {
-                        *c -= l * (*c / l).round();
-                    }
-                    v
+                    let v = crate::geometry::PeriodicBox::new(l, l).separation(pos[a as usize], pos[b as usize]);
+                    [v[0], v[1]]
                 };
                 let (e1, e2) = (d(t[0], t[1]), d(t[0], t[2]));
                 assert!((e1[0] * e2[1] - e1[1] * e2[0] - 1.0).abs() < 1e-12, "twice the area is +1 for {t:?}");

@@ -5,7 +5,7 @@
 //! by [`Isa::detect`]. No fused multiply–add is enabled, so every variant computes exactly what
 //! the scalar code does, bit for bit.
 
-use crate::geometry::{PeriodicBox, Vec3, sub};
+use crate::geometry::{PeriodicBox, Vec3, minimum_image, sub};
 
 /// Which vector instructions the hot loops are compiled for, chosen once at run time.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -36,7 +36,8 @@ impl Isa {
     }
 }
 
-/// Minimum image in x and y, `d − L·roundeven(d/L)`, with the inverse lengths precomputed.
+/// Minimum image in x and y ([`crate::geometry::minimum_image`]), with the inverse lengths
+/// precomputed.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct MinImage {
     lx: f64,
@@ -54,11 +55,7 @@ impl MinImage {
     /// Minimum image of a separation `d` (z unchanged).
     #[inline(always)]
     pub(crate) fn image(self, d: Vec3) -> Vec3 {
-        [
-            d[0] - self.lx * (d[0] * self.inv_lx).round_ties_even(),
-            d[1] - self.ly * (d[1] * self.inv_ly).round_ties_even(),
-            d[2],
-        ]
+        [minimum_image(d[0], self.lx, self.inv_lx), minimum_image(d[1], self.ly, self.inv_ly), d[2]]
     }
 
     /// Minimum-image separation `r_b − r_a`.

@@ -24,7 +24,7 @@ pub struct OutputLock {
 /// Create `dir` and its parents if needed. Failing to is an unwritable output (exit 3).
 pub fn create_output_dir(dir: &Path) -> Result<(), AnalyzeError> {
     fs::create_dir_all(dir).map_err(|source| {
-        AnalyzeError::Table(TableError::Io { path: dir.to_path_buf(), action: "create the folder", source })
+        AnalyzeError::Table(TableError::Io { path: dir.to_path_buf(), action: "create the folder".into(), source })
     })
 }
 
@@ -35,7 +35,7 @@ pub fn create_output_dir(dir: &Path) -> Result<(), AnalyzeError> {
 pub fn lock_output(dir: &Path) -> Result<OutputLock, AnalyzeError> {
     create_output_dir(dir)?;
     let path = dir.join(LOCK_FILE);
-    let io = |action, source| AnalyzeError::Table(TableError::Io { path: path.clone(), action, source });
+    let io = |action: &str, source| AnalyzeError::Table(TableError::Io { path: path.clone(), action: action.into(), source });
     let file = OpenOptions::new().create(true).truncate(false).write(true).open(&path).map_err(|e| io("create", e))?;
     match file.try_lock() {
         Ok(()) => Ok(OutputLock { _file: file }),

@@ -25,10 +25,11 @@ use parquet::file::writer::SerializedFileWriter;
 use parquet::schema::types::Type;
 use pucker::lattice::{Layout, ModelParams, TOPOLOGY_RULE};
 use pucker::spins::SPIN_RULE;
+use pucker_schema::PartialFile;
 use serde::{Deserialize, Serialize};
 use std::fmt;
-use std::fs::{self, File};
-use std::io::{self, BufRead, BufReader, BufWriter, Write};
+use std::fs::File;
+use std::io::{self, BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -240,7 +241,7 @@ pub enum TableError {
         /// The file.
         path: PathBuf,
         /// What was being done: `create`, `write`, `sync`, `rename`, `open`, `read`.
-        action: &'static str,
+        action: String,
         /// The error.
         source: io::Error,
     },
@@ -300,7 +301,7 @@ impl std::error::Error for TableError {
 }
 
 fn io_error<'a>(path: &'a Path, action: &'static str) -> impl FnOnce(io::Error) -> TableError + 'a {
-    move |source| TableError::Io { path: path.to_path_buf(), action, source }
+    move |source| TableError::Io { path: path.to_path_buf(), action: action.into(), source }
 }
 
 fn parquet_error(path: &Path) -> impl FnOnce(ParquetError) -> TableError + '_ {
@@ -311,41 +312,39 @@ fn schema_error(path: &Path, message: String) -> TableError {
     TableError::Schema { path: path.to_path_buf(), message }
 }
 
-/// The name of the partial file that becomes `path`: `path` with `.partial` appended.
-pub fn partial_path(path: &Path) -> PathBuf {
-    let mut name = path.as_os_str().to_os_string();
-    name.push(".partial");
-    PathBuf::from(name)
-}
+pub use pucker_schema::partial_path;
 
-/// Write `path` atomically: `write` fills `NAME.partial` in the same directory, which is then
-/// flushed, fsynced and renamed to `NAME`, and the directory fsynced. On any error the partial
-/// file is removed and `path` is left as it was.
+/// Write `path` atomically through the workspace's one atomic writer,
+/// [`pucker_schema::PartialFile`]: `write` fills `NAME.partial` in the same directory, which is
+/// then flushed, fsynced and renamed to `NAME`, and the directory fsynced. On any error the
+/// partial file is removed and `path` is left as it was.
 pub fn write_atomic<F>(path: &Path, write: F) -> Result<(), TableError>
 where
-    F: FnOnce(&mut BufWriter<File>) -> Result<(), TableError>,
+    F: FnOnce(&mut PartialFile) -> Result<(), TableError>,
 {
-    let partial = partial_path(path);
-    let file = File::create(&partial).map_err(io_error(&partial, "create"))?;
-    let mut out = BufWriter::new(file);
-    let written = write(&mut out).and_then(|()| {
-        let file = out.into_inner().map_err(|e| io_error(&partial, "write")(e.into_error()))?;
-        file.sync_all().map_err(io_error(&partial, "sync"))
-    });
-    if let Err(e) = written {
-        // The write already failed; a failure to remove the partial file adds nothing to report.
-        let _ = fs::remove_file(&partial);
+    let mut file = PartialFile::create(path).map_err(schema_io(path))?;
+    if let Err(e) = write(&mut file) {
+        file.abandon();
         return Err(e);
     }
-    if let Err(e) = fs::rename(&partial, path) {
-        let _ = fs::remove_file(&partial);
-        return Err(io_error(path, "rename")(e));
+    file.commit().map(|_| ()).map_err(schema_io(path))
+}
+
+/// A [`pucker_schema::SchemaError`] of the atomic writer as a table error naming the file.
+fn schema_io(path: &Path) -> impl FnOnce(pucker_schema::SchemaError) -> TableError + '_ {
+    move |e| match e {
+        pucker_schema::SchemaError::Io { path, operation, source } => {
+            // The writer's gerunds ("creating", "renaming to X") as this type's verbs.
+            let action = match operation.split(' ').next() {
+                Some("creating") => "create",
+                Some("syncing") => "sync",
+                Some("renaming") => "rename",
+                _ => "write",
+            };
+            TableError::Io { path, action: action.into(), source }
+        }
+        other => TableError::Io { path: path.to_path_buf(), action: "write".into(), source: io::Error::other(other.to_string()) },
     }
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    File::open(dir).and_then(|d| d.sync_all()).map_err(io_error(dir, "sync"))
 }
 
 fn check_columns(path: &Path, spec: &TableSpec, columns: &[ColumnRef<'_>]) -> Result<usize, TableError> {
@@ -382,7 +381,7 @@ fn parquet_schema(spec: &TableSpec) -> Result<Type, ParquetError> {
     Type::group_type_builder(spec.name).with_fields(fields).build()
 }
 
-fn encode_parquet(out: &mut BufWriter<File>, spec: &TableSpec, columns: &[ColumnRef<'_>]) -> Result<(), ParquetError> {
+fn encode_parquet(out: &mut PartialFile, spec: &TableSpec, columns: &[ColumnRef<'_>]) -> Result<(), ParquetError> {
     let props = WriterProperties::builder()
         .set_dictionary_enabled(false)
         .set_statistics_enabled(EnabledStatistics::Chunk)
@@ -1036,6 +1035,7 @@ pub fn read_run_metadata(path: &Path) -> Result<RunMetadata, TableError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::fs;
     use crate::observables::{FrameSeries, FrameView, HeightSpectrum, Snapshots};
     use pucker::geometry::PeriodicBox;
     use pucker::init::{InitialState, Rng, initial_positions};

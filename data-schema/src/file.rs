@@ -1,4 +1,8 @@
-//! Atomic trajectory files: write `PATH.partial`, rename to `PATH` when complete.
+//! Atomic files: write `PATH.partial`, rename to `PATH` when complete.
+//!
+//! [`PartialFile`] is the workspace's one atomic writer: trajectories (through
+//! [`TrajectoryWriter::create_file`]), the simulator's exports and the analysis tables, figures and
+//! metadata all go through it.
 
 use std::{
     ffi::OsString,
@@ -71,8 +75,15 @@ impl PartialFile {
         &self.path
     }
 
-    /// Flushes the buffer, syncs the file to disk and renames `PATH.partial` to `PATH`
-    /// (replacing any file there); returns `PATH`.
+    /// Removes `PATH.partial` after a failed write, leaving `PATH` as it was. A failure to remove
+    /// it is not reported: the write has failed already, and the name says it is incomplete.
+    pub fn abandon(self) {
+        drop(self.file);
+        let _ = std::fs::remove_file(&self.partial);
+    }
+
+    /// Flushes the buffer, syncs the file to disk, renames `PATH.partial` to `PATH` (replacing
+    /// any file there) and syncs the folder, so that the new name survives a crash; returns `PATH`.
     pub fn commit(self) -> Result<PathBuf, SchemaError> {
         let io_error = |operation: &str, source| SchemaError::Io {
             path: self.partial.clone(),
@@ -87,6 +98,17 @@ impl PartialFile {
         drop(file);
         std::fs::rename(&self.partial, &self.path)
             .map_err(|err| io_error(&format!("renaming to {}", self.path.display()), err))?;
+        let dir = match self.path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        File::open(dir)
+            .and_then(|d| d.sync_all())
+            .map_err(|source| SchemaError::Io {
+                path: dir.to_path_buf(),
+                operation: "syncing".to_string(),
+                source,
+            })?;
         Ok(self.path)
     }
 }

@@ -274,12 +274,14 @@ pub fn export_state(cfg: &RunConfig, engine: Engine, dir: &Path, run: &str, star
     })
 }
 
-/// Write `bytes` to `path` through `PATH.partial` and a rename.
+/// Write `bytes` to `path` through the one atomic writer, [`pucker_schema::PartialFile`].
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<PathBuf, SimError> {
     let mut file = pucker_schema::PartialFile::create(path)?;
-    file.write_all(bytes).map_err(|source| {
-        SimError::Trajectory(pucker_schema::SchemaError::Io { path: file.partial().to_path_buf(), operation: "writing".into(), source })
-    })?;
+    if let Err(source) = file.write_all(bytes) {
+        let path = file.partial().to_path_buf();
+        file.abandon();
+        return Err(SimError::Trajectory(pucker_schema::SchemaError::Io { path, operation: "writing".into(), source }));
+    }
     Ok(file.commit()?)
 }
 

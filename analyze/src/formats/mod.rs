@@ -511,9 +511,10 @@ pub fn infer_lattice(path: &Path, frame: &Frame) -> Result<LatticeFit, FormatErr
     Ok(LatticeFit { l_n, max_offset })
 }
 
-/// `d` shifted by a multiple of `period` into `[-period/2, period/2)`.
+/// `d` shifted by a multiple of `period` into `[-period/2, period/2]`: the core's one rule,
+/// [`pucker::geometry::minimum_image`].
 fn minimum_image(d: f64, period: f64) -> f64 {
-    d - period * (d / period + 0.5).floor()
+    pucker::geometry::minimum_image(d, period, 1.0 / period)
 }
 
 /// Where in a file an error was found.
