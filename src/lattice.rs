@@ -138,16 +138,9 @@ impl ModelParams {
 }
 
 /// An invalid model parameter, with a message naming it.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
 pub struct ModelError(pub String);
-
-impl fmt::Display for ModelError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for ModelError {}
 
 /// A harmonic spring between nodes `i` and `j` with rest length `rest` (a0).
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -1,27 +1,37 @@
 //! The analysis commands' error type, mapped to an exit code in `main`.
 
-use std::fmt;
-
 /// Everything that stops an analysis command.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum AnalyzeError {
     /// Bad flags, manifest or study file (the message names it).
+    #[error("{0}")]
     Usage(String),
     /// A trajectory could not be read (names the file and position).
-    Format(crate::formats::FormatError),
+    #[error("{0}")]
+    Format(#[from] crate::formats::FormatError),
     /// A table could not be written or read.
-    Table(crate::table::TableError),
+    #[error("{0}")]
+    Table(#[from] crate::table::TableError),
     /// A reducer refused a frame's values (non-finite energy, bad box, …): a corrupt file.
+    #[error("{0}")]
     Observable(String),
     /// A file other than a trajectory or table could not be read or written (names it).
+    #[error("{0}")]
     File(String),
     /// A figure could not be made.
-    Figure(crate::figures::FigureError),
+    #[error("{0}")]
+    Figure(#[from] crate::figures::FigureError),
     /// Not enough data for what was asked (names what is missing).
+    #[error("{0}")]
     Data(String),
+    /// A statistical estimate could not be made from the data (too few points, no crossing, …).
+    #[error("{0}")]
+    Stats(#[from] crate::stats::StatsError),
     /// `diff` found figures that moved beyond tolerance.
+    #[error("{0}")]
     FiguresMoved(String),
     /// Several inputs failed (the others were written): every message, the first one's exit code.
+    #[error("{message}")]
     Several {
         /// Exit code of the first failure.
         exit_code: i32,
@@ -41,50 +51,10 @@ impl AnalyzeError {
             | AnalyzeError::Figure(_)
             | AnalyzeError::Observable(_)
             | AnalyzeError::File(_) => 3,
-            AnalyzeError::Data(_) => 4,
+            AnalyzeError::Data(_) | AnalyzeError::Stats(_) => 4,
             AnalyzeError::FiguresMoved(_) => 1,
             AnalyzeError::Several { exit_code, .. } => *exit_code,
         }
-    }
-}
-
-impl fmt::Display for AnalyzeError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            AnalyzeError::Usage(m) | AnalyzeError::Observable(m) | AnalyzeError::File(m) | AnalyzeError::Data(m) => {
-                f.write_str(m)
-            }
-            AnalyzeError::FiguresMoved(m) | AnalyzeError::Several { message: m, .. } => f.write_str(m),
-            AnalyzeError::Format(e) => write!(f, "{e}"),
-            AnalyzeError::Table(e) => write!(f, "{e}"),
-            AnalyzeError::Figure(e) => write!(f, "{e}"),
-        }
-    }
-}
-
-impl std::error::Error for AnalyzeError {}
-
-impl From<crate::formats::FormatError> for AnalyzeError {
-    fn from(e: crate::formats::FormatError) -> Self {
-        AnalyzeError::Format(e)
-    }
-}
-
-impl From<crate::table::TableError> for AnalyzeError {
-    fn from(e: crate::table::TableError) -> Self {
-        AnalyzeError::Table(e)
-    }
-}
-
-impl From<crate::figures::FigureError> for AnalyzeError {
-    fn from(e: crate::figures::FigureError) -> Self {
-        AnalyzeError::Figure(e)
-    }
-}
-
-impl From<crate::stats::StatsError> for AnalyzeError {
-    fn from(e: crate::stats::StatsError) -> Self {
-        AnalyzeError::Data(e.to_string())
     }
 }
 

@@ -27,7 +27,6 @@ use pucker::lattice::{Layout, ModelParams, TOPOLOGY_RULE};
 use pucker::spins::SPIN_RULE;
 use pucker_schema::PartialFile;
 use serde::{Deserialize, Serialize};
-use std::fmt;
 use std::fs::File;
 use std::io::{self, BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
@@ -234,9 +233,10 @@ pub struct TableData {
 }
 
 /// Why a table could not be written or read. Every variant names the file.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum TableError {
     /// An operating-system error.
+    #[error("{}: cannot {action}: {source}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
@@ -246,6 +246,7 @@ pub enum TableError {
         source: io::Error,
     },
     /// The Parquet library rejected the file or the data.
+    #[error("{}: {source}", path.display())]
     Parquet {
         /// The file.
         path: PathBuf,
@@ -253,6 +254,7 @@ pub enum TableError {
         source: ParquetError,
     },
     /// A CSV line that does not parse.
+    #[error("{}:{line}: {message}", path.display())]
     Csv {
         /// The file.
         path: PathBuf,
@@ -262,6 +264,7 @@ pub enum TableError {
         message: String,
     },
     /// The file is readable but is not the expected table (missing column, wrong type, …).
+    #[error("{}: {message}", path.display())]
     Schema {
         /// The file.
         path: PathBuf,
@@ -269,35 +272,13 @@ pub enum TableError {
         message: String,
     },
     /// JSON that does not (de)serialize.
+    #[error("{}: {source}", path.display())]
     Json {
         /// The file.
         path: PathBuf,
         /// The error.
         source: serde_json::Error,
     },
-}
-
-impl fmt::Display for TableError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            TableError::Io { path, action, source } => write!(f, "{}: cannot {action}: {source}", path.display()),
-            TableError::Parquet { path, source } => write!(f, "{}: {source}", path.display()),
-            TableError::Csv { path, line, message } => write!(f, "{}:{line}: {message}", path.display()),
-            TableError::Schema { path, message } => write!(f, "{}: {message}", path.display()),
-            TableError::Json { path, source } => write!(f, "{}: {source}", path.display()),
-        }
-    }
-}
-
-impl std::error::Error for TableError {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        match self {
-            TableError::Io { source, .. } => Some(source),
-            TableError::Parquet { source, .. } => Some(source),
-            TableError::Json { source, .. } => Some(source),
-            TableError::Csv { .. } | TableError::Schema { .. } => None,
-        }
-    }
 }
 
 fn io_error<'a>(path: &'a Path, action: &'static str) -> impl FnOnce(io::Error) -> TableError + 'a {

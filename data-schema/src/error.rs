@@ -1,14 +1,15 @@
 //! The one error type of the crate.
 
-use std::{fmt, io, path::PathBuf};
+use std::{io, path::PathBuf};
 
 /// Everything that can go wrong while writing, reading or resuming a trajectory.
 ///
 /// Every variant names the file (or the output it was writing to) and, for reading errors, the
 /// byte offset in the file at which the problem starts, so a message alone says where to look.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum SchemaError {
     /// An operating-system I/O error on `path` (open, read, write, rename, sync).
+    #[error("{}: {operation}: {source}", path.display())]
     Io {
         /// The file the operation was on.
         path: PathBuf,
@@ -18,6 +19,7 @@ pub enum SchemaError {
         source: io::Error,
     },
     /// The MCAP writer failed while writing to `target`.
+    #[error("{target}: {}", write_failure(source))]
     Write {
         /// The file written to, or a description of the output stream.
         target: String,
@@ -26,6 +28,7 @@ pub enum SchemaError {
     },
     /// The writer refused a message or run-info record that would make an invalid file
     /// (wrong number of positions, non-finite value, missing layout …).
+    #[error("{target}: refusing to write an invalid trajectory: {reason}")]
     Invalid {
         /// The file written to, or a description of the output stream.
         target: String,
@@ -35,6 +38,7 @@ pub enum SchemaError {
     /// The file ends before it is complete: in the middle of a record, or without the MCAP
     /// footer (the writer was killed or has not finished). Every message of the chunks before
     /// `offset` has been read.
+    #[error("{}: truncated at byte {offset}: {reason} (the messages of every complete chunk before it were read)", path.display())]
     Truncated {
         /// The file read.
         path: PathBuf,
@@ -46,6 +50,7 @@ pub enum SchemaError {
     },
     /// The file holds bytes that are not a valid pucker trajectory at `offset`: bad magic, a
     /// chunk whose CRC does not match, an undecodable message, a frame of the wrong size …
+    #[error("{}: corrupt at byte {offset}: {reason}", path.display())]
     Corrupt {
         /// The file read.
         path: PathBuf,
@@ -55,6 +60,7 @@ pub enum SchemaError {
         reason: String,
     },
     /// The file is a valid MCAP whose run info names another schema than `pucker.trajectory`.
+    #[error("{}: not a pucker trajectory: its run info names schema {found:?}, expected {:?}", path.display(), crate::SCHEMA_NAME)]
     WrongSchema {
         /// The file read.
         path: PathBuf,
@@ -63,6 +69,7 @@ pub enum SchemaError {
     },
     /// [`resume`](crate::resume) found no complete checkpoint in the file, so there is nothing
     /// to continue from.
+    #[error("{}: cannot resume: the file holds no complete checkpoint", path.display())]
     NoCheckpoint {
         /// The file read.
         path: PathBuf,
@@ -78,63 +85,11 @@ impl SchemaError {
     }
 }
 
-impl fmt::Display for SchemaError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            SchemaError::Io {
-                path,
-                operation,
-                source,
-            } => {
-                write!(f, "{}: {operation}: {source}", path.display())
-            }
-            // The operating system's reason (for instance "No space left on device") is the message.
-            SchemaError::Write { target, source: mcap::McapError::Io(e) } => write!(f, "{target}: writing: {e}"),
-            SchemaError::Write { target, source } => write!(f, "{target}: writing MCAP: {source}"),
-            SchemaError::Invalid { target, reason } => {
-                write!(
-                    f,
-                    "{target}: refusing to write an invalid trajectory: {reason}"
-                )
-            }
-            SchemaError::Truncated {
-                path,
-                offset,
-                reason,
-            } => write!(
-                f,
-                "{}: truncated at byte {offset}: {reason} (the messages of every complete chunk \
-                 before it were read)",
-                path.display()
-            ),
-            SchemaError::Corrupt {
-                path,
-                offset,
-                reason,
-            } => {
-                write!(f, "{}: corrupt at byte {offset}: {reason}", path.display())
-            }
-            SchemaError::WrongSchema { path, found } => write!(
-                f,
-                "{}: not a pucker trajectory: its run info names schema {found:?}, expected {:?}",
-                path.display(),
-                crate::SCHEMA_NAME
-            ),
-            SchemaError::NoCheckpoint { path } => write!(
-                f,
-                "{}: cannot resume: the file holds no complete checkpoint",
-                path.display()
-            ),
-        }
-    }
-}
-
-impl std::error::Error for SchemaError {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        match self {
-            SchemaError::Io { source, .. } => Some(source),
-            SchemaError::Write { source, .. } => Some(source),
-            _ => None,
-        }
+/// What [`SchemaError::Write`] says: the operating system's reason (for instance "No space left
+/// on device") where there is one, else the MCAP library's.
+fn write_failure(source: &mcap::McapError) -> String {
+    match source {
+        mcap::McapError::Io(e) => format!("writing: {e}"),
+        other => format!("writing MCAP: {other}"),
     }
 }

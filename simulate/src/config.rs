@@ -299,7 +299,7 @@ impl RunConfig {
             k: get(s.sheet.k, "k")?,
             kappa: get(s.sheet.kappa, "kappa")?,
         };
-        model.validate().map_err(|e| SimError::Config(e.to_string()))?;
+        model.validate()?;
         let init_name = s.sheet.init.clone().unwrap_or_default();
         let init = InitialState::from_name(&init_name).ok_or_else(|| bad("init", &init_name, "afm, fm or random"))?;
         let f64_positions = match s.sheet.precision.as_deref() {

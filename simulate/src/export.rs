@@ -222,7 +222,7 @@ pub fn export_command(cfg: &RunConfig, engine: Engine, dir: &Path, run: &str) ->
 
 /// Write the export folder for a given starting state.
 pub fn export_state(cfg: &RunConfig, engine: Engine, dir: &Path, run: &str, start: &StartingState) -> Result<ExportSummary, SimError> {
-    let lattice = Lattice::new(cfg.model).map_err(|e| SimError::Config(e.to_string()))?;
+    let lattice = Lattice::new(cfg.model)?;
     let topology = Topology::new(&lattice);
     std::fs::create_dir_all(dir).map_err(|e| SimError::Config(format!("cannot create output folder {}: {e}", dir.display())))?;
     let exported = match engine {

@@ -554,11 +554,13 @@ impl fmt::Display for Position {
 }
 
 /// What went wrong.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum ErrorKind {
     /// The operating system could not open or read the file.
-    Io(io::Error),
+    #[error("{0}")]
+    Io(#[source] io::Error),
     /// No format has this name.
+    #[error("unknown format '{name}'{}; known formats: {}", did_you_mean(" (did you mean '", suggestion), known_formats())]
     UnknownFormat {
         /// The name asked for.
         name: String,
@@ -566,6 +568,9 @@ pub enum ErrorKind {
         suggestion: Option<&'static str>,
     },
     /// The extension selects no format.
+    #[error("{}{}; name the format explicitly; known formats: {}",
+        extension.as_ref().map_or("the file has no extension to tell its format".to_string(), |e| format!("the extension '.{e}' names no known format")),
+        did_you_mean(" (did you mean format '", suggestion), known_formats())]
     UnknownExtension {
         /// The file's extension, lower case, if it has one.
         extension: Option<String>,
@@ -573,6 +578,7 @@ pub enum ErrorKind {
         suggestion: Option<&'static str>,
     },
     /// The format's reader was not compiled in.
+    #[error("the {format} reader is not in this build: rebuild pucker-analyze with `--features {feature}`")]
     FeatureDisabled {
         /// Format name.
         format: &'static str,
@@ -580,12 +586,16 @@ pub enum ErrorKind {
         feature: &'static str,
     },
     /// The file ends before the structure it announces.
+    #[error("file is truncated: {0}")]
     Truncated(String),
     /// The content breaks the format.
+    #[error("{0}")]
     Invalid(String),
     /// Valid in the format, but not something this reader handles (tilted boxes, …).
+    #[error("unsupported: {0}")]
     Unsupported(String),
     /// A coordinate is NaN or infinite.
+    #[error("frame {frame}: particle {particle} has a non-finite position ({}, {}, {})", value[0], value[1], value[2])]
     NonFinite {
         /// Frame index, counted from 0.
         frame: u64,
@@ -595,77 +605,33 @@ pub enum ErrorKind {
         value: [f64; 3],
     },
     /// The particles are not a square sheet in node order.
+    #[error("{0}")]
     Lattice(String),
     /// The HDF5 library reported an error.
+    #[error("HDF5: {0}")]
     Hdf5(String),
 }
 
-impl fmt::Display for ErrorKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let known = || {
-            formats()
-                .iter()
-                .map(|m| format!("{} (.{})", m.name, m.extensions.join(", .")))
-                .collect::<Vec<_>>()
-                .join(", ")
-        };
-        match self {
-            ErrorKind::Io(e) => write!(f, "{e}"),
-            ErrorKind::UnknownFormat { name, suggestion } => {
-                write!(f, "unknown format '{name}'")?;
-                if let Some(s) = suggestion {
-                    write!(f, " (did you mean '{s}'?)")?;
-                }
-                write!(f, "; known formats: {}", known())
-            }
-            ErrorKind::UnknownExtension {
-                extension,
-                suggestion,
-            } => {
-                match extension {
-                    Some(ext) => write!(f, "the extension '.{ext}' names no known format")?,
-                    None => write!(f, "the file has no extension to tell its format")?,
-                }
-                if let Some(s) = suggestion {
-                    write!(f, " (did you mean format '{s}'?)")?;
-                }
-                write!(
-                    f,
-                    "; name the format explicitly; known formats: {}",
-                    known()
-                )
-            }
-            ErrorKind::FeatureDisabled { format, feature } => write!(
-                f,
-                "the {format} reader is not in this build: rebuild pucker-analyze with \
-                 `--features {feature}`"
-            ),
-            ErrorKind::Truncated(what) => write!(f, "file is truncated: {what}"),
-            ErrorKind::Invalid(what) => write!(f, "{what}"),
-            ErrorKind::Unsupported(what) => write!(f, "unsupported: {what}"),
-            ErrorKind::NonFinite {
-                frame,
-                particle,
-                value,
-            } => write!(
-                f,
-                "frame {frame}: particle {particle} has a non-finite position ({}, {}, {})",
-                value[0], value[1], value[2]
-            ),
-            ErrorKind::Lattice(what) => write!(f, "{what}"),
-            ErrorKind::Hdf5(what) => write!(f, "HDF5: {what}"),
-        }
-    }
+/// Every format with its extensions, for the messages of an unknown name or extension.
+fn known_formats() -> String {
+    formats().iter().map(|m| format!("{} (.{})", m.name, m.extensions.join(", ."))).collect::<Vec<_>>().join(", ")
+}
+
+/// `{lead}{suggestion}'?)` when there is a suggestion, else nothing.
+fn did_you_mean(lead: &str, suggestion: &Option<&'static str>) -> String {
+    suggestion.map_or(String::new(), |s| format!("{lead}{s}'?)"))
 }
 
 /// An error while reading a trajectory: the file, where in it, and what.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
+#[error("{}: {}{kind}", path.display(), if *position == Position::None { String::new() } else { format!("{position}: ") })]
 pub struct FormatError {
     /// The file.
     pub path: PathBuf,
     /// Where in the file.
     pub position: Position,
     /// What went wrong.
+    #[source]
     pub kind: ErrorKind,
 }
 
@@ -676,25 +642,6 @@ impl FormatError {
             path: path.to_path_buf(),
             position,
             kind,
-        }
-    }
-}
-
-impl fmt::Display for FormatError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}: ", self.path.display())?;
-        if self.position != Position::None {
-            write!(f, "{}: ", self.position)?;
-        }
-        write!(f, "{}", self.kind)
-    }
-}
-
-impl std::error::Error for FormatError {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        match &self.kind {
-            ErrorKind::Io(e) => Some(e),
-            _ => None,
         }
     }
 }

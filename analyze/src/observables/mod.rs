@@ -14,7 +14,6 @@
 //! a finite positive box. Errors name the frame (0-based position in the stream) and its step.
 
 use pucker::geometry::{PeriodicBox, Vec3};
-use std::fmt;
 
 pub mod series;
 pub mod snapshots;
@@ -81,9 +80,10 @@ pub(crate) fn mean_height(positions: &[Vec3]) -> f64 {
 }
 
 /// Why a frame could not be reduced.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ObservableError {
     /// The frame does not have one position per node.
+    #[error("frame {frame} (step {step}): {found} positions, the lattice has {expected} nodes")]
     NodeCount {
         /// 0-based frame index in the stream.
         frame: u64,
@@ -95,6 +95,7 @@ pub enum ObservableError {
         found: usize,
     },
     /// A coordinate is NaN or infinite.
+    #[error("frame {frame} (step {step}): position of node {node} is not finite")]
     NonFinitePosition {
         /// 0-based frame index in the stream.
         frame: u64,
@@ -104,6 +105,7 @@ pub enum ObservableError {
         node: usize,
     },
     /// A box length is not finite and positive.
+    #[error("frame {frame} (step {step}): box {lx} x {ly} is not finite and positive")]
     InvalidBox {
         /// 0-based frame index in the stream.
         frame: u64,
@@ -115,6 +117,7 @@ pub enum ObservableError {
         ly: f64,
     },
     /// The box aspect ratio is beyond [`MAX_ASPECT`].
+    #[error("frame {frame} (step {step}): box {lx} x {ly} has aspect ratio {:.3e}, beyond {MAX_ASPECT} for a square sheet", (lx / ly).max(ly / lx))]
     ExtremeAspect {
         /// 0-based frame index in the stream.
         frame: u64,
@@ -126,6 +129,7 @@ pub enum ObservableError {
         ly: f64,
     },
     /// The energy source needs a logged energy and the frame has none.
+    #[error("frame {frame} (step {step}): no logged energy (use the recomputed energy source)")]
     EnergyNotLogged {
         /// 0-based frame index in the stream.
         frame: u64,
@@ -133,6 +137,7 @@ pub enum ObservableError {
         step: u64,
     },
     /// The logged energy is NaN or infinite.
+    #[error("frame {frame} (step {step}): logged energy {value} is not finite")]
     NonFiniteEnergy {
         /// 0-based frame index in the stream.
         frame: u64,
@@ -142,6 +147,7 @@ pub enum ObservableError {
         value: f64,
     },
     /// Logged and recomputed energies differ beyond the cross-check tolerance.
+    #[error("frame {frame} (step {step}): logged energy {logged} and recomputed energy {recomputed} differ by {:e}, beyond the relative tolerance {tolerance:e}", (logged - recomputed).abs())]
     EnergyMismatch {
         /// 0-based frame index in the stream.
         frame: u64,
@@ -155,41 +161,6 @@ pub enum ObservableError {
         tolerance: f64,
     },
 }
-
-impl fmt::Display for ObservableError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            ObservableError::NodeCount { frame, step, expected, found } => {
-                write!(f, "frame {frame} (step {step}): {found} positions, the lattice has {expected} nodes")
-            }
-            ObservableError::NonFinitePosition { frame, step, node } => {
-                write!(f, "frame {frame} (step {step}): position of node {node} is not finite")
-            }
-            ObservableError::InvalidBox { frame, step, lx, ly } => {
-                write!(f, "frame {frame} (step {step}): box {lx} x {ly} is not finite and positive")
-            }
-            ObservableError::ExtremeAspect { frame, step, lx, ly } => write!(
-                f,
-                "frame {frame} (step {step}): box {lx} x {ly} has aspect ratio {:.3e}, beyond {MAX_ASPECT} for a square sheet",
-                (lx / ly).max(ly / lx)
-            ),
-            ObservableError::EnergyNotLogged { frame, step } => {
-                write!(f, "frame {frame} (step {step}): no logged energy (use the recomputed energy source)")
-            }
-            ObservableError::NonFiniteEnergy { frame, step, value } => {
-                write!(f, "frame {frame} (step {step}): logged energy {value} is not finite")
-            }
-            ObservableError::EnergyMismatch { frame, step, logged, recomputed, tolerance } => write!(
-                f,
-                "frame {frame} (step {step}): logged energy {logged} and recomputed energy {recomputed} differ \
-                 by {:e}, beyond the relative tolerance {tolerance:e}",
-                (logged - recomputed).abs()
-            ),
-        }
-    }
-}
-
-impl std::error::Error for ObservableError {}
 
 #[cfg(test)]
 mod tests {

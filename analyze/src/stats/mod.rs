@@ -43,7 +43,6 @@ pub use reweighting::{
     temperature_spacing, weighted_mean,
 };
 
-use std::fmt;
 
 /// A value with its one-standard-deviation error.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -55,9 +54,10 @@ pub struct Estimate {
 }
 
 /// Why a statistical computation could not produce a result.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum StatsError {
     /// Fewer data than the method needs (`what` names the data).
+    #[error("too few {what}: need at least {needed}, got {got}")]
     TooFew {
         /// What was counted (e.g. "jackknife groups").
         what: &'static str,
@@ -67,6 +67,7 @@ pub enum StatsError {
         got: usize,
     },
     /// Input slices that must have equal lengths do not.
+    #[error("length mismatch in {what}: {} vs {}", lengths.0, lengths.1)]
     LengthMismatch {
         /// What was compared.
         what: &'static str,
@@ -74,6 +75,7 @@ pub enum StatsError {
         lengths: (usize, usize),
     },
     /// A value that must be finite (and, where stated, positive) is not.
+    #[error("invalid {what}: {value}")]
     InvalidValue {
         /// Which value.
         what: &'static str,
@@ -81,6 +83,7 @@ pub enum StatsError {
         value: f64,
     },
     /// An iteration did not reach its tolerance.
+    #[error("{what} did not converge after {iterations} iterations (last change {residual:e})")]
     NotConverged {
         /// What iterated.
         what: &'static str,
@@ -90,8 +93,10 @@ pub enum StatsError {
         residual: f64,
     },
     /// A linear system was singular (e.g. all x equal in a line fit).
+    #[error("singular system in {0}")]
     Singular(&'static str),
     /// Two curves do not cross in the searched interval.
+    #[error("the curves do not cross in [{lo}, {hi}]")]
     NoCrossing {
         /// Lower end of the searched interval.
         lo: f64,
@@ -99,36 +104,6 @@ pub enum StatsError {
         hi: f64,
     },
 }
-
-impl fmt::Display for StatsError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Self::TooFew { what, needed, got } => {
-                write!(f, "too few {what}: need at least {needed}, got {got}")
-            }
-            Self::LengthMismatch { what, lengths } => {
-                write!(
-                    f,
-                    "length mismatch in {what}: {} vs {}",
-                    lengths.0, lengths.1
-                )
-            }
-            Self::InvalidValue { what, value } => write!(f, "invalid {what}: {value}"),
-            Self::NotConverged {
-                what,
-                iterations,
-                residual,
-            } => write!(
-                f,
-                "{what} did not converge after {iterations} iterations (last change {residual:e})"
-            ),
-            Self::Singular(what) => write!(f, "singular system in {what}"),
-            Self::NoCrossing { lo, hi } => write!(f, "the curves do not cross in [{lo}, {hi}]"),
-        }
-    }
-}
-
-impl std::error::Error for StatsError {}
 
 /// Checks that `value` is finite, naming it in the error.
 pub(crate) fn finite(what: &'static str, value: f64) -> Result<f64, StatsError> {
