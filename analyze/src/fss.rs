@@ -23,39 +23,39 @@
 use std::fmt::Display;
 use std::path::Path;
 
-use crate::csv::{Cell, CsvTable, write_table};
+use crate::csv::{CsvTable, write_table};
+use pucker::Layout;
 use crate::error::AnalyzeError;
 use crate::stats::{Estimate, fit_corrected_power_law, fit_line, fit_offset_power_law, fit_power_law, fit_tc_scaling, nu_from_hyperscaling};
-use crate::table::{ColumnKind, ColumnRef, TableSpec, col, write_parquet};
+use crate::table::{ColumnKind, ColumnRef, TableSpec, col, write_csv, write_parquet};
 
-/// The exponent table as Parquet (`exponents.parquet`); Parquet columns are numeric, so the layout is
-/// a code and the sizes are the smallest and largest L_N fitted; a failed fit is NaN (the statuses are
-/// in `exponents.csv` and `.json`).
-pub const EXPONENTS_TABLE: TableSpec = TableSpec {
-    name: "exponents",
-    version: 2,
-    columns: &[
-        col("layout_code", ColumnKind::I64, "1", "0 pristine, 1 positive, 2 negative"),
-        col("smallest_size", ColumnKind::U64, "1", "smallest L_N fitted"),
-        col("largest_size", ColumnKind::U64, "1", "largest L_N fitted"),
-        col("gamma_over_nu", ColumnKind::F64, "1", "γ/ν from χ'_max ∝ L^(γ/ν)"),
-        col("gamma_over_nu_err", ColumnKind::F64, "1", "its error"),
-        col("alpha_over_nu", ColumnKind::F64, "1", "α/ν from C_max = c0 + c1 L^(α/ν)"),
-        col("alpha_over_nu_err", ColumnKind::F64, "1", "its error"),
-        col("c_max_log_slope", ColumnKind::F64, "1", "c1 of C_max = c0 + c1 ln L"),
-        col("c_max_log_slope_err", ColumnKind::F64, "1", "its error"),
-        col("beta_over_nu", ColumnKind::F64, "1", "β/ν from ⟨|m|⟩(T_c(L)) = L^(−β/ν)(c0 + c1/L)"),
-        col("beta_over_nu_err", ColumnKind::F64, "1", "its error"),
-        col("nu", ColumnKind::F64, "1", "ν from T_c(L) = T_c(∞) + s L^(−1/ν) (NaN below 4 sizes)"),
-        col("nu_err", ColumnKind::F64, "1", "its error, scaled by √(χ²/dof)"),
-        col("nu_hyperscaling", ColumnKind::F64, "1", "ν = 1/(1 + (α/ν)/2)"),
-        col("nu_hyperscaling_err", ColumnKind::F64, "1", "its error"),
-        col("tc_shift", ColumnKind::F64, "temperature", "T_c(∞) of the shift fit"),
-        col("tc_shift_err", ColumnKind::F64, "temperature", "its error, scaled by √(χ²/dof)"),
-        col("tc_crossings", ColumnKind::F64, "temperature", "T_c(∞) from the Binder crossings combined"),
-        col("tc_crossings_err", ColumnKind::F64, "temperature", "its error"),
-    ],
-};
+/// The exponent table (`exponents.csv` and `exponents.parquet`, the same columns): `layout`,
+/// `sizes` (the L_N fitted, space-separated), then for each fit of [`FIT_COLUMNS`] its value,
+/// `_err`, `_chi2`, `_dof` and `_status` (`ok` or `failed: reason`; a failed value is empty in the
+/// CSV and missing in Parquet), and `c_max_preferred`.
+pub fn exponents_table() -> &'static TableSpec {
+    static SPEC: std::sync::OnceLock<TableSpec> = std::sync::OnceLock::new();
+    SPEC.get_or_init(|| {
+        // Column names are built once per process and live as long as it.
+        let name = |s: String| -> &'static str { Box::leak(s.into_boxed_str()) };
+        let mut columns = vec![
+            col("layout", ColumnKind::Text, "1", "pristine, positive or negative"),
+            col("sizes", ColumnKind::Text, "1", "the L_N fitted, space-separated"),
+        ];
+        for (n, _) in &FIT_COLUMNS {
+            let unit = if n.starts_with("tc_") { "temperature" } else { "1" };
+            columns.extend([
+                col(n, ColumnKind::OptionalF64, unit, "the fitted value (docs/summary-format.md)"),
+                col(name(format!("{n}_err")), ColumnKind::OptionalF64, unit, "its error"),
+                col(name(format!("{n}_chi2")), ColumnKind::OptionalF64, "1", "χ² of its fit"),
+                col(name(format!("{n}_dof")), ColumnKind::U64, "1", "degrees of freedom of its fit"),
+                col(name(format!("{n}_status")), ColumnKind::Text, "1", "ok, or failed: reason"),
+            ]);
+        }
+        columns.push(col("c_max_preferred", ColumnKind::Text, "1", "log or power (likelihood-ratio test, 95 %), empty when either fit failed"));
+        TableSpec { name: "exponents", version: 3, columns: Box::leak(columns.into_boxed_slice()) }
+    })
+}
 
 /// The 95 % quantile of χ² with one degree of freedom: the drop in χ² the extra exponent of
 /// `c0 + c1 L^{α/ν}` must beat for that form to be preferred over `c0 + c1 ln L`.
@@ -119,7 +119,7 @@ impl std::fmt::Display for Fitted {
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Exponents {
     /// Layout.
-    pub layout: String,
+    pub layout: Layout,
     /// L_N values fitted.
     pub sizes: Vec<usize>,
     /// γ/ν from `χ′_max = A L^{γ/ν}`.
@@ -147,9 +147,14 @@ pub struct Exponents {
 }
 
 struct Peak {
-    layout: String,
+    layout: Layout,
     n_side: usize,
     q: [Estimate; 4], // tc_l, chi_prime_max, c_max, abs_m_at_tc
+}
+
+/// The layout in row `r`, column `c` of `t`, or an error naming the file and line.
+fn layout_at(t: &CsvTable, r: usize, c: usize) -> Result<Layout, AnalyzeError> {
+    t.rows[r][c].parse().map_err(|e| AnalyzeError::Data(format!("{}: line {}: {e}", t.path, r + 2)))
 }
 
 fn read_peaks(path: &Path) -> Result<Vec<Peak>, AnalyzeError> {
@@ -165,20 +170,20 @@ fn read_peaks(path: &Path) -> Result<Vec<Peak>, AnalyzeError> {
         for (k, &(v, e)) in cols.iter().enumerate() {
             q[k] = Estimate { value: t.float(r, v).map_err(AnalyzeError::Data)?.unwrap_or(f64::NAN), error: t.float(r, e).map_err(AnalyzeError::Data)?.unwrap_or(f64::NAN) };
         }
-        out.push(Peak { layout: t.rows[r][lc].clone(), n_side, q });
+        out.push(Peak { layout: layout_at(&t, r, lc)?, n_side, q });
     }
     Ok(out)
 }
 
 /// A Binder crossing of two sizes.
 struct CrossingRow {
-    layout: String,
+    layout: Layout,
     sizes: (usize, usize),
     t: Estimate,
 }
 
 /// The crossings and their covariance (`(layout, n1, n2, n3, n4) → cov`), where summarize wrote them.
-type Covariances = std::collections::BTreeMap<(String, usize, usize, usize, usize), f64>;
+type Covariances = std::collections::BTreeMap<(Layout, usize, usize, usize, usize), f64>;
 
 fn read_crossings(dir: &Path) -> Result<(Vec<CrossingRow>, Covariances), AnalyzeError> {
     let path = dir.join("crossings.csv");
@@ -194,7 +199,7 @@ fn read_crossings(dir: &Path) -> Result<(Vec<CrossingRow>, Covariances), Analyze
     for r in 0..t.rows.len() {
         let value = t.float(r, tc).map_err(AnalyzeError::Data)?.unwrap_or(f64::NAN);
         let error = t.float(r, te).map_err(AnalyzeError::Data)?.unwrap_or(f64::NAN);
-        rows.push(CrossingRow { layout: t.rows[r][lc].clone(), sizes: (int(&t, r, c1)?, int(&t, r, c2)?), t: Estimate { value, error } });
+        rows.push(CrossingRow { layout: layout_at(&t, r, lc)?, sizes: (int(&t, r, c1)?, int(&t, r, c2)?), t: Estimate { value, error } });
     }
     let cov_path = dir.join("crossings_covariance.csv");
     if cov_path.exists() {
@@ -205,7 +210,7 @@ fn read_crossings(dir: &Path) -> Result<(Vec<CrossingRow>, Covariances), Analyze
         for r in 0..t.rows.len() {
             let n: Vec<usize> = ns.iter().map(|&c| int(&t, r, c)).collect::<Result<_, _>>()?;
             if let Some(v) = t.float(r, cc).map_err(AnalyzeError::Data)? {
-                cov.insert((t.rows[r][lc].clone(), n[0], n[1], n[2], n[3]), v);
+                cov.insert((layout_at(&t, r, lc)?, n[0], n[1], n[2], n[3]), v);
             }
         }
     }
@@ -214,7 +219,7 @@ fn read_crossings(dir: &Path) -> Result<(Vec<CrossingRow>, Covariances), Analyze
 
 /// T_c(∞) from crossings `x_i ± σ_i`: `T = Σ w_i x_i`, `w_i ∝ 1/σ_i²`, `σ_T² = wᵀ C w` with `C` their
 /// covariance (the diagonal σ_i² where none is known), `χ² = Σ ((x_i − T)/σ_i)²`, dof `n − 1`.
-fn combine_crossings(layout: &str, found: &[&CrossingRow], cov: &Covariances) -> Fitted {
+fn combine_crossings(layout: Layout, found: &[&CrossingRow], cov: &Covariances) -> Fitted {
     let used: Vec<&&CrossingRow> = found.iter().filter(|c| c.t.value.is_finite() && c.t.error.is_finite() && c.t.error > 0.0).collect();
     if used.is_empty() {
         return Fitted::failed(if found.is_empty() { "no Binder crossing of the selected sizes" } else { "no Binder crossing with an error" });
@@ -226,7 +231,7 @@ fn combine_crossings(layout: &str, found: &[&CrossingRow], cov: &Covariances) ->
     let mut var = 0.0;
     for (i, a) in used.iter().enumerate() {
         for (j, b) in used.iter().enumerate() {
-            let key = (layout.to_string(), a.sizes.0, a.sizes.1, b.sizes.0, b.sizes.1);
+            let key = (layout, a.sizes.0, a.sizes.1, b.sizes.0, b.sizes.1);
             let c = cov.get(&key).copied().unwrap_or(if i == j { a.t.error * a.t.error } else { 0.0 });
             var += w[i] * c * w[j];
         }
@@ -241,7 +246,7 @@ pub fn fss(summary_dir: &Path, out: &Path, opts: &FssOptions) -> Result<Vec<Expo
     let peaks = read_peaks(&summary_dir.join("peaks.csv"))?;
     let (crossings, covariances) = read_crossings(summary_dir)?;
     let _lock = crate::lock::lock_output(out)?;
-    let mut layouts: Vec<String> = peaks.iter().map(|p| p.layout.clone()).chain(crossings.iter().map(|c| c.layout.clone())).collect();
+    let mut layouts: Vec<Layout> = peaks.iter().map(|p| p.layout).chain(crossings.iter().map(|c| c.layout)).collect();
     layouts.sort();
     layouts.dedup();
     let (mut results, mut fit_rows) = (Vec::new(), Vec::new());
@@ -265,7 +270,7 @@ pub fn fss(summary_dir: &Path, out: &Path, opts: &FssOptions) -> Result<Vec<Expo
         // Data rows and fitted curves for the figures (fit_value empty where the fit failed).
         let mut curve = |name: &str, k: usize, f: &dyn Fn(f64) -> Option<f64>| {
             for (p, &li) in sel.iter().zip(&l) {
-                fit_rows.push(vec![layout.as_str().into(), p.n_side.into(), name.into(), p.q[k].value.into(), p.q[k].error.into(), f(li).into()]);
+                fit_rows.push(vec![layout.into(), p.n_side.into(), name.into(), p.q[k].value.into(), p.q[k].error.into(), f(li).into()]);
             }
         };
         let fitted_power = |r: &Result<crate::stats::PowerLawFit, crate::stats::StatsError>, sign: f64| match r {
@@ -319,7 +324,7 @@ pub fn fss(summary_dir: &Path, out: &Path, opts: &FssOptions) -> Result<Vec<Expo
         };
         let found: Vec<&CrossingRow> = crossings.iter().filter(|c| c.layout == layout && sizes.contains(&c.sizes.0) && sizes.contains(&c.sizes.1)).collect();
         results.push(Exponents {
-            layout: layout.clone(),
+            layout,
             gamma_over_nu: fitted_power(&g, 1.0),
             alpha_over_nu,
             c_max_background,
@@ -333,7 +338,7 @@ pub fn fss(summary_dir: &Path, out: &Path, opts: &FssOptions) -> Result<Vec<Expo
             nu,
             nu_hyperscaling,
             tc_shift,
-            tc_crossings: combine_crossings(&layout, &found, &covariances),
+            tc_crossings: combine_crossings(layout, &found, &covariances),
             sizes,
         });
     }
@@ -357,36 +362,32 @@ const FIT_COLUMNS: [FitColumn; 10] = [
     ("tc_crossings", |e| &e.tc_crossings),
 ];
 
-/// `exponents.csv`, `.json` and `.parquet`.
+/// `exponents.csv`, `.json` and `.parquet` (the CSV and Parquet copies: [`exponents_table`]).
 fn write_exponents(out: &Path, results: &[Exponents]) -> Result<(), AnalyzeError> {
-    let fits = &FIT_COLUMNS;
-    let names: Vec<[String; 5]> = fits.iter().map(|(n, _)| [n.to_string(), format!("{n}_err"), format!("{n}_chi2"), format!("{n}_dof"), format!("{n}_status")]).collect();
-    let mut header: Vec<&str> = vec!["layout", "sizes"];
-    for n in &names {
-        header.extend(n.iter().map(String::as_str));
-    }
-    header.push("c_max_preferred");
-    let rows: Vec<Vec<Cell>> = results.iter().map(|e| {
-        let mut row: Vec<Cell> = vec![e.layout.as_str().into(), e.sizes.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(" ").into()];
-        for (_, get) in fits {
-            let f = get(e);
-            row.extend([f.value.into(), f.error.into(), f.chi2.into(), f.dof.into(), f.status.as_str().into()]);
+    let text = |f: &dyn Fn(&Exponents) -> String| -> Vec<String> { results.iter().map(f).collect() };
+    let layout = text(&|e| e.layout.name().to_string());
+    let sizes = text(&|e| e.sizes.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(" "));
+    let finite = |v: f64| v.is_finite().then_some(v);
+    let mut floats: Vec<Vec<Option<f64>>> = Vec::new();
+    let mut dofs: Vec<Vec<u64>> = Vec::new();
+    let mut statuses: Vec<Vec<String>> = Vec::new();
+    for (_, get) in &FIT_COLUMNS {
+        for part in [|f: &Fitted| f.value, |f: &Fitted| f.error, |f: &Fitted| f.chi2] {
+            floats.push(results.iter().map(|e| finite(part(get(e)))).collect());
         }
-        row.push(e.c_max_preferred.as_str().into());
-        row
-    }).collect();
-    write_table(&out.join("exponents.csv"), &header, &rows)?;
-    let code: Vec<i64> = results.iter().map(|e| match e.layout.as_str() { "pristine" => 0, "positive" => 1, _ => 2 }).collect();
-    let smallest: Vec<u64> = results.iter().map(|e| e.sizes.first().copied().unwrap_or(0) as u64).collect();
-    let largest: Vec<u64> = results.iter().map(|e| e.sizes.last().copied().unwrap_or(0) as u64).collect();
-    let parquet_fits = ["gamma_over_nu", "alpha_over_nu", "c_max_log_slope", "beta_over_nu", "nu", "nu_hyperscaling", "tc_shift", "tc_crossings"];
-    let cols: Vec<Vec<f64>> = parquet_fits.iter().flat_map(|name| {
-        let get = FIT_COLUMNS.iter().find(|(n, _)| n == name).map(|(_, g)| *g);
-        [results.iter().map(|e| get.map_or(f64::NAN, |g| g(e).value)).collect(), results.iter().map(|e| get.map_or(f64::NAN, |g| g(e).error)).collect()]
-    }).collect();
-    let mut refs = vec![ColumnRef::I64(&code), ColumnRef::U64(&smallest), ColumnRef::U64(&largest)];
-    refs.extend(cols.iter().map(|c| ColumnRef::F64(c)));
-    write_parquet(&out.join("exponents.parquet"), &EXPONENTS_TABLE, &refs)?;
+        dofs.push(results.iter().map(|e| get(e).dof as u64).collect());
+        statuses.push(results.iter().map(|e| get(e).status.replace(',', ";")).collect());
+    }
+    let preferred = text(&|e| e.c_max_preferred.clone());
+    let mut refs = vec![ColumnRef::Text(&layout), ColumnRef::Text(&sizes)];
+    for k in 0..FIT_COLUMNS.len() {
+        refs.extend(floats[3 * k..3 * k + 3].iter().map(|c| ColumnRef::OptionalF64(c)));
+        refs.push(ColumnRef::U64(&dofs[k]));
+        refs.push(ColumnRef::Text(&statuses[k]));
+    }
+    refs.push(ColumnRef::Text(&preferred));
+    write_csv(&out.join("exponents.csv"), exponents_table(), &refs)?;
+    write_parquet(&out.join("exponents.parquet"), exponents_table(), &refs)?;
     let json = serde_json::json!({ "exponents": results, "ising_2d": ISING_2D.iter().map(|(k, v)| (k.to_string(), *v)).collect::<std::collections::BTreeMap<_, _>>() });
     let text = serde_json::to_string_pretty(&json).unwrap_or_default() + "\n";
     crate::table::write_bytes_atomic(&out.join("exponents.json"), text.as_bytes())?;

@@ -16,7 +16,7 @@
 use crate::observables::{EnergySource, FramesTable, HeightSpectrumResult, RadialBin, SnapshotsResult};
 use parquet::basic::{LogicalType, Repetition, Type as PhysicalType};
 use parquet::column::reader::get_typed_column_reader;
-use parquet::data_type::{DoubleType, Int64Type};
+use parquet::data_type::{ByteArray, ByteArrayType, DoubleType, Int64Type};
 use parquet::errors::ParquetError;
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::{EnabledStatistics, WriterProperties};
@@ -46,6 +46,9 @@ pub enum ColumnKind {
     F64,
     /// 64-bit float that may be missing.
     OptionalF64,
+    /// UTF-8 text, never missing (names such as a layout; no commas, quotes or newlines, so that
+    /// the CSV copy needs no quoting).
+    Text,
 }
 
 impl ColumnKind {
@@ -55,6 +58,7 @@ impl ColumnKind {
             ColumnKind::U64 => "uint64",
             ColumnKind::I64 => "int64",
             ColumnKind::F64 | ColumnKind::OptionalF64 => "float64",
+            ColumnKind::Text => "string",
         }
     }
 }
@@ -165,6 +169,8 @@ pub enum ColumnRef<'a> {
     F64(&'a [f64]),
     /// Floats that may be missing.
     OptionalF64(&'a [Option<f64>]),
+    /// Text.
+    Text(&'a [String]),
 }
 
 impl ColumnRef<'_> {
@@ -174,6 +180,7 @@ impl ColumnRef<'_> {
             ColumnRef::I64(_) => ColumnKind::I64,
             ColumnRef::F64(_) => ColumnKind::F64,
             ColumnRef::OptionalF64(_) => ColumnKind::OptionalF64,
+            ColumnRef::Text(_) => ColumnKind::Text,
         }
     }
 
@@ -183,6 +190,7 @@ impl ColumnRef<'_> {
             ColumnRef::I64(v) => v.len(),
             ColumnRef::F64(v) => v.len(),
             ColumnRef::OptionalF64(v) => v.len(),
+            ColumnRef::Text(v) => v.len(),
         }
     }
 
@@ -195,6 +203,7 @@ impl ColumnRef<'_> {
                 Some(x) => write!(out, "{x:?}"),
                 None => Ok(()),
             },
+            ColumnRef::Text(v) => out.write_all(v[row].as_bytes()),
         }
     }
 }
@@ -210,6 +219,8 @@ pub enum ColumnData {
     F64(Vec<f64>),
     /// Floats that may be missing.
     OptionalF64(Vec<Option<f64>>),
+    /// Text.
+    Text(Vec<String>),
 }
 
 impl ColumnData {
@@ -219,6 +230,7 @@ impl ColumnData {
             ColumnKind::I64 => ColumnData::I64(Vec::new()),
             ColumnKind::F64 => ColumnData::F64(Vec::new()),
             ColumnKind::OptionalF64 => ColumnData::OptionalF64(Vec::new()),
+            ColumnKind::Text => ColumnData::Text(Vec::new()),
         }
     }
 }
@@ -351,6 +363,7 @@ fn parquet_schema(spec: &TableSpec) -> Result<Type, ParquetError> {
                 ColumnKind::I64 => (PhysicalType::INT64, Some(LogicalType::integer(64, true)), Repetition::REQUIRED),
                 ColumnKind::F64 => (PhysicalType::DOUBLE, None, Repetition::REQUIRED),
                 ColumnKind::OptionalF64 => (PhysicalType::DOUBLE, None, Repetition::OPTIONAL),
+                ColumnKind::Text => (PhysicalType::BYTE_ARRAY, Some(LogicalType::String), Repetition::REQUIRED),
             };
             Type::primitive_type_builder(c.name, physical)
                 .with_logical_type(logical)
@@ -388,6 +401,10 @@ fn encode_parquet(out: &mut PartialFile, spec: &TableSpec, columns: &[ColumnRef<
                 let defs: Vec<i16> = v.iter().map(|x| i16::from(x.is_some())).collect();
                 let values: Vec<f64> = v.iter().flatten().copied().collect();
                 cw.typed::<DoubleType>().write_batch(&values, Some(&defs), None)?;
+            }
+            ColumnRef::Text(v) => {
+                let bytes: Vec<ByteArray> = v.iter().map(|t| ByteArray::from(t.as_str())).collect();
+                cw.typed::<ByteArrayType>().write_batch(&bytes, None, None)?;
             }
         }
         cw.close()?;
@@ -452,10 +469,10 @@ pub fn read_parquet(path: &Path, spec: &TableSpec) -> Result<TableData, TableErr
             .find(|&i| schema.column(i).name() == c.name)
             .ok_or_else(|| schema_error(path, format!("column {} is missing", c.name)))?;
         let d = schema.column(i);
-        let physical = if c.kind == ColumnKind::F64 || c.kind == ColumnKind::OptionalF64 {
-            PhysicalType::DOUBLE
-        } else {
-            PhysicalType::INT64
+        let physical = match c.kind {
+            ColumnKind::F64 | ColumnKind::OptionalF64 => PhysicalType::DOUBLE,
+            ColumnKind::Text => PhysicalType::BYTE_ARRAY,
+            ColumnKind::U64 | ColumnKind::I64 => PhysicalType::INT64,
         };
         let max_def = i16::from(c.kind == ColumnKind::OptionalF64);
         if d.physical_type() != physical || d.max_def_level() != max_def || d.max_rep_level() != 0 {
@@ -502,6 +519,14 @@ fn read_column(reader: parquet::column::reader::ColumnReader, rows: usize, data:
         }
         ColumnData::I64(out) => read_required::<Int64Type>(reader, rows, out)?,
         ColumnData::F64(out) => read_required::<DoubleType>(reader, rows, out)?,
+        ColumnData::Text(out) => {
+            let mut bytes = Vec::with_capacity(rows);
+            read_required::<ByteArrayType>(reader, rows, &mut bytes)?;
+            for b in bytes {
+                let text = b.as_utf8().map_err(ReadFailure::Parquet)?;
+                out.push(text.to_string());
+            }
+        }
         ColumnData::OptionalF64(out) => {
             let mut r = get_typed_column_reader::<DoubleType>(reader);
             let (mut defs, mut values) = (Vec::with_capacity(rows), Vec::with_capacity(rows));
@@ -576,6 +601,7 @@ pub fn read_csv(path: &Path, spec: &TableSpec) -> Result<TableData, TableError> 
                 ColumnData::U64(v) => v.push(field.parse().map_err(|_| bad())?),
                 ColumnData::I64(v) => v.push(field.parse().map_err(|_| bad())?),
                 ColumnData::F64(v) => v.push(field.parse().map_err(|_| bad())?),
+                ColumnData::Text(v) => v.push(field.to_string()),
                 ColumnData::OptionalF64(v) => {
                     v.push(if field.is_empty() { None } else { Some(field.parse().map_err(|_| bad())?) })
                 }

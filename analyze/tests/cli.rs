@@ -83,3 +83,14 @@ fn old_flag_spellings_still_parse_and_are_not_listed() {
     assert!(help.contains("--n-side") && help.contains("--cross-check-tolerance"), "{help}");
     assert!(!help.contains("--size") && !help.contains("--energy-tolerance"), "{help}");
 }
+
+#[test]
+fn not_enough_data_exits_4() {
+    // README: exit 4 when there is not enough data for what was asked.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let empty = dir.path().join("empty");
+    std::fs::create_dir(&empty).expect("folder");
+    let o = Command::new(env!("CARGO_BIN_EXE_pucker-analyze")).arg("summarize").arg(&empty).arg("--out").arg(dir.path().join("s")).output().expect("binary runs");
+    assert_eq!(o.status.code(), Some(4));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no reduced runs (*.meta.json) in the given folders"));
+}
