@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The project's test command (README "Run the tests"): installs what the tests need on a fresh
 # Debian machine (HDF5 for the H5MD reader, LAMMPS for the cross-engine checks, Python's generic
-# MCAP readers for the decode check, gsd and numpy for the HOOMD export check), then runs every
-# Rust test and the Python tests.
+# MCAP readers for the decode check, gsd and numpy for the HOOMD export check, pyarrow, polars and
+# pandas for the check that every CSV reads with default options), then runs every Rust test and
+# the Python tests.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -13,12 +14,12 @@ command -v lmp >/dev/null 2>&1 || need_apt+=(lammps)
 if [ ${#need_apt[@]} -gt 0 ]; then
   apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need_apt[@]}" >/dev/null
 fi
-python3 -c "import mcap, mcap_protobuf, pytest, gsd, numpy" 2>/dev/null \
-  || python3 -m pip install -q mcap mcap-protobuf-support pytest gsd numpy
+python3 -c "import mcap, mcap_protobuf, pytest, gsd, numpy, pyarrow, polars, pandas" 2>/dev/null \
+  || python3 -m pip install -q mcap mcap-protobuf-support pytest gsd numpy pyarrow polars pandas
 
 cargo nextest run --workspace --features pucker-analyze/h5md --no-fail-fast
-# The HOOMD export check runs the pucker-simulate binary (already built for the integration tests).
+# The HOOMD export check and the table check run the binaries (already built for the integration tests).
 cargo build -q --workspace --features pucker-analyze/h5md --bins
 target_dir=$(cargo metadata --format-version 1 --no-deps | python3 -c 'import json, sys; print(json.load(sys.stdin)["target_directory"])')
 PUCKER_SIMULATE="$target_dir/debug/pucker-simulate" PUCKER_ANALYZE="$target_dir/debug/pucker-analyze" \
-  python3 -m pytest -q -p no:cacheprovider data-schema/tests/python simulate/tests/python
+  python3 -m pytest -q -p no:cacheprovider data-schema/tests/python simulate/tests/python analyze/tests/python
