@@ -745,7 +745,7 @@ fn intersect(a: &[(f64, f64)], b: &[(f64, f64)]) -> Vec<(f64, f64)> {
 fn reweighted_tables(groups: &BTreeMap<Key, Vec<RunData>>, out: &Path, opts: &SummarizeOptions, report: &mut SummaryReport) -> Result<(), AnalyzeError> {
     let mut by_size: BTreeMap<(Layout, usize), Vec<&RunData>> = BTreeMap::new();
     for (k, runs) in groups {
-        by_size.entry((k.0.clone(), k.1)).or_default().extend(runs.iter());
+        by_size.entry((k.0, k.1)).or_default().extend(runs.iter());
     }
     let (mut curve_rows, mut peak_rows) = (Vec::new(), Vec::new());
     let mut sizes: Vec<SizeData> = Vec::new();
