@@ -9,7 +9,14 @@
 use std::fmt;
 
 /// Which sites carry dilations and which of them buckle (docs/model.md §1, §4).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+///
+/// The one layout type of the workspace: files, flags and tables spell it by [`Layout::name`]
+/// (`pristine`, `positive`, `negative`; serde and clap with the cargo features of the same names),
+/// and it orders as declared (pristine < positive < negative), the order of every table and figure.
+/// The trajectory schema's protobuf enum converts to and from it in `pucker-schema` only.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(rename_all = "lowercase"))]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Layout {
     /// No dilations: every rest length is that of the flat square lattice.
     Pristine,
@@ -20,6 +27,9 @@ pub enum Layout {
 }
 
 impl Layout {
+    /// Every layout, in order.
+    pub const ALL: [Layout; 3] = [Layout::Pristine, Layout::Positive, Layout::Negative];
+
     /// Lower-case name used in files and on the command line.
     pub fn name(self) -> &'static str {
         match self {
@@ -40,9 +50,18 @@ impl Layout {
     }
 }
 
+impl std::str::FromStr for Layout {
+    type Err = String;
+
+    /// [`Layout::from_name`], with a message naming the value and the choices.
+    fn from_str(name: &str) -> Result<Layout, String> {
+        Layout::from_name(name).ok_or_else(|| format!("unknown layout `{name}` (pristine, positive or negative)"))
+    }
+}
+
 impl fmt::Display for Layout {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
+        f.pad(self.name())
     }
 }
 
@@ -119,16 +138,9 @@ impl ModelParams {
 }
 
 /// An invalid model parameter, with a message naming it.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
 pub struct ModelError(pub String);
-
-impl fmt::Display for ModelError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for ModelError {}
 
 /// A harmonic spring between nodes `i` and `j` with rest length `rest` (a0).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -409,11 +421,8 @@ mod tests {
             let l = lat.n_side() as f64;
             for t in &lat.triangles {
                 let d = |a: u32, b: u32| {
-                    let mut v = [pos[b as usize][0] - pos[a as usize][0], pos[b as usize][1] - pos[a as usize][1]];
-                    for c in &mut v {
-                        *c -= l * (*c / l).round();
-                    }
-                    v
+                    let v = crate::geometry::PeriodicBox::new(l, l).separation(pos[a as usize], pos[b as usize]);
+                    [v[0], v[1]]
                 };
                 let (e1, e2) = (d(t[0], t[1]), d(t[0], t[2]));
                 assert!((e1[0] * e2[1] - e1[1] * e2[0] - 1.0).abs() < 1e-12, "twice the area is +1 for {t:?}");

@@ -16,19 +16,19 @@
 use crate::observables::{EnergySource, FramesTable, HeightSpectrumResult, RadialBin, SnapshotsResult};
 use parquet::basic::{LogicalType, Repetition, Type as PhysicalType};
 use parquet::column::reader::get_typed_column_reader;
-use parquet::data_type::{DoubleType, Int64Type};
+use parquet::data_type::{ByteArray, ByteArrayType, DoubleType, Int64Type};
 use parquet::errors::ParquetError;
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::{EnabledStatistics, WriterProperties};
 use parquet::file::reader::{FileReader, SerializedFileReader};
 use parquet::file::writer::SerializedFileWriter;
 use parquet::schema::types::Type;
-use pucker::lattice::{ModelParams, TOPOLOGY_RULE};
+use pucker::lattice::{Layout, ModelParams, TOPOLOGY_RULE};
 use pucker::spins::SPIN_RULE;
+use pucker_schema::PartialFile;
 use serde::{Deserialize, Serialize};
-use std::fmt;
-use std::fs::{self, File};
-use std::io::{self, BufRead, BufReader, BufWriter, Write};
+use std::fs::File;
+use std::io::{self, BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -46,6 +46,9 @@ pub enum ColumnKind {
     F64,
     /// 64-bit float that may be missing.
     OptionalF64,
+    /// UTF-8 text, never missing (names such as a layout; no commas, quotes or newlines, so that
+    /// the CSV copy needs no quoting).
+    Text,
 }
 
 impl ColumnKind {
@@ -55,6 +58,7 @@ impl ColumnKind {
             ColumnKind::U64 => "uint64",
             ColumnKind::I64 => "int64",
             ColumnKind::F64 | ColumnKind::OptionalF64 => "float64",
+            ColumnKind::Text => "string",
         }
     }
 }
@@ -165,6 +169,8 @@ pub enum ColumnRef<'a> {
     F64(&'a [f64]),
     /// Floats that may be missing.
     OptionalF64(&'a [Option<f64>]),
+    /// Text.
+    Text(&'a [String]),
 }
 
 impl ColumnRef<'_> {
@@ -174,6 +180,7 @@ impl ColumnRef<'_> {
             ColumnRef::I64(_) => ColumnKind::I64,
             ColumnRef::F64(_) => ColumnKind::F64,
             ColumnRef::OptionalF64(_) => ColumnKind::OptionalF64,
+            ColumnRef::Text(_) => ColumnKind::Text,
         }
     }
 
@@ -183,6 +190,7 @@ impl ColumnRef<'_> {
             ColumnRef::I64(v) => v.len(),
             ColumnRef::F64(v) => v.len(),
             ColumnRef::OptionalF64(v) => v.len(),
+            ColumnRef::Text(v) => v.len(),
         }
     }
 
@@ -195,6 +203,7 @@ impl ColumnRef<'_> {
                 Some(x) => write!(out, "{x:?}"),
                 None => Ok(()),
             },
+            ColumnRef::Text(v) => out.write_all(v[row].as_bytes()),
         }
     }
 }
@@ -210,6 +219,8 @@ pub enum ColumnData {
     F64(Vec<f64>),
     /// Floats that may be missing.
     OptionalF64(Vec<Option<f64>>),
+    /// Text.
+    Text(Vec<String>),
 }
 
 impl ColumnData {
@@ -219,6 +230,7 @@ impl ColumnData {
             ColumnKind::I64 => ColumnData::I64(Vec::new()),
             ColumnKind::F64 => ColumnData::F64(Vec::new()),
             ColumnKind::OptionalF64 => ColumnData::OptionalF64(Vec::new()),
+            ColumnKind::Text => ColumnData::Text(Vec::new()),
         }
     }
 }
@@ -233,18 +245,20 @@ pub struct TableData {
 }
 
 /// Why a table could not be written or read. Every variant names the file.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum TableError {
     /// An operating-system error.
+    #[error("{}: cannot {action}: {source}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
         /// What was being done: `create`, `write`, `sync`, `rename`, `open`, `read`.
-        action: &'static str,
+        action: String,
         /// The error.
         source: io::Error,
     },
     /// The Parquet library rejected the file or the data.
+    #[error("{}: {source}", path.display())]
     Parquet {
         /// The file.
         path: PathBuf,
@@ -252,6 +266,7 @@ pub enum TableError {
         source: ParquetError,
     },
     /// A CSV line that does not parse.
+    #[error("{}:{line}: {message}", path.display())]
     Csv {
         /// The file.
         path: PathBuf,
@@ -261,6 +276,7 @@ pub enum TableError {
         message: String,
     },
     /// The file is readable but is not the expected table (missing column, wrong type, …).
+    #[error("{}: {message}", path.display())]
     Schema {
         /// The file.
         path: PathBuf,
@@ -268,6 +284,7 @@ pub enum TableError {
         message: String,
     },
     /// JSON that does not (de)serialize.
+    #[error("{}: {source}", path.display())]
     Json {
         /// The file.
         path: PathBuf,
@@ -276,31 +293,8 @@ pub enum TableError {
     },
 }
 
-impl fmt::Display for TableError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            TableError::Io { path, action, source } => write!(f, "{}: cannot {action}: {source}", path.display()),
-            TableError::Parquet { path, source } => write!(f, "{}: {source}", path.display()),
-            TableError::Csv { path, line, message } => write!(f, "{}:{line}: {message}", path.display()),
-            TableError::Schema { path, message } => write!(f, "{}: {message}", path.display()),
-            TableError::Json { path, source } => write!(f, "{}: {source}", path.display()),
-        }
-    }
-}
-
-impl std::error::Error for TableError {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        match self {
-            TableError::Io { source, .. } => Some(source),
-            TableError::Parquet { source, .. } => Some(source),
-            TableError::Json { source, .. } => Some(source),
-            TableError::Csv { .. } | TableError::Schema { .. } => None,
-        }
-    }
-}
-
 fn io_error<'a>(path: &'a Path, action: &'static str) -> impl FnOnce(io::Error) -> TableError + 'a {
-    move |source| TableError::Io { path: path.to_path_buf(), action, source }
+    move |source| TableError::Io { path: path.to_path_buf(), action: action.into(), source }
 }
 
 fn parquet_error(path: &Path) -> impl FnOnce(ParquetError) -> TableError + '_ {
@@ -311,41 +305,39 @@ fn schema_error(path: &Path, message: String) -> TableError {
     TableError::Schema { path: path.to_path_buf(), message }
 }
 
-/// The name of the partial file that becomes `path`: `path` with `.partial` appended.
-pub fn partial_path(path: &Path) -> PathBuf {
-    let mut name = path.as_os_str().to_os_string();
-    name.push(".partial");
-    PathBuf::from(name)
-}
+pub use pucker_schema::partial_path;
 
-/// Write `path` atomically: `write` fills `NAME.partial` in the same directory, which is then
-/// flushed, fsynced and renamed to `NAME`, and the directory fsynced. On any error the partial
-/// file is removed and `path` is left as it was.
+/// Write `path` atomically through the workspace's one atomic writer,
+/// [`pucker_schema::PartialFile`]: `write` fills `NAME.partial` in the same directory, which is
+/// then flushed, fsynced and renamed to `NAME`, and the directory fsynced. On any error the
+/// partial file is removed and `path` is left as it was.
 pub fn write_atomic<F>(path: &Path, write: F) -> Result<(), TableError>
 where
-    F: FnOnce(&mut BufWriter<File>) -> Result<(), TableError>,
+    F: FnOnce(&mut PartialFile) -> Result<(), TableError>,
 {
-    let partial = partial_path(path);
-    let file = File::create(&partial).map_err(io_error(&partial, "create"))?;
-    let mut out = BufWriter::new(file);
-    let written = write(&mut out).and_then(|()| {
-        let file = out.into_inner().map_err(|e| io_error(&partial, "write")(e.into_error()))?;
-        file.sync_all().map_err(io_error(&partial, "sync"))
-    });
-    if let Err(e) = written {
-        // The write already failed; a failure to remove the partial file adds nothing to report.
-        let _ = fs::remove_file(&partial);
+    let mut file = PartialFile::create(path).map_err(schema_io(path))?;
+    if let Err(e) = write(&mut file) {
+        file.abandon();
         return Err(e);
     }
-    if let Err(e) = fs::rename(&partial, path) {
-        let _ = fs::remove_file(&partial);
-        return Err(io_error(path, "rename")(e));
+    file.commit().map(|_| ()).map_err(schema_io(path))
+}
+
+/// A [`pucker_schema::SchemaError`] of the atomic writer as a table error naming the file.
+fn schema_io(path: &Path) -> impl FnOnce(pucker_schema::SchemaError) -> TableError + '_ {
+    move |e| match e {
+        pucker_schema::SchemaError::Io { path, operation, source } => {
+            // The writer's gerunds ("creating", "renaming to X") as this type's verbs.
+            let action = match operation.split(' ').next() {
+                Some("creating") => "create",
+                Some("syncing") => "sync",
+                Some("renaming") => "rename",
+                _ => "write",
+            };
+            TableError::Io { path, action: action.into(), source }
+        }
+        other => TableError::Io { path: path.to_path_buf(), action: "write".into(), source: io::Error::other(other.to_string()) },
     }
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    File::open(dir).and_then(|d| d.sync_all()).map_err(io_error(dir, "sync"))
 }
 
 fn check_columns(path: &Path, spec: &TableSpec, columns: &[ColumnRef<'_>]) -> Result<usize, TableError> {
@@ -371,6 +363,7 @@ fn parquet_schema(spec: &TableSpec) -> Result<Type, ParquetError> {
                 ColumnKind::I64 => (PhysicalType::INT64, Some(LogicalType::integer(64, true)), Repetition::REQUIRED),
                 ColumnKind::F64 => (PhysicalType::DOUBLE, None, Repetition::REQUIRED),
                 ColumnKind::OptionalF64 => (PhysicalType::DOUBLE, None, Repetition::OPTIONAL),
+                ColumnKind::Text => (PhysicalType::BYTE_ARRAY, Some(LogicalType::String), Repetition::REQUIRED),
             };
             Type::primitive_type_builder(c.name, physical)
                 .with_logical_type(logical)
@@ -382,7 +375,7 @@ fn parquet_schema(spec: &TableSpec) -> Result<Type, ParquetError> {
     Type::group_type_builder(spec.name).with_fields(fields).build()
 }
 
-fn encode_parquet(out: &mut BufWriter<File>, spec: &TableSpec, columns: &[ColumnRef<'_>]) -> Result<(), ParquetError> {
+fn encode_parquet(out: &mut PartialFile, spec: &TableSpec, columns: &[ColumnRef<'_>]) -> Result<(), ParquetError> {
     let props = WriterProperties::builder()
         .set_dictionary_enabled(false)
         .set_statistics_enabled(EnabledStatistics::Chunk)
@@ -408,6 +401,10 @@ fn encode_parquet(out: &mut BufWriter<File>, spec: &TableSpec, columns: &[Column
                 let defs: Vec<i16> = v.iter().map(|x| i16::from(x.is_some())).collect();
                 let values: Vec<f64> = v.iter().flatten().copied().collect();
                 cw.typed::<DoubleType>().write_batch(&values, Some(&defs), None)?;
+            }
+            ColumnRef::Text(v) => {
+                let bytes: Vec<ByteArray> = v.iter().map(|t| ByteArray::from(t.as_str())).collect();
+                cw.typed::<ByteArrayType>().write_batch(&bytes, None, None)?;
             }
         }
         cw.close()?;
@@ -472,10 +469,10 @@ pub fn read_parquet(path: &Path, spec: &TableSpec) -> Result<TableData, TableErr
             .find(|&i| schema.column(i).name() == c.name)
             .ok_or_else(|| schema_error(path, format!("column {} is missing", c.name)))?;
         let d = schema.column(i);
-        let physical = if c.kind == ColumnKind::F64 || c.kind == ColumnKind::OptionalF64 {
-            PhysicalType::DOUBLE
-        } else {
-            PhysicalType::INT64
+        let physical = match c.kind {
+            ColumnKind::F64 | ColumnKind::OptionalF64 => PhysicalType::DOUBLE,
+            ColumnKind::Text => PhysicalType::BYTE_ARRAY,
+            ColumnKind::U64 | ColumnKind::I64 => PhysicalType::INT64,
         };
         let max_def = i16::from(c.kind == ColumnKind::OptionalF64);
         if d.physical_type() != physical || d.max_def_level() != max_def || d.max_rep_level() != 0 {
@@ -522,6 +519,14 @@ fn read_column(reader: parquet::column::reader::ColumnReader, rows: usize, data:
         }
         ColumnData::I64(out) => read_required::<Int64Type>(reader, rows, out)?,
         ColumnData::F64(out) => read_required::<DoubleType>(reader, rows, out)?,
+        ColumnData::Text(out) => {
+            let mut bytes = Vec::with_capacity(rows);
+            read_required::<ByteArrayType>(reader, rows, &mut bytes)?;
+            for b in bytes {
+                let text = b.as_utf8().map_err(ReadFailure::Parquet)?;
+                out.push(text.to_string());
+            }
+        }
         ColumnData::OptionalF64(out) => {
             let mut r = get_typed_column_reader::<DoubleType>(reader);
             let (mut defs, mut values) = (Vec::with_capacity(rows), Vec::with_capacity(rows));
@@ -596,6 +601,7 @@ pub fn read_csv(path: &Path, spec: &TableSpec) -> Result<TableData, TableError> 
                 ColumnData::U64(v) => v.push(field.parse().map_err(|_| bad())?),
                 ColumnData::I64(v) => v.push(field.parse().map_err(|_| bad())?),
                 ColumnData::F64(v) => v.push(field.parse().map_err(|_| bad())?),
+                ColumnData::Text(v) => v.push(field.to_string()),
                 ColumnData::OptionalF64(v) => {
                     v.push(if field.is_empty() { None } else { Some(field.parse().map_err(|_| bad())?) })
                 }
@@ -783,10 +789,10 @@ pub struct RunMetadata {
     pub source_file: String,
     /// Its format name (`mcap`, `gsd`, `lammps-dump`, `h5md`).
     pub format: String,
-    /// Dilation layout (`pristine`, `positive`, `negative`).
-    pub layout: String,
-    /// Nodes per side.
-    #[serde(rename = "L_N")]
+    /// Dilation layout.
+    pub layout: Layout,
+    /// Nodes per side L_N (`L_N` in files of before issue 15).
+    #[serde(alias = "L_N")]
     pub n_side: usize,
     /// Dilation strain ε.
     pub eps: f64,
@@ -956,7 +962,7 @@ pub fn write_reduction(
         replicate: source.replicate.clone(),
         source_file: source.source_file.clone(),
         format: source.format.clone(),
-        layout: p.layout.name().into(),
+        layout: p.layout,
         n_side: p.n_side,
         eps: p.effective_eps(),
         k: p.k,
@@ -1036,6 +1042,7 @@ pub fn read_run_metadata(path: &Path) -> Result<RunMetadata, TableError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::fs;
     use crate::observables::{FrameSeries, FrameView, HeightSpectrum, Snapshots};
     use pucker::geometry::PeriodicBox;
     use pucker::init::{InitialState, Rng, initial_positions};
@@ -1203,11 +1210,11 @@ mod tests {
         // The metadata reads back as written and carries what summarize needs.
         let back = read_run_metadata(&dir.join("r7.meta.json")).expect("reads");
         assert_eq!(back, meta);
-        assert_eq!((back.n_side, back.layout.as_str(), back.eps, back.temperature), (8, "positive", 0.1, Some(0.2)));
+        assert_eq!((back.n_side, back.layout, back.eps, back.temperature), (8, Layout::Positive, 0.1, Some(0.2)));
         assert_eq!((back.frames_read, back.spin_rule.as_str(), back.energy_source.as_str()), (3, SPIN_RULE, "recomputed"));
         assert_eq!(back.tables[0].columns.iter().map(|c| c.name.as_str()).collect::<Vec<_>>(), FRAMES_TABLE.columns.iter().map(|c| c.name).collect::<Vec<_>>());
         let json = fs::read_to_string(dir.join("r7.meta.json")).expect("readable");
-        assert!(json.contains("\"L_N\": 8"), "{json}");
+        assert!(json.contains("\"n_side\": 8"), "{json}");
         // summarize's check of a table against the metadata that lists it
         let (meta_path, frames_path) = (dir.join("r7.meta.json"), dir.join("r7.frames.parquet"));
         assert!(check_against_metadata(&back, &meta_path, "frames", &frames_path, 3).is_ok());

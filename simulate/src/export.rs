@@ -126,19 +126,17 @@ pub fn atom_type_count(lattice: &Lattice) -> usize {
 /// The sidecar `P.params.toml` (module docs): what `pucker-analyze reduce` needs to read `P`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Sidecar {
-    /// Nodes per side.
-    #[serde(rename = "L_N")]
+    /// Nodes per side L_N.
     pub n_side: usize,
-    /// Layout name.
-    pub layout: String,
+    /// Layout.
+    pub layout: Layout,
     /// Dilation strain ε.
     pub eps: f64,
     /// Spring constant k.
     pub k: f64,
     /// Bending rigidity κ̂.
     pub kappa: f64,
-    /// Temperature.
-    #[serde(rename = "T")]
+    /// Temperature T.
     pub temperature: f64,
     /// Replicate id.
     pub run: String,
@@ -160,7 +158,7 @@ impl Sidecar {
         let m = &cfg.model;
         Sidecar {
             n_side: m.n_side,
-            layout: m.layout.name().into(),
+            layout: m.layout,
             eps: m.effective_eps(),
             k: m.k,
             kappa: m.kappa,
@@ -224,7 +222,7 @@ pub fn export_command(cfg: &RunConfig, engine: Engine, dir: &Path, run: &str) ->
 
 /// Write the export folder for a given starting state.
 pub fn export_state(cfg: &RunConfig, engine: Engine, dir: &Path, run: &str, start: &StartingState) -> Result<ExportSummary, SimError> {
-    let lattice = Lattice::new(cfg.model).map_err(|e| SimError::Config(e.to_string()))?;
+    let lattice = Lattice::new(cfg.model)?;
     let topology = Topology::new(&lattice);
     std::fs::create_dir_all(dir).map_err(|e| SimError::Config(format!("cannot create output folder {}: {e}", dir.display())))?;
     let exported = match engine {
@@ -276,12 +274,14 @@ pub fn export_state(cfg: &RunConfig, engine: Engine, dir: &Path, run: &str, star
     })
 }
 
-/// Write `bytes` to `path` through `PATH.partial` and a rename.
+/// Write `bytes` to `path` through the one atomic writer, [`pucker_schema::PartialFile`].
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<PathBuf, SimError> {
     let mut file = pucker_schema::PartialFile::create(path)?;
-    file.write_all(bytes).map_err(|source| {
-        SimError::Trajectory(pucker_schema::SchemaError::Io { path: file.partial().to_path_buf(), operation: "writing".into(), source })
-    })?;
+    if let Err(source) = file.write_all(bytes) {
+        let path = file.partial().to_path_buf();
+        file.abandon();
+        return Err(SimError::Trajectory(pucker_schema::SchemaError::Io { path, operation: "writing".into(), source }));
+    }
     Ok(file.commit()?)
 }
 
