@@ -8,8 +8,9 @@
 
 use std::fmt;
 
-/// Which sites carry dilations and which of them buckle (docs/model.md §1, §4).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+/// Which sites carry dilations and which of them buckle (docs/model.md §1, §4). Ordered as declared
+/// (pristine, positive, negative): the order of series and tables.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Layout {
     /// No dilations: every rest length is that of the flat square lattice.
     Pristine,

@@ -183,6 +183,10 @@ pub struct FiguresArgs {
     /// Output folder.
     #[arg(long)]
     pub out: PathBuf,
+    /// Image format of the drawings: `svg`, or `png` (the same SVG rasterised by resvg at 2 px per SVG
+    /// pixel); the data files are the same either way.
+    #[arg(long, value_enum, default_value_t = crate::figures::ImageFormat::Svg)]
+    pub format: crate::figures::ImageFormat,
 }
 
 /// Run the command line; returns what to print on success.
@@ -251,9 +255,9 @@ pub fn run(cli: Cli) -> Result<String, AnalyzeError> {
             }
             Ok(text)
         }
-        Command::Figures(FiguresArgs { summary, fss, out }) => {
+        Command::Figures(FiguresArgs { summary, fss, out, format }) => {
             let _lock = crate::lock::lock_output(&out)?;
-            let outcomes = crate::figure_set::render_all(&summary, fss.as_deref(), &out)?;
+            let outcomes = crate::figure_set::render_all(&summary, fss.as_deref(), &out, format)?;
             let mut text = String::new();
             let mut written = 0;
             for o in &outcomes {

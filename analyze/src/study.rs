@@ -113,7 +113,7 @@ pub fn run_study(file: &Path) -> Result<StudyReport, AnalyzeError> {
             false
         }
     };
-    let outcomes = crate::figure_set::render_all(&summary, fss_ok.then_some(fss_dir.as_path()), &out.join("figures"))?;
+    let outcomes = crate::figure_set::render_all(&summary, fss_ok.then_some(fss_dir.as_path()), &out.join("figures"), crate::figures::ImageFormat::Svg)?;
     for o in outcomes {
         match o {
             crate::figures::FigureOutcome::Written { .. } => report.figures += 1,

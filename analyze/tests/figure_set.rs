@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use pucker_analyze::figure_set::{FigureSetError, render_all};
-use pucker_analyze::figures::{FigureOutcome, StoredFigure, read_figure};
+use pucker_analyze::figures::{FigureOutcome, ImageFormat, StoredFigure, read_figure};
 
 fn fixture() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/figure_set")
@@ -36,9 +36,9 @@ fn by_name(outcomes: &[FigureOutcome]) -> BTreeMap<String, Result<(), String>> {
     outcomes
         .iter()
         .map(|o| match o {
-            FigureOutcome::Written { svg, csv } => {
-                assert!(svg.is_file() && csv.is_file(), "{o}");
-                let name = svg.file_stem().unwrap().to_string_lossy().into_owned();
+            FigureOutcome::Written { image, csv } => {
+                assert!(image.is_file() && csv.is_file() && csv.with_extension("json").is_file(), "{o}");
+                let name = image.file_stem().unwrap().to_string_lossy().into_owned();
                 assert_eq!(csv.file_stem().unwrap().to_string_lossy(), name);
                 (name, Ok(()))
             }
@@ -47,15 +47,14 @@ fn by_name(outcomes: &[FigureOutcome]) -> BTreeMap<String, Result<(), String>> {
         .collect()
 }
 
-const WRITTEN: [&str; 31] = [
+const WRITTEN: [&str; 30] = [
     "fig1_afm_top_view_negative",
     "fig1_afm_top_view_positive",
     "fig1_relaxed_height_negative",
     "fig1_relaxed_height_positive",
     "fig2_m2_vs_T",
-    "fig2_spins_negative_L12_T0.2",
-    "fig2_spins_positive_L12_T0.15",
-    "fig2_spins_positive_L12_T0.2",
+    "fig2_spins_negative",
+    "fig2_spins_positive",
     "fig3_chi_prime_vs_T_negative",
     "fig3_chi_prime_vs_T_positive",
     "fig3_heat_capacity_vs_T_negative",
@@ -85,7 +84,7 @@ const WRITTEN: [&str; 31] = [
 fn full_fixture_writes_every_figure_it_has_data_for() {
     let out = tempfile::tempdir().unwrap();
     let fx = fixture();
-    let outcomes = render_all(&fx.join("summary"), Some(&fx.join("fss")), out.path()).unwrap();
+    let outcomes = render_all(&fx.join("summary"), Some(&fx.join("fss")), out.path(), ImageFormat::Svg).unwrap();
     let got = by_name(&outcomes);
     let written: Vec<&str> = got
         .iter()
@@ -108,7 +107,7 @@ fn full_fixture_writes_every_figure_it_has_data_for() {
     assert!(out.path().join("exponents.md").is_file());
     // Nothing else in the directory: no temporary files left behind.
     let files = std::fs::read_dir(out.path()).unwrap().count();
-    assert_eq!(files, 2 * WRITTEN.len() + 1);
+    assert_eq!(files, 3 * WRITTEN.len() + 1);
 }
 
 /// The m² of observables.csv, read independently of the crate: (layout, n_side) → [(T, m2, m2_err)].
@@ -148,7 +147,7 @@ fn m2_from_table(path: &Path) -> BTreeMap<(String, u32), Vec<M2Row>> {
 fn m2_figure_holds_the_table_values_in_layout_size_temperature_order() {
     let out = tempfile::tempdir().unwrap();
     let fx = fixture();
-    render_all(&fx.join("summary"), Some(&fx.join("fss")), out.path()).unwrap();
+    render_all(&fx.join("summary"), Some(&fx.join("fss")), out.path(), ImageFormat::Svg).unwrap();
     let StoredFigure::Plot(fig) = read_figure(&out.path().join("fig2_m2_vs_T.csv")).unwrap() else {
         panic!("fig2_m2_vs_T is not a plot");
     };
@@ -187,7 +186,7 @@ fn m2_figure_holds_the_table_values_in_layout_size_temperature_order() {
 fn chi_prime_is_rescaled_by_one_minus_two_over_pi_and_reweighted_gaps_where_unreliable() {
     let out = tempfile::tempdir().unwrap();
     let fx = fixture();
-    render_all(&fx.join("summary"), Some(&fx.join("fss")), out.path()).unwrap();
+    render_all(&fx.join("summary"), Some(&fx.join("fss")), out.path(), ImageFormat::Svg).unwrap();
     let read = |name: &str| match read_figure(&out.path().join(format!("{name}.csv"))).unwrap() {
         StoredFigure::Plot(f) => f,
         StoredFigure::Map(_) => panic!("{name} is a map"),
@@ -206,11 +205,14 @@ fn chi_prime_is_rescaled_by_one_minus_two_over_pi_and_reweighted_gaps_where_unre
     );
 
     let cp = read("fig3_chi_prime_vs_T_positive");
+    // The reweighted line of a size has no legend entry (it shares the colour of the size's points);
+    // its CSV rows carry kind = reweighted and L_N = 12.
     let line = cp
         .series
         .iter()
-        .find(|s| s.label == "L_{N} = 12 reweighted")
+        .find(|s| s.key.kind == "reweighted" && s.key.n_side == Some(12))
         .unwrap();
+    assert!(line.label.is_empty());
     // reliable = 0 at the two ends of the fixture's grid (T = 0.15, 0.25): no line there.
     assert_eq!(line.x.len(), 11);
     assert!(line.y[0].is_nan() && line.y[10].is_nan());
@@ -245,7 +247,7 @@ fn missing_tables_and_columns_are_skipped_naming_them() {
     std::fs::write(&obs, edited).unwrap();
 
     let out = tempfile::tempdir().unwrap();
-    let got = by_name(&render_all(&summary, None, out.path()).unwrap());
+    let got = by_name(&render_all(&summary, None, out.path(), ImageFormat::Svg).unwrap());
     let needs = |name: &str| got[name].clone().expect_err(name);
     assert!(needs("figS_equilibration_energy").contains("traces.csv"));
     assert!(needs("figS_equilibration_energy").contains("not found"));
@@ -280,12 +282,12 @@ fn a_rerun_without_a_table_removes_the_stale_figures() {
     let dir = copy_fixture();
     let (summary, fss) = (dir.path().join("summary"), dir.path().join("fss"));
     let out = tempfile::tempdir().unwrap();
-    render_all(&summary, Some(&fss), out.path()).unwrap();
+    render_all(&summary, Some(&fss), out.path(), ImageFormat::Svg).unwrap();
     assert!(out.path().join("fig4_alpha_T.svg").is_file());
     assert!(out.path().join("exponents.md").is_file());
     std::fs::remove_file(summary.join("alpha_t.csv")).unwrap();
     std::fs::remove_file(fss.join("exponents.csv")).unwrap();
-    let got = by_name(&render_all(&summary, Some(&fss), out.path()).unwrap());
+    let got = by_name(&render_all(&summary, Some(&fss), out.path(), ImageFormat::Svg).unwrap());
     assert!(
         got["fig4_alpha_T"]
             .as_ref()
@@ -339,7 +341,7 @@ fn a_malformed_number_names_file_line_and_column_and_nothing_is_written() {
     let m2 = line9.split(',').nth(5).unwrap().to_string();
     edit_line(&obs, 9, &format!(",{m2},"), ",0.5x,");
     let out = dir.path().join("figures");
-    let err = render_all(&summary, None, &out).unwrap_err();
+    let err = render_all(&summary, None, &out, ImageFormat::Svg).unwrap_err();
     assert!(matches!(
         err,
         FigureSetError::Parse {
@@ -400,6 +402,7 @@ fn bad_values_in_other_tables_are_errors_with_their_position() {
             &dir.path().join("summary"),
             Some(&dir.path().join("fss")),
             out.path(),
+            ImageFormat::Svg,
         )
         .unwrap_err();
         assert_eq!(
@@ -419,7 +422,7 @@ fn a_repeated_row_is_an_error_naming_both_lines() {
     std::fs::write(&obs, format!("{text}{second}\n")).unwrap();
     let n_lines = text.lines().count() + 1;
     let out = tempfile::tempdir().unwrap();
-    let err = render_all(&dir.path().join("summary"), None, out.path()).unwrap_err();
+    let err = render_all(&dir.path().join("summary"), None, out.path(), ImageFormat::Svg).unwrap_err();
     let msg = err.to_string();
     assert!(
         msg.starts_with(&format!("{}:{n_lines}:3:", obs.display())) && msg.contains("line 2"),
@@ -445,10 +448,10 @@ fn contents(dir: &Path) -> BTreeMap<String, Vec<u8>> {
 fn the_same_tables_give_byte_identical_files() {
     let fx = fixture();
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
-    render_all(&fx.join("summary"), Some(&fx.join("fss")), a.path()).unwrap();
-    render_all(&fx.join("summary"), Some(&fx.join("fss")), b.path()).unwrap();
+    render_all(&fx.join("summary"), Some(&fx.join("fss")), a.path(), ImageFormat::Svg).unwrap();
+    render_all(&fx.join("summary"), Some(&fx.join("fss")), b.path(), ImageFormat::Svg).unwrap();
     // A third run over the first set: rewriting in place changes nothing either.
-    render_all(&fx.join("summary"), Some(&fx.join("fss")), a.path()).unwrap();
+    render_all(&fx.join("summary"), Some(&fx.join("fss")), a.path(), ImageFormat::Svg).unwrap();
     let (ca, cb) = (contents(a.path()), contents(b.path()));
     assert_eq!(ca.keys().collect::<Vec<_>>(), cb.keys().collect::<Vec<_>>());
     for (name, bytes) in &ca {

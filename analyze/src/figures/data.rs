@@ -1,15 +1,25 @@
-//! The CSV data written beside every figure, and reading it back (format: module docs of
-//! [`figures`](super)).
+//! The data written beside every figure, `NAME.json` (what the figure is) and `NAME.csv` (its
+//! numbers), and reading them back (format: module docs of [`figures`](super)).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use super::{Figure, FigureError, MapFigure, MapKind, Scale, Series, SeriesStyle};
+use pucker::lattice::Layout;
+use serde::{Deserialize, Serialize};
 
-/// First line of every figure data file.
-const MAGIC: &str = "# pucker figure v1";
+use super::{Figure, FigureError, MapFigure, MapKind, MapPanel, Scale, Series, SeriesKey, SeriesStyle};
+use crate::csv::{CsvTable, quote};
 
-/// A figure read back from its data file.
+/// The `format` of every figure description.
+const FORMAT: &str = "pucker figure";
+/// Its version.
+const VERSION: u32 = 2;
+/// Header of a plot's CSV.
+const PLOT_HEADER: &str = "series,layout,L_N,T,kind,x,y,y_err";
+/// Header of a map's CSV.
+const MAP_HEADER: &str = "panel,ix,iy,value";
+
+/// A figure read back from its data files.
 #[derive(Debug, Clone, PartialEq)]
 pub enum StoredFigure {
     /// A plot (its `needs` is empty: it is not stored).
@@ -28,397 +38,363 @@ impl StoredFigure {
     }
 }
 
-/// Escapes `\` and line breaks so a label fits on one comment line.
-fn escape(s: &str) -> String {
-    s.replace('\\', "\\\\")
-        .replace('\n', "\\n")
-        .replace('\r', "\\r")
+/// `NAME.json`.
+#[derive(Serialize, Deserialize)]
+struct Meta {
+    format: String,
+    version: u32,
+    name: String,
+    title: String,
+    x_label: String,
+    y_label: String,
+    #[serde(flatten)]
+    body: Body,
 }
 
-/// Inverse of [`escape`].
-fn unescape(s: &str) -> String {
-    let mut out = String::with_capacity(s.len());
-    let mut chars = s.chars();
-    while let Some(c) = chars.next() {
-        if c != '\\' {
-            out.push(c);
-            continue;
-        }
-        match chars.next() {
-            Some('n') => out.push('\n'),
-            Some('r') => out.push('\r'),
-            Some(other) => out.push(other),
-            None => out.push('\\'),
-        }
+#[derive(Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+enum Body {
+    Plot {
+        /// How the drawing shows the numbers: absent for a plot, `table` for a text table.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        drawn_as: Option<String>,
+        x_scale: ScaleName,
+        y_scale: ScaleName,
+        series: Vec<SeriesMeta>,
+    },
+    Map {
+        map: MapName,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        colorbar_label: Option<String>,
+        columns: usize,
+        panels: Vec<PanelMeta>,
+    },
+}
+
+#[derive(Serialize, Deserialize, Clone, Copy)]
+#[serde(rename_all = "snake_case")]
+enum ScaleName {
+    Linear,
+    Log,
+}
+
+#[derive(Serialize, Deserialize, Clone, Copy)]
+#[serde(rename_all = "snake_case")]
+enum MapName {
+    Height,
+    Spin,
+}
+
+#[derive(Serialize, Deserialize, Clone, Copy)]
+#[serde(rename_all = "snake_case")]
+enum StyleName {
+    Points,
+    Line,
+    LinePoints,
+    DashedLine,
+    Reference,
+}
+
+#[derive(Serialize, Deserialize)]
+struct SeriesMeta {
+    label: String,
+    style: StyleName,
+    has_err: bool,
+    layout: Option<String>,
+    #[serde(rename = "L_N")]
+    n_side: Option<u32>,
+    #[serde(rename = "T")]
+    temperature: Option<f64>,
+    kind: String,
+}
+
+#[derive(Serialize, Deserialize)]
+struct PanelMeta {
+    title: String,
+    nx: usize,
+    ny: usize,
+    x_range: [f64; 2],
+    y_range: [f64; 2],
+}
+
+fn scale_name(s: Scale) -> ScaleName {
+    match s {
+        Scale::Linear => ScaleName::Linear,
+        Scale::Log => ScaleName::Log,
     }
-    out
 }
 
-/// A CSV field, quoted (RFC 4180) when it holds a comma, quote or line break.
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
+fn scale_of(s: ScaleName) -> Scale {
+    match s {
+        ScaleName::Linear => Scale::Linear,
+        ScaleName::Log => Scale::Log,
     }
 }
 
-/// A float in Rust's shortest round-trip form (`1.5e-1`, `NaN`, `inf`).
+fn style_name(s: SeriesStyle) -> StyleName {
+    match s {
+        SeriesStyle::Points => StyleName::Points,
+        SeriesStyle::Line => StyleName::Line,
+        SeriesStyle::LinePoints => StyleName::LinePoints,
+        SeriesStyle::DashedLine => StyleName::DashedLine,
+        SeriesStyle::Reference => StyleName::Reference,
+    }
+}
+
+fn style_of(s: StyleName) -> SeriesStyle {
+    match s {
+        StyleName::Points => SeriesStyle::Points,
+        StyleName::Line => SeriesStyle::Line,
+        StyleName::LinePoints => SeriesStyle::LinePoints,
+        StyleName::DashedLine => SeriesStyle::DashedLine,
+        StyleName::Reference => SeriesStyle::Reference,
+    }
+}
+
+/// A float in Rust's shortest round-trip form (`1.5e-1`); empty when not finite.
 fn float(v: f64) -> String {
-    format!("{v:e}")
+    if v.is_finite() { format!("{v:e}") } else { String::new() }
 }
 
-fn scale_name(s: Scale) -> &'static str {
-    match s {
-        Scale::Linear => "linear",
-        Scale::Log => "log",
-    }
+fn json(meta: &Meta) -> String {
+    // Serialising plain structs of strings, integers and finite floats cannot fail.
+    serde_json::to_string_pretty(meta).unwrap_or_default() + "\n"
 }
 
-fn style_name(s: SeriesStyle) -> &'static str {
-    match s {
-        SeriesStyle::Points => "points",
-        SeriesStyle::Line => "line",
-        SeriesStyle::LinePoints => "line_points",
-    }
-}
-
-/// The data file of a plot.
-pub(crate) fn plot_csv(fig: &Figure) -> String {
-    let mut out = String::new();
-    let _ = writeln!(out, "{MAGIC}\n# kind: plot\n# name: {}", fig.name);
-    let _ = writeln!(out, "# title: {}", escape(&fig.title));
-    let _ = writeln!(
-        out,
-        "# x_label: {}\n# y_label: {}",
-        escape(&fig.x_label),
-        escape(&fig.y_label)
-    );
-    let _ = writeln!(
-        out,
-        "# x_scale: {}\n# y_scale: {}",
-        scale_name(fig.x_scale),
-        scale_name(fig.y_scale)
-    );
-    for s in &fig.series {
-        let err = if s.y_err.is_some() { "err" } else { "noerr" };
-        let _ = writeln!(
-            out,
-            "# series: {} {err} {}",
-            style_name(s.style),
-            escape(&s.label)
+/// The CSV and JSON of a plot; `drawn_as` is `Some("table")` for the numbers of a text table.
+pub(crate) fn plot_files(fig: &Figure, drawn_as: Option<&str>) -> (String, String) {
+    let mut csv = format!("{PLOT_HEADER}\n");
+    for (k, s) in fig.series.iter().enumerate() {
+        let key = &s.key;
+        let prefix = format!(
+            "{k},{},{},{},{}",
+            key.layout.map_or("", Layout::name),
+            key.n_side.map(|n| n.to_string()).unwrap_or_default(),
+            key.temperature.map(float).unwrap_or_default(),
+            quote(&key.kind),
         );
-    }
-    out.push_str("series,x,y,y_err\n");
-    for s in &fig.series {
-        let label = csv_field(&s.label);
         for i in 0..s.len() {
             let err = s.y_err.as_ref().map(|e| float(e[i])).unwrap_or_default();
-            let _ = writeln!(out, "{label},{},{},{err}", float(s.x[i]), float(s.y[i]));
+            let _ = writeln!(csv, "{prefix},{},{},{err}", float(s.x[i]), float(s.y[i]));
         }
     }
-    out
+    let meta = Meta {
+        format: FORMAT.into(),
+        version: VERSION,
+        name: fig.name.clone(),
+        title: fig.title.clone(),
+        x_label: fig.x_label.clone(),
+        y_label: fig.y_label.clone(),
+        body: Body::Plot {
+            drawn_as: drawn_as.map(str::to_string),
+            x_scale: scale_name(fig.x_scale),
+            y_scale: scale_name(fig.y_scale),
+            series: fig
+                .series
+                .iter()
+                .map(|s| SeriesMeta {
+                    label: s.label.clone(),
+                    style: style_name(s.style),
+                    has_err: s.y_err.is_some(),
+                    layout: s.key.layout.map(|l| l.name().to_string()),
+                    n_side: s.key.n_side,
+                    temperature: s.key.temperature,
+                    kind: s.key.kind.clone(),
+                })
+                .collect(),
+        },
+    };
+    (csv, json(&meta))
 }
 
-/// The data file of a map.
-pub(crate) fn map_csv(map: &MapFigure) -> String {
-    let mut out = String::new();
-    let _ = writeln!(out, "{MAGIC}\n# kind: map\n# name: {}", map.name);
-    let _ = writeln!(out, "# title: {}", escape(&map.title));
-    let _ = writeln!(
-        out,
-        "# x_label: {}\n# y_label: {}",
-        escape(&map.x_label),
-        escape(&map.y_label)
-    );
-    match &map.kind {
-        MapKind::Height { colorbar_label } => {
-            let _ = writeln!(
-                out,
-                "# map: height\n# colorbar_label: {}",
-                escape(colorbar_label)
-            );
-        }
-        MapKind::Spin => out.push_str("# map: spin\n"),
-    }
-    let _ = writeln!(out, "# nx: {}\n# ny: {}", map.nx, map.ny);
-    let _ = writeln!(
-        out,
-        "# x_range: {} {}",
-        float(map.x_range.0),
-        float(map.x_range.1)
-    );
-    let _ = writeln!(
-        out,
-        "# y_range: {} {}",
-        float(map.y_range.0),
-        float(map.y_range.1)
-    );
-    out.push_str("ix,iy,value\n");
-    for iy in 0..map.ny {
-        for ix in 0..map.nx {
-            let _ = writeln!(out, "{ix},{iy},{}", float(map.values[iy * map.nx + ix]));
-        }
-    }
-    out
-}
-
-/// Splits one CSV record into fields (RFC 4180 quoting; no line breaks inside fields).
-fn split_record(line: &str) -> Result<Vec<String>, String> {
-    let mut fields = Vec::new();
-    let mut field = String::new();
-    let mut chars = line.chars().peekable();
-    let mut quoted = false;
-    let mut at_start = true;
-    while let Some(c) = chars.next() {
-        if quoted {
-            if c == '"' {
-                if chars.peek() == Some(&'"') {
-                    field.push('"');
-                    chars.next();
-                } else {
-                    quoted = false;
-                }
-            } else {
-                field.push(c);
+/// The CSV and JSON of a map figure.
+pub(crate) fn map_files(map: &MapFigure) -> (String, String) {
+    let mut csv = format!("{MAP_HEADER}\n");
+    for (p, panel) in map.panels.iter().enumerate() {
+        for iy in 0..panel.ny {
+            for ix in 0..panel.nx {
+                let _ = writeln!(csv, "{p},{ix},{iy},{}", float(panel.values[iy * panel.nx + ix]));
             }
-        } else if c == '"' && at_start {
-            quoted = true;
-            at_start = false;
-        } else if c == ',' {
-            fields.push(std::mem::take(&mut field));
-            at_start = true;
-        } else {
-            field.push(c);
-            at_start = false;
         }
     }
-    if quoted {
-        return Err("unterminated quoted field".into());
-    }
-    fields.push(field);
-    Ok(fields)
+    let (kind, colorbar_label) = match &map.kind {
+        MapKind::Height { colorbar_label } => (MapName::Height, Some(colorbar_label.clone())),
+        MapKind::Spin => (MapName::Spin, None),
+    };
+    let meta = Meta {
+        format: FORMAT.into(),
+        version: VERSION,
+        name: map.name.clone(),
+        title: map.title.clone(),
+        x_label: map.x_label.clone(),
+        y_label: map.y_label.clone(),
+        body: Body::Map {
+            map: kind,
+            colorbar_label,
+            columns: map.columns,
+            panels: map
+                .panels
+                .iter()
+                .map(|p| PanelMeta {
+                    title: p.title.clone(),
+                    nx: p.nx,
+                    ny: p.ny,
+                    x_range: [p.x_range.0, p.x_range.1],
+                    y_range: [p.y_range.0, p.y_range.1],
+                })
+                .collect(),
+        },
+    };
+    (csv, json(&meta))
 }
 
-/// Reader state of one data file, for error positions.
-struct Parser<'a> {
-    path: &'a Path,
-    line: usize,
+fn parse_err(path: &Path, line: usize, message: impl Into<String>) -> FigureError {
+    FigureError::Parse { path: path.to_path_buf(), line, message: message.into() }
 }
 
-impl Parser<'_> {
-    fn err(&self, message: impl Into<String>) -> FigureError {
-        FigureError::Parse {
-            path: self.path.to_path_buf(),
-            line: self.line,
-            message: message.into(),
-        }
-    }
-
-    fn float(&self, s: &str, what: &str) -> Result<f64, FigureError> {
-        s.parse::<f64>()
-            .map_err(|_| self.err(format!("{what}: {s:?} is not a number")))
-    }
-
-    fn usize(&self, s: &str, what: &str) -> Result<usize, FigureError> {
-        s.parse::<usize>()
-            .map_err(|_| self.err(format!("{what}: {s:?} is not a non-negative integer")))
-    }
-
-    fn scale(&self, s: &str) -> Result<Scale, FigureError> {
-        match s {
-            "linear" => Ok(Scale::Linear),
-            "log" => Ok(Scale::Log),
-            _ => Err(self.err(format!("unknown scale {s:?} (linear, log)"))),
-        }
-    }
-
-    fn range(&self, s: &str, what: &str) -> Result<(f64, f64), FigureError> {
-        match s.split_once(' ') {
-            Some((a, b)) => Ok((self.float(a, what)?, self.float(b, what)?)),
-            None => Err(self.err(format!("{what}: expected two numbers"))),
-        }
-    }
-}
-
-/// Whether `text` is a figure data file (starts with the magic line).
-pub(crate) fn is_figure_data(text: &str) -> bool {
-    text.lines().next().map(str::trim_end) == Some(MAGIC)
-}
-
-/// Reads a figure back from its data file `path`.
+/// Reads a figure back from its description `NAME.json` and the `NAME.csv` beside it (`path` may
+/// name either).
 pub fn read_figure(path: &Path) -> Result<StoredFigure, FigureError> {
-    let text = std::fs::read_to_string(path).map_err(|e| FigureError::io(path, e))?;
-    parse_figure(path, &text)
-}
-
-/// Parses the text of a figure data file; `path` names it in errors.
-pub(crate) fn parse_figure(path: &Path, text: &str) -> Result<StoredFigure, FigureError> {
-    let mut p = Parser { path, line: 0 };
-    let mut lines = text.lines();
-    p.line = 1;
-    if lines.next().map(str::trim_end) != Some(MAGIC) {
-        return Err(p.err(format!(
-            "not a figure data file: first line must be {MAGIC:?}"
-        )));
+    let json_path = &path.with_extension("json");
+    let text = std::fs::read_to_string(json_path).map_err(|e| FigureError::io(json_path, e))?;
+    let meta: Meta = serde_json::from_str(&text).map_err(|e| parse_err(json_path, e.line(), e.to_string()))?;
+    if meta.format != FORMAT || meta.version != VERSION {
+        return Err(parse_err(json_path, 1, format!("not a {FORMAT} v{VERSION} description")));
     }
-    let mut meta: Vec<(String, String)> = Vec::new();
-    let mut series: Vec<Series> = Vec::new();
-    let header = loop {
-        p.line += 1;
-        let Some(line) = lines.next() else {
-            return Err(p.err("missing header row"));
-        };
-        let line = line.strip_suffix('\r').unwrap_or(line);
-        let Some(comment) = line.strip_prefix("# ") else {
-            break line;
-        };
-        let Some((key, value)) = comment
-            .split_once(": ")
-            .or_else(|| comment.strip_suffix(':').map(|k| (k, "")))
-        else {
-            return Err(p.err(format!("expected '# key: value', found {line:?}")));
-        };
-        if key == "series" {
-            let mut parts = value.splitn(3, ' ');
-            let style = match parts.next() {
-                Some("points") => SeriesStyle::Points,
-                Some("line") => SeriesStyle::Line,
-                Some("line_points") => SeriesStyle::LinePoints,
-                other => return Err(p.err(format!("unknown series style {other:?}"))),
-            };
-            let y_err = match parts.next() {
-                Some("err") => Some(Vec::new()),
-                Some("noerr") => None,
-                other => return Err(p.err(format!("expected err or noerr, found {other:?}"))),
-            };
-            let label = unescape(parts.next().unwrap_or(""));
-            series.push(Series {
-                label,
-                style,
-                x: Vec::new(),
-                y: Vec::new(),
-                y_err,
-            });
+    let csv_path = json_path.with_extension("csv");
+    let csv_text = std::fs::read_to_string(&csv_path).map_err(|e| FigureError::io(&csv_path, e))?;
+    let table = CsvTable::parse(&csv_path, &csv_text).map_err(|e| parse_err(&csv_path, e.line, e.message))?;
+    let at = |row: usize| table.lines[row];
+    let num = |row: usize, col: usize, what: &str| -> Result<f64, FigureError> {
+        let s = &table.rows[row][col];
+        if s.is_empty() {
+            return Ok(f64::NAN);
+        }
+        s.parse().map_err(|_| parse_err(&csv_path, at(row), format!("{what}: {s:?} is not a number")))
+    };
+    let index = |row: usize, col: usize, what: &str, below: usize| -> Result<usize, FigureError> {
+        let s = &table.rows[row][col];
+        s.parse::<usize>()
+            .ok()
+            .filter(|v| *v < below)
+            .ok_or_else(|| parse_err(&csv_path, at(row), format!("{what}: {s:?} is not an index below {below}")))
+    };
+    let expect_header = |h: &str| {
+        if table.header.join(",") == h {
+            Ok(())
         } else {
-            meta.push((key.to_string(), unescape(value)));
+            Err(parse_err(&csv_path, 1, format!("expected header row {h}, found {:?}", table.header.join(","))))
         }
     };
-    let get = |key: &str| meta.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str());
-    let need = |key: &str| get(key).ok_or_else(|| p.err(format!("missing '# {key}:' line")));
-    let name = need("name")?.to_string();
-    let title = need("title")?.to_string();
-    let x_label = need("x_label")?.to_string();
-    let y_label = need("y_label")?.to_string();
-    match need("kind")? {
-        "plot" => {
-            let x_scale = p.scale(need("x_scale")?)?;
-            let y_scale = p.scale(need("y_scale")?)?;
-            if header != "series,x,y,y_err" {
-                return Err(p.err(format!(
-                    "expected header row series,x,y,y_err, found {header:?}"
-                )));
+    match meta.body {
+        Body::Plot { x_scale, y_scale, series, .. } => {
+            expect_header(PLOT_HEADER)?;
+            let mut out = Vec::with_capacity(series.len());
+            for m in series {
+                let layout = match &m.layout {
+                    Some(l) => Some(Layout::from_name(l).ok_or_else(|| parse_err(json_path, 1, format!("unknown layout {l:?}")))?),
+                    None => None,
+                };
+                out.push(Series {
+                    label: m.label,
+                    key: SeriesKey { layout, n_side: m.n_side, temperature: m.temperature, kind: m.kind },
+                    style: style_of(m.style),
+                    x: Vec::new(),
+                    y: Vec::new(),
+                    y_err: m.has_err.then(Vec::new),
+                });
             }
-            for line in lines {
-                p.line += 1;
-                let line = line.strip_suffix('\r').unwrap_or(line);
-                if line.is_empty() {
-                    continue;
-                }
-                let fields = split_record(line).map_err(|m| p.err(m))?;
-                let [label, x, y, err] = fields.as_slice() else {
-                    return Err(p.err(format!("expected 4 fields, found {}", fields.len())));
-                };
-                let Some(s) = series.iter_mut().find(|s| &s.label == label) else {
-                    return Err(p.err(format!("series {label:?} has no '# series:' line")));
-                };
-                s.x.push(p.float(x, "x")?);
-                s.y.push(p.float(y, "y")?);
-                match (&mut s.y_err, err.is_empty()) {
-                    (Some(e), false) => e.push(p.float(err, "y_err")?),
-                    (None, true) => {}
-                    (Some(_), true) => return Err(p.err(format!("series {label:?} needs y_err"))),
-                    (None, false) => return Err(p.err(format!("series {label:?} has no y_err"))),
+            let n = out.len();
+            for row in 0..table.rows.len() {
+                let s = &mut out[index(row, 0, "series", n)?];
+                s.x.push(num(row, 5, "x")?);
+                s.y.push(num(row, 6, "y")?);
+                let err = &table.rows[row][7];
+                match &mut s.y_err {
+                    Some(e) => e.push(num(row, 7, "y_err")?),
+                    None if err.is_empty() => {}
+                    None => return Err(parse_err(&csv_path, at(row), format!("series {:?} has no y_err", s.label))),
                 }
             }
             Ok(StoredFigure::Plot(Figure {
-                name,
-                title,
-                x_label,
-                y_label,
-                x_scale,
-                y_scale,
+                name: meta.name,
+                title: meta.title,
+                x_label: meta.x_label,
+                y_label: meta.y_label,
+                x_scale: scale_of(x_scale),
+                y_scale: scale_of(y_scale),
                 needs: String::new(),
-                series,
+                series: out,
             }))
         }
-        "map" => {
-            let kind = match need("map")? {
-                "height" => MapKind::Height {
-                    colorbar_label: need("colorbar_label")?.to_string(),
-                },
-                "spin" => MapKind::Spin,
-                other => return Err(p.err(format!("unknown map kind {other:?} (height, spin)"))),
+        Body::Map { map, colorbar_label, columns, panels } => {
+            expect_header(MAP_HEADER)?;
+            let kind = match map {
+                MapName::Height => MapKind::Height { colorbar_label: colorbar_label.unwrap_or_default() },
+                MapName::Spin => MapKind::Spin,
             };
-            let nx = p.usize(need("nx")?, "nx")?;
-            let ny = p.usize(need("ny")?, "ny")?;
-            let x_range = p.range(need("x_range")?, "x_range")?;
-            let y_range = p.range(need("y_range")?, "y_range")?;
-            if header != "ix,iy,value" {
-                return Err(p.err(format!("expected header row ix,iy,value, found {header:?}")));
+            let mut out: Vec<MapPanel> = Vec::with_capacity(panels.len());
+            let mut seen: Vec<Vec<bool>> = Vec::with_capacity(panels.len());
+            for p in panels {
+                let cells = p.nx.checked_mul(p.ny).ok_or_else(|| parse_err(json_path, 1, "nx·ny overflows"))?;
+                let cells_here = table.rows.len();
+                if cells > cells_here {
+                    return Err(parse_err(&csv_path, 1, format!("a {}×{} panel, but only {cells_here} rows", p.nx, p.ny)));
+                }
+                out.push(MapPanel {
+                    title: p.title,
+                    nx: p.nx,
+                    ny: p.ny,
+                    x_range: (p.x_range[0], p.x_range[1]),
+                    y_range: (p.y_range[0], p.y_range[1]),
+                    values: vec![f64::NAN; cells],
+                });
+                seen.push(vec![false; cells]);
             }
-            let cells = nx.checked_mul(ny).ok_or_else(|| p.err("nx·ny overflows"))?;
-            let mut values = vec![f64::NAN; cells];
-            let mut seen = vec![false; cells];
-            for line in lines {
-                p.line += 1;
-                let line = line.strip_suffix('\r').unwrap_or(line);
-                if line.is_empty() {
-                    continue;
-                }
-                let fields: Vec<&str> = line.split(',').collect();
-                let [ix, iy, v] = fields.as_slice() else {
-                    return Err(p.err(format!("expected 3 fields, found {}", fields.len())));
-                };
-                let (ix, iy) = (p.usize(ix, "ix")?, p.usize(iy, "iy")?);
-                if ix >= nx || iy >= ny {
-                    return Err(p.err(format!("cell ({ix}, {iy}) outside the {nx}×{ny} grid")));
-                }
+            let n = out.len();
+            for row in 0..table.rows.len() {
+                let p = index(row, 0, "panel", n)?;
+                let (nx, ny) = (out[p].nx, out[p].ny);
+                let (ix, iy) = (index(row, 1, "ix", nx)?, index(row, 2, "iy", ny)?);
                 let k = iy * nx + ix;
-                if std::mem::replace(&mut seen[k], true) {
-                    return Err(p.err(format!("cell ({ix}, {iy}) given twice")));
+                if std::mem::replace(&mut seen[p][k], true) {
+                    return Err(parse_err(&csv_path, at(row), format!("panel {p}: cell ({ix}, {iy}) given twice")));
                 }
-                values[k] = p.float(v, "value")?;
+                out[p].values[k] = num(row, 3, "value")?;
             }
-            if let Some(k) = seen.iter().position(|s| !s) {
-                return Err(p.err(format!("cell ({}, {}) missing", k % nx, k / nx)));
+            for (p, s) in seen.iter().enumerate() {
+                if let Some(k) = s.iter().position(|s| !s) {
+                    let nx = out[p].nx;
+                    return Err(parse_err(&csv_path, 1, format!("panel {p}: cell ({}, {}) missing", k % nx, k / nx)));
+                }
             }
             Ok(StoredFigure::Map(MapFigure {
-                name,
-                title,
-                x_label,
-                y_label,
+                name: meta.name,
+                title: meta.title,
+                x_label: meta.x_label,
+                y_label: meta.y_label,
                 kind,
-                nx,
-                ny,
-                x_range,
-                y_range,
-                values,
+                columns,
+                panels: out,
                 needs: String::new(),
             }))
         }
-        other => Err(p.err(format!("unknown kind {other:?} (plot, map)"))),
     }
 }
 
-/// Reads every figure data file (`*.csv` starting with `# pucker figure v1`) of the directory `dir`,
-/// sorted by file name; other files are ignored.
+/// Whether `text` is a figure description (JSON whose `format` is that of the figures).
+fn is_description(text: &str) -> bool {
+    serde_json::from_str::<serde_json::Value>(text).is_ok_and(|v| v.get("format").and_then(|f| f.as_str()) == Some(FORMAT))
+}
+
+/// Reads every figure (`*.json` descriptions of format "pucker figure" and their CSVs) of the
+/// directory `dir`, sorted by file name; other files are ignored. Returns the CSV paths.
 pub fn read_figure_set(dir: &Path) -> Result<Vec<(PathBuf, StoredFigure)>, FigureError> {
     let entries = std::fs::read_dir(dir).map_err(|e| FigureError::io(dir, e))?;
     let mut paths = Vec::new();
     for entry in entries {
         let path = entry.map_err(|e| FigureError::io(dir, e))?.path();
-        if path.extension().is_some_and(|e| e == "csv") && path.is_file() {
+        if path.extension().is_some_and(|e| e == "json") && path.is_file() {
             paths.push(path);
         }
     }
@@ -426,9 +402,9 @@ pub fn read_figure_set(dir: &Path) -> Result<Vec<(PathBuf, StoredFigure)>, Figur
     let mut figures = Vec::new();
     for path in paths {
         let text = std::fs::read_to_string(&path).map_err(|e| FigureError::io(&path, e))?;
-        if is_figure_data(&text) {
-            let fig = parse_figure(&path, &text)?;
-            figures.push((path, fig));
+        if is_description(&text) {
+            let fig = read_figure(&path)?;
+            figures.push((path.with_extension("csv"), fig));
         }
     }
     Ok(figures)

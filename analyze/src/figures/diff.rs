@@ -434,6 +434,19 @@ fn diff_series(old: &Series, new: &Series, opts: &DiffOptions) -> SeriesChange {
     summarize(moves.into_iter(), x_missing, x_added, style_changed)
 }
 
+/// A series for the report: its label, or its key where it has none.
+fn describe(s: &Series) -> String {
+    if !s.label.is_empty() {
+        return s.label.clone();
+    }
+    let k = &s.key;
+    let mut parts = vec![k.kind.clone()];
+    parts.extend(k.layout.map(|l| l.name().to_string()));
+    parts.extend(k.n_side.map(|n| format!("L_N = {n}")));
+    parts.extend(k.temperature.map(|t| format!("T = {t}")));
+    parts.join(", ")
+}
+
 /// Differences of the titles and axis labels of two figures.
 fn label_changes(pairs: &[(&str, &str, &str)]) -> Vec<String> {
     pairs
@@ -455,35 +468,23 @@ fn diff_plots(old: &Figure, new: &Figure, opts: &DiffOptions) -> (Vec<String>, V
             old.x_scale, old.y_scale, new.x_scale, new.y_scale
         ));
     }
+    // Series are paired by label and key (layout, L_N, T, kind).
+    let same = |a: &Series, b: &Series| a.label == b.label && a.key == b.key;
     let mut series = Vec::new();
     for o in &old.series {
-        let change = match new.series.iter().find(|n| n.label == o.label) {
+        let change = match new.series.iter().find(|n| same(o, n)) {
             Some(n) => diff_series(o, n, opts),
             None => SeriesChange::Missing,
         };
-        series.push(SeriesDiff {
-            label: o.label.clone(),
-            change,
-        });
+        series.push(SeriesDiff { label: describe(o), change });
     }
-    for n in new
-        .series
-        .iter()
-        .filter(|n| !old.series.iter().any(|o| o.label == n.label))
-    {
-        series.push(SeriesDiff {
-            label: n.label.clone(),
-            change: SeriesChange::Added,
-        });
+    for n in new.series.iter().filter(|n| !old.series.iter().any(|o| same(o, n))) {
+        series.push(SeriesDiff { label: describe(n), change: SeriesChange::Added });
     }
     (meta, series)
 }
 
-fn diff_maps(
-    old: &MapFigure,
-    new: &MapFigure,
-    opts: &DiffOptions,
-) -> (Vec<String>, Vec<SeriesDiff>) {
+fn diff_maps(old: &MapFigure, new: &MapFigure, opts: &DiffOptions) -> (Vec<String>, Vec<SeriesDiff>) {
     let mut meta = label_changes(&[
         ("title", &old.title, &new.title),
         ("x label", &old.x_label, &new.x_label),
@@ -492,36 +493,42 @@ fn diff_maps(
     if old.kind != new.kind {
         meta.push(format!("map kind changed: {:?} → {:?}", old.kind, new.kind));
     }
-    if old.x_range != new.x_range || old.y_range != new.y_range {
-        meta.push("map extent changed".into());
-    }
-    let change = if (old.nx, old.ny) != (new.nx, new.ny) {
+    if (old.columns, old.panels.len()) != (new.columns, new.panels.len()) {
         meta.push(format!(
-            "grid changed: {}×{} → {}×{}",
-            old.nx, old.ny, new.nx, new.ny
+            "panels changed: {} in {} columns → {} in {} columns",
+            old.panels.len(),
+            old.columns,
+            new.panels.len(),
+            new.columns
         ));
-        SeriesChange::Compared {
-            compared: 0,
-            moved: 0,
-            largest: None,
-            x_missing: Vec::new(),
-            x_added: Vec::new(),
-            style_changed: false,
+    }
+    let mut series = Vec::new();
+    for (p, (o, n)) in old.panels.iter().zip(&new.panels).enumerate() {
+        meta.extend(label_changes(&[("panel title", &o.title, &n.title)]));
+        if o.x_range != n.x_range || o.y_range != n.y_range {
+            meta.push(format!("panel {p}: map extent changed"));
         }
-    } else {
-        let moves = (0..old.values.len()).map(|k| {
-            let at = PointAt::Cell(k % old.nx, k / old.nx);
-            point_move(at, (old.values[k], 0.0), (new.values[k], 0.0), opts)
-        });
-        summarize(moves, Vec::new(), Vec::new(), false)
-    };
-    (
-        meta,
-        vec![SeriesDiff {
-            label: "cells".into(),
-            change,
-        }],
-    )
+        let change = if (o.nx, o.ny) != (n.nx, n.ny) {
+            meta.push(format!("panel {p}: grid changed: {}×{} → {}×{}", o.nx, o.ny, n.nx, n.ny));
+            SeriesChange::Compared {
+                compared: 0,
+                moved: 0,
+                largest: None,
+                x_missing: Vec::new(),
+                x_added: Vec::new(),
+                style_changed: false,
+            }
+        } else {
+            let moves = (0..o.values.len()).map(|k| {
+                let at = PointAt::Cell(k % o.nx, k / o.nx);
+                point_move(at, (o.values[k], 0.0), (n.values[k], 0.0), opts)
+            });
+            summarize(moves, Vec::new(), Vec::new(), false)
+        };
+        let label = if old.panels.len() == 1 { "cells".to_string() } else { format!("cells of panel {p} ({})", o.title) };
+        series.push(SeriesDiff { label, change });
+    }
+    (meta, series)
 }
 
 /// Compares the figure set in `old_dir` (the baseline) with the one in `new_dir` through their data

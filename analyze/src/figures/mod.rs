@@ -14,35 +14,32 @@
 //! Text widths are estimated per character (not per byte) for layout only.
 //!
 //! # Data files
-//! `NAME.csv` starts with comment lines `# key: value` (first line `# pucker figure v1`), then a header
-//! row and one row per point, floats in Rust's shortest round-trip form (`{:e}`), so reading the file
-//! back gives every series bit for bit:
+//! Beside `NAME.svg` (or `NAME.png`) every figure writes `NAME.json`, which describes it, and
+//! `NAME.csv`, its numbers; no comment lines, so any CSV reader takes the file with default options.
+//! A plot's CSV has one row per point with the columns `series,layout,L_N,T,kind,x,y,y_err`:
+//! `series` is the index of the series in the JSON's `series` list, and `layout`, `L_N`, `T`, `kind`
+//! identify it (empty where they do not apply; see [`SeriesKey`]). A map's CSV has the columns
+//! `panel,ix,iy,value`. Floats are in Rust's shortest round-trip form (`{:e}`), missing or
+//! non-finite values empty, so reading the files back gives every finite value bit for bit:
 //! ```text
-//! # pucker figure v1
-//! # kind: plot
-//! # name: chi_prime
-//! # title: χ′ vs T
-//! # x_label: T
-//! # y_label: χ′
-//! # x_scale: linear
-//! # y_scale: log
-//! # series: points err L = 16
-//! # series: line noerr theory
-//! series,x,y,y_err
-//! L = 16,1e-1,2.5e0,1e-1
-//! theory,1e-1,2.4e0,
+//! {"format":"pucker figure","version":2,"name":"chi_prime","title":"χ′ vs T","x_label":"T",
+//!  "y_label":"χ′","kind":"plot","x_scale":"linear","y_scale":"log","series":[{"label":"L_{N} = 16",
+//!  "style":"points","has_err":true,"layout":"positive","L_N":16,"T":null,"kind":"data"}]}
 //! ```
-//! Each `# series:` line gives the style (`points`, `line`, `line_points`), whether the series carries
-//! error bars (`err` / `noerr`) and the label (rest of the line; `\n` and `\\` escaped). Labels are CSV
-//! fields quoted as RFC 4180 when they hold a comma or quote. A map figure (`# kind: map`) has
-//! `# map: height|spin`, `# nx`, `# ny`, `# x_range`, `# y_range`, `# colorbar_label`, and rows
-//! `ix,iy,value`.
+//! ```text
+//! series,layout,L_N,T,kind,x,y,y_err
+//! 0,positive,16,,data,1e-1,2.5e0,1e-1
+//! ```
 
+mod canvas;
 mod data;
 mod diff;
+mod map;
 pub mod notation;
 mod plot;
+mod raster;
 mod render;
+mod table;
 mod text;
 mod ticks;
 
@@ -55,7 +52,10 @@ pub use diff::{
     DiffOptions, DiffReport, FigureChange, FigureDiff, MoveUnit, PointAt, PointMove, SeriesChange,
     SeriesDiff, diff,
 };
-pub use render::{render_figure, render_map, render_overlay};
+pub use render::{render_figure, render_map, render_overlay, render_table};
+pub use table::TextTable;
+
+use pucker::lattice::Layout;
 
 /// Scale of one axis.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -67,6 +67,26 @@ pub enum Scale {
     Log,
 }
 
+/// The image format of the drawings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum ImageFormat {
+    /// `NAME.svg`.
+    #[default]
+    Svg,
+    /// `NAME.png`: the same SVG rasterised by resvg at 2 px per SVG pixel.
+    Png,
+}
+
+impl ImageFormat {
+    /// The file extension.
+    pub fn extension(self) -> &'static str {
+        match self {
+            Self::Svg => "svg",
+            Self::Png => "png",
+        }
+    }
+}
+
 /// How a series is drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SeriesStyle {
@@ -76,14 +96,67 @@ pub enum SeriesStyle {
     Line,
     /// A line with markers (and error bars where present).
     LinePoints,
+    /// A dashed line (a second kind of trace beside [`SeriesStyle::Line`] of the same colour).
+    DashedLine,
+    /// A thin grey dashed reference line (y = 0, y = 1, reference values), outside the colour cycle.
+    Reference,
+}
+
+/// What a series is, as columns of the figure's CSV: its layout, size L_N and temperature where they
+/// apply, and a `kind` (`data`, `reweighted`, `fit`, `theory`, `afm_start`, …: ASCII letters, digits
+/// and `_`). Series of one figure with the same layout, L_N and T share a colour and marker when the
+/// figure has series of more than one such identity; otherwise each kind has its own colour.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SeriesKey {
+    /// The sheet's layout.
+    pub layout: Option<Layout>,
+    /// Nodes per side L_N.
+    pub n_side: Option<u32>,
+    /// Temperature (finite).
+    pub temperature: Option<f64>,
+    /// What the series is.
+    pub kind: String,
+}
+
+impl SeriesKey {
+    /// A key of `kind` with no layout, size or temperature.
+    pub fn new(kind: &str) -> Self {
+        Self { kind: kind.to_string(), ..Self::default() }
+    }
+
+    /// With the layout.
+    pub fn layout(mut self, layout: Layout) -> Self {
+        self.layout = Some(layout);
+        self
+    }
+
+    /// With the size L_N.
+    pub fn size(mut self, n_side: u32) -> Self {
+        self.n_side = Some(n_side);
+        self
+    }
+
+    /// With the temperature.
+    pub fn temperature(mut self, t: f64) -> Self {
+        self.temperature = Some(t);
+        self
+    }
+
+    /// The colour identity: (layout, L_N, T) as ordered bits.
+    pub(crate) fn identity(&self) -> (Option<Layout>, Option<u32>, Option<u64>) {
+        (self.layout, self.n_side, self.temperature.map(f64::to_bits))
+    }
 }
 
 /// One series of a [`Figure`]: points `(x[i], y[i])` with optional symmetric errors `y_err[i]` (one
 /// standard error, drawn as `y ± y_err`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Series {
-    /// Legend label (markup allowed); unique within its figure; empty means no legend entry.
+    /// Legend label (markup allowed); unique within its figure unless empty; empty means no legend
+    /// entry.
     pub label: String,
+    /// What the series is (columns of the CSV).
+    pub key: SeriesKey,
     /// How it is drawn.
     pub style: SeriesStyle,
     /// Abscissae.
@@ -99,6 +172,7 @@ impl Series {
     pub fn points(label: impl Into<String>, x: Vec<f64>, y: Vec<f64>, y_err: Vec<f64>) -> Self {
         Self {
             label: label.into(),
+            key: SeriesKey::default(),
             style: SeriesStyle::Points,
             x,
             y,
@@ -110,11 +184,23 @@ impl Series {
     pub fn line(label: impl Into<String>, x: Vec<f64>, y: Vec<f64>) -> Self {
         Self {
             label: label.into(),
+            key: SeriesKey::default(),
             style: SeriesStyle::Line,
             x,
             y,
             y_err: None,
         }
+    }
+
+    /// A reference line ([`SeriesStyle::Reference`]) of kind `kind`.
+    pub fn reference(label: impl Into<String>, x: Vec<f64>, y: Vec<f64>, kind: &str) -> Self {
+        Self { style: SeriesStyle::Reference, key: SeriesKey::new(kind), ..Self::line(label, x, y) }
+    }
+
+    /// The same series with key `key`.
+    pub fn with_key(mut self, key: SeriesKey) -> Self {
+        self.key = key;
+        self
     }
 
     /// Number of points.
@@ -184,22 +270,14 @@ pub enum MapKind {
     Spin,
 }
 
-/// A 2D map on an `nx × ny` grid of cells: cell `(ix, iy)` holds `values[iy * nx + ix]` and covers
-/// `x ∈ [x0 + ix·dx, x0 + (ix+1)·dx]`, `y ∈ [y0 + iy·dy, y0 + (iy+1)·dy]` with
-/// `dx = (x1 − x0)/nx`, `dy = (y1 − y0)/ny`; `iy = 0` is the bottom row. Cells are drawn with the aspect
-/// ratio of `dx : dy`.
+/// One map panel on an `nx × ny` grid of cells: cell `(ix, iy)` holds `values[iy * nx + ix]` and
+/// covers `x ∈ [x0 + ix·dx, x0 + (ix+1)·dx]`, `y ∈ [y0 + iy·dy, y0 + (iy+1)·dy]` with
+/// `dx = (x1 − x0)/nx`, `dy = (y1 − y0)/ny`; `iy = 0` is the bottom row. Cells are drawn with the
+/// aspect ratio of `dx : dy`. A panel without cells is drawn as an empty frame (no data).
 #[derive(Debug, Clone, PartialEq)]
-pub struct MapFigure {
-    /// File stem, as [`Figure::name`].
-    pub name: String,
-    /// Title (markup allowed).
+pub struct MapPanel {
+    /// Title above the panel (markup allowed; may be empty).
     pub title: String,
-    /// Label of the x axis.
-    pub x_label: String,
-    /// Label of the y axis.
-    pub y_label: String,
-    /// Height or spin map.
-    pub kind: MapKind,
     /// Cells along x.
     pub nx: usize,
     /// Cells along y.
@@ -210,6 +288,33 @@ pub struct MapFigure {
     pub y_range: (f64, f64),
     /// Row-major cell values, length `nx · ny`; non-finite height values are drawn grey.
     pub values: Vec<f64>,
+}
+
+impl MapPanel {
+    /// A panel without cells (a frame with "no data").
+    pub fn empty(title: impl Into<String>) -> Self {
+        Self { title: title.into(), nx: 0, ny: 0, x_range: (0.0, 1.0), y_range: (0.0, 1.0), values: Vec::new() }
+    }
+}
+
+/// A figure of map panels in a grid of `columns` per row (reading order), on common colours: one
+/// scale symmetric about 0 over all panels for heights.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapFigure {
+    /// File stem, as [`Figure::name`].
+    pub name: String,
+    /// Title (markup allowed).
+    pub title: String,
+    /// Label of the x axes.
+    pub x_label: String,
+    /// Label of the y axes.
+    pub y_label: String,
+    /// Height or spin map.
+    pub kind: MapKind,
+    /// Panels per row (≥ 1).
+    pub columns: usize,
+    /// The panels.
+    pub panels: Vec<MapPanel>,
     /// What the map is drawn from, for the skip message when it has no cells.
     pub needs: String,
 }
@@ -219,8 +324,8 @@ pub struct MapFigure {
 pub enum FigureOutcome {
     /// The figure was drawn.
     Written {
-        /// The SVG file.
-        svg: PathBuf,
+        /// The drawing (SVG or PNG).
+        image: PathBuf,
         /// The CSV data beside it.
         csv: PathBuf,
     },
@@ -237,8 +342,8 @@ pub enum FigureOutcome {
 impl fmt::Display for FigureOutcome {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Self::Written { svg, csv } => {
-                write!(f, "wrote {} and {}", svg.display(), csv.display())
+            Self::Written { image, csv } => {
+                write!(f, "wrote {} and {}", image.display(), csv.display())
             }
             Self::Skipped { name, needs } => write!(f, "skipped {name}: needs {needs}"),
         }

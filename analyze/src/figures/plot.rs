@@ -3,7 +3,7 @@
 use plotters::prelude::{BLACK, RGBColor};
 use plotters::style::text_anchor::{HPos, VPos};
 
-use super::render::{
+use super::canvas::{
     AxisMap, Canvas, LABEL_PX, LEGEND_PX, OUTER, Px, TICK_PX, TITLE_PX, axis_labels, draw_axes, svg_document,
     widest,
 };
@@ -26,12 +26,55 @@ const PALETTE: [RGBColor; 10] = [
 ];
 /// Colour of the old series in an overlay.
 const GHOST: RGBColor = RGBColor(0x99, 0x99, 0x99);
+/// Colour of reference lines.
+const REFERENCE: RGBColor = RGBColor(0x66, 0x66, 0x66);
 /// Marker radius, px.
 const MARKER_R: i32 = 4;
 /// Canvas width without legend, px.
 const BASE_WIDTH: i32 = 720;
 /// Canvas height, px.
 const HEIGHT: i32 = 540;
+
+/// The colour (and marker) slot of each series, `None` for reference lines: series of one (layout,
+/// L_N, T) share a slot when the figure has more than one such identity, else each kind has its own.
+fn slots(series: &[Series]) -> Vec<Option<usize>> {
+    let drawn = || series.iter().filter(|s| s.style != SeriesStyle::Reference);
+    let mut identities = Vec::new();
+    let mut kinds: Vec<&str> = Vec::new();
+    for s in drawn() {
+        if !identities.contains(&s.key.identity()) {
+            identities.push(s.key.identity());
+        }
+        if !kinds.contains(&s.key.kind.as_str()) {
+            kinds.push(&s.key.kind);
+        }
+    }
+    let by_identity = identities.len() > 1;
+    // Without any key (hand-made figures), one slot per series.
+    let keyless = series.iter().all(|s| s.key == super::SeriesKey::default());
+    let mut next = 0;
+    series
+        .iter()
+        .map(|s| {
+            if s.style == SeriesStyle::Reference {
+                return None;
+            }
+            let slot = if keyless {
+                next
+            } else if by_identity {
+                identities.iter().position(|i| *i == s.key.identity()).unwrap_or(0)
+            } else {
+                kinds.iter().position(|k| *k == s.key.kind).unwrap_or(0)
+            };
+            next += 1;
+            Some(slot)
+        })
+        .collect()
+}
+
+fn slot_color(slot: Option<usize>) -> RGBColor {
+    slot.map_or(REFERENCE, |k| PALETTE[k % PALETTE.len()])
+}
 
 /// A series as drawn: its colour, marker shape and whether it is the old side of an overlay.
 struct Layer<'a> {
@@ -97,6 +140,7 @@ struct Entry<'a> {
 
 /// The SVG of `fig`, with `old` drawn underneath as an overlay when given.
 pub(crate) fn plot_svg(fig: &Figure, old: Option<&Figure>) -> Result<String, String> {
+    let slots = slots(&fig.series);
     let mut layers = Vec::new();
     if let Some(old) = old {
         // An old series keeps the marker shape of the new series of the same label.
@@ -108,15 +152,16 @@ pub(crate) fn plot_svg(fig: &Figure, old: Option<&Figure>) -> Result<String, Str
                     .series
                     .iter()
                     .position(|n| n.label == s.label)
+                    .and_then(|i| slots[i])
                     .unwrap_or(0),
                 ghost: true,
             }
         }));
     }
-    layers.extend(fig.series.iter().enumerate().map(|(i, s)| Layer {
+    layers.extend(fig.series.iter().zip(&slots).map(|(s, slot)| Layer {
         series: s,
-        color: PALETTE[i % PALETTE.len()],
-        marker: i,
+        color: slot_color(*slot),
+        marker: slot.unwrap_or(0),
         ghost: false,
     }));
 
@@ -157,14 +202,14 @@ pub(crate) fn plot_svg(fig: &Figure, old: Option<&Figure>) -> Result<String, Str
     let mut entries: Vec<Entry> = fig
         .series
         .iter()
-        .enumerate()
-        .filter(|(_, s)| !s.label.is_empty())
-        .map(|(i, s)| Entry {
+        .zip(&slots)
+        .filter(|(s, _)| !s.label.is_empty())
+        .map(|(s, slot)| Entry {
             label: &s.label,
-            color: PALETTE[i % PALETTE.len()],
+            color: slot_color(*slot),
             line: s.style != SeriesStyle::Points,
-            marker: (s.style != SeriesStyle::Line).then_some(i),
-            dashed: false,
+            marker: matches!(s.style, SeriesStyle::Points | SeriesStyle::LinePoints).then(|| slot.unwrap_or(0)),
+            dashed: matches!(s.style, SeriesStyle::DashedLine | SeriesStyle::Reference),
         })
         .collect();
     if old.is_some() {
@@ -212,7 +257,9 @@ pub(crate) fn plot_svg(fig: &Figure, old: Option<&Figure>) -> Result<String, Str
         p_hi: top,
     };
 
-    svg_document((width as u32, HEIGHT as u32), |c| {
+    // The canvas grows downwards where a long legend would leave it.
+    let height = HEIGHT.max(top + row_h * entries.len() as i32 + 12 + OUTER);
+    svg_document((width as u32, height as u32), |c| {
         c.text(
             &fig.title,
             ((left + right) / 2, OUTER),
@@ -252,7 +299,7 @@ pub(crate) fn plot_svg(fig: &Figure, old: Option<&Figure>) -> Result<String, Str
                     }
                 }
                 if let Some(m) = e.marker {
-                    marker(c, m, ((s0 + s1) / 2, y), e.color, !e.dashed)?;
+                    marker(c, m, ((s0 + s1) / 2, y), e.color, e.color != GHOST)?;
                 }
                 c.text(
                     e.label,
@@ -294,10 +341,10 @@ fn draw_line(
             Some(p) => run.push(p),
             None => {
                 let pts = std::mem::take(&mut run);
-                if layer.ghost {
-                    c.dashed(pts, layer.color, 2)?
-                } else {
-                    c.polyline(pts, layer.color, 2)?
+                match (layer.ghost, s.style) {
+                    (_, SeriesStyle::Reference) => c.dashed(pts, layer.color, 1)?,
+                    (true, _) | (false, SeriesStyle::DashedLine) => c.dashed(pts, layer.color, 2)?,
+                    _ => c.polyline(pts, layer.color, 2)?,
                 }
             }
         }
@@ -315,7 +362,7 @@ fn draw_points(
     ym: &AxisMap,
 ) -> Result<(), String> {
     let s = layer.series;
-    if s.style == SeriesStyle::Line {
+    if !matches!(s.style, SeriesStyle::Points | SeriesStyle::LinePoints) {
         return Ok(());
     }
     if let Some(err) = &s.y_err {

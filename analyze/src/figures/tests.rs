@@ -8,6 +8,28 @@ fn tmp() -> tempfile::TempDir {
     tempfile::tempdir().expect("temporary directory")
 }
 
+fn render_figure_svg(fig: &Figure, dir: &Path) -> Result<FigureOutcome, FigureError> {
+    render_figure(fig, dir, ImageFormat::Svg)
+}
+
+fn render_map_svg(map: &MapFigure, dir: &Path) -> Result<FigureOutcome, FigureError> {
+    render_map(map, dir, ImageFormat::Svg)
+}
+
+/// A one-panel map figure.
+fn one_panel(name: &str, title: &str, kind: MapKind, panel: MapPanel) -> MapFigure {
+    MapFigure {
+        name: name.into(),
+        title: title.into(),
+        x_label: "x".into(),
+        y_label: "y".into(),
+        kind,
+        columns: 1,
+        panels: vec![panel],
+        needs: String::new(),
+    }
+}
+
 /// χ′(T) for two sizes with error bars, plus a theory line: a stand-in for a summary-table figure.
 fn chi_figure() -> Figure {
     let t: Vec<f64> = (0..12).map(|i| 0.1 + 0.02 * f64::from(i)).collect();
@@ -60,27 +82,9 @@ fn m_sq_figure() -> Figure {
 }
 
 fn checkerboard(n: usize) -> MapFigure {
-    MapFigure {
-        name: "spins_afm".into(),
-        title: "AFM checkerboard".into(),
-        x_label: "x".into(),
-        y_label: "y".into(),
-        kind: MapKind::Spin,
-        nx: n,
-        ny: n,
-        x_range: (0.0, n as f64),
-        y_range: (0.0, n as f64),
-        values: (0..n * n)
-            .map(|k| {
-                if (k % n + k / n).is_multiple_of(2) {
-                    1.0
-                } else {
-                    -1.0
-                }
-            })
-            .collect(),
-        needs: String::new(),
-    }
+    let values = (0..n * n).map(|k| if (k % n + k / n).is_multiple_of(2) { 1.0 } else { -1.0 }).collect();
+    let panel = MapPanel { title: String::new(), nx: n, ny: n, x_range: (0.0, n as f64), y_range: (0.0, n as f64), values };
+    one_panel("spins_afm", "AFM checkerboard", MapKind::Spin, panel)
 }
 
 fn bump_map() -> MapFigure {
@@ -91,32 +95,20 @@ fn bump_map() -> MapFigure {
             0.8 * (-(x * x + y * y) / 18.0).exp() - 0.1
         })
         .collect();
-    MapFigure {
-        name: "height_dilation".into(),
-        title: "Relaxed height, positive dilation".into(),
-        x_label: "x / a_{0}".into(),
-        y_label: "y / a_{0}".into(),
-        kind: MapKind::Height {
-            colorbar_label: "h / a_{0}".into(),
-        },
-        nx,
-        ny,
-        x_range: (0.0, 24.0),
-        y_range: (0.0, 20.0 * 3f64.sqrt() / 2.0),
-        values,
-        needs: String::new(),
-    }
+    let panel = MapPanel { title: "one dilation".into(), nx, ny, x_range: (0.0, 24.0), y_range: (0.0, 20.0 * 3f64.sqrt() / 2.0), values };
+    let kind = MapKind::Height { colorbar_label: "h / a_{0}".into() };
+    one_panel("height_dilation", "Relaxed height, positive dilation", kind, panel)
 }
 
 fn render_set(dir: &Path) {
     for fig in [chi_figure(), m_sq_figure()] {
         assert!(matches!(
-            render_figure(&fig, dir),
+            render_figure_svg(&fig, dir),
             Ok(FigureOutcome::Written { .. })
         ));
     }
     assert!(matches!(
-        render_map(&checkerboard(8), dir),
+        render_map_svg(&checkerboard(8), dir),
         Ok(FigureOutcome::Written { .. })
     ));
 }
@@ -133,10 +125,13 @@ fn rendering_twice_gives_identical_bytes_without_paths() {
     for file in [
         "chi_prime.svg",
         "chi_prime.csv",
+        "chi_prime.json",
         "m_st_sq.svg",
         "m_st_sq.csv",
+        "m_st_sq.json",
         "spins_afm.svg",
         "spins_afm.csv",
+        "spins_afm.json",
     ] {
         let bytes = read(&a.path().join(file));
         assert_eq!(
@@ -167,11 +162,10 @@ fn rendering_twice_gives_identical_bytes_without_paths() {
 #[test]
 fn svg_sets_markup_as_tspans_and_labels_with_fixed_precision() {
     let dir = tmp();
-    render_figure(&m_sq_figure(), dir.path()).expect("rendered");
+    render_figure_svg(&m_sq_figure(), dir.path()).expect("rendered");
     let svg = String::from_utf8(read(&dir.path().join("m_st_sq.svg"))).expect("UTF-8");
-    assert!(svg.contains(
-        "⟨m<tspan font-size=\"70%\" dy=\"0.30em\">st</tspan><tspan dy=\"-0.21em\">²⟩</tspan>"
-    ));
+    // Axis labels are 18 px: the subscript 12.6 px, shifted 0.21 · 18 = 3.78 px.
+    assert!(svg.contains("⟨m<tspan font-size=\"12.60\" dy=\"3.78\">st</tspan><tspan dy=\"-3.78\">²⟩</tspan>"), "{svg}");
     assert!(!svg.contains(['\u{E000}', '\u{E001}', '\u{E002}', '\u{E003}']));
     // y spans about 0…1 with step 0.2: every y label has one decimal.
     for label in ["0.0", "0.2", "0.4", "0.6", "0.8", "1.0"] {
@@ -189,11 +183,13 @@ fn same_bits(a: &[f64], b: &[f64]) -> bool {
 }
 
 #[test]
-fn csv_round_trip_is_exact() {
+fn data_round_trip_is_exact_for_finite_values() {
     let mut fig = chi_figure();
     fig.title = "two\nlines, \\ and \"quotes\"".into();
+    fig.series[0].key = SeriesKey::new("data").layout(Layout::Negative).size(16).temperature(0.1 + 0.2);
     fig.series.push(Series {
         label: "odd, \"label\" α_{T}".into(),
+        key: SeriesKey::new("odd_kind"),
         style: SeriesStyle::LinePoints,
         x: vec![0.1 + 0.2, 1e-300, -0.0, 5e-324, f64::MAX, 3.0],
         y: vec![
@@ -208,7 +204,7 @@ fn csv_round_trip_is_exact() {
     });
     fig.series.push(Series::line("", Vec::new(), Vec::new()));
     let dir = tmp();
-    render_figure(&fig, dir.path()).expect("rendered");
+    render_figure_svg(&fig, dir.path()).expect("rendered");
     let back = read_figure(&dir.path().join("chi_prime.csv")).expect("read back");
     let StoredFigure::Plot(back) = back else {
         panic!("a plot was written")
@@ -232,32 +228,36 @@ fn csv_round_trip_is_exact() {
         )
     );
     assert_eq!(back.series.len(), fig.series.len());
+    // Non-finite values are written empty and read back as NaN.
+    let finite = |v: &[f64]| -> Vec<f64> { v.iter().map(|x| if x.is_finite() { *x } else { f64::NAN }).collect() };
     for (a, b) in fig.series.iter().zip(&back.series) {
-        assert_eq!((&a.label, a.style), (&b.label, b.style));
+        assert_eq!((&a.label, a.style, &a.key), (&b.label, b.style, &b.key));
         assert!(
-            same_bits(&a.x, &b.x) && same_bits(&a.y, &b.y),
+            same_bits(&finite(&a.x), &b.x) && same_bits(&finite(&a.y), &b.y),
             "series {:?}",
             a.label
         );
         match (&a.y_err, &b.y_err) {
-            (Some(ea), Some(eb)) => assert!(same_bits(ea, eb)),
+            (Some(ea), Some(eb)) => assert!(same_bits(&finite(ea), eb)),
             (None, None) => {}
             _ => panic!("error bars lost for {:?}", a.label),
         }
     }
 
     let map = bump_map();
-    render_map(&map, dir.path()).expect("rendered");
+    render_map_svg(&map, dir.path()).expect("rendered");
     let StoredFigure::Map(back) =
         read_figure(&dir.path().join("height_dilation.csv")).expect("read")
     else {
         panic!("a map was written")
     };
-    assert_eq!(
-        (back.nx, back.ny, back.x_range, back.y_range, &back.kind),
-        (map.nx, map.ny, map.x_range, map.y_range, &map.kind)
-    );
-    assert!(same_bits(&back.values, &map.values));
+    assert_eq!(back, map);
+    // Every CSV line has as many fields as the header and no comment line.
+    for name in ["chi_prime.csv", "height_dilation.csv"] {
+        let text = String::from_utf8(read(&dir.path().join(name))).expect("UTF-8");
+        let table = crate::csv::CsvTable::parse(Path::new(name), &text).expect("plain CSV");
+        assert!(!text.contains('#') && !table.rows.is_empty(), "{name}");
+    }
 }
 
 #[test]
@@ -295,7 +295,7 @@ fn perturb(dir: &Path, name: &str, label: &str, point: usize, shift: f64) {
         .find(|s| s.label == label)
         .expect("series exists");
     s.y[point] += shift;
-    render_figure(&fig, dir).expect("re-rendered");
+    render_figure_svg(&fig, dir).expect("re-rendered");
 }
 
 #[test]
@@ -411,7 +411,7 @@ fn missing_and_added_figures_series_and_points_are_changes() {
     let (old, new) = (tmp(), tmp());
     render_set(old.path());
     copy_set(old.path(), new.path());
-    std::fs::remove_file(new.path().join("spins_afm.csv")).expect("remove");
+    std::fs::remove_file(new.path().join("spins_afm.json")).expect("remove");
     let mut fig = m_sq_figure();
     fig.series.remove(0);
     fig.series[0].x.pop();
@@ -419,10 +419,10 @@ fn missing_and_added_figures_series_and_points_are_changes() {
     fig.series[0].y_err.as_mut().map(Vec::pop);
     fig.series
         .push(Series::line("fit", vec![0.0, 1.0], vec![1.0, 0.0]));
-    render_figure(&fig, new.path()).expect("rendered");
+    render_figure_svg(&fig, new.path()).expect("rendered");
     let mut extra = m_sq_figure();
     extra.name = "extra".into();
-    render_figure(&extra, new.path()).expect("rendered");
+    render_figure_svg(&extra, new.path()).expect("rendered");
     let report = diff(old.path(), new.path(), &DiffOptions::default()).expect("diff");
     let by_name = |n: &str| report.figures.iter().find(|f| f.name == n).expect("listed");
     assert_eq!(by_name("spins_afm").change, FigureChange::Missing);
@@ -454,14 +454,14 @@ fn missing_and_added_figures_series_and_points_are_changes() {
 fn a_figure_without_data_is_skipped_with_what_it_needs() {
     let dir = tmp();
     let mut fig = chi_figure();
-    render_figure(&fig, dir.path()).expect("rendered");
+    render_figure_svg(&fig, dir.path()).expect("rendered");
     fig.needs = "summary tables with chi_prime for at least one size".into();
     for s in &mut fig.series {
         s.x.clear();
         s.y.clear();
         s.y_err = s.y_err.as_ref().map(|_| Vec::new());
     }
-    let outcome = render_figure(&fig, dir.path()).expect("skip is not an error");
+    let outcome = render_figure_svg(&fig, dir.path()).expect("skip is not an error");
     assert_eq!(
         outcome.to_string(),
         "skipped chi_prime: needs summary tables with chi_prime for at least one size"
@@ -471,27 +471,21 @@ fn a_figure_without_data_is_skipped_with_what_it_needs() {
     );
     fig.series.clear();
     assert!(matches!(
-        render_figure(&fig, dir.path()),
+        render_figure_svg(&fig, dir.path()),
         Ok(FigureOutcome::Skipped { .. })
     ));
     // Only non-positive values on a log axis: nothing to draw either.
     let mut neg = chi_figure();
     neg.series.truncate(1);
     neg.series[0].y.iter_mut().for_each(|y| *y = -*y);
-    let outcome = render_figure(&neg, dir.path()).expect("skip");
+    let outcome = render_figure_svg(&neg, dir.path()).expect("skip");
     assert_eq!(
         outcome.to_string(),
         "skipped chi_prime: needs finite points (positive on log axes)"
     );
-    let empty_map = MapFigure {
-        nx: 0,
-        ny: 0,
-        values: Vec::new(),
-        needs: "a relaxed state".into(),
-        ..checkerboard(4)
-    };
+    let empty_map = MapFigure { panels: vec![MapPanel::empty("")], needs: "a relaxed state".into(), ..checkerboard(4) };
     assert_eq!(
-        render_map(&empty_map, dir.path())
+        render_map_svg(&empty_map, dir.path())
             .expect("skip")
             .to_string(),
         "skipped spins_afm: needs a relaxed state"
@@ -503,7 +497,7 @@ fn inconsistent_data_is_an_error_naming_the_figure() {
     let dir = tmp();
     let mut fig = chi_figure();
     fig.series[1].y.pop();
-    let err = render_figure(&fig, dir.path()).expect_err("length mismatch");
+    let err = render_figure_svg(&fig, dir.path()).expect_err("length mismatch");
     assert_eq!(
         err.to_string(),
         "figure chi_prime: series \"L = 16\": 12 x values but 11 y values"
@@ -511,15 +505,15 @@ fn inconsistent_data_is_an_error_naming_the_figure() {
     let mut fig = chi_figure();
     fig.name = "../escape".into();
     assert!(matches!(
-        render_figure(&fig, dir.path()),
+        render_figure_svg(&fig, dir.path()),
         Err(FigureError::InvalidName { .. })
     ));
     let mut map = checkerboard(4);
-    map.values[5] = 0.5;
-    let err = render_map(&map, dir.path()).expect_err("not a spin");
+    map.panels[0].values[5] = 0.5;
+    let err = render_map_svg(&map, dir.path()).expect_err("not a spin");
     assert_eq!(
         err.to_string(),
-        "figure spins_afm: spin map cell (1, 1) is 0.5, not ±1"
+        "figure spins_afm: panel 0: spin map cell (1, 1) is 0.5, not ±1"
     );
 }
 
@@ -527,7 +521,7 @@ fn inconsistent_data_is_an_error_naming_the_figure() {
 fn checkerboard_spin_map_draws_one_cell_per_spin() {
     let dir = tmp();
     let n = 8;
-    render_map(&checkerboard(n), dir.path()).expect("rendered");
+    render_map_svg(&checkerboard(n), dir.path()).expect("rendered");
     let svg = String::from_utf8(read(&dir.path().join("spins_afm.svg"))).expect("UTF-8");
     // A checkerboard has no equal neighbours in a row, so no cells merge: n²/2 cells of each colour,
     // plus one legend swatch each.
@@ -535,8 +529,8 @@ fn checkerboard_spin_map_draws_one_cell_per_spin() {
     assert_eq!(svg.matches("fill=\"#2166AC\"").count(), n * n / 2 + 1);
     // A uniform map merges every row into one rectangle.
     let mut uniform = checkerboard(n);
-    uniform.values.iter_mut().for_each(|v| *v = 1.0);
-    render_map(&uniform, dir.path()).expect("rendered");
+    uniform.panels[0].values.iter_mut().for_each(|v| *v = 1.0);
+    render_map_svg(&uniform, dir.path()).expect("rendered");
     let svg = String::from_utf8(read(&dir.path().join("spins_afm.svg"))).expect("UTF-8");
     assert_eq!(svg.matches("fill=\"#B2182B\"").count(), n + 1);
 }
@@ -550,7 +544,7 @@ fn render_samples_of_every_kind() {
     let dir = keep.as_deref().unwrap_or(scratch.path());
     std::fs::create_dir_all(dir).expect("sample dir");
     render_set(dir);
-    render_map(&bump_map(), dir).expect("height map");
+    render_map_svg(&bump_map(), dir).expect("height map");
     // Every paper label on one figure each, α_T with negative values and a theory line.
     let t: Vec<f64> = (1..=15).map(|i| 0.03 * f64::from(i)).collect();
     let mut alpha = Figure::new(
@@ -580,7 +574,7 @@ fn render_samples_of_every_kind() {
         t.clone(),
         t.iter().map(|&t| -2.0e-3 - 1e-3 * t).collect(),
     ));
-    render_figure(&alpha, dir).expect("alpha");
+    render_figure_svg(&alpha, dir).expect("alpha");
     let q: Vec<f64> = (0..30)
         .map(|i| 10f64.powf(-1.5 + 0.1 * f64::from(i)))
         .collect();
@@ -602,7 +596,7 @@ fn render_samples_of_every_kind() {
     collapse
         .series
         .push(Series::line("harmonic", q.clone(), vec![1.0; q.len()]));
-    render_figure(&collapse, dir).expect("collapse");
+    render_figure_svg(&collapse, dir).expect("collapse");
     let mut binder = Figure::new("binder", "", notation::TEMPERATURE, notation::BINDER);
     binder.series.push(Series {
         style: SeriesStyle::LinePoints,
@@ -615,7 +609,7 @@ fn render_samples_of_every_kind() {
             vec![0.01; t.len()],
         )
     });
-    render_figure(&binder, dir).expect("binder");
+    render_figure_svg(&binder, dir).expect("binder");
     let report = diff(dir, dir, &DiffOptions::default()).expect("diff");
     assert!(report.is_clean(), "{report}");
     assert_eq!(report.figures.len(), 7);

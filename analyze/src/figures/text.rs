@@ -2,9 +2,10 @@
 //! into `<tspan>` baseline shifts.
 //!
 //! plotters escapes text, so markup travels through it as private-use characters and is rewritten in
-//! the finished SVG string. A sub/superscript is set at 70 % size, shifted by +0.3 em (sub) or −0.6 em
-//! (sup) of its own size; the text after it is shifted back by the same distance in the parent size
-//! (0.21 em, 0.42 em).
+//! the finished SVG string. A sub/superscript is set at 70 % of the size of its `<text>`, shifted by
+//! 0.21 em (sub, down) or 0.42 em (sup, up) of that size; the text after it is shifted back by the same
+//! distance. Sizes and shifts are absolute (user units, i.e. px), never percentages or em: some SVG
+//! converters (cairosvg) take a percentage font size relative to the page, not to the parent text.
 
 /// Marks the start of a subscript inside text handed to plotters.
 const SUB_START: char = '\u{E000}';
@@ -132,7 +133,15 @@ pub(crate) fn finish_svg(svg: &str) -> String {
     let mut pending = 0.0_f64;
     // Whether a parent-size `<tspan>` carrying a shift back is open.
     let mut reset_open = false;
-    for c in svg.chars() {
+    // Font size of the current `<text>` element, px.
+    let mut parent_px = 16.0_f64;
+    for (i, c) in svg.char_indices() {
+        if c == '<' && svg[i..].starts_with("<text") {
+            let tag = &svg[i..svg[i..].find('>').map_or(svg.len(), |e| i + e)];
+            if let Some(v) = tag.split("font-size=\"").nth(1).and_then(|r| r.split('"').next()).and_then(|v| v.parse().ok()) {
+                parent_px = v;
+            }
+        }
         match c {
             SUB_START | SUP_START => {
                 if reset_open {
@@ -144,9 +153,10 @@ pub(crate) fn finish_svg(svg: &str) -> String {
                 } else {
                     -SUP_SHIFT
                 };
-                let dy = (pending + own) / SCRIPT_SCALE;
+                let dy = (pending + own) * parent_px;
                 pending = 0.0;
-                out.push_str(&format!("<tspan font-size=\"70%\" dy=\"{dy:.2}em\">"));
+                let size = SCRIPT_SCALE * parent_px;
+                out.push_str(&format!("<tspan font-size=\"{size:.2}\" dy=\"{dy:.2}\">"));
             }
             SUB_END | SUP_END => {
                 out.push_str("</tspan>");
@@ -162,7 +172,7 @@ pub(crate) fn finish_svg(svg: &str) -> String {
             }
             _ => {
                 if pending != 0.0 {
-                    out.push_str(&format!("<tspan dy=\"{pending:.2}em\">"));
+                    out.push_str(&format!("<tspan dy=\"{:.2}\">", pending * parent_px));
                     pending = 0.0;
                     reset_open = true;
                 }
@@ -195,20 +205,22 @@ mod tests {
     }
 
     #[test]
-    fn svg_pass_shifts_back_after_each_script() {
-        let svg = format!("<text>{}\n</text>", encode("α_{T} (1/K)"));
+    fn svg_pass_shifts_back_after_each_script_in_absolute_units() {
+        // At 20 px: the script is 14 px, shifted 0.21 · 20 = 4.2 px down, and back after it.
+        let svg = format!("<text font-size=\"20\">{}\n</text>", encode("α_{T} (1/K)"));
         assert_eq!(
             finish_svg(&svg),
-            "<text>α<tspan font-size=\"70%\" dy=\"0.30em\">T</tspan>\
-             <tspan dy=\"-0.21em\">\u{a0}(1/K)</tspan>\n</text>"
+            "<text font-size=\"20\">α<tspan font-size=\"14.00\" dy=\"4.20\">T</tspan>\
+             <tspan dy=\"-4.20\">\u{a0}(1/K)</tspan>\n</text>"
         );
-        // A superscript right after a subscript combines both shifts: (−0.21 − 0.42)/0.7 = −0.90 em.
-        let svg = format!("<text>{}\n</text>", encode("x_{a}^{b}"));
+        // A superscript right after a subscript combines both shifts: (−0.21 − 0.42) · 10 = −6.3 px.
+        let svg = format!("<text font-size=\"10\">{}\n</text>", encode("x_{a}^{b}"));
         assert_eq!(
             finish_svg(&svg),
-            "<text>x<tspan font-size=\"70%\" dy=\"0.30em\">a</tspan>\
-             <tspan font-size=\"70%\" dy=\"-0.90em\">b</tspan>\n</text>"
+            "<text font-size=\"10\">x<tspan font-size=\"7.00\" dy=\"2.10\">a</tspan>\
+             <tspan font-size=\"7.00\" dy=\"-6.30\">b</tspan>\n</text>"
         );
+        assert!(!finish_svg(&svg).contains('%') && !finish_svg(&svg).contains("em\""));
     }
 
     #[test]

@@ -1,0 +1,234 @@
+//! The snapshot files `snapshots/*.csv` of the summary (docs/summary-format.md): a first line
+//! `# layout=..,n_side=..,temperature=..,step=..,kind=spin|height|relaxed_height`, then rows
+//! `ix,iy,value`; and the map panels drawn from them.
+
+use std::collections::BTreeMap;
+use std::io;
+use std::path::Path;
+
+use pucker::lattice::Layout;
+
+use super::error::{FigureSetError, Result};
+use super::inputs::read_text;
+use super::labels::{describe, fmt_t, size_label};
+use crate::csv::split_record;
+use crate::figures::MapPanel;
+
+/// What a snapshot map holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum SnapKind {
+    /// Spins ±1 on the L_N/2 × L_N/2 spin lattice.
+    Spin,
+    /// Node height z − mean z at finite T on the L_N × L_N node grid.
+    Height,
+    /// Node height of the relaxed T = 0 state.
+    RelaxedHeight,
+}
+
+/// One `snapshots/*.csv` file.
+#[derive(Debug)]
+pub(super) struct Snapshot {
+    pub file: String,
+    pub layout: Layout,
+    pub n_side: u32,
+    /// NaN where the header has none.
+    pub temperature: f64,
+    pub step: Option<u64>,
+    pub kind: SnapKind,
+    /// Cells per side (L_N for heights, L_N/2 for spins).
+    side: usize,
+    /// Row-major values, `values[iy·side + ix]`; NaN for a height cell not given.
+    values: Vec<f64>,
+}
+
+/// Reads every `*.csv` of `dir` (sorted by file name); none if the directory does not exist.
+pub(super) fn load_snapshots(dir: &Path) -> Result<Vec<Snapshot>> {
+    let entries = match std::fs::read_dir(dir) {
+        Ok(e) => e,
+        Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(FigureSetError::io(dir, e)),
+    };
+    let mut paths = Vec::new();
+    for entry in entries {
+        let path = entry.map_err(|e| FigureSetError::io(dir, e))?.path();
+        if path.extension().is_some_and(|x| x == "csv") && path.is_file() {
+            paths.push(path);
+        }
+    }
+    paths.sort();
+    let mut out = Vec::with_capacity(paths.len());
+    for path in paths {
+        let text = read_text(&path)?.ok_or_else(|| {
+            FigureSetError::io(&path, io::Error::new(io::ErrorKind::NotFound, "vanished while reading"))
+        })?;
+        out.push(parse_snapshot(&path, &text)?);
+    }
+    Ok(out)
+}
+
+/// Parses a snapshot: first line `# key=value,…` with layout, n_side, kind (temperature, step
+/// optional; other keys ignored), an optional header `ix,iy,value`, then rows `ix,iy,value`.
+fn parse_snapshot(path: &Path, text: &str) -> Result<Snapshot> {
+    let err = |line, column, message: String| FigureSetError::parse(path, line, column, message);
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let mut lines = text.lines().enumerate();
+    let meta = match lines.next() {
+        Some((_, l)) if l.starts_with('#') => &l[1..],
+        _ => {
+            return Err(err(
+                1,
+                None,
+                "expected a header line `# layout=..,n_side=..,temperature=..,step=..,kind=..`".into(),
+            ));
+        }
+    };
+    let mut keys: BTreeMap<&str, &str> = BTreeMap::new();
+    for pair in meta.split(',') {
+        let pair = pair.trim();
+        if pair.is_empty() {
+            continue;
+        }
+        let (k, v) = pair.split_once('=').ok_or_else(|| err(1, None, format!("header entry {pair:?} is not key=value")))?;
+        keys.insert(k.trim(), v.trim());
+    }
+    let get = |k: &str| keys.get(k).copied().ok_or_else(|| err(1, None, format!("header has no {k}=")));
+    let layout_s = get("layout")?;
+    let layout = Layout::from_name(layout_s).ok_or_else(|| err(1, None, format!("unknown layout {layout_s:?}")))?;
+    let n_s = get("n_side")?;
+    let n_side: u32 = n_s
+        .parse()
+        .ok()
+        .filter(|n| *n >= 2 && n % 2 == 0)
+        .ok_or_else(|| err(1, None, format!("n_side {n_s:?} is not an even integer ≥ 2")))?;
+    let kind = match get("kind")? {
+        "spin" => SnapKind::Spin,
+        "height" => SnapKind::Height,
+        "relaxed_height" => SnapKind::RelaxedHeight,
+        other => return Err(err(1, None, format!("kind {other:?} is not spin, height or relaxed_height"))),
+    };
+    let temperature = match keys.get("temperature").copied() {
+        None | Some("") => f64::NAN,
+        Some(s) => s.parse().map_err(|_| err(1, None, format!("temperature {s:?} is not a number")))?,
+    };
+    let step = match keys.get("step").copied() {
+        None | Some("") => None,
+        Some(s) => Some(s.parse().map_err(|_| err(1, None, format!("step {s:?} is not an integer")))?),
+    };
+    let side = if kind == SnapKind::Spin { n_side as usize / 2 } else { n_side as usize };
+    let mut values = vec![f64::NAN; side * side];
+    let mut seen = vec![0usize; side * side];
+    for (k, raw) in lines {
+        let line = k + 1;
+        if raw.trim().is_empty() || raw.starts_with('#') {
+            continue;
+        }
+        let fields = split_record(raw).map_err(|(c, m)| err(line, Some(c), m))?;
+        if fields.len() != 3 {
+            return Err(err(line, None, format!("{} fields, expected ix,iy,value", fields.len())));
+        }
+        if fields[0] == "ix" && fields[1] == "iy" && fields[2] == "value" {
+            continue;
+        }
+        let index = |c: usize, name: &str| -> Result<usize> {
+            fields[c].parse::<usize>().ok().filter(|i| *i < side).ok_or_else(|| {
+                err(line, Some(c + 1), format!("column {name}: {:?} is not an index in 0..{side}", fields[c]))
+            })
+        };
+        let (ix, iy) = (index(0, "ix")?, index(1, "iy")?);
+        let v: f64 =
+            fields[2].parse().map_err(|_| err(line, Some(3), format!("column value: {:?} is not a number", fields[2])))?;
+        if kind == SnapKind::Spin && v != 1.0 && v != -1.0 {
+            return Err(err(line, Some(3), format!("column value: spin {v} is not +1 or −1")));
+        }
+        let cell = iy * side + ix;
+        if seen[cell] != 0 {
+            return Err(err(line, None, format!("cell ({ix}, {iy}) given twice (first at line {})", seen[cell])));
+        }
+        seen[cell] = line;
+        values[cell] = v;
+    }
+    if kind == SnapKind::Spin
+        && let Some(cell) = seen.iter().position(|s| *s == 0)
+    {
+        return Err(err(
+            1,
+            None,
+            format!("spin map lacks cell ({}, {}) of its {side}×{side} lattice", cell % side, cell / side),
+        ));
+    }
+    Ok(Snapshot {
+        file: path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
+        layout,
+        n_side,
+        temperature,
+        step,
+        kind,
+        side,
+        values,
+    })
+}
+
+impl Snapshot {
+    /// The full map as one panel (cells centred on the nodes or spins).
+    fn panel(&self, title: String, values: Vec<f64>) -> MapPanel {
+        let s = self.side as f64;
+        MapPanel {
+            title,
+            nx: self.side,
+            ny: self.side,
+            x_range: (-0.5, s - 0.5),
+            y_range: (-0.5, s - 0.5),
+            values,
+        }
+    }
+
+    /// The full height map (x, y in a0).
+    pub fn height_panel(&self, title: String) -> MapPanel {
+        self.panel(title, self.values.clone())
+    }
+
+    /// The staggered spin map `s_ab (−1)^(a+b)` (axes: spin indices a, b).
+    pub fn staggered_panel(&self, title: String) -> MapPanel {
+        let values = self
+            .values
+            .iter()
+            .enumerate()
+            .map(|(k, v)| if (k % self.side + k / self.side) % 2 == 0 { *v } else { -*v })
+            .collect();
+        self.panel(title, values)
+    }
+
+    /// Heights in a window of 9 × 9 nodes centred on the dilation site (even i, j) nearest the centre
+    /// (the whole map when L_N < 10).
+    pub fn dilation_window(&self, title: String) -> MapPanel {
+        let mut map = self.height_panel(title);
+        if self.side < 10 {
+            return map;
+        }
+        let c = (self.side / 2) & !1;
+        let (lo, hi) = (c - 4, c + 4);
+        map.nx = hi - lo + 1;
+        map.ny = hi - lo + 1;
+        map.x_range = (lo as f64 - 0.5, hi as f64 + 0.5);
+        map.y_range = map.x_range;
+        map.values = (lo..=hi).flat_map(|j| (lo..=hi).map(move |i| (i, j))).map(|(i, j)| self.values[j * self.side + i]).collect();
+        map
+    }
+
+    /// Layout, size, temperature and step, for titles.
+    pub fn describe(&self) -> String {
+        let mut s = format!("{}, {}", describe(self.layout), size_label(self.n_side));
+        if self.temperature.is_finite() && self.kind != SnapKind::RelaxedHeight {
+            s.push_str(&format!(", T = {}", fmt_t(self.temperature)));
+        }
+        if let Some(step) = self.step {
+            s.push_str(&format!(", step {step}"));
+        }
+        s
+    }
+
+    /// What a map drawn from this snapshot needs, for skip messages.
+    pub fn needs(&self) -> String {
+        format!("cells in snapshots/{}", self.file)
+    }
+}

@@ -1,0 +1,41 @@
+//! SVG → PNG through resvg, for `--format png`: the very SVG that `--format svg` writes, rasterised
+//! at [`SCALE`] px per SVG pixel on a white background, text set in the system's sans-serif font
+//! (DejaVu Sans where installed, which the SVG layout's width estimates assume).
+
+use std::sync::{Arc, OnceLock};
+
+use resvg::tiny_skia::{Pixmap, Transform};
+use resvg::usvg::{self, fontdb};
+
+/// Device pixels per SVG pixel: a 720 × 540 plot becomes 1440 × 1080.
+pub(crate) const SCALE: f32 = 2.0;
+
+/// Sans-serif families tried in order for the SVG's `sans-serif`.
+const SANS: [&str; 3] = ["DejaVu Sans", "Liberation Sans", "Arial"];
+
+/// The system fonts, loaded once.
+fn fonts() -> Arc<fontdb::Database> {
+    static FONTS: OnceLock<Arc<fontdb::Database>> = OnceLock::new();
+    FONTS
+        .get_or_init(|| {
+            let mut db = fontdb::Database::new();
+            db.load_system_fonts();
+            let has = |family: &str| db.faces().any(|f| f.families.iter().any(|(name, _)| name == family));
+            if let Some(family) = SANS.into_iter().find(|f| has(f)) {
+                db.set_sans_serif_family(family);
+            }
+            Arc::new(db)
+        })
+        .clone()
+}
+
+/// The PNG of an SVG document.
+pub(crate) fn svg_to_png(svg: &str) -> Result<Vec<u8>, String> {
+    let options = usvg::Options { fontdb: fonts(), ..usvg::Options::default() };
+    let tree = usvg::Tree::from_str(svg, &options).map_err(|e| format!("SVG not readable for PNG: {e}"))?;
+    let size = tree.size().to_int_size().scale_by(SCALE).ok_or("PNG size overflows")?;
+    let mut pixmap = Pixmap::new(size.width(), size.height()).ok_or("PNG of zero size")?;
+    pixmap.fill(resvg::tiny_skia::Color::WHITE);
+    resvg::render(&tree, Transform::from_scale(SCALE, SCALE), &mut pixmap.as_mut());
+    pixmap.encode_png().map_err(|e| format!("PNG encoding failed: {e}"))
+}
