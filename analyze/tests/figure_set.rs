@@ -464,3 +464,102 @@ fn the_same_tables_give_byte_identical_files() {
         assert!(!text.contains(&*fx.to_string_lossy()), "{name}");
     }
 }
+
+/// The figures of issue 15: spin panels per size and temperature, the Bragg bin out of the collapse,
+/// ⟨m²⟩ without the pristine sheet, α_T with lines and a zero line, random vs AFM starts.
+#[test]
+fn figures_show_what_a_referee_asks_for() {
+    use pucker_analyze::figures::SeriesStyle;
+    let out = tempfile::tempdir().unwrap();
+    let fx = fixture();
+    render_all(&fx.join("summary"), Some(&fx.join("fss")), out.path(), ImageFormat::Svg).unwrap();
+    let read = |name: &str| read_figure(&out.path().join(format!("{name}.csv"))).unwrap();
+    // One spin figure per layout: the fixture has positive L_N = 12 spins at T = 0.15 and 0.2.
+    let StoredFigure::Map(spins) = read("fig2_spins_positive") else { panic!("a map") };
+    let titles: Vec<&str> = spins.panels.iter().map(|p| p.title.as_str()).collect();
+    assert_eq!((spins.columns, titles), (2, vec!["L_{N} = 12, T = 0.15", "L_{N} = 12, T = 0.2"]));
+    assert!(spins.panels.iter().all(|p| (p.nx, p.ny) == (6, 6)));
+
+    // The collapse of positive L_N = 12 leaves out bin round(12·√2/4) = 4, the fourth q of each T.
+    let StoredFigure::Plot(collapse) = read("figS_height_spectrum_collapse_positive") else { panic!() };
+    let table = std::fs::read_to_string(fx.join("summary/spectrum.csv")).unwrap();
+    let q: Vec<f64> = table
+        .lines()
+        .filter(|l| l.starts_with("positive,12,0.2,"))
+        .map(|l| l.split(',').nth(4).unwrap().parse().unwrap())
+        .collect();
+    let t02 = collapse.series.iter().find(|s| s.key.temperature == Some(0.2)).unwrap();
+    let mut expected = q.clone();
+    expected.remove(3);
+    assert_eq!(t02.x, expected);
+    // The pristine collapse keeps every bin.
+    let StoredFigure::Plot(pristine) = read("figS_height_spectrum_collapse_pristine") else { panic!() };
+    for s in pristine.series.iter().filter(|s| s.key.kind == "data") {
+        let (n, t) = (s.key.n_side.unwrap(), s.key.temperature.unwrap());
+        let rows = table.lines().filter(|l| l.starts_with(&format!("pristine,{n},{t},"))).count();
+        assert_eq!(s.len(), rows, "pristine L_N = {n}, T = {t}");
+    }
+
+    // ⟨m²⟩: puckered sheets only.
+    let StoredFigure::Plot(m2) = read("fig2_m2_vs_T") else { panic!() };
+    assert!(m2.series.iter().all(|s| s.key.layout != Some(pucker::lattice::Layout::Pristine)));
+
+    // α_T: points joined per size, and the zero line across them.
+    let StoredFigure::Plot(alpha) = read("fig4_alpha_T") else { panic!() };
+    assert!(alpha.series.iter().filter(|s| s.key.kind == "data").all(|s| s.style == SeriesStyle::LinePoints));
+    let zero = alpha.series.iter().find(|s| s.key.kind == "zero").unwrap();
+    assert_eq!((zero.style, zero.y.clone()), (SeriesStyle::Reference, vec![0.0, 0.0]));
+
+    // Equilibration: the disordered start (dashed) beside the AFM start at its temperature.
+    let StoredFigure::Plot(eq) = read("figS_equilibration_energy") else { panic!() };
+    let kinds: Vec<(&str, SeriesStyle)> = eq.series.iter().map(|s| (s.key.kind.as_str(), s.style)).collect();
+    assert_eq!(kinds, [("afm_start", SeriesStyle::Line), ("disordered_start", SeriesStyle::DashedLine)]);
+    assert_eq!(eq.series[0].label, "AFM start");
+
+    // FSS figures are drawn against L_N.
+    let StoredFigure::Plot(fit) = read("figS_chi_prime_peak_fit") else { panic!() };
+    assert_eq!(fit.x_label, "L_{N}");
+    assert!(fit.series[0].x.iter().all(|x| [8.0, 12.0].contains(x)), "{:?}", fit.series[0].x);
+}
+
+/// Every figure CSV is a plain table: no comment lines, as many fields per row as the header.
+#[test]
+fn figure_csvs_are_plain_tables() {
+    let out = tempfile::tempdir().unwrap();
+    let fx = fixture();
+    render_all(&fx.join("summary"), Some(&fx.join("fss")), out.path(), ImageFormat::Svg).unwrap();
+    for entry in std::fs::read_dir(out.path()).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "csv") {
+            let text = std::fs::read_to_string(&path).unwrap();
+            assert!(!text.lines().any(|l| l.starts_with('#')), "{}", path.display());
+            let table = pucker_analyze::csv::CsvTable::parse(&path, &text).unwrap();
+            assert!(["series", "panel"].contains(&table.header[0].as_str()), "{}", path.display());
+        }
+    }
+}
+
+/// `--format png`: the same figures as PNG files, twice the SVG's pixel size, not blank.
+#[test]
+fn png_format_writes_the_same_figures_as_png() {
+    let (svg_out, png_out) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let fx = fixture();
+    let svg = by_name(&render_all(&fx.join("summary"), Some(&fx.join("fss")), svg_out.path(), ImageFormat::Svg).unwrap());
+    let png = by_name(&render_all(&fx.join("summary"), Some(&fx.join("fss")), png_out.path(), ImageFormat::Png).unwrap());
+    assert_eq!(svg.keys().collect::<Vec<_>>(), png.keys().collect::<Vec<_>>());
+    let name = "fig4_alpha_T";
+    let bytes = std::fs::read(png_out.path().join(format!("{name}.png"))).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    // IHDR: width and height, big-endian, at bytes 16..24.
+    let (w, h) = (u32::from_be_bytes(bytes[16..20].try_into().unwrap()), u32::from_be_bytes(bytes[20..24].try_into().unwrap()));
+    let text = std::fs::read_to_string(svg_out.path().join(format!("{name}.svg"))).unwrap();
+    let attr = |a: &str| -> u32 { text.split(&format!("{a}=\"")).nth(1).unwrap().split('"').next().unwrap().parse().unwrap() };
+    assert_eq!((w, h), (2 * attr("width"), 2 * attr("height")));
+    assert!(bytes.len() > 20_000, "a drawn figure, not an empty page: {} bytes", bytes.len());
+    // The data files are the same in both formats.
+    for ext in ["csv", "json"] {
+        let f = format!("{name}.{ext}");
+        assert_eq!(std::fs::read(svg_out.path().join(&f)).unwrap(), std::fs::read(png_out.path().join(&f)).unwrap());
+    }
+    assert!(!png_out.path().join(format!("{name}.svg")).exists());
+}

@@ -75,6 +75,19 @@ pub(crate) fn validate_map(map: &MapFigure) -> Result<bool, FigureError> {
     Ok(cells_total > 0)
 }
 
+/// Ticks of a panel axis from `lo` to `hi` over `cells` cells: where the cells are unit-sized
+/// (lattice indices) and the plain ticks would fall between them, one labelled tick per index.
+fn cell_ticks(lo: f64, hi: f64, cells: usize) -> ticks::Ticks {
+    let plain = ticks::linear(lo, hi);
+    let unit = ((hi - lo) - cells as f64).abs() < 1e-9;
+    if unit && plain.major.iter().any(|(v, _)| v.fract() != 0.0) {
+        let (first, last) = (lo.ceil() as i64, hi.floor() as i64);
+        ticks::Ticks { major: (first..=last).map(|k| (k as f64, k.to_string())).collect(), minor: Vec::new() }
+    } else {
+        plain
+    }
+}
+
 /// Pixel side of the longer edge of a panel: one panel large, a grid smaller.
 fn panel_side(columns: usize) -> f64 {
     if columns == 1 { 520.0 } else { 200.0 }
@@ -94,7 +107,7 @@ pub(crate) fn map_svg(map: &MapFigure) -> Result<String, String> {
     let vmax = map.panels.iter().flat_map(|p| &p.values).filter(|v| v.is_finite()).fold(0.0_f64, |m, v| m.max(v.abs()));
     let vmax = if vmax > 0.0 { vmax } else { 1.0 };
     let bar_ticks = ticks::linear(-vmax, vmax);
-    let y_tick_w = map.panels.iter().map(|p| widest(&ticks::linear(p.y_range.0, p.y_range.1)).ceil() as i32).max().unwrap_or(0);
+    let y_tick_w = map.panels.iter().map(|p| widest(&cell_ticks(p.y_range.0, p.y_range.1, p.ny)).ceil() as i32).max().unwrap_or(0);
     let side_px = side.round() as i32;
     let titled = map.panels.iter().any(|p| !p.title.is_empty());
     let panel_title_h = if titled { (1.2 * TICK_PX) as i32 + 6 } else { 0 };
@@ -158,7 +171,7 @@ pub(crate) fn map_svg(map: &MapFigure) -> Result<String, String> {
             let (y0, y1) = panel.y_range;
             let xm = AxisMap { lo: x0, hi: x1, p_lo: left, p_hi: right };
             let ym = AxisMap { lo: y0, hi: y1, p_lo: bottom, p_hi: top };
-            draw_axes(c, (&xm, &ym), (&ticks::linear(x0, x1), &ticks::linear(y0, y1)), false, false)?;
+            draw_axes(c, (&xm, &ym), (&cell_ticks(x0, x1, panel.nx), &cell_ticks(y0, y1, panel.ny)), false, false)?;
         }
         let grid_left = left0 + y_tick_w + 14;
         let grid_x_mid = (grid_left + grid_right - 18) / 2;

@@ -234,7 +234,9 @@ pub(crate) fn plot_svg(fig: &Figure, old: Option<&Figure>) -> Result<String, Str
         16 + 10 + SAMPLE + 8 + legend_w + 10
     };
 
-    let width = BASE_WIDTH + legend_total;
+    // Wide enough for the title.
+    let title_w = width_px(&fig.title, TITLE_PX).ceil() as i32;
+    let width = (BASE_WIDTH + legend_total).max(title_w + 2 * OUTER);
     let top = OUTER
         + if fig.title.is_empty() {
             6
@@ -262,7 +264,7 @@ pub(crate) fn plot_svg(fig: &Figure, old: Option<&Figure>) -> Result<String, Str
     svg_document((width as u32, height as u32), |c| {
         c.text(
             &fig.title,
-            ((left + right) / 2, OUTER),
+            (((left + right) / 2).max(OUTER + title_w / 2), OUTER),
             TITLE_PX,
             HPos::Center,
             VPos::Top,
