@@ -619,3 +619,24 @@ fn render_samples_of_every_kind() {
     let overlay = render_overlay(&chi_figure(), &moved, dir).expect("overlay");
     assert_eq!(overlay, dir.join("chi_prime.overlay.svg"));
 }
+
+#[test]
+fn panels_round_trip_and_a_changed_panel_is_named() {
+    let (old, new) = (tmp(), tmp());
+    let mut map = checkerboard(4);
+    map.columns = 2;
+    let mut second = checkerboard(6).panels.remove(0);
+    second.title = "L_{N} = 12".into();
+    map.panels.push(second);
+    map.panels.push(MapPanel::empty("no data here"));
+    render_map_svg(&map, old.path()).expect("rendered");
+    let StoredFigure::Map(back) = read_figure(&old.path().join("spins_afm.json")).expect("read") else {
+        panic!("a map")
+    };
+    assert_eq!(back, map);
+    map.panels[1].values[7] = -map.panels[1].values[7];
+    render_map_svg(&map, new.path()).expect("rendered");
+    let report = diff(old.path(), new.path(), &DiffOptions::default()).expect("diff");
+    let text = report.to_string();
+    assert!(text.contains("cells of panel 1 (L_{N} = 12)") && text.contains("1 of 36"), "{text}");
+}
