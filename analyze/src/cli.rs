@@ -183,10 +183,22 @@ pub struct FiguresArgs {
     /// Output folder.
     #[arg(long)]
     pub out: PathBuf,
-    /// Image format of the drawings: `svg`, or `png` (the same SVG rasterised by resvg at 2 px per SVG
-    /// pixel); the data files are the same either way.
-    #[arg(long, value_enum, default_value_t = crate::figures::ImageFormat::Svg)]
-    pub format: crate::figures::ImageFormat,
+    /// Image format of the drawings: `svg`, or `png` (the same SVG rasterised by resvg); the data
+    /// files are the same either way.
+    #[arg(long, value_enum, default_value_t = FigureFormat::Svg)]
+    pub format: FigureFormat,
+    /// Device pixels per SVG pixel of `--format png` (0 < scale ≤ 8).
+    #[arg(long, default_value_t = 2.0)]
+    pub png_scale: f32,
+}
+
+/// The `--format` of `figures`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum FigureFormat {
+    /// SVG.
+    Svg,
+    /// PNG through resvg.
+    Png,
 }
 
 /// Run the command line; returns what to print on success.
@@ -255,7 +267,14 @@ pub fn run(cli: Cli) -> Result<String, AnalyzeError> {
             }
             Ok(text)
         }
-        Command::Figures(FiguresArgs { summary, fss, out, format }) => {
+        Command::Figures(FiguresArgs { summary, fss, out, format, png_scale }) => {
+            if !(png_scale > 0.0 && png_scale <= 8.0) {
+                return Err(AnalyzeError::Usage(format!("--png-scale {png_scale}: must be in (0, 8]")));
+            }
+            let format = match format {
+                FigureFormat::Svg => crate::figures::ImageFormat::Svg,
+                FigureFormat::Png => crate::figures::ImageFormat::Png { scale: png_scale },
+            };
             let _lock = crate::lock::lock_output(&out)?;
             let outcomes = crate::figure_set::render_all(&summary, fss.as_deref(), &out, format)?;
             let mut text = String::new();

@@ -545,7 +545,7 @@ fn png_format_writes_the_same_figures_as_png() {
     let (svg_out, png_out) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let fx = fixture();
     let svg = by_name(&render_all(&fx.join("summary"), Some(&fx.join("fss")), svg_out.path(), ImageFormat::Svg).unwrap());
-    let png = by_name(&render_all(&fx.join("summary"), Some(&fx.join("fss")), png_out.path(), ImageFormat::Png).unwrap());
+    let png = by_name(&render_all(&fx.join("summary"), Some(&fx.join("fss")), png_out.path(), ImageFormat::Png { scale: 2.0 }).unwrap());
     assert_eq!(svg.keys().collect::<Vec<_>>(), png.keys().collect::<Vec<_>>());
     let name = "fig4_alpha_T";
     let bytes = std::fs::read(png_out.path().join(format!("{name}.png"))).unwrap();

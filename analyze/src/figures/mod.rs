@@ -68,23 +68,17 @@ pub enum Scale {
 }
 
 /// The image format of the drawings.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum ImageFormat {
     /// `NAME.svg`.
     #[default]
     Svg,
-    /// `NAME.png`: the same SVG rasterised by resvg at 2 px per SVG pixel.
-    Png,
-}
-
-impl ImageFormat {
-    /// The file extension.
-    pub fn extension(self) -> &'static str {
-        match self {
-            Self::Svg => "svg",
-            Self::Png => "png",
-        }
-    }
+    /// `NAME.png`: the same SVG rasterised by resvg at `scale` device pixels per SVG pixel
+    /// (0 < scale ≤ 8; 2 for slides and papers).
+    Png {
+        /// Device pixels per SVG pixel.
+        scale: f32,
+    },
 }
 
 /// How a series is drawn.

@@ -1,14 +1,14 @@
 //! SVG → PNG through resvg, for `--format png`: the very SVG that `--format svg` writes, rasterised
-//! at [`SCALE`] px per SVG pixel on a white background, text set in the system's sans-serif font
-//! (DejaVu Sans where installed, which the SVG layout's width estimates assume).
+//! at a given number of device pixels per SVG pixel on a white background, text set in the system's
+//! sans-serif font (DejaVu Sans where installed, which the SVG layout's width estimates assume).
 
 use std::sync::{Arc, OnceLock};
 
 use resvg::tiny_skia::{Pixmap, Transform};
 use resvg::usvg::{self, fontdb};
 
-/// Device pixels per SVG pixel: a 720 × 540 plot becomes 1440 × 1080.
-pub(crate) const SCALE: f32 = 2.0;
+/// Largest device pixels per SVG pixel (a 720 × 540 plot at 8 is 5760 × 4320).
+pub(crate) const MAX_SCALE: f32 = 8.0;
 
 /// Sans-serif families tried in order for the SVG's `sans-serif`.
 const SANS: [&str; 3] = ["DejaVu Sans", "Liberation Sans", "Arial"];
@@ -29,13 +29,16 @@ fn fonts() -> Arc<fontdb::Database> {
         .clone()
 }
 
-/// The PNG of an SVG document.
-pub(crate) fn svg_to_png(svg: &str) -> Result<Vec<u8>, String> {
+/// The PNG of an SVG document at `scale` device pixels per SVG pixel (0 < scale ≤ [`MAX_SCALE`]).
+pub(crate) fn svg_to_png(svg: &str, scale: f32) -> Result<Vec<u8>, String> {
+    if !(scale > 0.0 && scale <= MAX_SCALE) {
+        return Err(format!("PNG scale {scale} is not in (0, {MAX_SCALE}]"));
+    }
     let options = usvg::Options { fontdb: fonts(), ..usvg::Options::default() };
     let tree = usvg::Tree::from_str(svg, &options).map_err(|e| format!("SVG not readable for PNG: {e}"))?;
-    let size = tree.size().to_int_size().scale_by(SCALE).ok_or("PNG size overflows")?;
+    let size = tree.size().to_int_size().scale_by(scale).ok_or("PNG size overflows")?;
     let mut pixmap = Pixmap::new(size.width(), size.height()).ok_or("PNG of zero size")?;
     pixmap.fill(resvg::tiny_skia::Color::WHITE);
-    resvg::render(&tree, Transform::from_scale(SCALE, SCALE), &mut pixmap.as_mut());
+    resvg::render(&tree, Transform::from_scale(scale, scale), &mut pixmap.as_mut());
     pixmap.encode_png().map_err(|e| format!("PNG encoding failed: {e}"))
 }

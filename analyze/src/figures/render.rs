@@ -123,8 +123,8 @@ fn write_files(dir: &Path, name: &str, svg: &str, (csv, json): (String, String),
             write_atomic(&svg_path, svg.as_bytes())?;
             (svg_path, png_path)
         }
-        ImageFormat::Png => {
-            let png = raster::svg_to_png(svg).map_err(render_err(name))?;
+        ImageFormat::Png { scale } => {
+            let png = raster::svg_to_png(svg, scale).map_err(render_err(name))?;
             write_atomic(&png_path, &png)?;
             (png_path, svg_path)
         }
