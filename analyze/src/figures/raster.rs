@@ -40,5 +40,19 @@ pub(crate) fn svg_to_png(svg: &str, scale: f32) -> Result<Vec<u8>, String> {
     let mut pixmap = Pixmap::new(size.width(), size.height()).ok_or("PNG of zero size")?;
     pixmap.fill(resvg::tiny_skia::Color::WHITE);
     resvg::render(&tree, Transform::from_scale(scale, scale), &mut pixmap.as_mut());
-    pixmap.encode_png().map_err(|e| format!("PNG encoding failed: {e}"))
+    // The background is opaque, so premultiplied RGBA is plain RGB with alpha 255: write RGB.
+    let rgb: Vec<u8> = pixmap.data().chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect();
+    encode_rgb(&rgb, size.width(), size.height()).map_err(|e| format!("PNG encoding failed: {e}"))
+}
+
+/// An 8-bit RGB PNG at the best compression, adaptive filters.
+fn encode_rgb(rgb: &[u8], width: u32, height: u32) -> Result<Vec<u8>, png::EncodingError> {
+    let mut out = Vec::new();
+    let mut encoder = png::Encoder::new(&mut out, width, height);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder.set_compression(png::Compression::Best);
+    encoder.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+    encoder.write_header()?.write_image_data(rgb)?;
+    Ok(out)
 }
