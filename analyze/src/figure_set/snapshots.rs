@@ -193,7 +193,7 @@ impl Snapshot {
             .values
             .iter()
             .enumerate()
-            .map(|(k, v)| if (k % self.side + k / self.side) % 2 == 0 { *v } else { -*v })
+            .map(|(k, v)| if (k % self.side + k / self.side).is_multiple_of(2) { *v } else { -*v })
             .collect();
         self.panel(title, values)
     }

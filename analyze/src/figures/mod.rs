@@ -1,11 +1,17 @@
-//! Figures: a renderer-independent data model, deterministic SVG rendering through plotters, the data
-//! of every figure written beside it as CSV, and a diff of two figure sets through that data.
+//! Figures: a renderer-independent data model (plots, map panels, text tables), deterministic SVG
+//! rendering through plotters (PNG through resvg), the data of every figure written beside it as CSV
+//! and JSON, and a diff of two figure sets through that data.
 //!
-//! A figure set is a directory holding, for every figure `NAME`, the drawing `NAME.svg` and its data
-//! `NAME.csv` (format in [`data`](self#data-files)). The same [`Figure`] always renders to the same
-//! bytes: coordinates are integer pixels, tick labels have a fixed precision, and nothing of the
-//! environment (paths, clocks, hash order) enters a file. Files are written under a temporary name in
-//! the same directory and renamed into place, so a reader never sees half a figure.
+//! A figure set is a directory holding, for every figure `NAME`, the drawing `NAME.svg` (or
+//! `NAME.png`), its numbers `NAME.csv` and its description `NAME.json` (format in
+//! [`data`](self#data-files)). The same [`Figure`] always renders to the same bytes: coordinates are
+//! integer pixels, tick labels have a fixed precision, and nothing of the environment (paths, clocks,
+//! hash order) enters a file. Files are written under a temporary name in the same directory and
+//! renamed into place, so a reader never sees half a figure.
+//!
+//! Modules: `canvas` (drawing primitives), `plot`, `map` and `table` (the three drawings, each on the
+//! canvas), `render` (validation, files; calls the three), `raster` (SVG → PNG), `data` (CSV/JSON),
+//! `diff`. None imports a module that imports it.
 //!
 //! # Labels
 //! Titles, axis labels and series labels are Unicode text with a small markup: `_{..}` sets a
