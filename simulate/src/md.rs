@@ -22,17 +22,114 @@
 //!
 //! One step: thermostat chains ½dt → barostat kick ½dt → velocities ½dt (exact for the linear
 //! friction) → positions and box dt → forces → velocities ½dt → barostat kick ½dt → chains ½dt.
-//! The chains' velocity scaling is folded into the neighbouring passes and the kinetic energy the
-//! barostat and chains need is carried along, so a step makes four passes over the nodes.
+//! The chains' velocity scaling is folded into the neighbouring passes and the kinetic tensor the
+//! barostat and chains need is summed by the velocity passes themselves (and carried to the next
+//! step), so a step makes three passes over the nodes besides the force evaluation: kick + drift,
+//! kick, scale. The passes run over the flattened `[x0, y0, z0, x1, …]` arrays in lane groups of 8
+//! nodes with the per-component factors repeated across the group, which vectorises as a
+//! structure-of-arrays layout would, without changing the stored layout.
 
 use pucker::energy::{Evaluation, ForceField};
 use pucker::geometry::{PeriodicBox, Vec3};
 use rayon::prelude::*;
 
 /// Nodes per block of the parallel passes; fixed, so that sums do not depend on the thread count.
-const BLOCK: usize = 4096;
+const BLOCK: usize = 1024;
 /// Below this many nodes the passes run on one thread.
-const PARALLEL_NODES: usize = 8192;
+const PARALLEL_NODES: usize = 4096;
+/// Components per lane group of the passes: 8 nodes × (x, y, z), so that a group of the flattened
+/// arrays `[x0, y0, z0, x1, …]` starts with an x component and the per-component factors repeat
+/// with period 3 inside it (the loops over a group vectorise; no gathers).
+const GROUP: usize = 24;
+
+/// A per-component factor `[a_x, a_y, a_z]` repeated over one lane group.
+fn pattern(a: [f64; 3]) -> [f64; GROUP] {
+    std::array::from_fn(|i| a[i % 3])
+}
+
+/// `[Σ a_x², Σ a_y², Σ a_z²]` of per-lane sums of squares (lane i holds component i mod 3), in lane order.
+fn lane_sums(acc: &[f64; GROUP]) -> [f64; 3] {
+    let mut kt = [0.0; 3];
+    for (i, a) in acc.iter().enumerate() {
+        kt[i % 3] += a;
+    }
+    kt
+}
+
+/// Sums of squares per component of one block of a flattened array (the kinetic tensor of its
+/// velocities, m = 1), accumulated per lane then over lanes: the order of [`kick_block`], so a
+/// kinetic tensor recomputed from stored velocities has the bits of the one the passes carried.
+fn squares_block(v: &[f64]) -> [f64; 3] {
+    let mut acc = [0.0; GROUP];
+    let (groups, rest) = v.as_chunks::<GROUP>();
+    for g in groups {
+        for i in 0..GROUP {
+            acc[i] += g[i] * g[i];
+        }
+    }
+    for (i, x) in rest.iter().enumerate() {
+        acc[i] += x * x;
+    }
+    lane_sums(&acc)
+}
+
+/// One block of `v ← v·a + f·b` (componentwise; without `f`, `v ← v·a`); returns the block's sums of
+/// squares of the new `v` as [`squares_block`] computes them.
+fn kick_block(v: &mut [f64], f: Option<&[f64]>, a: &[f64; GROUP], b: &[f64; GROUP]) -> [f64; 3] {
+    let mut acc = [0.0; GROUP];
+    let (groups, rest) = v.as_chunks_mut::<GROUP>();
+    match f {
+        Some(f) => {
+            let (fg, f_rest) = f.as_chunks::<GROUP>();
+            for (g, fg) in groups.iter_mut().zip(fg) {
+                for i in 0..GROUP {
+                    g[i] = g[i] * a[i] + fg[i] * b[i];
+                    acc[i] += g[i] * g[i];
+                }
+            }
+            for (i, (x, f)) in rest.iter_mut().zip(f_rest).enumerate() {
+                *x = *x * a[i] + f * b[i];
+                acc[i] += *x * *x;
+            }
+        }
+        None => {
+            for g in groups.iter_mut() {
+                for i in 0..GROUP {
+                    g[i] *= a[i];
+                    acc[i] += g[i] * g[i];
+                }
+            }
+            for (i, x) in rest.iter_mut().enumerate() {
+                *x *= a[i];
+                acc[i] += *x * *x;
+            }
+        }
+    }
+    lane_sums(&acc)
+}
+
+/// One block of the fused kick and drift: `v ← v·damp + f·gain`, then `r ← r·grow + v·gain_r`.
+fn drift_block(r: &mut [f64], v: &mut [f64], f: &[f64], c: &[[f64; GROUP]; 4]) {
+    let [damp, gain, grow, gain_r] = c;
+    let (rg, r_rest) = r.as_chunks_mut::<GROUP>();
+    let (vg, v_rest) = v.as_chunks_mut::<GROUP>();
+    let (fg, f_rest) = f.as_chunks::<GROUP>();
+    for ((r, v), f) in rg.iter_mut().zip(vg.iter_mut()).zip(fg) {
+        for i in 0..GROUP {
+            v[i] = v[i] * damp[i] + f[i] * gain[i];
+            r[i] = r[i] * grow[i] + v[i] * gain_r[i];
+        }
+    }
+    for (i, ((r, v), f)) in r_rest.iter_mut().zip(v_rest.iter_mut()).zip(f_rest).enumerate() {
+        *v = *v * damp[i] + f * gain[i];
+        *r = *r * grow[i] + *v * gain_r[i];
+    }
+}
+
+/// Block partial sums added in block order: the same bits for any thread count.
+fn total(partials: &[[f64; 3]]) -> [f64; 3] {
+    partials.iter().fold([0.0; 3], |a, k| [a[0] + k[0], a[1] + k[1], a[2] + k[2]])
+}
 
 /// Which ensemble a run samples.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -226,6 +323,9 @@ fn sinhc(x: f64) -> f64 {
 }
 
 /// The MD integrator: settings, force field and the forces of the current positions.
+///
+/// It holds what it computed for the state it advances (forces, and the kinetic tensor its last
+/// pass left), so [`Integrator::step`] is to be given the state it was created for, step after step.
 pub struct Integrator {
     /// Settings.
     pub settings: IntegratorSettings,
@@ -233,6 +333,10 @@ pub struct Integrator {
     forces: Vec<Vec3>,
     evaluation: Evaluation,
     dof: f64,
+    /// Kinetic tensor of the velocities at step `kinetic.0`, as [`squares_block`] sums it.
+    kinetic: (u64, [f64; 3]),
+    /// Per-block partial sums of the passes (allocated once).
+    partials: Vec<[f64; 3]>,
 }
 
 impl Integrator {
@@ -241,7 +345,8 @@ impl Integrator {
         let n = state.positions.len();
         let mut forces = vec![[0.0; 3]; n];
         let evaluation = field.evaluate(&state.positions, &state.cell, &mut forces);
-        Integrator { settings, field, forces, evaluation, dof: (3 * n - 3) as f64 }
+        let kinetic = (state.step, Self::kinetic_tensor(&state.velocities));
+        Integrator { settings, field, forces, evaluation, dof: (3 * n - 3) as f64, kinetic, partials: vec![[0.0; 3]; n.div_ceil(BLOCK)] }
     }
 
     /// Degrees of freedom `N_f = 3N − 3`.
@@ -280,11 +385,9 @@ impl Integrator {
         }
     }
 
-    /// `[Σ v_x², Σ v_y², Σ v_z²]` (m = 1), summed over fixed blocks in order (as in [`Self::kick`]).
+    /// `[Σ v_x², Σ v_y², Σ v_z²]` (m = 1), summed over fixed blocks in order (as the passes sum it).
     fn kinetic_tensor(v: &[Vec3]) -> [f64; 3] {
-        v.chunks(BLOCK)
-            .map(|b| b.iter().fold([0.0; 3], |a, v| [a[0] + v[0] * v[0], a[1] + v[1] * v[1], a[2] + v[2] * v[2]]))
-            .fold([0.0; 3], |a, k| [a[0] + k[0], a[1] + k[1], a[2] + k[2]])
+        v.chunks(BLOCK).map(|b| squares_block(b.as_flattened())).fold([0.0; 3], |a, k| [a[0] + k[0], a[1] + k[1], a[2] + k[2]])
     }
 
     /// Barostat velocity over `h`, from the kinetic tensor `kt` of the current velocities.
@@ -345,75 +448,58 @@ impl Integrator {
     /// box drifted over `dt` (`ṙ_a = v_a + ν_a r_a`, exact).
     fn kick_and_drift(&self, state: &mut State, h: f64, dt: f64, pre: f64) {
         let (damp, gain) = self.kick_factors(state, h);
-        let damp = damp.map(|d| d * pre);
         let nu = [state.nu[0], state.nu[1], 0.0];
         let grow = nu.map(|n| (n * dt).exp());
         let gain_r = nu.map(|n| dt * (n * dt / 2.0).exp() * sinhc(n * dt / 2.0));
-        let pass = |(r, v, f): (&mut [Vec3], &mut [Vec3], &[Vec3])| {
-            for ((r, v), f) in r.iter_mut().zip(v.iter_mut()).zip(f) {
-                for c in 0..3 {
-                    v[c] = v[c] * damp[c] + f[c] * gain[c];
-                    r[c] = r[c] * grow[c] + v[c] * gain_r[c];
-                }
-            }
-        };
-        let blocks = state.positions.par_chunks_mut(BLOCK).zip(state.velocities.par_chunks_mut(BLOCK)).zip(self.forces.par_chunks(BLOCK));
+        let c = [pattern(damp.map(|d| d * pre)), pattern(gain), pattern(grow), pattern(gain_r)];
+        let (r, v, f) = (state.positions.as_flattened_mut(), state.velocities.as_flattened_mut(), self.forces.as_flattened());
         if self.forces.len() >= PARALLEL_NODES {
-            blocks.for_each(|((r, v), f)| pass((r, v, f)));
+            let w = 3 * BLOCK;
+            r.par_chunks_mut(w).zip(v.par_chunks_mut(w)).zip(f.par_chunks(w)).for_each(|((r, v), f)| drift_block(r, v, f, &c));
         } else {
-            pass((&mut state.positions, &mut state.velocities, &self.forces));
+            drift_block(r, v, f, &c);
         }
         state.cell.lx *= grow[0];
         state.cell.ly *= grow[1];
     }
 
-    /// Velocities kicked over `h`; returns their new kinetic tensor.
-    fn kick(&self, state: &mut State, h: f64) -> [f64; 3] {
-        let (damp, gain) = self.kick_factors(state, h);
-        let pass = |(v, f): (&mut [Vec3], &[Vec3])| {
-            let mut kt = [0.0; 3];
-            for (v, f) in v.iter_mut().zip(f) {
-                for c in 0..3 {
-                    v[c] = v[c] * damp[c] + f[c] * gain[c];
-                    kt[c] += v[c] * v[c];
-                }
-            }
-            kt
-        };
-        // Partial sums over fixed blocks, added in block order: the same bits for any thread count.
-        let partials: Vec<[f64; 3]> = if self.forces.len() >= PARALLEL_NODES {
-            state.velocities.par_chunks_mut(BLOCK).zip(self.forces.par_chunks(BLOCK)).map(pass).collect()
+    /// Velocities `v ← v·a + f·b` (without `f`: scaled by `a`) in one pass; returns their new
+    /// kinetic tensor, summed over fixed blocks in order.
+    fn update_velocities(&mut self, v: &mut [Vec3], with_forces: bool, a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+        let (a, b) = (pattern(a), pattern(b));
+        let w = 3 * BLOCK;
+        let (v, f) = (v.as_flattened_mut(), self.forces.as_flattened());
+        let block = |((p, v), f): ((&mut [f64; 3], &mut [f64]), &[f64])| *p = kick_block(v, with_forces.then_some(f), &a, &b);
+        if self.forces.len() >= PARALLEL_NODES {
+            self.partials.par_iter_mut().zip(v.par_chunks_mut(w)).zip(f.par_chunks(w)).for_each(block);
         } else {
-            state.velocities.chunks_mut(BLOCK).zip(self.forces.chunks(BLOCK)).map(pass).collect()
-        };
-        partials.iter().fold([0.0; 3], |a, k| [a[0] + k[0], a[1] + k[1], a[2] + k[2]])
+            self.partials.iter_mut().zip(v.chunks_mut(w)).zip(f.chunks(w)).for_each(block);
+        }
+        total(&self.partials)
     }
 
-    /// Advance `state` by one time step (four passes over the nodes plus the force evaluation).
+    /// Advance `state` by one time step (three passes over the nodes plus the force evaluation: the
+    /// kinetic tensor comes with the velocity passes).
     pub fn step(&mut self, state: &mut State) {
         let s = self.settings;
         let h = 0.5 * s.dt;
         let npt = s.ensemble == Ensemble::Npt;
         let mut pre = 1.0;
         if npt {
-            let mut kt = Self::kinetic_tensor(&state.velocities);
+            let mut kt = if self.kinetic.0 == state.step { self.kinetic.1 } else { Self::kinetic_tensor(&state.velocities) };
             pre = self.thermostat_half(state, h, &mut kt);
             self.barostat_kick(state, h, &kt);
         }
         self.kick_and_drift(state, h, s.dt, pre);
         self.evaluation = self.field.evaluate(&state.positions, &state.cell, &mut self.forces);
-        let mut kt = self.kick(state, h);
+        let (damp, gain) = self.kick_factors(state, h);
+        let mut kt = self.update_velocities(&mut state.velocities, true, damp, gain);
+        state.step += 1;
         if npt {
             self.barostat_kick(state, h, &kt);
             let post = self.thermostat_half(state, h, &mut kt);
-            let scale = |v: &mut [Vec3]| v.iter_mut().for_each(|v| *v = [v[0] * post, v[1] * post, v[2] * post]);
-            if state.velocities.len() >= PARALLEL_NODES {
-                state.velocities.par_chunks_mut(BLOCK).for_each(scale);
-            } else {
-                scale(&mut state.velocities);
-            }
+            self.kinetic = (state.step, self.update_velocities(&mut state.velocities, false, [post; 3], [0.0; 3]));
         }
-        state.step += 1;
     }
 
     /// Thermodynamics of the current state.

@@ -56,7 +56,10 @@
 //! All three passes run block by block, in parallel, with [`block_rows`] cell rows per block (about
 //! eight blocks per sheet): a block packs its node rows plus one below and two above, computes the
 //! normals of its cell rows plus one below and one above, then its forces, all in scratch that stays
-//! in cache, so an evaluation is one parallel pass. A block's first node row lacks the top-corner
+//! in cache, so an evaluation is one parallel pass. The normals live in a ring of three rows, each
+//! computed just before the first cell row that reads it, so a block's working set is its packed
+//! positions plus a few rows (about 60 kB at L_N = 96) and the integrator's node arrays stay in L2.
+//! A block's first node row lacks the top-corner
 //! forces of the cell row below it, which the block before it leaves in its scratch; they are added
 //! after the parallel pass in the same order as everywhere else. Energy and virial are
 //! summed per lane within a block and then over lanes and blocks in index order, so the result does
@@ -484,7 +487,7 @@ fn cell_energies<const EVEN: bool>(s: &Setup, nrm: CellNormals<'_>, sums: &mut [
 struct BlockScratch {
     /// Packed positions of the block's node rows and one below, two above.
     packed: Vec<f64>,
-    /// Normals of the block's cell rows and one below, one above.
+    /// Normals of three consecutive cell rows (a ring: local cell row t in slot t mod 3).
     normals: Vec<f64>,
     /// Corner forces of column A (slot m) and of column B (slot m + 1; slot 0 is lane half − 1).
     corners_a: Vec<f64>,
@@ -501,7 +504,7 @@ impl BlockScratch {
         let width = s.padded() + 1;
         BlockScratch {
             packed: vec![0.0; (rows + 3) * POSITION_PLANES * s.pos_width],
-            normals: vec![0.0; (rows + 2) * NORMAL_PLANES * s.normal_width],
+            normals: vec![0.0; 3 * NORMAL_PLANES * s.normal_width],
             corners_a: vec![0.0; CORNER_PLANES * width],
             corners_b: vec![0.0; CORNER_PLANES * width],
             top: vec![[[0.0; LANES]; 6]; s.chunks],
@@ -546,6 +549,25 @@ fn combine_row(s: &Setup, a: &[f64], b: &[f64], tops: &mut [[Lane; 6]], first: b
     }
 }
 
+/// Pass 2 for local cell row `t` of the block whose first cell row is `first` (`count` rows): its
+/// normals into slot `t mod 3` of the ring `normals`; without `FORCES`, the block's own rows
+/// (`t = 1..=count`) also add their stretching energy to `sums`, from the edges the normals need anyway.
+#[inline(always)]
+fn normal_row<const FORCES: bool>(
+    s: &Setup, first: usize, count: usize, t: usize, packed: &[f64], normals: &mut [f64], sums: &mut [[Lane; SUMS]],
+) {
+    let (pos_row, nrm_row) = (POSITION_PLANES * s.pos_width, NORMAL_PLANES * s.normal_width);
+    // L_N is even, so cell row first − 1 + t (mod L_N) has the parity of first + 1 + t.
+    let parity = (first + 1 + t) % 2;
+    let (lower, upper) = (&packed[t * pos_row..][..pos_row], &packed[(t + 1) * pos_row..][..pos_row]);
+    let out_row = &mut normals[(t % 3) * nrm_row..][..nrm_row];
+    if !FORCES && (1..=count).contains(&t) {
+        normals_row::<true>(s, parity == 0, lower, upper, out_row, s.rest[parity], sums);
+    } else {
+        normals_row::<false>(s, parity == 0, lower, upper, out_row, s.rest[parity], sums);
+    }
+}
+
 /// All three passes for the block of cell rows `rows`: with `FORCES`, forces on node rows `rows` into `out`
 /// (their `L_N` nodes each; the first row still lacks the top corners of the cell row below), and
 /// the block's energy and virial; without, only the energy (`out` is not touched, the virial is zero).
@@ -574,25 +596,18 @@ fn evaluate_block<const FORCES: bool>(
         *lane = [[0.0; LANES]; SUMS];
     }
     let packed = &scratch.packed;
-    for (t, out_row) in scratch.normals.chunks_exact_mut(nrm_row).take(count + 2).enumerate() {
-        // L_N is even, so cell row first − 1 + t (mod L_N) has the parity of first + 1 + t.
-        let parity = (first + 1 + t) % 2;
-        let (lower, upper) = (&packed[t * pos_row..][..pos_row], &packed[(t + 1) * pos_row..][..pos_row]);
-        // Without forces, the block's own cell rows (t = 1..=count) add their stretching energy here,
-        // from the edges the normals need anyway, in the order pass 3 would.
-        if !FORCES && (1..=count).contains(&t) {
-            normals_row::<true>(s, parity == 0, lower, upper, out_row, s.rest[parity], &mut scratch.sums);
-        } else {
-            normals_row::<false>(s, parity == 0, lower, upper, out_row, s.rest[parity], &mut scratch.sums);
-        }
-    }
+    // Local normal row t is computed just before the cell row that first needs it and kept in slot
+    // t mod 3 of a ring: three rows stay in L1 whatever the block's height.
+    normal_row::<FORCES>(s, first, count, 0, packed, &mut scratch.normals, &mut scratch.sums);
+    normal_row::<FORCES>(s, first, count, 1, packed, &mut scratch.normals, &mut scratch.sums);
     for t in 0..count {
         let j = first + t;
+        normal_row::<FORCES>(s, first, count, t + 2, packed, &mut scratch.normals, &mut scratch.sums);
         let (lower, upper) = (&packed[(t + 1) * pos_row..][..pos_row], &packed[(t + 2) * pos_row..][..pos_row]);
         let normals = &scratch.normals;
-        let below = &normals[t * nrm_row..][..nrm_row];
-        let own = &normals[(t + 1) * nrm_row..][..nrm_row];
-        let above = &normals[(t + 2) * nrm_row..][..nrm_row];
+        let below = &normals[(t % 3) * nrm_row..][..nrm_row];
+        let own = &normals[((t + 1) % 3) * nrm_row..][..nrm_row];
+        let above = &normals[((t + 2) % 3) * nrm_row..][..nrm_row];
         let even_a = j % 2 == 0;
         let rest = s.rest[j % 2];
         let pa = CellCorners::new(s, lower, upper, 0);
