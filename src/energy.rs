@@ -284,6 +284,14 @@ impl ForceField {
         total
     }
 
+    /// Floating-point operations per node of one [`ForceField::evaluate`], counted from the kernel's
+    /// code (each add, subtract, multiply, divide, square root, rounding and negation of one lane is
+    /// one; about 410 at L_N = 96, of which 7 are divisions or square roots). For the fraction of the
+    /// CPU's peak the kernel reaches (`pucker-simulate bench`).
+    pub fn flops_per_node(&self) -> f64 {
+        self.kernel.flops_per_node()
+    }
+
     /// Total potential energy alone, by the kernel's energy-only path: no forces and no virial, less
     /// than half the work of [`ForceField::evaluate`], and the same energy bit for bit (same blocks,
     /// same expressions, same summation order). Nothing is allocated.

@@ -41,7 +41,7 @@ pub enum Command {
         /// Overwrite an existing --out (without it, an existing trajectory is never replaced).
         #[arg(long, conflicts_with = "resume")]
         force: bool,
-        /// Worker threads (results do not depend on it) [default: all cores].
+        /// Worker threads (results do not depend on it) [default: 1 below L_N = 64, all cores from it].
         #[arg(long)]
         threads: Option<usize>,
         /// Settings.
@@ -81,14 +81,27 @@ pub enum Command {
         #[command(flatten)]
         resources: crate::cluster::Resources,
     },
-    /// Print force-evaluation and MD throughput (node-steps/s) and peak memory.
+    /// Print force-evaluation and MD throughput (node-steps/s) per thread count, the study throughput
+    /// (runs side by side), the fraction of the CPU's peak and the peak memory.
     Bench {
         /// Sizes L_N to measure.
-        #[arg(long, value_delimiter = ',', default_value = "48,96,192")]
+        #[arg(long, value_delimiter = ',', default_value = "16,24,48,96,192")]
         sizes: Vec<usize>,
-        /// Seconds per measurement.
-        #[arg(long, default_value_t = 2.0)]
+        /// Layouts to measure.
+        #[arg(long, value_delimiter = ',', default_value = "positive")]
+        layouts: Vec<String>,
+        /// Thread counts of single runs [default: 1 and all cores].
+        #[arg(long, value_delimiter = ',')]
+        threads: Vec<usize>,
+        /// Seconds per measurement (split over the rounds).
+        #[arg(long, default_value_t = 1.0)]
         seconds: f64,
+        /// Rounds per measurement, thread counts interleaved; the best is kept.
+        #[arg(long, default_value_t = 3)]
+        rounds: usize,
+        /// One JSON object per line instead of the table.
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -126,15 +139,8 @@ pub fn run(cli: Cli) -> Result<String, SimError> {
             if cfg.out.exists() && !resume && !force {
                 return Err(SimError::Config(format!("{} exists: give --force to overwrite it, or --resume to check that it is complete", cfg.out.display())));
             }
-            let go = || crate::run::run_command(&cfg, resume);
-            let s = match threads {
-                Some(t) => rayon::ThreadPoolBuilder::new()
-                    .num_threads(t)
-                    .build()
-                    .map_err(|e| SimError::Config(format!("--threads {t}: {e}")))?
-                    .install(go)?,
-                None => go()?,
-            };
+            let threads = threads.unwrap_or_else(|| crate::threads::default_threads(cfg.model.n_side, crate::threads::cores()));
+            let s = crate::threads::pool(threads)?.install(|| crate::run::run_command(&cfg, resume))?;
             if s.complete_already {
                 return Ok(format!("{} is complete already ({} steps, A0 = {:.6}): nothing to do", s.out, s.steps, s.relaxed_area));
             }
@@ -178,15 +184,22 @@ pub fn run(cli: Cli) -> Result<String, SimError> {
                 }
             }
         }
-        Command::Bench { sizes, seconds } => {
-            let rows = crate::bench::bench(&sizes, seconds).map_err(SimError::Config)?;
-            let mut out = String::from("L_N  layout    threads  evals/s    M node-evals/s  M node-steps/s\n");
-            for r in rows {
-                out += &format!(
-                    "{:<4} {:<9} {:<8} {:<10.0} {:<15.2} {:.2}\n",
-                    r.n_side, r.layout, r.threads, r.evaluations_per_s, r.node_evaluations_per_s / 1e6, r.node_steps_per_s / 1e6
-                );
+        Command::Bench { sizes, layouts, threads, seconds, rounds, json } => {
+            let layouts = layouts
+                .iter()
+                .map(|l| pucker::lattice::Layout::from_name(l).ok_or_else(|| SimError::Config(format!("invalid layout = {l}: expected pristine, positive or negative"))))
+                .collect::<Result<Vec<_>, _>>()?;
+            if threads.contains(&0) || !(seconds.is_finite() && seconds > 0.0) {
+                return Err(SimError::Config("--threads and --seconds must be positive".into()));
             }
+            let cores = crate::threads::cores();
+            let threads = if threads.is_empty() { if cores > 1 { vec![1, cores] } else { vec![1] } } else { threads };
+            let settings = crate::bench::BenchSettings { sizes, layouts, threads, seconds, rounds };
+            let report = crate::bench::bench(&settings).map_err(SimError::Config)?;
+            if json {
+                return Ok(report.json_lines().trim_end().to_string());
+            }
+            let mut out = report.table();
             if let Some(kb) = crate::bench::peak_rss_kb() {
                 out += &format!("peak resident memory: {:.1} MB\n", kb as f64 / 1024.0);
             }

@@ -8,6 +8,7 @@
 //! - [`export`]: one run as LAMMPS or HOOMD-blue input;
 //! - [`study`]: every simulation of a study file;
 //! - [`cluster`]: a study as a Slurm job array;
+//! - [`threads`]: the default thread count of a run and the side-by-side runner of studies;
 //! - [`bench`](mod@bench): throughput measurement.
 #![deny(missing_docs)]
 
@@ -21,3 +22,4 @@ pub mod md;
 pub mod relax;
 pub mod run;
 pub mod study;
+pub mod threads;

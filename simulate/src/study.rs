@@ -7,9 +7,9 @@
 //! `<layout>_L<L_N>/relaxed.mcap` (the T = 0 state every run starts from, as in the original study),
 //! `<layout>_L<L_N>/T<T>_r<k>.mcap` (run k, seed `seed + k`) and `<layout>_L<L_N>/T<T>_random.mcap`
 //! (a disordered start, for the equilibration figure). Complete runs are skipped, killed ones resumed,
-//! independent runs go in parallel, and one progress bar counts all steps.
+//! independent runs go side by side filling the cores ([`crate::threads::fill_cores`]: one thread
+//! each while there are at least as many runs as cores), and one progress bar counts all steps.
 
-use rayon::prelude::*;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -149,10 +149,9 @@ impl Study {
 
 /// Relax the T = 0 state of every (layout, L_N) that has none yet (every run of a size starts from it).
 pub fn relax_states(study: &Study) -> Result<(), SimError> {
-    study.relaxed_states().par_iter().try_for_each(|(layout, n, path)| {
-        if path.exists() {
-            return Ok(());
-        }
+    let todo: Vec<_> = study.relaxed_states().into_iter().filter(|(_, _, path)| !path.exists()).collect();
+    let cores = crate::threads::cores();
+    crate::threads::fill_cores(&todo, cores, |(_, n, _)| crate::threads::default_threads(*n, cores), |(layout, n, path)| {
         let s = Settings { out: Some(path.clone()), init: Some("afm".into()), ..study.settings(layout, *n) };
         crate::run::relax_command(&RunConfig::resolve(s, true)?).map(|_| ())
     })
@@ -180,7 +179,10 @@ pub fn run_study(study: &Study) -> Result<usize, SimError> {
         b.set_style(indicatif::ProgressStyle::with_template("study: {bar:40} {percent}%  {per_sec} steps  ETA {eta}").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
         b
     });
-    todo.par_iter().try_for_each(|cfg| crate::run::run_with_progress(cfg, true, bar.as_ref()).map(|_| ()))?;
+    let cores = crate::threads::cores();
+    crate::threads::fill_cores(&todo, cores, |cfg| crate::threads::default_threads(cfg.model.n_side, cores), |cfg| {
+        crate::run::run_with_progress(cfg, true, bar.as_ref()).map(|_| ())
+    })?;
     if let Some(b) = bar {
         b.finish_and_clear();
     }

@@ -695,6 +695,22 @@ fn block_rows(n_side: usize) -> usize {
     MIN_BLOCK_ROWS.max(n_side / 8)
 }
 
+/// Floating-point operations per cell of pass 2 (normals), counted from the code: the edges, a
+/// minimum-image separation being 11 (3 subtractions, then per in-plane component a multiply, a
+/// rounding, a multiply and a subtraction), 3 separations in an E cell and 4 in an O cell, 38.5 on
+/// average; the two normals 40 (2 cross products of 9, 2 squared norms of 5, 2 square roots, the
+/// shared reciprocal 2 multiplies and 1 division, 2 multiplies for the two `1/|N|`, 6 for `N/|N|`).
+/// Every add, subtract, multiply, divide, square root, rounding and negation of one lane counts 1.
+pub(super) const FLOPS_NORMALS: f64 = 38.5 + 40.0;
+/// Floating-point operations per cell of pass 3 (forces, energy, virial), counted as
+/// [`FLOPS_NORMALS`]: edges 38.5; bonds 54 (3 squared lengths 15, 3 square roots, the shared
+/// reciprocal 2 + 1 division, the three `1/l` 6, stretches 3, energies 9, forces 15); the sums `M`
+/// 12; the bending forces of two triangles 84 (42 each); three hinge energies 32; corner sums 24;
+/// virial 55 (bonds 18 + 6, triangles 28 + 3); per-lane sums 10.
+pub(super) const FLOPS_FORCES: f64 = 38.5 + 54.0 + 12.0 + 84.0 + 32.0 + 24.0 + 55.0 + 10.0;
+/// Floating-point operations per node of the corner gather ([`combine_row`]): 9.
+pub(super) const FLOPS_GATHER: f64 = 9.0;
+
 /// The structured evaluator of one lattice and its scratch (allocated once).
 pub(super) struct Kernel {
     setup: Setup,
@@ -777,6 +793,14 @@ impl Kernel {
             }
         }
         self.partials.iter().fold(Evaluation::default(), |a, &b| a.accumulate(b))
+    }
+
+    /// Floating-point operations of one [`Kernel::evaluate`] per node, as executed: pass 3 and the
+    /// gather once per cell, pass 2 for every block's cell rows plus the two it recomputes.
+    pub(super) fn flops_per_node(&self) -> f64 {
+        let l = self.setup.n_side;
+        let normal_rows: usize = (0..self.blocks.len()).map(|b| ((b + 1) * self.block_rows).min(l) - b * self.block_rows + 2).sum();
+        FLOPS_FORCES + FLOPS_GATHER + FLOPS_NORMALS * normal_rows as f64 / l as f64
     }
 
     /// Energy parts alone (no forces, zero virial): passes 1 and 2 as in [`Kernel::evaluate`] and
