@@ -293,3 +293,24 @@ fn an_existing_trajectory_is_never_overwritten_without_force_and_a_finished_run_
     ok(dir.path(), &[&args[..], &["--seed", "5", "--force"]].concat());
     assert!(std::fs::read(dir.path().join("t.mcap")).expect("read") != before);
 }
+
+#[test]
+fn bench_json_prints_one_object_per_line_for_each_thread_count_and_the_study_line() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let text = ok(dir.path(), &["bench", "--sizes", "8", "--threads", "1,2", "--seconds", "0.02", "--rounds", "1", "--json"]);
+    let rows: Vec<serde_json::Value> = text.lines().map(|l| serde_json::from_str(l).expect("one JSON object per line")).collect();
+    let runs: Vec<&serde_json::Value> = rows.iter().filter(|r| r["kind"] == "run").collect();
+    assert_eq!(runs.len(), 2, "{text}");
+    for (r, threads) in runs.iter().zip([1, 2]) {
+        assert_eq!(r["l_n"], 8);
+        assert_eq!(r["layout"], "positive");
+        assert_eq!(r["threads"], threads);
+        assert_eq!(r["compute"], "f64");
+        assert!(r["node_steps_per_s"].as_f64().is_some_and(|x| x > 0.0), "{r}");
+        // L_N = 8 is below the crossover: one thread is the default.
+        assert_eq!(r["default_threads"], threads == 1);
+    }
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    let study = rows.iter().filter(|r| r["kind"] == "study").count();
+    assert_eq!(study, usize::from(cores > 1), "{text}");
+}
