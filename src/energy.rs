@@ -18,7 +18,7 @@
 //! and box, computed from the minimum-image relative vectors of each term. The in-plane pressure
 //! tensor is `P_ab = (Σ m v_a v_b + W_ab)/A`.
 
-use crate::geometry::{PeriodicBox, Vec3, add, cross, dot, norm, scale, sub};
+use crate::geometry::{PeriodicBox, Real, Vec3, add, cross, dot, norm, scale, sub};
 use crate::lattice::Lattice;
 use rayon::prelude::*;
 
@@ -45,9 +45,9 @@ pub fn triangle_normal(e1: Vec3, e2: Vec3) -> (Vec3, f64) {
 /// Bending energy `κ̂ (1 − n_α·n_β) = (κ̂/2)|n_α − n_β|²` of one hinge, written in the second form
 /// so that it stays accurate for nearly flat hinges.
 #[inline(always)]
-pub fn hinge_energy(n_alpha: Vec3, n_beta: Vec3, kappa: f64) -> f64 {
+pub fn hinge_energy<T: Real>(n_alpha: [T; 3], n_beta: [T; 3], kappa: T) -> T {
     let d = sub(n_alpha, n_beta);
-    0.5 * kappa * dot(d, d)
+    T::from_f64(0.5) * kappa * dot(d, d)
 }
 
 /// Bending forces `[f_a, f_b, f_c]` on the vertices of triangle `(a, b, c)` with unit normal `n`,
@@ -56,29 +56,30 @@ pub fn hinge_energy(n_alpha: Vec3, n_beta: Vec3, kappa: f64) -> f64 {
 /// `f_a = −(f_b + f_c)`. (These are `−∂/∂r` of `−κ̂ Σ_β n·n_β` with the neighbours held fixed; summed
 /// over all triangles they give the forces of the bending energy.)
 #[inline(always)]
-pub fn triangle_bending_forces(n: Vec3, inv_len: f64, m: Vec3, e1: Vec3, e2: Vec3, kappa: f64) -> [Vec3; 3] {
+pub fn triangle_bending_forces<T: Real>(n: [T; 3], inv_len: T, m: [T; 3], e1: [T; 3], e2: [T; 3], kappa: T) -> [[T; 3]; 3] {
     let g = scale(kappa * inv_len, sub(m, scale(dot(m, n), n)));
     let fb = cross(e2, g);
-    let fc = scale(-1.0, cross(e1, g));
-    let fa = scale(-1.0, add(fb, fc));
+    let minus = T::from_f64(-1.0);
+    let fc = scale(minus, cross(e1, g));
+    let fa = scale(minus, add(fb, fc));
     [fa, fb, fc]
 }
 
 /// In-plane virial `[W_xx, W_yy, W_xy]` of the forces `f_b`, `f_c` at relative positions `e1`, `e2`
 /// from vertex a (`f_a + f_b + f_c = 0`); `W_xy` is symmetrised.
 #[inline(always)]
-pub fn triangle_virial(fb: Vec3, fc: Vec3, e1: Vec3, e2: Vec3) -> [f64; 3] {
+pub fn triangle_virial<T: Real>(fb: [T; 3], fc: [T; 3], e1: [T; 3], e2: [T; 3]) -> [T; 3] {
     [
         fb[0] * e1[0] + fc[0] * e2[0],
         fb[1] * e1[1] + fc[1] * e2[1],
-        0.5 * (fb[0] * e1[1] + fc[0] * e2[1] + fb[1] * e1[0] + fc[1] * e2[0]),
+        T::from_f64(0.5) * (fb[0] * e1[1] + fc[0] * e2[1] + fb[1] * e1[0] + fc[1] * e2[0]),
     ]
 }
 
 /// In-plane virial of a bond with force `f` on its first node and separation `d = r_j − r_i`: the
 /// force on j is `−f` at relative position d, so `W = [−f_x d_x, −f_y d_y, −f_x d_y]`.
 #[inline(always)]
-pub fn bond_virial(f: Vec3, d: Vec3) -> [f64; 3] {
+pub fn bond_virial<T: Real>(f: [T; 3], d: [T; 3]) -> [T; 3] {
     [-f[0] * d[0], -f[1] * d[1], -f[0] * d[1]]
 }
 
@@ -124,6 +125,44 @@ const BLOCK: usize = 2048;
 /// Below this many nodes one thread is faster than rayon's scheduling.
 const PARALLEL_NODES: usize = 4096;
 
+/// The floating-point type the force kernel computes in.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Compute {
+    /// Double precision, 8 lanes of AVX-512 (the default).
+    #[default]
+    F64,
+    /// Single precision, 16 lanes of AVX-512: positions are taken relative to their lattice sites
+    /// (so that a separation is the difference of two O(1) displacements plus the bond's nominal
+    /// vector, never of two coordinates of size L_N), forces are returned and energies and virial
+    /// summed in f64; the rounding of each term is that of f32 (relative 6e-8). See docs/accuracy.md.
+    F32,
+}
+
+impl Compute {
+    /// `f64` or `f32`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Compute::F64 => "f64",
+            Compute::F32 => "f32",
+        }
+    }
+
+    /// The kernel named `f64` or `f32`.
+    pub fn from_name(name: &str) -> Option<Compute> {
+        match name {
+            "f64" => Some(Compute::F64),
+            "f32" => Some(Compute::F32),
+            _ => None,
+        }
+    }
+}
+
+/// The structured kernel in the chosen type.
+enum Kernels {
+    F64(kernel::Kernel<f64, { kernel::LANES_F64 }>),
+    F32(kernel::Kernel<f32, { kernel::LANES_F32 }>),
+}
+
 /// Energy and force evaluator for one lattice, owning its scratch buffers.
 pub struct ForceField {
     lattice: Lattice,
@@ -132,20 +171,36 @@ pub struct ForceField {
     slot_forces: Vec<[Vec3; 3]>,
     bond_forces: Vec<Vec3>,
     partials: Vec<Evaluation>,
-    kernel: kernel::Kernel,
+    kernel: Kernels,
 }
 
 impl ForceField {
-    /// An evaluator for this lattice.
+    /// An evaluator for this lattice (f64 kernel).
     pub fn new(lattice: Lattice) -> ForceField {
+        ForceField::with_compute(lattice, Compute::F64)
+    }
+
+    /// An evaluator for this lattice whose kernel computes in `compute`.
+    pub fn with_compute(lattice: Lattice, compute: Compute) -> ForceField {
         ForceField {
-            kernel: kernel::Kernel::new(&lattice),
+            kernel: match compute {
+                Compute::F64 => Kernels::F64(kernel::Kernel::new(&lattice)),
+                Compute::F32 => Kernels::F32(kernel::Kernel::new(&lattice)),
+            },
             lattice,
             // The reference's scratch is allocated on its first use.
             frames: Vec::new(),
             slot_forces: Vec::new(),
             bond_forces: Vec::new(),
             partials: Vec::new(),
+        }
+    }
+
+    /// The type its kernel computes in.
+    pub fn compute(&self) -> Compute {
+        match self.kernel {
+            Kernels::F64(_) => Compute::F64,
+            Kernels::F32(_) => Compute::F32,
         }
     }
 
@@ -162,7 +217,10 @@ impl ForceField {
     pub fn evaluate(&mut self, positions: &[Vec3], cell: &PeriodicBox, forces: &mut [Vec3]) -> Evaluation {
         let n = self.lattice.n_nodes();
         assert!(positions.len() == n && forces.len() == n, "positions and forces need one entry per node");
-        let mut total = self.kernel.evaluate(positions, cell, forces);
+        let mut total = match &mut self.kernel {
+            Kernels::F64(k) => k.evaluate(positions, cell, forces),
+            Kernels::F32(k) => k.evaluate(positions, cell, forces),
+        };
         total.energy = total.stretching_energy + total.bending_energy;
         total
     }
@@ -289,7 +347,10 @@ impl ForceField {
     /// one; about 410 at L_N = 96, of which 7 are divisions or square roots). For the fraction of the
     /// CPU's peak the kernel reaches (`pucker-simulate bench`).
     pub fn flops_per_node(&self) -> f64 {
-        self.kernel.flops_per_node()
+        match &self.kernel {
+            Kernels::F64(k) => k.flops_per_node(),
+            Kernels::F32(k) => k.flops_per_node(),
+        }
     }
 
     /// Total potential energy alone, by the kernel's energy-only path: no forces and no virial, less
@@ -299,7 +360,10 @@ impl ForceField {
     /// Panics only if `positions` does not have one entry per node (a programming error).
     pub fn energy(&mut self, positions: &[Vec3], cell: &PeriodicBox) -> f64 {
         assert!(positions.len() == self.lattice.n_nodes(), "positions need one entry per node");
-        let parts = self.kernel.energy(positions, cell);
+        let parts = match &mut self.kernel {
+            Kernels::F64(k) => k.energy(positions, cell),
+            Kernels::F32(k) => k.energy(positions, cell),
+        };
         parts.stretching_energy + parts.bending_energy
     }
 }
@@ -629,8 +693,8 @@ mod tests {
         // No fused multiply–add anywhere, so every instruction set computes the same roundings.
         for layout in LAYOUTS {
             let lattice = Lattice::new(ModelParams::paper(12, layout)).expect("valid parameters");
-            let mut vector = kernel::Kernel::new(&lattice);
-            let mut portable = kernel::Kernel::new(&lattice).portable();
+            let mut vector = kernel::Kernel::<f64, { kernel::LANES_F64 }>::new(&lattice);
+            let mut portable = kernel::Kernel::<f64, { kernel::LANES_F64 }>::new(&lattice).portable();
             let ff = ForceField::new(lattice);
             let (pos, cell) = perturbed_unwrapped(&ff, 0.15, 31);
             let mut f1 = vec![[0.0; 3]; pos.len()];

@@ -5,7 +5,7 @@
 //! by [`Isa::detect`]. No fused multiply–add is enabled, so every variant computes exactly what
 //! the scalar code does, bit for bit.
 
-use crate::geometry::{PeriodicBox, Vec3, sub};
+use crate::geometry::{PeriodicBox, Real, sub};
 
 /// Which vector instructions the hot loops are compiled for, chosen once at run time.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -36,24 +36,26 @@ impl Isa {
     }
 }
 
-/// Minimum image in x and y, `d − L·roundeven(d/L)`, with the inverse lengths precomputed.
+/// Minimum image in x and y, `d − L·roundeven(d/L)`, with the inverse lengths precomputed, in
+/// the kernel's floating-point type.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct MinImage {
-    lx: f64,
-    ly: f64,
-    inv_lx: f64,
-    inv_ly: f64,
+pub(crate) struct MinImage<T> {
+    lx: T,
+    ly: T,
+    inv_lx: T,
+    inv_ly: T,
 }
 
-impl MinImage {
+impl<T: Real> MinImage<T> {
     /// The minimum image of `cell`.
-    pub(crate) fn new(cell: &PeriodicBox) -> MinImage {
-        MinImage { lx: cell.lx, ly: cell.ly, inv_lx: 1.0 / cell.lx, inv_ly: 1.0 / cell.ly }
+    pub(crate) fn new(cell: &PeriodicBox) -> MinImage<T> {
+        let f = T::from_f64;
+        MinImage { lx: f(cell.lx), ly: f(cell.ly), inv_lx: f(1.0 / cell.lx), inv_ly: f(1.0 / cell.ly) }
     }
 
     /// Minimum image of a separation `d` (z unchanged).
     #[inline(always)]
-    pub(crate) fn image(self, d: Vec3) -> Vec3 {
+    pub(crate) fn image(self, d: [T; 3]) -> [T; 3] {
         [
             d[0] - self.lx * (d[0] * self.inv_lx).round_ties_even(),
             d[1] - self.ly * (d[1] * self.inv_ly).round_ties_even(),
@@ -63,7 +65,7 @@ impl MinImage {
 
     /// Minimum-image separation `r_b − r_a`.
     #[inline(always)]
-    pub(crate) fn sep(self, a: Vec3, b: Vec3) -> Vec3 {
+    pub(crate) fn sep(self, a: [T; 3], b: [T; 3]) -> [T; 3] {
         self.image(sub(b, a))
     }
 }

@@ -89,7 +89,7 @@ fn gather(sites: &[SpinSite], positions: &[Vec3], groups: &mut [Group]) {
 
 /// Displacements of every lane of `groups` from its local plane.
 #[inline(always)]
-fn displacements(image: MinImage, groups: &[Group], h: &mut [[f64; LANES]]) {
+fn displacements(image: MinImage<f64>, groups: &[Group], h: &mut [[f64; LANES]]) {
     for (g, h) in groups.iter().zip(h.iter_mut()) {
         for (lane, h) in h.iter_mut().enumerate() {
             let d = |k: usize| image.image([g[3 * k][lane], g[3 * k + 1][lane], g[3 * k + 2][lane]]);
@@ -104,19 +104,19 @@ mod compiled {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f")]
-    pub(super) fn displacements_avx512(image: MinImage, groups: &[Group], h: &mut [[f64; LANES]]) {
+    pub(super) fn displacements_avx512(image: MinImage<f64>, groups: &[Group], h: &mut [[f64; LANES]]) {
         displacements(image, groups, h)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    pub(super) fn displacements_avx2(image: MinImage, groups: &[Group], h: &mut [[f64; LANES]]) {
+    pub(super) fn displacements_avx2(image: MinImage<f64>, groups: &[Group], h: &mut [[f64; LANES]]) {
         displacements(image, groups, h)
     }
 }
 
 impl Isa {
-    fn displacements(self, image: MinImage, groups: &[Group], h: &mut [[f64; LANES]]) {
+    fn displacements(self, image: MinImage<f64>, groups: &[Group], h: &mut [[f64; LANES]]) {
         match self {
             // SAFETY: these variants are only constructed by `Isa::detect`, after
             // `is_x86_feature_detected!` confirmed the instruction set on this CPU.

@@ -8,7 +8,7 @@
 //! floating-point rate from the kernel's operation count ([`ForceField::flops_per_node`] and
 //! [`FLOPS_PER_NODE_PASSES`]) and its fraction of the CPU's peak ([`peak_flops_per_s`]).
 
-use pucker::energy::ForceField;
+use pucker::energy::{Compute, ForceField};
 use pucker::geometry::PeriodicBox;
 use pucker::init::{INITIAL_JITTER, InitialState, Rng, initial_positions};
 use pucker::lattice::{Lattice, Layout, ModelParams};
@@ -47,7 +47,8 @@ pub struct BenchRow {
     pub flops_per_node_step: f64,
     /// Floating-point rate of the MD steps (GFLOP/s).
     pub gflops: f64,
-    /// Fraction of the peak of `threads` cores reached by the force evaluation alone.
+    /// Fraction of the peak of `threads` cores (in the precision measured) reached by the force
+    /// evaluation alone.
     pub kernel_peak_fraction: f64,
     /// Fraction of the peak of `threads` cores reached by the MD steps.
     pub step_peak_fraction: f64,
@@ -83,6 +84,8 @@ pub struct BenchSettings {
     pub layouts: Vec<Layout>,
     /// Thread counts of single runs.
     pub threads: Vec<usize>,
+    /// Kernel precisions, measured back to back.
+    pub computes: Vec<Compute>,
     /// Seconds per measurement, split over the rounds.
     pub seconds: f64,
     /// Rounds per measurement (the best is kept).
@@ -163,8 +166,8 @@ impl Sheet {
     }
 
     /// Evaluations per second and MD steps per second, each for about `seconds`, on the current pool.
-    fn measure(&self, seconds: f64) -> (f64, f64) {
-        let mut field = ForceField::new(self.lattice.clone());
+    fn measure(&self, compute: Compute, seconds: f64) -> (f64, f64) {
+        let mut field = ForceField::with_compute(self.lattice.clone(), compute);
         let mut forces = vec![[0.0; 3]; self.state.positions.len()];
         let evals = rate(seconds, || {
             field.evaluate(&self.state.positions, &self.state.cell, &mut forces);
@@ -176,7 +179,7 @@ impl Sheet {
 
     /// MD steps per second of one run per `runs` threads side by side, each on a one-thread pool,
     /// summed; all start together.
-    fn side_by_side(&self, runs: usize, seconds: f64) -> Result<f64, String> {
+    fn side_by_side(&self, compute: Compute, runs: usize, seconds: f64) -> Result<f64, String> {
         let start = Barrier::new(runs);
         let rates: Vec<Result<f64, String>> = std::thread::scope(|scope| {
             let handles: Vec<_> = (0..runs)
@@ -185,7 +188,7 @@ impl Sheet {
                         let pool = pool(1).map_err(|e| e.to_string())?;
                         pool.install(|| {
                             let mut state = self.state.clone();
-                            let mut md = Integrator::new(self.settings, ForceField::new(self.lattice.clone()), &state);
+                            let mut md = Integrator::new(self.settings, ForceField::with_compute(self.lattice.clone(), compute), &state);
                             start.wait();
                             Ok(rate(seconds, || md.step(&mut state)))
                         })
@@ -212,24 +215,28 @@ pub fn bench(b: &BenchSettings) -> Result<BenchReport, String> {
             let nodes = (n * n) as f64;
             let kernel_flops = ForceField::new(sheet.lattice.clone()).flops_per_node();
             let flops = kernel_flops + FLOPS_PER_NODE_PASSES;
-            // Best of `rounds`, the thread counts interleaved within each round.
-            let mut best = vec![(0.0f64, 0.0f64); pools.len()];
+            // Best of `rounds`, the thread counts and precisions interleaved within each round.
+            let cases: Vec<(usize, Compute)> = b.computes.iter().flat_map(|&c| (0..pools.len()).map(move |p| (p, c))).collect();
+            let mut best = vec![(0.0f64, 0.0f64); cases.len()];
             for _ in 0..rounds {
-                for ((_, pool), best) in pools.iter().zip(best.iter_mut()) {
-                    let (e, s) = pool.install(|| sheet.measure(per_round));
+                for (&(p, compute), best) in cases.iter().zip(best.iter_mut()) {
+                    let (e, s) = pools[p].1.install(|| sheet.measure(compute, per_round));
                     *best = (best.0.max(e), best.1.max(s));
                 }
             }
-            let mut best_single = 0.0f64;
-            for (&(threads, _), &(evals, steps)) in pools.iter().zip(&best) {
-                let peak = peak_flops_per_s(threads).unwrap_or(f64::NAN);
-                best_single = best_single.max(steps * nodes);
+            let mut best_single = vec![0.0f64; b.computes.len()];
+            for (&(p, compute), &(evals, steps)) in cases.iter().zip(&best) {
+                let threads = pools[p].0;
+                // The peak of the precision measured: f32 has twice the lanes.
+                let peak = peak_flops_per_s(threads).unwrap_or(f64::NAN) * if compute == Compute::F32 { 2.0 } else { 1.0 };
+                let slot = b.computes.iter().position(|&c| c == compute).unwrap_or(0);
+                best_single[slot] = best_single[slot].max(steps * nodes);
                 report.rows.push(BenchRow {
                     kind: "run",
                     l_n: n,
                     layout: layout.name(),
                     threads,
-                    compute: "f64",
+                    compute: compute.name(),
                     default_threads: threads == default_threads(n, cores),
                     evaluations_per_s: evals,
                     node_evaluations_per_s: evals * nodes,
@@ -240,10 +247,13 @@ pub fn bench(b: &BenchSettings) -> Result<BenchReport, String> {
                     step_peak_fraction: steps * nodes * flops / peak,
                 });
             }
-            if cores > 1 {
+            for (&compute, &best_single) in b.computes.iter().zip(&best_single) {
+                if cores < 2 {
+                    break;
+                }
                 let mut sum = 0.0f64;
                 for _ in 0..rounds {
-                    sum = sum.max(sheet.side_by_side(cores, per_round)? * nodes);
+                    sum = sum.max(sheet.side_by_side(compute, cores, per_round)? * nodes);
                 }
                 report.study.push(StudyRow {
                     kind: "study",
@@ -251,7 +261,7 @@ pub fn bench(b: &BenchSettings) -> Result<BenchReport, String> {
                     layout: layout.name(),
                     runs: cores,
                     threads_per_run: 1,
-                    compute: "f64",
+                    compute: compute.name(),
                     node_steps_per_s: sum,
                     vs_best_single_run: sum / best_single,
                 });

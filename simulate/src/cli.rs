@@ -93,6 +93,9 @@ pub enum Command {
         /// Thread counts of single runs [default: 1 and all cores].
         #[arg(long, value_delimiter = ',')]
         threads: Vec<usize>,
+        /// Kernel precisions to measure, back to back.
+        #[arg(long, value_delimiter = ',', default_value = "f64,f32")]
+        compute: Vec<String>,
         /// Seconds per measurement (split over the rounds).
         #[arg(long, default_value_t = 1.0)]
         seconds: f64,
@@ -184,7 +187,11 @@ pub fn run(cli: Cli) -> Result<String, SimError> {
                 }
             }
         }
-        Command::Bench { sizes, layouts, threads, seconds, rounds, json } => {
+        Command::Bench { sizes, layouts, threads, compute, seconds, rounds, json } => {
+            let computes = compute
+                .iter()
+                .map(|c| pucker::energy::Compute::from_name(c).ok_or_else(|| SimError::Config(format!("invalid compute = {c}: expected f64 or f32"))))
+                .collect::<Result<Vec<_>, _>>()?;
             let layouts = layouts
                 .iter()
                 .map(|l| pucker::lattice::Layout::from_name(l).ok_or_else(|| SimError::Config(format!("invalid layout = {l}: expected pristine, positive or negative"))))
@@ -194,7 +201,7 @@ pub fn run(cli: Cli) -> Result<String, SimError> {
             }
             let cores = crate::threads::cores();
             let threads = if threads.is_empty() { if cores > 1 { vec![1, cores] } else { vec![1] } } else { threads };
-            let settings = crate::bench::BenchSettings { sizes, layouts, threads, seconds, rounds };
+            let settings = crate::bench::BenchSettings { sizes, layouts, threads, computes, seconds, rounds };
             let report = crate::bench::bench(&settings).map_err(SimError::Config)?;
             if json {
                 return Ok(report.json_lines().trim_end().to_string());

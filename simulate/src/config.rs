@@ -4,6 +4,7 @@
 //! error naming the file and the key. The resolved configuration is written, as TOML, into every
 //! output (`RunInfo.config_toml`), so a run can be repeated from its file alone.
 
+use pucker::energy::Compute;
 use pucker::init::InitialState;
 use pucker::lattice::{Layout, ModelParams};
 use serde::{Deserialize, Serialize};
@@ -95,6 +96,17 @@ pub struct Settings {
     /// Chunk compression: zstd or none [default: zstd].
     #[arg(long)]
     pub compression: Option<String>,
+    /// Precision of the force kernel: f64 or f32 (16 lanes, positions relative to their lattice
+    /// sites, sums in f64; docs/accuracy.md) [default: f64]. Left out of the stored configuration
+    /// when f64, so files of f64 runs keep the configuration text they had before the option.
+    #[arg(long)]
+    #[serde(default, skip_serializing_if = "is_f64_compute")]
+    pub compute: Option<String>,
+}
+
+/// Whether the stored configuration may leave `compute` out: unset or the default f64.
+fn is_f64_compute(compute: &Option<String>) -> bool {
+    compute.as_deref().is_none_or(|c| c == "f64")
 }
 
 impl Settings {
@@ -147,7 +159,7 @@ impl Settings {
         }
         pick!(size, layout, eps, k, kappa, temperature, steps, dt, seed, init, from, out, precision, frame_every,
             thermo_every, checkpoint_every, ensemble, tau, tau_p, coupling, chain_length, fire_dt, force_tolerance,
-            energy_tolerance, max_iterations, compression)
+            energy_tolerance, max_iterations, compression, compute)
     }
 }
 
@@ -182,6 +194,8 @@ pub struct RunConfig {
     pub fire: FireSettings,
     /// zstd chunks.
     pub zstd: bool,
+    /// Precision of the force kernel.
+    pub compute: Compute,
     /// The resolved settings, every key filled (written into outputs as TOML).
     pub resolved: Settings,
 }
@@ -225,6 +239,7 @@ impl RunConfig {
             energy_tolerance: Some(1e-10),
             max_iterations: Some(1_000_000),
             compression: Some("zstd".into()),
+            compute: Some("f64".into()),
         });
         // Every key is Some after `or` with a full default, except `from`.
         let get = |v: Option<f64>, key: &str| v.ok_or_else(|| SimError::Config(format!("missing {key}")));
@@ -253,6 +268,8 @@ impl RunConfig {
             Some("independent") => Coupling::Independent,
             other => return Err(bad("coupling", other.unwrap_or(""), "coupled or independent")),
         };
+        let compute_name = s.compute.clone().unwrap_or_default();
+        let compute = Compute::from_name(&compute_name).ok_or_else(|| bad("compute", &compute_name, "f64 or f32"))?;
         let zstd = match s.compression.as_deref() {
             Some("zstd") => true,
             Some("none") => false,
@@ -309,6 +326,7 @@ impl RunConfig {
             integrator,
             fire,
             zstd,
+            compute,
             resolved: s,
         })
     }

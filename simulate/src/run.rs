@@ -120,7 +120,7 @@ fn writer_options(cfg: &RunConfig) -> WriterOptions {
 /// Relax from the configured initial state (FIRE with box relaxation) and summarise.
 pub fn relax_state(cfg: &RunConfig) -> Result<(ForceField, Vec<Vec3>, PeriodicBox, Relaxation, Rng), SimError> {
     let lattice = Lattice::new(cfg.model).map_err(|e| SimError::Config(e.to_string()))?;
-    let mut field = ForceField::new(lattice);
+    let mut field = ForceField::with_compute(lattice, cfg.compute);
     let mut rng = Rng::new(cfg.seed);
     let mut positions = initial_positions(field.lattice(), cfg.init, INITIAL_JITTER, &mut rng);
     let l = cfg.model.n_side as f64;
@@ -320,7 +320,7 @@ pub fn run_with_progress(cfg: &RunConfig, resume: bool, progress: Option<&indica
     };
 
     let lattice = Lattice::new(cfg.model).map_err(|e| SimError::Config(e.to_string()))?;
-    let mut md = Integrator::new(cfg.integrator, ForceField::new(lattice), &state);
+    let mut md = Integrator::new(cfg.integrator, ForceField::with_compute(lattice, cfg.compute), &state);
     let precision = if cfg.f64_positions { PositionPrecision::F64 } else { PositionPrecision::F32 };
     let reference = md.thermo(&state).conserved;
     // A run whose conserved quantity moves by more than the whole thermal energy N_f·T has blown

@@ -71,15 +71,19 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::{Evaluation, bond_virial, hinge_energy, triangle_bending_forces, triangle_virial};
-use crate::geometry::{PeriodicBox, Vec3, add, cross, dot, scale, sub};
+use crate::geometry::{PeriodicBox, Real, Vec3, add, cross, dot, scale, sub};
 use crate::simd::{Isa, MinImage};
 use crate::lattice::Lattice;
 use rayon::prelude::*;
 
-/// Lanes per vector group: one 512-bit register of f64. Row arrays are padded to a multiple of it.
-const LANES: usize = 8;
-/// One lane group of a plane.
-type Lane = [f64; LANES];
+/// Lanes per vector group of the f64 kernel: one 512-bit register. Row arrays are padded to a
+/// multiple of the lane count `L` of the kernel's type.
+pub(super) const LANES_F64: usize = 8;
+/// Lanes per vector group of the f32 kernel: one 512-bit register.
+pub(super) const LANES_F32: usize = 16;
+/// Per-lane sums of one lane group, always in f64 (energies and virial are accumulated in f64
+/// whatever the kernel's type).
+type Sums<const L: usize> = [[f64; L]; SUMS];
 /// Fewest cell rows per parallel block (see [`block_rows`]).
 const MIN_BLOCK_ROWS: usize = 8;
 /// Below this many nodes the blocks run on the calling thread (same results, no scheduling cost).
@@ -95,51 +99,58 @@ const SUMS: usize = 5;
 
 /// Constants of one evaluation.
 #[derive(Clone, Copy)]
-struct Setup {
+struct Setup<T> {
     /// Nodes per side L_N.
     n_side: usize,
     /// Cells of each column parity per row, `L_N/2`.
     half: usize,
-    /// Lane groups per row, `⌈half / LANES⌉`.
+    /// Lane groups per row, `⌈half / L⌉`.
     chunks: usize,
     /// Position plane length: `chunks·LANES + 1` (one lane of periodic extension).
     pos_width: usize,
     /// Normal plane length: `chunks·LANES + 2` (a ghost lane on each side).
     normal_width: usize,
-    k: f64,
-    kappa: f64,
+    k: T,
+    kappa: T,
     /// Rest lengths `[bottom, left, diagonal]` by `[j mod 2][i mod 2]`.
-    rest: [[[f64; 3]; 2]; 2],
-    image: MinImage,
+    rest: [[[T; 3]; 2]; 2],
+    image: MinImage<T>,
+    /// With [`Real::RELATIVE`]: the box, and the lattice vectors `a_x = Lx/L_N`, `a_y = Ly/L_N` in
+    /// f64 and in `T`. Node `(i, j)` is packed as `u = r − (i a_x, j a_y)` (minimum image), and a
+    /// separation is `u_b − u_a` plus the bond's nominal vector, so that no coordinate of size L_N
+    /// enters a subtraction in `T`.
+    image64: MinImage<f64>,
+    site: [f64; 2],
+    nominal: [T; 2],
 }
 
-impl Setup {
-    fn padded(&self) -> usize {
-        self.chunks * LANES
+impl<T: Real> Setup<T> {
+    fn padded<const L: usize>(&self) -> usize {
+        self.chunks * L
     }
 }
 
 /// Three planes (x, y, z) viewed as lane groups.
 #[derive(Clone, Copy)]
-struct Planes<'a> {
-    x: &'a [Lane],
-    y: &'a [Lane],
-    z: &'a [Lane],
+struct Planes<'a, T, const L: usize> {
+    x: &'a [[T; L]],
+    y: &'a [[T; L]],
+    z: &'a [[T; L]],
 }
 
 /// One lane group of three planes.
 #[derive(Clone, Copy)]
-struct Group3<'a> {
-    x: &'a Lane,
-    y: &'a Lane,
-    z: &'a Lane,
+struct Group3<'a, T, const L: usize> {
+    x: &'a [T; L],
+    y: &'a [T; L],
+    z: &'a [T; L],
 }
 
-impl<'a> Planes<'a> {
+impl<'a, T: Real, const L: usize> Planes<'a, T, L> {
     /// Planes `first, first+1, first+2` of a row with plane length `width`, from slot `offset`,
     /// `chunks` lane groups long.
     #[inline(always)]
-    fn window(row: &'a [f64], width: usize, first: usize, offset: usize, chunks: usize) -> Planes<'a> {
+    fn window(row: &'a [T], width: usize, first: usize, offset: usize, chunks: usize) -> Planes<'a, T, L> {
         Planes {
             x: lanes(row, width, first, offset, chunks),
             y: lanes(row, width, first + 1, offset, chunks),
@@ -148,63 +159,77 @@ impl<'a> Planes<'a> {
     }
 
     #[inline(always)]
-    fn group(&self, c: usize) -> Group3<'a> {
+    fn group(&self, c: usize) -> Group3<'a, T, L> {
         Group3 { x: &self.x[c], y: &self.y[c], z: &self.z[c] }
     }
 }
 
-impl Group3<'_> {
+impl<T: Real, const L: usize> Group3<'_, T, L> {
     #[inline(always)]
-    fn at(&self, l: usize) -> Vec3 {
+    fn at(&self, l: usize) -> [T; 3] {
         [self.x[l], self.y[l], self.z[l]]
     }
 }
 
 /// Plane `plane` of a row (plane length `width`) from slot `offset`, as `chunks` lane groups.
 #[inline(always)]
-fn lanes(row: &[f64], width: usize, plane: usize, offset: usize, chunks: usize) -> &[Lane] {
+fn lanes<T, const L: usize>(row: &[T], width: usize, plane: usize, offset: usize, chunks: usize) -> &[[T; L]] {
     let start = plane * width + offset;
-    row[start..start + chunks * LANES].as_chunks::<LANES>().0
+    row[start..start + chunks * L].as_chunks::<L>().0
 }
 
 /// The first `P` planes (length `width`) of a row, mutable.
 #[inline(always)]
-fn planes_mut<const P: usize>(row: &mut [f64], width: usize) -> [&mut [f64]; P] {
+fn planes_mut<T, const P: usize>(row: &mut [T], width: usize) -> [&mut [T]; P] {
     let mut planes = row.chunks_exact_mut(width);
     std::array::from_fn(|_| planes.next().expect("row holds P planes"))
 }
 
 /// `P` consecutive planes of a row (plane length `width`) from slot `offset`, mutable.
 #[inline(always)]
-fn lanes_mut<const P: usize>(row: &mut [f64], width: usize, offset: usize, chunks: usize) -> [&mut [Lane]; P] {
+fn lanes_mut<T, const L: usize, const P: usize>(row: &mut [T], width: usize, offset: usize, chunks: usize) -> [&mut [[T; L]]; P] {
     let mut planes = row.chunks_exact_mut(width);
     std::array::from_fn(|_| {
         let plane = planes.next().expect("row holds P planes");
-        plane[offset..offset + chunks * LANES].as_chunks_mut::<LANES>().0
+        plane[offset..offset + chunks * L].as_chunks_mut::<L>().0
     })
 }
 
 /// Edge vectors of one cell (minimum image): its three bonds and the edges `(e1, e2)` of T0 and T1
 /// from their first vertex.
-struct CellEdges {
-    bottom: Vec3,
-    left: Vec3,
-    diagonal: Vec3,
-    t0: [Vec3; 2],
-    t1: [Vec3; 2],
+struct CellEdges<T> {
+    bottom: [T; 3],
+    left: [T; 3],
+    diagonal: [T; 3],
+    t0: [[T; 3]; 2],
+    t1: [[T; 3]; 2],
+}
+
+/// Minimum-image separation `r_b − r_a` of packed positions; with [`Real::RELATIVE`] the packed
+/// values are displacements from the lattice sites and the bond's nominal vector `(ox, oy)` (in
+/// units of the lattice vectors) is added.
+#[inline(always)]
+fn packed_sep<T: Real>(s: &Setup<T>, a: [T; 3], b: [T; 3], ox: i8, oy: i8) -> [T; 3] {
+    if T::RELATIVE {
+        let d = sub(b, a);
+        let unit = |o: i8, v: T| if o > 0 { v } else if o < 0 { -v } else { T::default() };
+        s.image.image([d[0] + unit(ox, s.nominal[0]), d[1] + unit(oy, s.nominal[1]), d[2]])
+    } else {
+        s.image.sep(a, b)
+    }
 }
 
 /// Edges of an E cell (`EVEN = true`: diagonal `00–11`) or an O cell (diagonal `10–01`).
 #[inline(always)]
-fn cell_edges<const EVEN: bool>(image: MinImage, p00: Vec3, p10: Vec3, p01: Vec3, p11: Vec3) -> CellEdges {
-    let bottom = image.sep(p00, p10);
-    let left = image.sep(p00, p01);
+fn cell_edges<T: Real, const EVEN: bool>(s: &Setup<T>, p00: [T; 3], p10: [T; 3], p01: [T; 3], p11: [T; 3]) -> CellEdges<T> {
+    let bottom = packed_sep(s, p00, p10, 1, 0);
+    let left = packed_sep(s, p00, p01, 0, 1);
     if EVEN {
-        let diagonal = image.sep(p00, p11);
+        let diagonal = packed_sep(s, p00, p11, 1, 1);
         CellEdges { bottom, left, diagonal, t0: [bottom, diagonal], t1: [diagonal, left] }
     } else {
-        let diagonal = image.sep(p10, p01);
-        let right = image.sep(p10, p11);
+        let diagonal = packed_sep(s, p10, p01, -1, 1);
+        let right = packed_sep(s, p10, p11, 0, 1);
         CellEdges { bottom, left, diagonal, t0: [bottom, left], t1: [right, diagonal] }
     }
 }
@@ -213,10 +238,10 @@ fn cell_edges<const EVEN: bool>(image: MinImage, p00: Vec3, p10: Vec3, p01: Vec3
 /// [`super::triangle_normal`] but with one division for the two reciprocals:
 /// `1/|N0| = |N1|/(|N0||N1|)` and vice versa (the divider is the scarcest unit; this costs a few ulp).
 #[inline(always)]
-fn triangle_normals(e: &CellEdges) -> ([Vec3; 2], [f64; 2]) {
+fn triangle_normals<T: Real>(e: &CellEdges<T>) -> ([[T; 3]; 2], [T; 2]) {
     let (big0, big1) = (cross(e.t0[0], e.t0[1]), cross(e.t1[0], e.t1[1]));
     let (len0, len1) = (dot(big0, big0).sqrt(), dot(big1, big1).sqrt());
-    let inv = 1.0 / (len0 * len1);
+    let inv = T::from_f64(1.0) / (len0 * len1);
     let (inv0, inv1) = (len1 * inv, len0 * inv);
     ([scale(inv0, big0), scale(inv1, big1)], [inv0, inv1])
 }
@@ -224,12 +249,12 @@ fn triangle_normals(e: &CellEdges) -> ([Vec3; 2], [f64; 2]) {
 /// Energies `(k/2)(l − a)²` and forces `k (l − a) d/l` on the first node of a cell's three bonds, as
 /// in [`super::bond_term`] but with one division for the three `1/l` (`1/l0 = l1 l2/(l0 l1 l2)`, …).
 #[inline(always)]
-fn cell_bonds(d0: Vec3, d1: Vec3, d2: Vec3, rest: [f64; 3], k: f64) -> ([f64; 3], [Vec3; 3]) {
+fn cell_bonds<T: Real>(d0: [T; 3], d1: [T; 3], d2: [T; 3], rest: [T; 3], k: T) -> ([T; 3], [[T; 3]; 3]) {
     let (l0, l1, l2) = (dot(d0, d0).sqrt(), dot(d1, d1).sqrt(), dot(d2, d2).sqrt());
-    let inv = 1.0 / (l0 * l1 * l2);
+    let inv = T::from_f64(1.0) / (l0 * l1 * l2);
     let inv_len = [l1 * l2 * inv, l0 * l2 * inv, l0 * l1 * inv];
     let stretch = [l0 - rest[0], l1 - rest[1], l2 - rest[2]];
-    let energy = stretch.map(|s| 0.5 * k * s * s);
+    let energy = stretch.map(|s| T::from_f64(0.5) * k * s * s);
     let force = [
         scale(k * stretch[0] * inv_len[0], d0),
         scale(k * stretch[1] * inv_len[1], d1),
@@ -240,17 +265,17 @@ fn cell_bonds(d0: Vec3, d1: Vec3, d2: Vec3, rest: [f64; 3], k: f64) -> ([f64; 3]
 
 /// Corner positions of the cells of one column parity in one cell row.
 #[derive(Clone, Copy)]
-struct CellCorners<'a> {
-    p00: Planes<'a>,
-    p10: Planes<'a>,
-    p01: Planes<'a>,
-    p11: Planes<'a>,
+struct CellCorners<'a, T, const L: usize> {
+    p00: Planes<'a, T, L>,
+    p10: Planes<'a, T, L>,
+    p01: Planes<'a, T, L>,
+    p11: Planes<'a, T, L>,
 }
 
-impl<'a> CellCorners<'a> {
+impl<'a, T: Real, const L: usize> CellCorners<'a, T, L> {
     /// Corners of column `column` (0 = A, 1 = B) of the cell row between node rows `lower`, `upper`.
     #[inline(always)]
-    fn new(s: &Setup, lower: &'a [f64], upper: &'a [f64], column: usize) -> CellCorners<'a> {
+    fn new(s: &Setup<T>, lower: &'a [T], upper: &'a [T], column: usize) -> CellCorners<'a, T, L> {
         let (w, c) = (s.pos_width, s.chunks);
         // A: 00 = A(m), 10 = B(m). B: 00 = B(m), 10 = A(m+1).
         let (first0, first1, offset1) = if column == 0 { (0, 3, 0) } else { (3, 0, 1) };
@@ -267,29 +292,29 @@ impl<'a> CellCorners<'a> {
 /// With `BONDS` (the energy-only path), also the stretching energy of the cells' three bonds from
 /// the same edges, added to the per-lane sums `sums[c][0]` exactly as [`cell_forces`] adds it.
 #[inline(always)]
-fn cell_normals<const EVEN: bool, const BONDS: bool>(
-    s: &Setup,
-    corners: CellCorners<'_>,
-    out: [&mut [Lane]; 8],
-    rest: [f64; 3],
-    sums: &mut [[Lane; SUMS]],
+fn cell_normals<T: Real, const L: usize, const EVEN: bool, const BONDS: bool>(
+    s: &Setup<T>,
+    corners: CellCorners<'_, T, L>,
+    out: [&mut [[T; L]]; 8],
+    rest: [T; 3],
+    sums: &mut [Sums<L>],
 ) {
     let [n0x, n0y, n0z, inv0, n1x, n1y, n1z, inv1] = out;
-    let k = s.k;
+    let (k, half) = (s.k, T::from_f64(0.5));
     for c in 0..s.chunks {
         let (q00, q10, q01, q11) =
             (corners.p00.group(c), corners.p10.group(c), corners.p01.group(c), corners.p11.group(c));
-        let mut o = [[0.0; LANES]; 8];
-        let mut stretch = [0.0; LANES];
-        for l in 0..LANES {
-            let e = cell_edges::<EVEN>(s.image, q00.at(l), q10.at(l), q01.at(l), q11.at(l));
+        let mut o = [[T::default(); L]; 8];
+        let mut stretch = [T::default(); L];
+        for l in 0..L {
+            let e = cell_edges::<T, EVEN>(s, q00.at(l), q10.at(l), q01.at(l), q11.at(l));
             let ([n0, n1], [i0, i1]) = triangle_normals(&e);
             [o[0][l], o[1][l], o[2][l], o[3][l]] = [n0[0], n0[1], n0[2], i0];
             [o[4][l], o[5][l], o[6][l], o[7][l]] = [n1[0], n1[1], n1[2], i1];
             if BONDS {
                 let [s_b, s_l, s_d] =
                     [(e.bottom, rest[0]), (e.left, rest[1]), (e.diagonal, rest[2])].map(|(d, a)| dot(d, d).sqrt() - a);
-                stretch[l] = 0.5 * k * s_b * s_b + 0.5 * k * s_l * s_l + 0.5 * k * s_d * s_d;
+                stretch[l] = half * k * s_b * s_b + half * k * s_l * s_l + half * k * s_d * s_d;
             }
         }
         n0x[c] = o[0];
@@ -301,8 +326,8 @@ fn cell_normals<const EVEN: bool, const BONDS: bool>(
         n1z[c] = o[6];
         inv1[c] = o[7];
         if BONDS {
-            for l in 0..LANES {
-                sums[c][0][l] += stretch[l];
+            for l in 0..L {
+                sums[c][0][l] += stretch[l].to_f64();
             }
         }
     }
@@ -312,24 +337,24 @@ fn cell_normals<const EVEN: bool, const BONDS: bool>(
 /// and `upper`: normals into `out` (one normal row), ghost lanes included; with `BONDS`, the
 /// stretching energy of the row (rest lengths `rest` of columns A and B) into `sums`.
 #[inline(always)]
-fn normals_row<const BONDS: bool>(
-    s: &Setup,
+fn normals_row<T: Real, const L: usize, const BONDS: bool>(
+    s: &Setup<T>,
     even: bool,
-    lower: &[f64],
-    upper: &[f64],
-    out: &mut [f64],
-    rest: [[f64; 3]; 2],
-    sums: &mut [[Lane; SUMS]],
+    lower: &[T],
+    upper: &[T],
+    out: &mut [T],
+    rest: [[T; 3]; 2],
+    sums: &mut [Sums<L>],
 ) {
-    let (width, padded) = (s.normal_width, s.padded());
+    let (width, padded) = (s.normal_width, s.padded::<L>());
     let (a, b) = out.split_at_mut(8 * width);
-    let (ca, cb) = (CellCorners::new(s, lower, upper, 0), CellCorners::new(s, lower, upper, 1));
+    let (ca, cb) = (CellCorners::<T, L>::new(s, lower, upper, 0), CellCorners::<T, L>::new(s, lower, upper, 1));
     if even {
-        cell_normals::<true, BONDS>(s, ca, lanes_mut(a, width, 1, s.chunks), rest[0], sums);
-        cell_normals::<false, BONDS>(s, cb, lanes_mut(b, width, 1, s.chunks), rest[1], sums);
+        cell_normals::<T, L, true, BONDS>(s, ca, lanes_mut(a, width, 1, s.chunks), rest[0], sums);
+        cell_normals::<T, L, false, BONDS>(s, cb, lanes_mut(b, width, 1, s.chunks), rest[1], sums);
     } else {
-        cell_normals::<false, BONDS>(s, ca, lanes_mut(a, width, 1, s.chunks), rest[0], sums);
-        cell_normals::<true, BONDS>(s, cb, lanes_mut(b, width, 1, s.chunks), rest[1], sums);
+        cell_normals::<T, L, false, BONDS>(s, ca, lanes_mut(a, width, 1, s.chunks), rest[0], sums);
+        cell_normals::<T, L, true, BONDS>(s, cb, lanes_mut(b, width, 1, s.chunks), rest[1], sums);
     }
     // Ghost lanes: slot m + 1 holds lane m; slot 0 is lane half − 1, and slots past the padded
     // lanes continue the row periodically.
@@ -341,15 +366,20 @@ fn normals_row<const BONDS: bool>(
     }
 }
 
-/// Pass 1 for one node row: positions into the six planes of `row`, extended periodically.
+/// Pass 1 for node row `j`: positions into the six planes of `row`, extended periodically; with
+/// [`Real::RELATIVE`], as displacements from the lattice sites (see [`Setup`]).
 #[inline(always)]
-fn pack_row(s: &Setup, nodes: &[Vec3], row: &mut [f64]) {
-    let [xa, ya, za, xb, yb, zb] = planes_mut::<6>(row, s.pos_width);
+fn pack_row<T: Real>(s: &Setup<T>, j: usize, nodes: &[Vec3], row: &mut [T]) {
+    let [xa, ya, za, xb, yb, zb] = planes_mut::<T, 6>(row, s.pos_width);
     let (xa, ya, za) = (&mut xa[..s.half], &mut ya[..s.half], &mut za[..s.half]);
     let (xb, yb, zb) = (&mut xb[..s.half], &mut yb[..s.half], &mut zb[..s.half]);
     let nodes = &nodes[..2 * s.half];
+    let at = |i: usize, r: Vec3| -> [T; 3] {
+        let u = if T::RELATIVE { s.image64.image(sub(r, [i as f64 * s.site[0], j as f64 * s.site[1], 0.0])) } else { r };
+        u.map(T::from_f64)
+    };
     for m in 0..s.half {
-        let (a, b) = (nodes[2 * m], nodes[2 * m + 1]);
+        let (a, b) = (at(2 * m, nodes[2 * m]), at(2 * m + 1, nodes[2 * m + 1]));
         (xa[m], ya[m], za[m]) = (a[0], a[1], a[2]);
         (xb[m], yb[m], zb[m]) = (b[0], b[1], b[2]);
     }
@@ -361,25 +391,25 @@ fn pack_row(s: &Setup, nodes: &[Vec3], row: &mut [f64]) {
 }
 
 /// The normal planes one cell column reads in pass 3.
-struct CellNormals<'a> {
+struct CellNormals<'a, T, const L: usize> {
     /// Own T0 and T1: n_x, n_y, n_z and 1/|N|.
-    t0: Planes<'a>,
-    inv0: &'a [Lane],
-    t1: Planes<'a>,
-    inv1: &'a [Lane],
+    t0: Planes<'a, T, L>,
+    inv0: &'a [[T; L]],
+    t1: Planes<'a, T, L>,
+    inv1: &'a [[T; L]],
     /// T1 of the cell below and T0 of the cell above.
-    below1: Planes<'a>,
-    above0: Planes<'a>,
+    below1: Planes<'a, T, L>,
+    above0: Planes<'a, T, L>,
     /// The in-row neighbours: of T0 (E: T0 of the cell to the right; O: to the left) and of T1
     /// (E: T1 of the cell to the left; O: to the right).
-    side0: Planes<'a>,
-    side1: Planes<'a>,
+    side0: Planes<'a, T, L>,
+    side1: Planes<'a, T, L>,
 }
 
-impl<'a> CellNormals<'a> {
+impl<'a, T: Real, const L: usize> CellNormals<'a, T, L> {
     /// Normals seen by column `column` (0 = A, 1 = B) of a cell row whose kind is E if `even`.
     #[inline(always)]
-    fn new(s: &Setup, below: &'a [f64], own: &'a [f64], above: &'a [f64], column: usize, even: bool) -> CellNormals<'a> {
+    fn new(s: &Setup<T>, below: &'a [T], own: &'a [T], above: &'a [T], column: usize, even: bool) -> CellNormals<'a, T, L> {
         let (w, c) = (s.normal_width, s.chunks);
         let own_base = column * 8;
         let other_base = 8 - own_base;
@@ -403,13 +433,13 @@ impl<'a> CellNormals<'a> {
 /// Pass 3 for the cells of one column parity in one row: bond and bending forces on the four
 /// corners (`corners`: 00, 10, 01, 11, each x, y, z) and the per-lane energy and virial sums.
 #[inline(always)]
-fn cell_forces<const EVEN: bool>(
-    s: &Setup,
-    rest: [f64; 3],
-    pos: CellCorners<'_>,
-    nrm: CellNormals<'_>,
-    corners: [&mut [Lane]; CORNER_PLANES],
-    sums: &mut [[Lane; SUMS]],
+fn cell_forces<T: Real, const L: usize, const EVEN: bool>(
+    s: &Setup<T>,
+    rest: [T; 3],
+    pos: CellCorners<'_, T, L>,
+    nrm: CellNormals<'_, T, L>,
+    corners: [&mut [[T; L]]; CORNER_PLANES],
+    sums: &mut [Sums<L>],
 ) {
     let (k, kappa) = (s.k, s.kappa);
     let mut corners = corners;
@@ -417,10 +447,12 @@ fn cell_forces<const EVEN: bool>(
         let (q00, q10, q01, q11) = (pos.p00.group(c), pos.p10.group(c), pos.p01.group(c), pos.p11.group(c));
         let (t0, t1, below1, above0) = (nrm.t0.group(c), nrm.t1.group(c), nrm.below1.group(c), nrm.above0.group(c));
         let (side0, side1, inv0, inv1) = (nrm.side0.group(c), nrm.side1.group(c), &nrm.inv0[c], &nrm.inv1[c]);
-        let mut o = [[0.0; LANES]; CORNER_PLANES];
-        let mut acc = sums[c];
-        for l in 0..LANES {
-            let e = cell_edges::<EVEN>(s.image, q00.at(l), q10.at(l), q01.at(l), q11.at(l));
+        let mut o = [[T::default(); L]; CORNER_PLANES];
+        // This cell's terms in `T`, added to the f64 sums in a loop of their own (one type per loop
+        // keeps every statement of the lane loop one full-width vector instruction).
+        let mut terms = [[T::default(); L]; SUMS];
+        for l in 0..L {
+            let e = cell_edges::<T, EVEN>(s, q00.at(l), q10.at(l), q01.at(l), q11.at(l));
             // Bonds: force on the first node, its negative on the second.
             let ([es_b, es_l, es_d], [fb, fl, fd]) = cell_bonds(e.bottom, e.left, e.diagonal, rest, k);
             // Bending: M = sum of the three neighbouring unit normals of each triangle.
@@ -451,13 +483,17 @@ fn cell_forces<const EVEN: bool>(
             // Energy and virial (bonds: force −f on the second node at separation d).
             let wb = add(add(bond_virial(fb, e.bottom), bond_virial(fl, e.left)), bond_virial(fd, e.diagonal));
             let wt = add(triangle_virial(b0, c0, e.t0[0], e.t0[1]), triangle_virial(b1, c1, e.t1[0], e.t1[1]));
-            acc[0][l] += es_b + es_l + es_d;
-            acc[1][l] += bend;
-            acc[2][l] += wb[0] + wt[0];
-            acc[3][l] += wb[1] + wt[1];
-            acc[4][l] += wb[2] + wt[2];
+            terms[0][l] = es_b + es_l + es_d;
+            terms[1][l] = bend;
+            terms[2][l] = wb[0] + wt[0];
+            terms[3][l] = wb[1] + wt[1];
+            terms[4][l] = wb[2] + wt[2];
         }
-        sums[c] = acc;
+        for (acc, term) in sums[c].iter_mut().zip(&terms) {
+            for l in 0..L {
+                acc[l] += term[l].to_f64();
+            }
+        }
         for (dst, src) in corners.iter_mut().zip(&o) {
             dst[c] = *src;
         }
@@ -469,46 +505,51 @@ fn cell_forces<const EVEN: bool>(
 /// added in pass 2; the virial sums stay zero). The expressions and their order are those of
 /// [`cell_forces`], so the energies agree bit for bit.
 #[inline(always)]
-fn cell_energies<const EVEN: bool>(s: &Setup, nrm: CellNormals<'_>, sums: &mut [[Lane; SUMS]]) {
+fn cell_energies<T: Real, const L: usize, const EVEN: bool>(s: &Setup<T>, nrm: CellNormals<'_, T, L>, sums: &mut [Sums<L>]) {
     let kappa = s.kappa;
     for c in 0..s.chunks {
         let (t0, t1, below1) = (nrm.t0.group(c), nrm.t1.group(c), nrm.below1.group(c));
         let (side0, side1) = (nrm.side0.group(c), nrm.side1.group(c));
-        for l in 0..LANES {
+        let mut bend = [T::default(); L];
+        for l in 0..L {
             let (n0, n1, nb) = (t0.at(l), t1.at(l), below1.at(l));
             let own_left = if EVEN { hinge_energy(n1, side1.at(l), kappa) } else { hinge_energy(n0, side0.at(l), kappa) };
-            sums[c][1][l] += hinge_energy(n0, n1, kappa) + hinge_energy(n0, nb, kappa) + own_left;
+            bend[l] = hinge_energy(n0, n1, kappa) + hinge_energy(n0, nb, kappa) + own_left;
+        }
+        for l in 0..L {
+            sums[c][1][l] += bend[l].to_f64();
         }
     }
 }
 
 /// Scratch of one block.
 #[derive(Clone)]
-struct BlockScratch {
+struct BlockScratch<T, const L: usize> {
     /// Packed positions of the block's node rows and one below, two above.
-    packed: Vec<f64>,
+    packed: Vec<T>,
     /// Normals of three consecutive cell rows (a ring: local cell row t in slot t mod 3).
-    normals: Vec<f64>,
+    normals: Vec<T>,
     /// Corner forces of column A (slot m) and of column B (slot m + 1; slot 0 is lane half − 1).
-    corners_a: Vec<f64>,
-    corners_b: Vec<f64>,
+    corners_a: Vec<T>,
+    corners_b: Vec<T>,
     /// Top-corner forces of the last cell row, per lane group, for the nodes of the row above:
     /// column A x, y, z, then column B.
-    top: Vec<[Lane; 6]>,
+    top: Vec<[[T; L]; 6]>,
     /// Per-lane sums of the block.
-    sums: Vec<[Lane; SUMS]>,
+    sums: Vec<Sums<L>>,
 }
 
-impl BlockScratch {
-    fn new(s: &Setup, rows: usize) -> BlockScratch {
-        let width = s.padded() + 1;
+impl<T: Real, const L: usize> BlockScratch<T, L> {
+    fn new(s: &Setup<T>, rows: usize) -> BlockScratch<T, L> {
+        let width = s.padded::<L>() + 1;
+        let zero = T::default();
         BlockScratch {
-            packed: vec![0.0; (rows + 3) * POSITION_PLANES * s.pos_width],
-            normals: vec![0.0; 3 * NORMAL_PLANES * s.normal_width],
-            corners_a: vec![0.0; CORNER_PLANES * width],
-            corners_b: vec![0.0; CORNER_PLANES * width],
-            top: vec![[[0.0; LANES]; 6]; s.chunks],
-            sums: vec![[[0.0; LANES]; SUMS]; s.chunks],
+            packed: vec![zero; (rows + 3) * POSITION_PLANES * s.pos_width],
+            normals: vec![zero; 3 * NORMAL_PLANES * s.normal_width],
+            corners_a: vec![zero; CORNER_PLANES * width],
+            corners_b: vec![zero; CORNER_PLANES * width],
+            top: vec![[[zero; L]; 6]; s.chunks],
+            sums: vec![[[0.0; L]; SUMS]; s.chunks],
         }
     }
 }
@@ -519,21 +560,22 @@ impl BlockScratch {
 /// `(2m + 1, j)` is 10 of A(m) and 00 of B(m); the top corners 01, 11 go to row j + 1 the same way.
 /// Summation order, the same for every node: `(bottom pair) + (top pair)`.
 #[inline(always)]
-fn combine_row(s: &Setup, a: &[f64], b: &[f64], tops: &mut [[Lane; 6]], first: bool, out_row: &mut [Vec3]) {
-    let width = s.padded() + 1;
+fn combine_row<T: Real, const L: usize>(s: &Setup<T>, a: &[T], b: &[T], tops: &mut [[[T; L]; 6]], first: bool, out_row: &mut [Vec3]) {
+    let width = s.padded::<L>() + 1;
+    let zero = T::default();
     // Per component: A00, B10(m − 1), A10, B00, A01, B11(m − 1), A11, B01. Slot m + 1 of B is B(m).
-    let planes: [[&[Lane]; 8]; 3] = std::array::from_fn(|comp| {
+    let planes: [[&[[T; L]]; 8]; 3] = std::array::from_fn(|comp| {
         let pa = |q: usize| lanes(a, width, 3 * q + comp, 0, s.chunks);
         let pb = |q: usize, offset: usize| lanes(b, width, 3 * q + comp, offset, s.chunks);
         [pa(0), pb(1, 0), pa(1), pb(0, 1), pa(2), pb(3, 0), pa(3), pb(2, 1)]
     });
     for c in 0..s.chunks {
-        let below = if first { [[0.0; LANES]; 6] } else { tops[c] };
-        let mut node = [[0.0; LANES]; 6];
-        let mut top = [[0.0; LANES]; 6];
+        let below = if first { [[zero; L]; 6] } else { tops[c] };
+        let mut node = [[zero; L]; 6];
+        let mut top = [[zero; L]; 6];
         for (comp, p) in planes.iter().enumerate() {
             let [a00, b10, a10, b00, a01, b11, a11, b01] = p.map(|plane| &plane[c]);
-            for l in 0..LANES {
+            for l in 0..L {
                 node[comp][l] = (a00[l] + b10[l]) + below[comp][l];
                 node[3 + comp][l] = (a10[l] + b00[l]) + below[3 + comp][l];
                 top[comp][l] = a01[l] + b11[l];
@@ -541,10 +583,10 @@ fn combine_row(s: &Setup, a: &[f64], b: &[f64], tops: &mut [[Lane; 6]], first: b
             }
         }
         tops[c] = top;
-        let base = c * LANES;
-        for l in 0..LANES.min(s.half.saturating_sub(base)) {
-            out_row[2 * (base + l)] = [node[0][l], node[1][l], node[2][l]];
-            out_row[2 * (base + l) + 1] = [node[3][l], node[4][l], node[5][l]];
+        let base = c * L;
+        for l in 0..L.min(s.half.saturating_sub(base)) {
+            out_row[2 * (base + l)] = [node[0][l].to_f64(), node[1][l].to_f64(), node[2][l].to_f64()];
+            out_row[2 * (base + l) + 1] = [node[3][l].to_f64(), node[4][l].to_f64(), node[5][l].to_f64()];
         }
     }
 }
@@ -553,8 +595,8 @@ fn combine_row(s: &Setup, a: &[f64], b: &[f64], tops: &mut [[Lane; 6]], first: b
 /// normals into slot `t mod 3` of the ring `normals`; without `FORCES`, the block's own rows
 /// (`t = 1..=count`) also add their stretching energy to `sums`, from the edges the normals need anyway.
 #[inline(always)]
-fn normal_row<const FORCES: bool>(
-    s: &Setup, first: usize, count: usize, t: usize, packed: &[f64], normals: &mut [f64], sums: &mut [[Lane; SUMS]],
+fn normal_row<T: Real, const L: usize, const FORCES: bool>(
+    s: &Setup<T>, first: usize, count: usize, t: usize, packed: &[T], normals: &mut [T], sums: &mut [Sums<L>],
 ) {
     let (pos_row, nrm_row) = (POSITION_PLANES * s.pos_width, NORMAL_PLANES * s.normal_width);
     // L_N is even, so cell row first − 1 + t (mod L_N) has the parity of first + 1 + t.
@@ -562,9 +604,9 @@ fn normal_row<const FORCES: bool>(
     let (lower, upper) = (&packed[t * pos_row..][..pos_row], &packed[(t + 1) * pos_row..][..pos_row]);
     let out_row = &mut normals[(t % 3) * nrm_row..][..nrm_row];
     if !FORCES && (1..=count).contains(&t) {
-        normals_row::<true>(s, parity == 0, lower, upper, out_row, s.rest[parity], sums);
+        normals_row::<T, L, true>(s, parity == 0, lower, upper, out_row, s.rest[parity], sums);
     } else {
-        normals_row::<false>(s, parity == 0, lower, upper, out_row, s.rest[parity], sums);
+        normals_row::<T, L, false>(s, parity == 0, lower, upper, out_row, s.rest[parity], sums);
     }
 }
 
@@ -575,34 +617,34 @@ fn normal_row<const FORCES: bool>(
 /// computes the normals of cell rows `rows.start − 1 ..= rows.end` itself (periodically), so blocks
 /// are independent: the two extra normal rows are the price of a single parallel pass.
 #[inline(always)]
-fn evaluate_block<const FORCES: bool>(
-    s: &Setup,
+fn evaluate_block<T: Real, const L: usize, const FORCES: bool>(
+    s: &Setup<T>,
     positions: &[Vec3],
     rows: std::ops::Range<usize>,
-    scratch: &mut BlockScratch,
+    scratch: &mut BlockScratch<T, L>,
     out: &mut [Vec3],
 ) -> Evaluation {
     let l = s.n_side;
     let pos_row = POSITION_PLANES * s.pos_width;
     let nrm_row = NORMAL_PLANES * s.normal_width;
-    let width = s.padded() + 1;
+    let width = s.padded::<L>() + 1;
     let (first, count) = (rows.start, rows.len());
     // Local packed row t is node row first − 1 + t; local normal row t is cell row first − 1 + t.
     for (t, row) in scratch.packed.chunks_exact_mut(pos_row).take(count + 3).enumerate() {
         let j = (first + l + t - 1) % l;
-        pack_row(s, &positions[j * l..][..l], row);
+        pack_row(s, j, &positions[j * l..][..l], row);
     }
     for lane in scratch.sums.iter_mut() {
-        *lane = [[0.0; LANES]; SUMS];
+        *lane = [[0.0; L]; SUMS];
     }
     let packed = &scratch.packed;
     // Local normal row t is computed just before the cell row that first needs it and kept in slot
     // t mod 3 of a ring: three rows stay in L1 whatever the block's height.
-    normal_row::<FORCES>(s, first, count, 0, packed, &mut scratch.normals, &mut scratch.sums);
-    normal_row::<FORCES>(s, first, count, 1, packed, &mut scratch.normals, &mut scratch.sums);
+    normal_row::<T, L, FORCES>(s, first, count, 0, packed, &mut scratch.normals, &mut scratch.sums);
+    normal_row::<T, L, FORCES>(s, first, count, 1, packed, &mut scratch.normals, &mut scratch.sums);
     for t in 0..count {
         let j = first + t;
-        normal_row::<FORCES>(s, first, count, t + 2, packed, &mut scratch.normals, &mut scratch.sums);
+        normal_row::<T, L, FORCES>(s, first, count, t + 2, packed, &mut scratch.normals, &mut scratch.sums);
         let (lower, upper) = (&packed[(t + 1) * pos_row..][..pos_row], &packed[(t + 2) * pos_row..][..pos_row]);
         let normals = &scratch.normals;
         let below = &normals[(t % 3) * nrm_row..][..nrm_row];
@@ -610,28 +652,28 @@ fn evaluate_block<const FORCES: bool>(
         let above = &normals[((t + 2) % 3) * nrm_row..][..nrm_row];
         let even_a = j % 2 == 0;
         let rest = s.rest[j % 2];
-        let pa = CellCorners::new(s, lower, upper, 0);
-        let pb = CellCorners::new(s, lower, upper, 1);
-        let na = CellNormals::new(s, below, own, above, 0, even_a);
-        let nb = CellNormals::new(s, below, own, above, 1, !even_a);
+        let pa = CellCorners::<T, L>::new(s, lower, upper, 0);
+        let pb = CellCorners::<T, L>::new(s, lower, upper, 1);
+        let na = CellNormals::<T, L>::new(s, below, own, above, 0, even_a);
+        let nb = CellNormals::<T, L>::new(s, below, own, above, 1, !even_a);
         if !FORCES {
             if even_a {
-                cell_energies::<true>(s, na, &mut scratch.sums);
-                cell_energies::<false>(s, nb, &mut scratch.sums);
+                cell_energies::<T, L, true>(s, na, &mut scratch.sums);
+                cell_energies::<T, L, false>(s, nb, &mut scratch.sums);
             } else {
-                cell_energies::<false>(s, na, &mut scratch.sums);
-                cell_energies::<true>(s, nb, &mut scratch.sums);
+                cell_energies::<T, L, false>(s, na, &mut scratch.sums);
+                cell_energies::<T, L, true>(s, nb, &mut scratch.sums);
             }
             continue;
         }
         let ca = lanes_mut(&mut scratch.corners_a, width, 0, s.chunks);
         let cb = lanes_mut(&mut scratch.corners_b, width, 1, s.chunks);
         if even_a {
-            cell_forces::<true>(s, rest[0], pa, na, ca, &mut scratch.sums);
-            cell_forces::<false>(s, rest[1], pb, nb, cb, &mut scratch.sums);
+            cell_forces::<T, L, true>(s, rest[0], pa, na, ca, &mut scratch.sums);
+            cell_forces::<T, L, false>(s, rest[1], pb, nb, cb, &mut scratch.sums);
         } else {
-            cell_forces::<false>(s, rest[0], pa, na, ca, &mut scratch.sums);
-            cell_forces::<true>(s, rest[1], pb, nb, cb, &mut scratch.sums);
+            cell_forces::<T, L, false>(s, rest[0], pa, na, ca, &mut scratch.sums);
+            cell_forces::<T, L, true>(s, rest[1], pb, nb, cb, &mut scratch.sums);
         }
         for plane in scratch.corners_b.chunks_exact_mut(width) {
             plane[0] = plane[s.half];
@@ -640,7 +682,7 @@ fn evaluate_block<const FORCES: bool>(
     }
     let mut total = Evaluation::default();
     for (c, group) in scratch.sums.iter().enumerate() {
-        for l in 0..LANES.min(s.half.saturating_sub(c * LANES)) {
+        for l in 0..L.min(s.half.saturating_sub(c * L)) {
             total.stretching_energy += group[0][l];
             total.bending_energy += group[1][l];
             total.virial[0] += group[2][l];
@@ -657,34 +699,34 @@ mod compiled {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f")]
-    pub(super) fn block_avx512<const FORCES: bool>(
-        s: &Setup, positions: &[Vec3], rows: std::ops::Range<usize>, scratch: &mut BlockScratch, out: &mut [Vec3],
+    pub(super) fn block_avx512<T: Real, const L: usize, const FORCES: bool>(
+        s: &Setup<T>, positions: &[Vec3], rows: std::ops::Range<usize>, scratch: &mut BlockScratch<T, L>, out: &mut [Vec3],
     ) -> Evaluation {
-        evaluate_block::<FORCES>(s, positions, rows, scratch, out)
+        evaluate_block::<T, L, FORCES>(s, positions, rows, scratch, out)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    pub(super) fn block_avx2<const FORCES: bool>(
-        s: &Setup, positions: &[Vec3], rows: std::ops::Range<usize>, scratch: &mut BlockScratch, out: &mut [Vec3],
+    pub(super) fn block_avx2<T: Real, const L: usize, const FORCES: bool>(
+        s: &Setup<T>, positions: &[Vec3], rows: std::ops::Range<usize>, scratch: &mut BlockScratch<T, L>, out: &mut [Vec3],
     ) -> Evaluation {
-        evaluate_block::<FORCES>(s, positions, rows, scratch, out)
+        evaluate_block::<T, L, FORCES>(s, positions, rows, scratch, out)
     }
 }
 
 impl Isa {
-    fn block<const FORCES: bool>(
-        self, s: &Setup, positions: &[Vec3], rows: std::ops::Range<usize>, scratch: &mut BlockScratch, out: &mut [Vec3],
+    fn block<T: Real, const L: usize, const FORCES: bool>(
+        self, s: &Setup<T>, positions: &[Vec3], rows: std::ops::Range<usize>, scratch: &mut BlockScratch<T, L>, out: &mut [Vec3],
     ) -> Evaluation {
         match self {
             // SAFETY: these variants are only constructed by `Isa::detect`, after
             // `is_x86_feature_detected!` confirmed the instruction set on this CPU. (Measured at
             // L_N = 96 on one core: AVX-512 51 M node-evaluations/s, AVX2 35 M, SSE2 baseline 12 M.)
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => unsafe { compiled::block_avx512::<FORCES>(s, positions, rows, scratch, out) },
+            Isa::Avx512 => unsafe { compiled::block_avx512::<T, L, FORCES>(s, positions, rows, scratch, out) },
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => unsafe { compiled::block_avx2::<FORCES>(s, positions, rows, scratch, out) },
-            Isa::Portable => evaluate_block::<FORCES>(s, positions, rows, scratch, out),
+            Isa::Avx2 => unsafe { compiled::block_avx2::<T, L, FORCES>(s, positions, rows, scratch, out) },
+            Isa::Portable => evaluate_block::<T, L, FORCES>(s, positions, rows, scratch, out),
         }
     }
 }
@@ -712,39 +754,47 @@ pub(super) const FLOPS_FORCES: f64 = 38.5 + 54.0 + 12.0 + 84.0 + 32.0 + 24.0 + 5
 pub(super) const FLOPS_GATHER: f64 = 9.0;
 
 /// The structured evaluator of one lattice and its scratch (allocated once).
-pub(super) struct Kernel {
-    setup: Setup,
+///
+/// `T` is the type the kernel computes in and `L` its lanes per vector group: `Kernel<f64, 8>`
+/// (the default) or `Kernel<f32, 16>` (`--compute f32`, positions relative to their lattice sites);
+/// forces are returned and energies and virial summed in f64 either way.
+pub(super) struct Kernel<T, const L: usize> {
+    setup: Setup<T>,
     isa: Isa,
     block_rows: usize,
-    blocks: Vec<BlockScratch>,
+    blocks: Vec<BlockScratch<T, L>>,
     partials: Vec<Evaluation>,
 }
 
-impl Kernel {
+impl<T: Real, const L: usize> Kernel<T, L> {
     /// A kernel for this lattice. Rest lengths are read from its bonds, which the lattice lists cell
     /// by cell (row-major) as bottom, left, diagonal.
-    pub(super) fn new(lattice: &Lattice) -> Kernel {
+    pub(super) fn new(lattice: &Lattice) -> Kernel<T, L> {
         let n_side = lattice.n_side();
         let half = n_side / 2;
-        let chunks = half.div_ceil(LANES);
-        let mut rest = [[[0.0; 3]; 2]; 2];
+        let chunks = half.div_ceil(L);
+        let mut rest = [[[T::default(); 3]; 2]; 2];
         for (pj, by_column) in rest.iter_mut().enumerate() {
             for (pi, r) in by_column.iter_mut().enumerate() {
                 for (q, value) in r.iter_mut().enumerate() {
-                    *value = lattice.bonds[3 * (pi + n_side * pj) + q].rest;
+                    *value = T::from_f64(lattice.bonds[3 * (pi + n_side * pj) + q].rest);
                 }
             }
         }
+        let unit = PeriodicBox::new(1.0, 1.0);
         let setup = Setup {
             n_side,
             half,
             chunks,
-            pos_width: chunks * LANES + 1,
-            normal_width: chunks * LANES + 2,
-            k: lattice.params.k,
-            kappa: lattice.params.kappa,
+            pos_width: chunks * L + 1,
+            normal_width: chunks * L + 2,
+            k: T::from_f64(lattice.params.k),
+            kappa: T::from_f64(lattice.params.kappa),
             rest,
-            image: MinImage::new(&PeriodicBox::new(1.0, 1.0)),
+            image: MinImage::new(&unit),
+            image64: MinImage::new(&unit),
+            site: [0.0; 2],
+            nominal: [T::default(); 2],
         };
         let block_rows = block_rows(n_side);
         let n_blocks = n_side.div_ceil(block_rows);
@@ -759,18 +809,27 @@ impl Kernel {
 
     /// The same kernel restricted to the instructions the crate is compiled for.
     #[cfg(test)]
-    pub(super) fn portable(mut self) -> Kernel {
+    pub(super) fn portable(mut self) -> Kernel<T, L> {
         self.isa = Isa::Portable;
         self
     }
 
+    /// The box of the next evaluation.
+    fn set_cell(&mut self, cell: &PeriodicBox) {
+        let s = &mut self.setup;
+        s.image = MinImage::new(cell);
+        s.image64 = MinImage::new(cell);
+        s.site = [cell.lx / s.n_side as f64, cell.ly / s.n_side as f64];
+        s.nominal = s.site.map(T::from_f64);
+    }
+
     /// Energy parts, forces (into `forces`) and virial; `energy` is left for the caller to total.
     pub(super) fn evaluate(&mut self, positions: &[Vec3], cell: &PeriodicBox, forces: &mut [Vec3]) -> Evaluation {
-        self.setup.image = MinImage::new(cell);
+        self.set_cell(cell);
         let (s, isa, rows) = (self.setup, self.isa, self.block_rows);
         let l = s.n_side;
-        let block = |(b, ((scratch, out), partial)): (usize, ((&mut BlockScratch, &mut [Vec3]), &mut Evaluation))| {
-            *partial = isa.block::<true>(&s, positions, b * rows..((b + 1) * rows).min(l), scratch, out);
+        let block = |(b, ((scratch, out), partial)): (usize, ((&mut BlockScratch<T, L>, &mut [Vec3]), &mut Evaluation))| {
+            *partial = isa.block::<T, L, true>(&s, positions, b * rows..((b + 1) * rows).min(l), scratch, out);
         };
         if l * l >= PARALLEL_NODES {
             self.blocks.par_iter_mut().zip(forces.par_chunks_mut(rows * l)).zip(self.partials.par_iter_mut())
@@ -785,10 +844,10 @@ impl Kernel {
             let below = &self.blocks[(b + n_blocks - 1) % n_blocks].top;
             let row = &mut forces[b * rows * l..][..l];
             for m in 0..s.half {
-                let (group, lane) = (&below[m / LANES], m % LANES);
+                let (group, lane) = (&below[m / L], m % L);
                 for comp in 0..3 {
-                    row[2 * m][comp] += group[comp][lane];
-                    row[2 * m + 1][comp] += group[3 + comp][lane];
+                    row[2 * m][comp] += group[comp][lane].to_f64();
+                    row[2 * m + 1][comp] += group[3 + comp][lane].to_f64();
                 }
             }
         }
@@ -807,11 +866,11 @@ impl Kernel {
     /// pass 3 reduced to the energy terms, with the same blocks and summation order, so the energies
     /// are bit for bit those of [`Kernel::evaluate`].
     pub(super) fn energy(&mut self, positions: &[Vec3], cell: &PeriodicBox) -> Evaluation {
-        self.setup.image = MinImage::new(cell);
+        self.set_cell(cell);
         let (s, isa, rows) = (self.setup, self.isa, self.block_rows);
         let l = s.n_side;
-        let block = |(b, (scratch, partial)): (usize, (&mut BlockScratch, &mut Evaluation))| {
-            *partial = isa.block::<false>(&s, positions, b * rows..((b + 1) * rows).min(l), scratch, &mut []);
+        let block = |(b, (scratch, partial)): (usize, (&mut BlockScratch<T, L>, &mut Evaluation))| {
+            *partial = isa.block::<T, L, false>(&s, positions, b * rows..((b + 1) * rows).min(l), scratch, &mut []);
         };
         if l * l >= PARALLEL_NODES {
             self.blocks.par_iter_mut().zip(self.partials.par_iter_mut()).enumerate().for_each(block);
