@@ -120,7 +120,9 @@ fn writer_options(cfg: &RunConfig) -> WriterOptions {
 /// Relax from the configured initial state (FIRE with box relaxation) and summarise.
 pub fn relax_state(cfg: &RunConfig) -> Result<(ForceField, Vec<Vec3>, PeriodicBox, Relaxation, Rng), SimError> {
     let lattice = Lattice::new(cfg.model).map_err(|e| SimError::Config(e.to_string()))?;
-    let mut field = ForceField::with_compute(lattice, cfg.compute);
+    // Always f64: with box relaxation the f32 virial's noise keeps FIRE from converging
+    // (docs/accuracy.md); `compute` applies to the dynamics.
+    let mut field = ForceField::new(lattice);
     let mut rng = Rng::new(cfg.seed);
     let mut positions = initial_positions(field.lattice(), cfg.init, INITIAL_JITTER, &mut rng);
     let l = cfg.model.n_side as f64;

@@ -297,20 +297,20 @@ fn an_existing_trajectory_is_never_overwritten_without_force_and_a_finished_run_
 #[test]
 fn bench_json_prints_one_object_per_line_for_each_thread_count_and_the_study_line() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let text = ok(dir.path(), &["bench", "--sizes", "8", "--threads", "1,2", "--seconds", "0.02", "--rounds", "1", "--json"]);
+    let text = ok(dir.path(), &["bench", "--sizes", "8", "--threads", "1,2", "--compute", "f64,f32", "--seconds", "0.02", "--rounds", "1", "--json"]);
     let rows: Vec<serde_json::Value> = text.lines().map(|l| serde_json::from_str(l).expect("one JSON object per line")).collect();
     let runs: Vec<&serde_json::Value> = rows.iter().filter(|r| r["kind"] == "run").collect();
-    assert_eq!(runs.len(), 2, "{text}");
-    for (r, threads) in runs.iter().zip([1, 2]) {
+    assert_eq!(runs.len(), 4, "{text}");
+    for (r, (compute, threads)) in runs.iter().zip([("f64", 1), ("f64", 2), ("f32", 1), ("f32", 2)]) {
         assert_eq!(r["l_n"], 8);
         assert_eq!(r["layout"], "positive");
         assert_eq!(r["threads"], threads);
-        assert_eq!(r["compute"], "f64");
+        assert_eq!(r["compute"], compute);
         assert!(r["node_steps_per_s"].as_f64().is_some_and(|x| x > 0.0), "{r}");
         // L_N = 8 is below the crossover: one thread is the default.
         assert_eq!(r["default_threads"], threads == 1);
     }
     let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     let study = rows.iter().filter(|r| r["kind"] == "study").count();
-    assert_eq!(study, usize::from(cores > 1), "{text}");
+    assert_eq!(study, if cores > 1 { 2 } else { 0 }, "{text}");
 }

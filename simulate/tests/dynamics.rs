@@ -1,6 +1,6 @@
 //! Physics regressions of the integrators, named by physics. Seeds fixed; tolerances by source of error.
 
-use pucker::energy::ForceField;
+use pucker::energy::{Compute, ForceField};
 use pucker::geometry::PeriodicBox;
 use pucker::init::{INITIAL_JITTER, InitialState, Rng, initial_positions};
 use pucker::lattice::{Lattice, Layout, ModelParams};
@@ -180,4 +180,84 @@ fn npt_samples_temperature_zero_pressure_and_equipartition() {
     // Bounded conserved quantity: at dt = 0.005 (5× the original study's) the largest excursion of H'
     // over 6e4 steps stays below 1 % of the thermal energy N_f T (measured 0.28 %; it scales as dt²).
     assert!(worst < 1e-2 * md.dof() * t, "H' drift {worst}");
+}
+
+/// Largest |F32 − F64| component, the rms F64 component, and the energy and largest virial
+/// differences per node, of `pos`.
+fn f32_against_f64(n: usize, layout: Layout, pos: &[[f64; 3]], cell: &PeriodicBox) -> (f64, f64, f64, f64) {
+    let lattice = Lattice::new(ModelParams::paper(n, layout)).expect("valid parameters");
+    let mut f64_field = ForceField::new(lattice.clone());
+    let mut f32_field = ForceField::with_compute(lattice, Compute::F32);
+    let (mut a, mut b) = (vec![[0.0; 3]; pos.len()], vec![[0.0; 3]; pos.len()]);
+    let (ea, eb) = (f64_field.evaluate(pos, cell, &mut a), f32_field.evaluate(pos, cell, &mut b));
+    let max_diff = a.iter().flatten().zip(b.iter().flatten()).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+    let rms = (a.iter().flatten().map(|x| x * x).sum::<f64>() / (3 * pos.len()) as f64).sqrt();
+    let nodes = pos.len() as f64;
+    let virial = (0..3).fold(0.0f64, |m, c| m.max((ea.virial[c] - eb.virial[c]).abs()));
+    (max_diff, rms, (ea.energy - eb.energy).abs() / nodes, virial / nodes)
+}
+
+#[test]
+fn f32_forces_agree_with_f64_on_relaxed_and_thermal_sheets() {
+    // f32 rounds each term to a relative 6e-8: with k = 100 and O(1) separations a force component
+    // is off by a few 1e-5 (measured at most 3.3e-5 over these six states), the energy, summed in
+    // f64, by about 1e-7 per node and the virial by about 2e-6 per node. Bounds: about 6× those.
+    let check = |what: &str, n: usize, layout: Layout, pos: &[[f64; 3]], cell: &PeriodicBox| {
+        let (d, rms, de, dw) = f32_against_f64(n, layout, pos, cell);
+        eprintln!("{layout} {what}: max |ΔF| {d:.3e} (rms F {rms:.3e}), |ΔE|/N {de:.3e}, |ΔW|/N {dw:.3e}");
+        assert!(d < 2e-4 && de < 6e-7 && dw < 1e-5, "{layout} {what}: max |ΔF| {d:.3e}, |ΔE|/N {de:.3e}, |ΔW|/N {dw:.3e}");
+    };
+    for layout in [Layout::Positive, Layout::Negative, Layout::Pristine] {
+        let n = 24;
+        let (ff, pos, cell, _) = relaxed(n, layout, InitialState::Afm);
+        check("relaxed", n, layout, &pos, &cell);
+        // Thermal: 400 NPT steps at T = 0.4, positions unwrapped and shifted by whole boxes (the
+        // f32 path takes them relative to their lattice sites by minimum image).
+        let settings = IntegratorSettings::new(Ensemble::Npt, 0.002, 0.4);
+        let mut state = State::new(pos.clone(), maxwell_boltzmann(pos.len(), 0.4, &mut Rng::new(3)), cell, 3);
+        let mut md = Integrator::new(settings, ff, &state);
+        for _ in 0..400 {
+            md.step(&mut state);
+        }
+        let shifted: Vec<[f64; 3]> = state.positions.iter().enumerate()
+            .map(|(i, r)| [r[0] + (i % 3) as f64 * state.cell.lx, r[1] - (i % 2) as f64 * state.cell.ly, r[2]])
+            .collect();
+        check("thermal", n, layout, &shifted, &state.cell);
+    }
+}
+
+#[test]
+fn f32_relaxation_reaches_the_f64_ground_state() {
+    // FIRE cannot push the rms force below the f32 force noise (about 1e-5 rms, see above), nor
+    // the energy change per iteration below the f32 energy noise (about 1e-8 per node): the f32
+    // relaxation stops at force tolerance 3e-5 and energy change 1e-7 per node, and both relax
+    // in the box L_N × L_N. (With box relaxation, the f32 virial noise, about 1e-3 in
+    // all at L_N = 24, keeps FIRE from converging: relaxations stay f64, see docs/accuracy.md. The
+    // negative layout in the L_N × L_N box, compressed flat, stalls at rms force 7e-4 in f32.)
+    for layout in [Layout::Positive] {
+        let n = 24;
+        let cell = PeriodicBox::new(n as f64, n as f64);
+        let fixed_box = |compute: Compute| {
+            let mut ff = ForceField::with_compute(Lattice::new(ModelParams::paper(n, layout)).expect("valid parameters"), compute);
+            let mut pos = initial_positions(ff.lattice(), InitialState::Afm, INITIAL_JITTER, &mut Rng::new(1));
+            let mut cell = cell;
+            let settings = FireSettings { force_tolerance: 3e-5, energy_tolerance: 1e-7, max_iterations: 20_000, box_relaxation: None, ..FireSettings::default() };
+            let r = relax(&mut ff, &mut pos, &mut cell, &settings);
+            assert!(r.converged, "{layout} {compute:?}: {r:?}");
+            (pos, r.iterations)
+        };
+        let mut ff64 = field(n, layout);
+        let (pos64, _) = fixed_box(Compute::F64);
+        let (pos32, iterations) = fixed_box(Compute::F32);
+        let nodes = (n * n) as f64;
+        // Both states evaluated in f64, per node.
+        let (e64, e32) = (ff64.energy(&pos64, &cell) / nodes, ff64.energy(&pos32, &cell) / nodes);
+        let dr = pos32.iter().zip(&pos64).map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)).fold(0.0, f64::max);
+        eprintln!("{layout}: E/N {e32:.12} (f32 relaxed) vs {e64:.12} (f64), Δ {:.2e}, max |Δr| {dr:.2e}, {iterations} iterations", e32 - e64);
+        // At rms force 3e-5 the soft bending modes are still a few 1e-3 from the minimum (either
+        // precision: measured ΔE/N ≈ 1e-8, max |Δr| ≈ 3e-3), so the bounds are 5e-8 and 1e-2.
+        assert!((e32 - e64).abs() < 5e-8 && dr < 1e-2, "{layout}: ΔE/N {:.2e}, max |Δr| {dr:.2e}", e32 - e64);
+        let mut spins = vec![0; ff64.lattice().spin_sites.len()];
+        assert_eq!(assign_spins(ff64.lattice(), &pos32, &cell, &mut spins).staggered_magnetization.abs(), 1.0);
+    }
 }
