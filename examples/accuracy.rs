@@ -20,7 +20,7 @@
 
 use std::time::Instant;
 
-use pucker::energy::ForceField;
+use pucker::energy::{Compute, ForceField};
 use pucker::geometry::PeriodicBox;
 use pucker::init::{INITIAL_JITTER, InitialState, Rng, initial_positions};
 use pucker::lattice::{Lattice, Layout, ModelParams};
@@ -136,9 +136,9 @@ fn relaxed_afm() -> Result<Start, Error> {
     Ok(Start { lattice, positions, cell, rng })
 }
 
-fn simulate(start: Start, temperature: f64, dt: f64, production: f64) -> Result<Run, Error> {
+fn simulate(start: Start, temperature: f64, dt: f64, production: f64, compute: Compute) -> Result<Run, Error> {
     let Start { lattice, positions, cell, mut rng } = start;
-    let field = ForceField::new(lattice);
+    let field = ForceField::with_compute(lattice, compute);
     let a0 = cell.area();
     let n = positions.len();
     let velocities = maxwell_boltzmann(n, temperature, &mut rng);
@@ -218,9 +218,66 @@ fn print_intro(production: f64) {
         integrated autocorrelation time (Sokal window, c = 6) in time units; Δ/σ is the difference from \
         dt = 0.001 over the combined error √(σ² + σ_ref²). A0 is the area of the relaxed T = 0 state.\n",
         production / BLOCKS as f64);
-    println!("**f32.** There is no f32 force path: forces, positions and the integrator are f64 throughout; \
-        `--precision f32` only rounds the positions stored in trajectory frames, which no dynamics sees. \
-        So this page has no f32 rows.");
+    println!("**f32.** The f32 force kernel (`--compute f32`) is compared with f64 in its own section at the end.");
+}
+
+/// Independent runs per precision and temperature in the f32 section.
+const F32_RUNS: u64 = 4;
+
+/// Mean over independent runs with its standard error (spread of the run means / √runs).
+fn over_runs(means: &[f64]) -> Estimate {
+    let n = means.len() as f64;
+    let mean = means.iter().sum::<f64>() / n;
+    let var = means.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    Estimate { value: mean, error: (var / n).sqrt() }
+}
+
+/// The f32 force kernel against f64: [`F32_RUNS`] independent runs of each per temperature at the
+/// simulator's default dt (velocities from seeds 101, 102, …), the mean over runs with its error from
+/// their spread, Δ/σ, the thermal expansion coefficient α_T = (⟨A⟩(T₂) − ⟨A⟩(T₁)) / ((T₂ − T₁) A0)
+/// and the speed ratio.
+fn f32_section(start: &Start, production: f64, pool: &rayon::ThreadPool) -> Result<(), Error> {
+    let dt = SIMULATOR_DEFAULT_DT;
+    println!("\n## The f32 force kernel (`--compute f32`, dt = {dt})\n");
+    println!("{F32_RUNS} independent runs per precision and temperature (velocities from seeds 101–{}), {production} \
+        time units of production each, as above; each entry is the mean over the runs with the standard error \
+        of their spread, and Δ/σ is f32 − f64 over the combined error. The f32 kernel takes positions relative \
+        to their lattice sites, sums energies and virial in f64 and keeps the integrator in f64 \
+        (`simulate/tests/dynamics.rs` bounds its forces against f64: |ΔF| < 2e-4, |ΔE|/N < 6e-7).\n", 100 + F32_RUNS);
+    println!("| T | observable | f64 | f32 | Δ/σ |");
+    println!("|---|---|---|---|---|");
+    let mut area = Vec::new();
+    let mut speed = Vec::new();
+    for &t in &TEMPERATURES {
+        let mut means = [[Vec::new(), Vec::new(), Vec::new()], [Vec::new(), Vec::new(), Vec::new()]];
+        let mut rate = [0.0; 2];
+        for k in 1..=F32_RUNS {
+            for (c, compute) in [Compute::F64, Compute::F32].into_iter().enumerate() {
+                eprintln!("T = {t}, {compute:?}, run {k} …");
+                let run_start = Start { rng: Rng::new(100 + k), ..start.clone() };
+                let r = pool.install(|| simulate(run_start, t, dt, production, compute))?;
+                for (o, (_, f)) in OBSERVABLES.iter().enumerate() {
+                    means[c][o].push(r.samples.iter().map(f).sum::<f64>() / r.samples.len() as f64);
+                }
+                rate[c] += r.node_steps_per_s;
+            }
+        }
+        for (o, (name, _)) in OBSERVABLES.iter().enumerate() {
+            let (a, b) = (over_runs(&means[0][o]), over_runs(&means[1][o]));
+            println!("| {t} | {name} | {} | {} | {:+.1} |", pm(a), pm(b), pull(b, a));
+            if *name == "⟨A⟩/A0" {
+                area.push((a, b));
+            }
+        }
+        speed.push(rate[1] / rate[0]);
+    }
+    let (dt_temp, (lo, hi)) = (TEMPERATURES[1] - TEMPERATURES[0], (area[0], area[1]));
+    let alpha = |l: Estimate, h: Estimate| Estimate { value: (h.value - l.value) / dt_temp, error: h.error.hypot(l.error) / dt_temp };
+    let (a64, a32) = (alpha(lo.0, hi.0), alpha(lo.1, hi.1));
+    println!("| {}–{} | α_T | {} | {} | {:+.1} |", TEMPERATURES[0], TEMPERATURES[1], pm(a64), pm(a32), pull(a32, a64));
+    println!("\nSpeed of `Integrator::step`, f32 over f64 (one thread, L_N = {N_SIDE}, runs interleaved; the machine's \
+        load enters): {}.", speed.iter().map(|s| format!("{s:.2}×")).collect::<Vec<_>>().join(", "));
+    Ok(())
 }
 
 fn main() -> Result<(), Error> {
@@ -230,6 +287,10 @@ fn main() -> Result<(), Error> {
     };
     // L_N = 24 is below the evaluator's parallel threshold; the pool makes "one thread" explicit.
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+    // `accuracy PRODUCTION f32`: the f32 section alone.
+    if std::env::args().nth(2).as_deref() == Some("f32") {
+        return f32_section(&relaxed_afm()?, production, &pool);
+    }
     print_intro(production);
     let start = relaxed_afm()?;
     // Per dt, over both temperatures: largest |Δ/σ|, largest H' excursion, summed time units/s,
@@ -243,7 +304,7 @@ fn main() -> Result<(), Error> {
         let mut runs = Vec::new();
         for &dt in &DTS {
             eprintln!("T = {t}, dt = {dt} …");
-            runs.push(pool.install(|| simulate(start.clone(), t, dt, production))?);
+            runs.push(pool.install(|| simulate(start.clone(), t, dt, production, Compute::F64))?);
         }
         println!("\n## T = {t}\n");
         println!("| dt | node-steps/s | time units/s | H' drift per 10⁶ steps / N_f T | max excursion of H' / N_f T |");
@@ -357,5 +418,5 @@ fn main() -> Result<(), Error> {
         None => println!("Even dt = {} is biased at the original study's precision; use a smaller step \
             for such runs.", DTS[0]),
     }
-    Ok(())
+    f32_section(&start, production, &pool)
 }
