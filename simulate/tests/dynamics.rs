@@ -234,30 +234,29 @@ fn f32_relaxation_reaches_the_f64_ground_state() {
     // in the box L_N × L_N. (With box relaxation, the f32 virial noise, about 1e-3 in
     // all at L_N = 24, keeps FIRE from converging: relaxations stay f64, see docs/accuracy.md. The
     // negative layout in the L_N × L_N box, compressed flat, stalls at rms force 7e-4 in f32.)
-    for layout in [Layout::Positive] {
-        let n = 24;
-        let cell = PeriodicBox::new(n as f64, n as f64);
-        let fixed_box = |compute: Compute| {
-            let mut ff = ForceField::with_compute(Lattice::new(ModelParams::paper(n, layout)).expect("valid parameters"), compute);
-            let mut pos = initial_positions(ff.lattice(), InitialState::Afm, INITIAL_JITTER, &mut Rng::new(1));
-            let mut cell = cell;
-            let settings = FireSettings { force_tolerance: 3e-5, energy_tolerance: 1e-7, max_iterations: 20_000, box_relaxation: None, ..FireSettings::default() };
-            let r = relax(&mut ff, &mut pos, &mut cell, &settings);
-            assert!(r.converged, "{layout} {compute:?}: {r:?}");
-            (pos, r.iterations)
-        };
-        let mut ff64 = field(n, layout);
-        let (pos64, _) = fixed_box(Compute::F64);
-        let (pos32, iterations) = fixed_box(Compute::F32);
-        let nodes = (n * n) as f64;
-        // Both states evaluated in f64, per node.
-        let (e64, e32) = (ff64.energy(&pos64, &cell) / nodes, ff64.energy(&pos32, &cell) / nodes);
-        let dr = pos32.iter().zip(&pos64).map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)).fold(0.0, f64::max);
-        eprintln!("{layout}: E/N {e32:.12} (f32 relaxed) vs {e64:.12} (f64), Δ {:.2e}, max |Δr| {dr:.2e}, {iterations} iterations", e32 - e64);
-        // At rms force 3e-5 the soft bending modes are still a few 1e-3 from the minimum (either
-        // precision: measured ΔE/N ≈ 1e-8, max |Δr| ≈ 3e-3), so the bounds are 5e-8 and 1e-2.
-        assert!((e32 - e64).abs() < 5e-8 && dr < 1e-2, "{layout}: ΔE/N {:.2e}, max |Δr| {dr:.2e}", e32 - e64);
-        let mut spins = vec![0; ff64.lattice().spin_sites.len()];
-        assert_eq!(assign_spins(ff64.lattice(), &pos32, &cell, &mut spins).staggered_magnetization.abs(), 1.0);
-    }
+    let layout = Layout::Positive;
+    let n = 24;
+    let cell = PeriodicBox::new(n as f64, n as f64);
+    let fixed_box = |compute: Compute| {
+        let mut ff = ForceField::with_compute(Lattice::new(ModelParams::paper(n, layout)).expect("valid parameters"), compute);
+        let mut pos = initial_positions(ff.lattice(), InitialState::Afm, INITIAL_JITTER, &mut Rng::new(1));
+        let mut cell = cell;
+        let settings = FireSettings { force_tolerance: 3e-5, energy_tolerance: 1e-7, max_iterations: 20_000, box_relaxation: None, ..FireSettings::default() };
+        let r = relax(&mut ff, &mut pos, &mut cell, &settings);
+        assert!(r.converged, "{layout} {compute:?}: {r:?}");
+        (pos, r.iterations)
+    };
+    let mut ff64 = field(n, layout);
+    let (pos64, _) = fixed_box(Compute::F64);
+    let (pos32, iterations) = fixed_box(Compute::F32);
+    let nodes = (n * n) as f64;
+    // Both states evaluated in f64, per node.
+    let (e64, e32) = (ff64.energy(&pos64, &cell) / nodes, ff64.energy(&pos32, &cell) / nodes);
+    let dr = pos32.iter().zip(&pos64).map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)).fold(0.0, f64::max);
+    eprintln!("{layout}: E/N {e32:.12} (f32 relaxed) vs {e64:.12} (f64), Δ {:.2e}, max |Δr| {dr:.2e}, {iterations} iterations", e32 - e64);
+    // At rms force 3e-5 the soft bending modes are still a few 1e-3 from the minimum (either
+    // precision: measured ΔE/N ≈ 1e-8, max |Δr| ≈ 3e-3), so the bounds are 5e-8 and 1e-2.
+    assert!((e32 - e64).abs() < 5e-8 && dr < 1e-2, "{layout}: ΔE/N {:.2e}, max |Δr| {dr:.2e}", e32 - e64);
+    let mut spins = vec![0; ff64.lattice().spin_sites.len()];
+    assert_eq!(assign_spins(ff64.lattice(), &pos32, &cell, &mut spins).staggered_magnetization.abs(), 1.0);
 }

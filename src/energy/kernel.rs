@@ -753,6 +753,9 @@ pub(super) const FLOPS_FORCES: f64 = 38.5 + 54.0 + 12.0 + 84.0 + 32.0 + 24.0 + 5
 /// Floating-point operations per node of the corner gather ([`combine_row`]): 9.
 pub(super) const FLOPS_GATHER: f64 = 9.0;
 
+/// One parallel item of [`Kernel::evaluate`]: block index, its scratch, its force rows, its partial sums.
+type BlockItem<'a, T, const L: usize> = (usize, ((&'a mut BlockScratch<T, L>, &'a mut [Vec3]), &'a mut Evaluation));
+
 /// The structured evaluator of one lattice and its scratch (allocated once).
 ///
 /// `T` is the type the kernel computes in and `L` its lanes per vector group: `Kernel<f64, 8>`
@@ -828,7 +831,7 @@ impl<T: Real, const L: usize> Kernel<T, L> {
         self.set_cell(cell);
         let (s, isa, rows) = (self.setup, self.isa, self.block_rows);
         let l = s.n_side;
-        let block = |(b, ((scratch, out), partial)): (usize, ((&mut BlockScratch<T, L>, &mut [Vec3]), &mut Evaluation))| {
+        let block = |(b, ((scratch, out), partial)): BlockItem<'_, T, L>| {
             *partial = isa.block::<T, L, true>(&s, positions, b * rows..((b + 1) * rows).min(l), scratch, out);
         };
         if l * l >= PARALLEL_NODES {
