@@ -312,15 +312,15 @@ impl BenchReport {
             let best = same.iter().map(|s| s.node_steps_per_s).fold(0.0, f64::max);
             if let Some(d) = same.iter().find(|s| s.default_threads) {
                 out += &format!(
-                    "default threads, L_N = {} {}: {} thread(s), {:.1}% of the best of the thread counts measured\n",
-                    r.l_n, r.layout, d.threads, 100.0 * d.node_steps_per_s / best
+                    "default threads, L_N = {} {} {}: {} thread(s), {:.1}% of the best of the thread counts measured\n",
+                    r.l_n, r.layout, r.compute, d.threads, 100.0 * d.node_steps_per_s / best
                 );
             }
         }
         for s in &self.study {
             out += &format!(
-                "study throughput, L_N = {} {}: {} runs side by side, {} thread each: {:.2} M node-steps/s ({:.2}× the best single run)\n",
-                s.l_n, s.layout, s.runs, s.threads_per_run, s.node_steps_per_s / 1e6, s.vs_best_single_run
+                "study throughput, L_N = {} {} {}: {} runs side by side, {} thread each: {:.2} M node-steps/s ({:.2}× the best single run)\n",
+                s.l_n, s.layout, s.compute, s.runs, s.threads_per_run, s.node_steps_per_s / 1e6, s.vs_best_single_run
             );
         }
         if let Some(hz) = clock_hz() {
