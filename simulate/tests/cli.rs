@@ -314,3 +314,17 @@ fn bench_json_prints_one_object_per_line_for_each_thread_count_and_the_study_lin
     let study = rows.iter().filter(|r| r["kind"] == "study").count();
     assert_eq!(study, if cores > 1 { 2 } else { 0 }, "{text}");
 }
+
+#[test]
+fn compute_f32_is_recorded_and_f64_files_keep_their_configuration_text() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let common = ["run", "--size", "8", "--steps", "50", "--force-tolerance", "1e-3"];
+    ok(dir.path(), &[&common[..], &["--compute", "f32", "--out", "f32.mcap"]].concat());
+    ok(dir.path(), &[&common[..], &["--out", "f64.mcap"]].concat());
+    let config = |name: &str| TrajectoryReader::open(&dir.path().join(name)).expect("opens").run_info().config_toml.clone();
+    assert!(config("f32.mcap").contains("compute = \"f32\""), "{}", config("f32.mcap"));
+    assert!(!config("f64.mcap").contains("compute"), "{}", config("f64.mcap"));
+    let out = simulate(dir.path(), &[&common[..], &["--compute", "f16", "--out", "x.mcap"]].concat());
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("invalid compute = f16: expected f64 or f32"));
+}
