@@ -321,7 +321,7 @@ fn compute_f32_is_recorded_and_f64_files_keep_their_configuration_text() {
     let common = ["run", "--size", "8", "--steps", "50", "--force-tolerance", "1e-3"];
     ok(dir.path(), &[&common[..], &["--compute", "f32", "--out", "f32.mcap"]].concat());
     ok(dir.path(), &[&common[..], &["--out", "f64.mcap"]].concat());
-    let config = |name: &str| TrajectoryReader::open(&dir.path().join(name)).expect("opens").run_info().config_toml.clone();
+    let config = |name: &str| TrajectoryReader::open(dir.path().join(name)).expect("opens").run_info().config_toml.clone();
     assert!(config("f32.mcap").contains("compute = \"f32\""), "{}", config("f32.mcap"));
     assert!(!config("f64.mcap").contains("compute"), "{}", config("f64.mcap"));
     let out = simulate(dir.path(), &[&common[..], &["--compute", "f16", "--out", "x.mcap"]].concat());
