@@ -4,6 +4,7 @@
 //! error naming the file and the key. The resolved configuration is written, as TOML, into every
 //! output (`RunInfo.config_toml`), so a run can be repeated from its file alone.
 
+use pucker::energy::Compute;
 use pucker::init::InitialState;
 use pucker::lattice::{Layout, ModelParams};
 use serde::{Deserialize, Serialize};
@@ -110,6 +111,17 @@ pub struct MdSettings {
     /// Length of each Nosé–Hoover chain [default: 3].
     #[arg(long)]
     pub chain_length: Option<usize>,
+    /// Precision of the force kernel of the dynamics: f64 or f32 (16 lanes, positions relative to
+    /// their lattice sites, sums in f64; docs/accuracy.md) [default: f64]; relaxations are f64.
+    /// Left out of the stored configuration when f64.
+    #[arg(long)]
+    #[serde(default, skip_serializing_if = "is_f64_compute")]
+    pub compute: Option<String>,
+}
+
+/// Whether the stored configuration may leave `compute` out: unset or the default f64.
+fn is_f64_compute(compute: &Option<String>) -> bool {
+    compute.as_deref().is_none_or(|c| c == "f64")
 }
 
 /// The FIRE relaxation of positions and box.
@@ -142,7 +154,7 @@ macro_rules! or_each {
     };
 }
 or_each!(SheetSettings { n_side, layout, eps, k, kappa, seed, init, coupling, out, precision, compression });
-or_each!(MdSettings { temperature, steps, dt, from, frame_every, thermo_every, checkpoint_every, ensemble, tau, tau_p, chain_length });
+or_each!(MdSettings { temperature, steps, dt, from, frame_every, thermo_every, checkpoint_every, ensemble, tau, tau_p, chain_length, compute });
 or_each!(RelaxSettings { fire_dt, force_tolerance, energy_tolerance, max_iterations });
 
 /// The keys (and their old spellings) a configuration table may hold: the ids of the flags.
@@ -241,6 +253,8 @@ pub struct RunConfig {
     pub fire: FireSettings,
     /// zstd chunks.
     pub zstd: bool,
+    /// Precision of the force kernel.
+    pub compute: Compute,
     /// The resolved settings, every key filled (written into outputs as TOML).
     pub resolved: Settings,
 }
@@ -282,6 +296,7 @@ impl RunConfig {
                 tau: Some(md_defaults.tau),
                 tau_p: Some(md_defaults.tau_p),
                 chain_length: Some(md_defaults.chain_length),
+                compute: Some("f64".into()),
             },
             relax: RelaxSettings {
                 fire_dt: Some(0.005),
@@ -317,6 +332,8 @@ impl RunConfig {
             Some("independent") => Coupling::Independent,
             other => return Err(bad("coupling", other.unwrap_or(""), "coupled or independent")),
         };
+        let compute_name = s.md.compute.clone().unwrap_or_default();
+        let compute = Compute::from_name(&compute_name).ok_or_else(|| bad("compute", &compute_name, "f64 or f32"))?;
         let zstd = match s.sheet.compression.as_deref() {
             Some("zstd") => true,
             Some("none") => false,
@@ -373,6 +390,7 @@ impl RunConfig {
             integrator,
             fire,
             zstd,
+            compute,
             resolved: s,
         })
     }

@@ -112,6 +112,8 @@ fn writer_options(cfg: &RunConfig) -> WriterOptions {
 /// Relax from the configured initial state (FIRE with box relaxation) and summarise.
 pub fn relax_state(cfg: &RunConfig) -> Result<(ForceField, Vec<Vec3>, PeriodicBox, Relaxation, Rng), SimError> {
     let lattice = Lattice::new(cfg.model)?;
+    // Always f64: with box relaxation the f32 virial's noise keeps FIRE from converging
+    // (docs/accuracy.md); `compute` applies to the dynamics.
     let mut field = ForceField::new(lattice);
     let mut rng = Rng::new(cfg.seed);
     let mut positions = initial_positions(field.lattice(), cfg.init, INITIAL_JITTER, &mut rng);
@@ -312,7 +314,7 @@ pub fn run_with_progress(cfg: &RunConfig, resume: bool, progress: Option<&indica
     };
 
     let lattice = Lattice::new(cfg.model)?;
-    let mut md = Integrator::new(cfg.integrator, ForceField::new(lattice), &state);
+    let mut md = Integrator::new(cfg.integrator, ForceField::with_compute(lattice, cfg.compute), &state);
     let precision = if cfg.f64_positions { PositionPrecision::F64 } else { PositionPrecision::F32 };
     let reference = md.thermo(&state).conserved;
     // A run whose conserved quantity moves by more than the whole thermal energy N_f·T has blown

@@ -334,3 +334,38 @@ fn version_names_the_git_revision_and_the_schema() {
     let rev = pucker_schema::GIT_REVISION;
     assert!(rev == "unknown" || (rev.len() == 12 && rev.chars().all(|c| c.is_ascii_hexdigit())), "{rev}");
 }
+
+#[test]
+fn bench_json_prints_one_object_per_line_for_each_thread_count_and_the_study_line() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let text = ok(dir.path(), &["bench", "--sizes", "8", "--threads", "1,2", "--compute", "f64,f32", "--seconds", "0.02", "--rounds", "1", "--json"]);
+    let rows: Vec<serde_json::Value> = text.lines().map(|l| serde_json::from_str(l).expect("one JSON object per line")).collect();
+    let runs: Vec<&serde_json::Value> = rows.iter().filter(|r| r["kind"] == "run").collect();
+    assert_eq!(runs.len(), 4, "{text}");
+    for (r, (compute, threads)) in runs.iter().zip([("f64", 1), ("f64", 2), ("f32", 1), ("f32", 2)]) {
+        assert_eq!(r["l_n"], 8);
+        assert_eq!(r["layout"], "positive");
+        assert_eq!(r["threads"], threads);
+        assert_eq!(r["compute"], compute);
+        assert!(r["node_steps_per_s"].as_f64().is_some_and(|x| x > 0.0), "{r}");
+        // L_N = 8 is below the crossover: one thread is the default.
+        assert_eq!(r["default_threads"], threads == 1);
+    }
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    let study = rows.iter().filter(|r| r["kind"] == "study").count();
+    assert_eq!(study, if cores > 1 { 2 } else { 0 }, "{text}");
+}
+
+#[test]
+fn compute_f32_is_recorded_and_f64_files_keep_their_configuration_text() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let common = ["run", "--size", "8", "--steps", "50", "--force-tolerance", "1e-3"];
+    ok(dir.path(), &[&common[..], &["--compute", "f32", "--out", "f32.mcap"]].concat());
+    ok(dir.path(), &[&common[..], &["--out", "f64.mcap"]].concat());
+    let config = |name: &str| TrajectoryReader::open(dir.path().join(name)).expect("opens").run_info().config_toml.clone();
+    assert!(config("f32.mcap").contains("compute = \"f32\""), "{}", config("f32.mcap"));
+    assert!(!config("f64.mcap").contains("compute"), "{}", config("f64.mcap"));
+    let out = simulate(dir.path(), &[&common[..], &["--compute", "f16", "--out", "x.mcap"]].concat());
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("invalid compute = f16: expected f64 or f32"));
+}
