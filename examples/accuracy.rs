@@ -31,7 +31,7 @@ use pucker_analyze::stats::{
 use pucker_simulate::md::{
     Ensemble, Integrator, IntegratorSettings, State, maxwell_boltzmann,
 };
-use pucker_simulate::relax::{FireSettings, relax};
+use pucker_simulate::relax::{RelaxSettings, relax};
 
 const N_SIDE: usize = 24;
 const SEED: u64 = 1;
@@ -129,7 +129,7 @@ fn relaxed_afm() -> Result<Start, Error> {
     let mut rng = Rng::new(SEED);
     let mut positions = initial_positions(&lattice, InitialState::Afm, INITIAL_JITTER, &mut rng);
     let mut cell = PeriodicBox::new(N_SIDE as f64, N_SIDE as f64);
-    let result = relax(&mut ForceField::new(lattice.clone()), &mut positions, &mut cell, &FireSettings::default());
+    let result = relax(&mut ForceField::new(lattice.clone()), &mut positions, &mut cell, &RelaxSettings::default());
     if !result.converged {
         return Err(format!("FIRE did not converge: {result:?}").into());
     }

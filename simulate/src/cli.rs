@@ -18,7 +18,7 @@ pub struct Cli {
 /// Sub-commands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Relax positions and box to zero force and stress (FIRE) and write the relaxed state.
+    /// Relax positions and box to zero force and stress (FIRE or L-BFGS) and write the relaxed state.
     Relax {
         /// TOML file with the same keys as the flags.
         #[arg(long)]
@@ -111,13 +111,14 @@ pub fn run(cli: Cli) -> Result<String, SimError> {
     match cli.command {
         Command::Relax { config, json, settings } => {
             let cfg = RunConfig::resolve(settings_with_file(settings, config.as_ref())?, true)?;
-            let s = crate::run::relax_command(&cfg)?;
+            let s = crate::run::relax_command(&cfg, true)?;
             Ok(if json {
                 serde_json::to_string(&s).unwrap_or_default()
             } else {
                 format!(
-                    "relaxed {} sheet, L_N = {}: E/N = {:.9}, E/N_I = {:.9}, box {:.6} × {:.6}, A0 = {:.6}, h0 = {:.5}, m_st = {}, {} FIRE iterations\nwrote {}",
-                    cfg.model.layout, cfg.model.n_side, s.energy_per_node, s.energy_per_spin, s.lx, s.ly, s.area, s.h0, s.m_st, s.iterations, cfg.out.display()
+                    "relaxed {} sheet, L_N = {}: E/N = {:.9}, E/N_I = {:.9}, box {:.6} × {:.6}, A0 = {:.6}, h0 = {:.5}, m_st = {}, {} {} iterations{}\nwrote {}",
+                    cfg.model.layout, cfg.model.n_side, s.energy_per_node, s.energy_per_spin, s.lx, s.ly, s.area, s.h0, s.m_st, s.iterations, s.minimizer,
+                    s.hessian_min_eigenvalue.map_or(String::new(), |l| format!(", lowest Hessian eigenvalue {l:.6e}")), cfg.out.display()
                 )
             })
         }

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 use crate::error::SimError;
 use crate::md::{Coupling, Ensemble, IntegratorSettings};
-use crate::relax::FireSettings;
+use crate::relax::{Minimizer, RelaxSettings};
 
 /// Every setting of a run; each `None` falls back to the next source (file, then default).
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq, clap::Args)]
@@ -80,16 +80,19 @@ pub struct Settings {
     /// Length of each Nosé–Hoover chain [default: 3].
     #[arg(long)]
     pub chain_length: Option<usize>,
+    /// Relaxation algorithm: fire or lbfgs [default: fire].
+    #[arg(long)]
+    pub minimizer: Option<String>,
     /// FIRE initial time step [default: 0.005].
     #[arg(long)]
     pub fire_dt: Option<f64>,
-    /// FIRE force and stress tolerance [default: 1e-6].
+    /// Relaxation force and stress tolerance [default: 1e-6].
     #[arg(long)]
     pub force_tolerance: Option<f64>,
-    /// FIRE energy-change tolerance per node [default: 1e-10].
+    /// Relaxation energy-change tolerance per node [default: 1e-10].
     #[arg(long)]
     pub energy_tolerance: Option<f64>,
-    /// FIRE iteration limit [default: 1000000].
+    /// Relaxation iteration limit [default: 1000000].
     #[arg(long)]
     pub max_iterations: Option<u64>,
     /// Chunk compression: zstd or none [default: zstd].
@@ -146,7 +149,7 @@ impl Settings {
             ($($f:ident),*) => { Settings { $($f: self.$f.or(base.$f)),* } };
         }
         pick!(size, layout, eps, k, kappa, temperature, steps, dt, seed, init, from, out, precision, frame_every,
-            thermo_every, checkpoint_every, ensemble, tau, tau_p, coupling, chain_length, fire_dt, force_tolerance,
+            thermo_every, checkpoint_every, ensemble, tau, tau_p, coupling, chain_length, minimizer, fire_dt, force_tolerance,
             energy_tolerance, max_iterations, compression)
     }
 }
@@ -178,8 +181,8 @@ pub struct RunConfig {
     pub checkpoint_every: u64,
     /// Integrator settings.
     pub integrator: IntegratorSettings,
-    /// FIRE settings.
-    pub fire: FireSettings,
+    /// Relaxation settings.
+    pub relax: RelaxSettings,
     /// zstd chunks.
     pub zstd: bool,
     /// The resolved settings, every key filled (written into outputs as TOML).
@@ -220,6 +223,7 @@ impl RunConfig {
             tau_p: Some(md_defaults.tau_p),
             coupling: Some("coupled".into()),
             chain_length: Some(md_defaults.chain_length),
+            minimizer: Some("fire".into()),
             fire_dt: Some(0.005),
             force_tolerance: Some(1e-6),
             energy_tolerance: Some(1e-10),
@@ -286,7 +290,12 @@ impl RunConfig {
                 other => return Err(bad("chain_length", other.unwrap_or(0), "1 to 10")),
             },
         };
-        let fire = FireSettings {
+        let relax = RelaxSettings {
+            minimizer: match s.minimizer.as_deref() {
+                Some("fire") => Minimizer::Fire,
+                Some("lbfgs") => Minimizer::Lbfgs,
+                other => return Err(bad("minimizer", other.unwrap_or(""), "fire or lbfgs")),
+            },
             dt: positive("fire_dt", s.fire_dt)?,
             dt_max: 10.0 * positive("fire_dt", s.fire_dt)?,
             force_tolerance: positive("force_tolerance", s.force_tolerance)?,
@@ -307,7 +316,7 @@ impl RunConfig {
             thermo_every: stride("thermo_every", s.thermo_every)?,
             checkpoint_every: stride("checkpoint_every", s.checkpoint_every)?,
             integrator,
-            fire,
+            relax,
             zstd,
             resolved: s,
         })

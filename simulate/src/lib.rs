@@ -1,7 +1,8 @@
 //! pucker-simulate: zero-temperature relaxation and zero-pressure NPT molecular dynamics of
 //! puckered sheets (docs/model.md §3), writing MCAP trajectories.
 //!
-//! - [`relax`]: FIRE with box relaxation;
+//! - [`relax`]: FIRE or L-BFGS with box relaxation;
+//! - [`hessian`]: the Hessian of a relaxed state and its lowest eigenvalue;
 //! - [`md`]: NVE and MTK NPT integrators;
 //! - [`config`]: settings from defaults, TOML files and flags;
 //! - [`run`]: the `relax` and `run` commands with streamed, resumable output;
@@ -17,6 +18,7 @@ pub mod cluster;
 pub mod config;
 pub mod error;
 pub mod export;
+pub mod hessian;
 pub mod md;
 pub mod relax;
 pub mod run;

@@ -1,25 +1,56 @@
-//! Zero-temperature relaxation: FIRE (Bitzek et al. 2006) on positions and box together, to zero
-//! force and zero in-plane stress (docs/model.md §3).
+//! Zero-temperature relaxation of positions and box together, to zero force and zero in-plane
+//! stress (docs/model.md §3.1), by FIRE (Bitzek et al. 2006) or by L-BFGS (argmin's, with the
+//! Moré–Thuente line search), which cross-check each other's ground state.
 //!
 //! The box enters as extra coordinates `u_a = N ln(L_a/L_a⁰)` (one when `Lx = Ly` are coupled) whose
 //! generalized forces are `−∂E/∂u_a = W_aa/N`, with `W` the virial; scaling N makes them intensive,
 //! like the forces on nodes (ASE's cell filter uses the same idea). Changing `u_a` rescales the box
-//! and the in-plane node coordinates affinely.
+//! and the in-plane node coordinates affinely. FIRE moves the positions themselves and rescales them
+//! with the box; L-BFGS minimises `E(s, u)` over the scaled coordinates `s` (`r_a = s_a e^{u_a/N}`
+//! in plane, `r_z = s_z`) and `u`, whose gradient is `(−F_a e^{u_a/N}, −F_z; −W_aa/N)`.
 //!
 //! Converged when the rms force per node coordinate is below `force_tolerance`, the in-plane stress
-//! `max |W_aa|/A` is below `force_tolerance`, and the energy change per node in one iteration is below
-//! `energy_tolerance`.
+//! `max |W_aa|/A` is below `force_tolerance`, and the energy change per node in the last iteration is
+//! below `energy_tolerance`: the same test for both minimisers.
 
 use crate::md::Coupling;
+use argmin::core::{CostFunction, Executor, Gradient};
+use argmin::solver::linesearch::MoreThuenteLineSearch;
+use argmin::solver::quasinewton::LBFGS;
 use pucker::energy::{Evaluation, ForceField};
 use pucker::geometry::{PeriodicBox, Vec3};
+use std::cell::{Cell, RefCell};
 
-/// FIRE settings; defaults are those of the original study.
+/// Which algorithm relaxes the state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Minimizer {
+    /// FIRE, the original study's (default).
+    Fire,
+    /// Limited-memory BFGS with [`LBFGS_MEMORY`] correction pairs.
+    Lbfgs,
+}
+
+impl Minimizer {
+    /// The name used by `--minimizer` and in outputs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Minimizer::Fire => "fire",
+            Minimizer::Lbfgs => "lbfgs",
+        }
+    }
+}
+
+/// Correction pairs kept by L-BFGS.
+pub const LBFGS_MEMORY: usize = 20;
+
+/// Relaxation settings; defaults are those of the original study.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FireSettings {
-    /// Initial time step.
+pub struct RelaxSettings {
+    /// The algorithm.
+    pub minimizer: Minimizer,
+    /// FIRE's initial time step.
     pub dt: f64,
-    /// Largest time step (10 dt by default).
+    /// FIRE's largest time step (10 dt by default).
     pub dt_max: f64,
     /// Force and stress tolerance.
     pub force_tolerance: f64,
@@ -31,9 +62,10 @@ pub struct FireSettings {
     pub box_relaxation: Option<Coupling>,
 }
 
-impl Default for FireSettings {
-    fn default() -> FireSettings {
-        FireSettings {
+impl Default for RelaxSettings {
+    fn default() -> RelaxSettings {
+        RelaxSettings {
+            minimizer: Minimizer::Fire,
             dt: 0.005,
             dt_max: 0.05,
             force_tolerance: 1e-6,
@@ -49,8 +81,11 @@ impl Default for FireSettings {
 pub struct Relaxation {
     /// Whether every tolerance was met.
     pub converged: bool,
-    /// FIRE iterations taken.
+    /// Iterations taken.
     pub iterations: u64,
+    /// Energy and force evaluations (FIRE: one per iteration plus the first; L-BFGS: those of its
+    /// line searches too).
+    pub evaluations: u64,
     /// Final evaluation.
     pub evaluation: Evaluation,
     /// Final rms force per coordinate.
@@ -65,8 +100,41 @@ const F_DEC: f64 = 0.5;
 const ALPHA_START: f64 = 0.1;
 const F_ALPHA: f64 = 0.99;
 
-/// Relax `positions` and `cell` in place.
-pub fn relax(field: &mut ForceField, positions: &mut [Vec3], cell: &mut PeriodicBox, settings: &FireSettings) -> Relaxation {
+/// Relax `positions` and `cell` in place with `settings.minimizer`.
+pub fn relax(field: &mut ForceField, positions: &mut [Vec3], cell: &mut PeriodicBox, settings: &RelaxSettings) -> Relaxation {
+    match settings.minimizer {
+        Minimizer::Fire => fire(field, positions, cell, settings),
+        Minimizer::Lbfgs => lbfgs(field, positions, cell, settings),
+    }
+}
+
+/// `(rms force per coordinate, in-plane stress)` of the convergence test.
+fn measure(forces: &[Vec3], ev: &Evaluation, cell: &PeriodicBox, coupling: Option<Coupling>) -> (f64, f64) {
+    let f2: f64 = forces.iter().map(|f| f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sum();
+    let stress = match coupling {
+        None => 0.0,
+        Some(Coupling::Coupled) => 0.5 * (ev.virial[0] + ev.virial[1]).abs() / cell.area(),
+        Some(Coupling::Independent) => ev.virial[0].abs().max(ev.virial[1].abs()) / cell.area(),
+    };
+    ((f2 / (3.0 * forces.len() as f64)).sqrt(), stress)
+}
+
+/// Whether the state meets every tolerance; `de` is the energy change of the last iteration.
+fn converged(rms: f64, stress: f64, de: f64, nodes: usize, s: &RelaxSettings) -> bool {
+    rms < s.force_tolerance && stress < s.force_tolerance && de.abs() / (nodes as f64) < s.energy_tolerance
+}
+
+/// The generalized forces `−∂E/∂u_a = W_aa/N` on the box coordinates (zero without box relaxation).
+fn box_force(ev: &Evaluation, coupling: Option<Coupling>, nodes: usize) -> [f64; 2] {
+    let nf = nodes as f64;
+    match coupling {
+        None => [0.0, 0.0],
+        Some(Coupling::Coupled) => [(ev.virial[0] + ev.virial[1]) / nf, 0.0],
+        Some(Coupling::Independent) => [ev.virial[0] / nf, ev.virial[1] / nf],
+    }
+}
+
+fn fire(field: &mut ForceField, positions: &mut [Vec3], cell: &mut PeriodicBox, settings: &RelaxSettings) -> Relaxation {
     let n = positions.len();
     let nf = n as f64;
     let mut forces = vec![[0.0; 3]; n];
@@ -76,25 +144,10 @@ pub fn relax(field: &mut ForceField, positions: &mut [Vec3], cell: &mut Periodic
     let mut alpha = ALPHA_START;
     let mut positive_steps = 0u32;
     let mut eval = field.evaluate(positions, cell, &mut forces);
-    let box_force = |ev: &Evaluation| -> [f64; 2] {
-        match settings.box_relaxation {
-            None => [0.0, 0.0],
-            Some(Coupling::Coupled) => [(ev.virial[0] + ev.virial[1]) / nf, 0.0],
-            Some(Coupling::Independent) => [ev.virial[0] / nf, ev.virial[1] / nf],
-        }
-    };
-    let mut bf = box_force(&eval);
-    let measure = |forces: &[Vec3], ev: &Evaluation, cell: &PeriodicBox| {
-        let f2: f64 = forces.iter().map(|f| f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sum();
-        let stress = match settings.box_relaxation {
-            None => 0.0,
-            Some(Coupling::Coupled) => 0.5 * (ev.virial[0] + ev.virial[1]).abs() / cell.area(),
-            Some(Coupling::Independent) => ev.virial[0].abs().max(ev.virial[1].abs()) / cell.area(),
-        };
-        ((f2 / (3.0 * nf)).sqrt(), stress)
-    };
+    let coupling = settings.box_relaxation;
+    let mut bf = box_force(&eval, coupling, n);
     let mut iterations = 0;
-    let mut converged = false;
+    let mut done = false;
     while iterations < settings.max_iterations {
         iterations += 1;
         // Semi-implicit Euler with the FIRE velocity mixing.
@@ -154,19 +207,157 @@ pub fn relax(field: &mut ForceField, positions: &mut [Vec3], cell: &mut Periodic
         }
         let previous = eval.energy;
         eval = field.evaluate(positions, cell, &mut forces);
-        bf = box_force(&eval);
+        bf = box_force(&eval, coupling, n);
         if !eval.energy.is_finite() {
             break;
         }
-        let (rms, stress) = measure(&forces, &eval, cell);
-        if rms < settings.force_tolerance
-            && stress < settings.force_tolerance
-            && (eval.energy - previous).abs() / nf < settings.energy_tolerance
-        {
-            converged = true;
+        let (rms, stress) = measure(&forces, &eval, cell, coupling);
+        if converged(rms, stress, eval.energy - previous, n, settings) {
+            done = true;
             break;
         }
     }
-    let (rms_force, stress) = measure(&forces, &eval, cell);
-    Relaxation { converged, iterations, evaluation: eval, rms_force, stress }
+    let (rms_force, stress) = measure(&forces, &eval, cell, coupling);
+    Relaxation { converged: done, iterations, evaluations: iterations + 1, evaluation: eval, rms_force, stress }
+}
+
+/// The relaxation problem for argmin: `E` as a function of `x = (√(3N)·s, u)`, the scaled node
+/// coordinates `s` (times `√(3N)`) and the box coordinates `u` (none, one or two). With this metric
+/// argmin's test `‖∇_x E‖₂ < g` means an rms node force below `g` together with `|∂E/∂u_a| < g`,
+/// and the curvatures along `s` (`~k/3N` per coordinate) and along `u` (`~k/N`) are alike.
+struct Scaled<'a> {
+    field: RefCell<&'a mut ForceField>,
+    /// The box at `u = 0`.
+    reference: PeriodicBox,
+    coupling: Option<Coupling>,
+    /// Nodes N.
+    nodes: usize,
+    /// The last point evaluated: argmin asks for the cost and the gradient of a point separately.
+    last: RefCell<Option<(Vec<f64>, f64, Vec<f64>)>>,
+    evaluations: Cell<u64>,
+}
+
+impl Scaled<'_> {
+    /// `√(3N)`, the factor between `s` and its coordinates in `x`.
+    fn metric(&self) -> f64 {
+        (3.0 * self.nodes as f64).sqrt()
+    }
+
+    /// Positions, box and in-plane scale factors `e^{u_a/N}` of the point `x`.
+    fn state(&self, x: &[f64]) -> (Vec<Vec3>, PeriodicBox, [f64; 2]) {
+        let n = self.nodes;
+        let (ux, uy) = match self.coupling {
+            None => (0.0, 0.0),
+            Some(Coupling::Coupled) => (x[3 * n], x[3 * n]),
+            Some(Coupling::Independent) => (x[3 * n], x[3 * n + 1]),
+        };
+        let scale = [(ux / n as f64).exp(), (uy / n as f64).exp()];
+        let c = self.metric();
+        let positions = x[..3 * n].chunks_exact(3).map(|s| [s[0] * scale[0] / c, s[1] * scale[1] / c, s[2] / c]).collect();
+        (positions, PeriodicBox::new(self.reference.lx * scale[0], self.reference.ly * scale[1]), scale)
+    }
+
+    /// `x` of the state `(positions, cell)` (the box as `u_a = N ln(L_a/L_a⁰)`).
+    fn coordinates(&self, positions: &[Vec3], cell: &PeriodicBox) -> Vec<f64> {
+        let nf = self.nodes as f64;
+        let u = [nf * (cell.lx / self.reference.lx).ln(), nf * (cell.ly / self.reference.ly).ln()];
+        let scale = [(u[0] / nf).exp(), (u[1] / nf).exp()];
+        let c = self.metric();
+        let mut x: Vec<f64> = positions.iter().flat_map(|r| [r[0] / scale[0] * c, r[1] / scale[1] * c, r[2] * c]).collect();
+        x.extend_from_slice(&u[..self.box_coordinates()]);
+        x
+    }
+
+    fn box_coordinates(&self) -> usize {
+        match self.coupling {
+            None => 0,
+            Some(Coupling::Coupled) => 1,
+            Some(Coupling::Independent) => 2,
+        }
+    }
+
+    /// Energy and gradient at `x`, from the cache when `x` was the last point evaluated.
+    fn evaluate(&self, x: &[f64]) -> Result<(f64, Vec<f64>), argmin::core::Error> {
+        if let Some((at, e, g)) = self.last.borrow().as_ref()
+            && at.as_slice() == x
+        {
+            return Ok((*e, g.clone()));
+        }
+        let (positions, cell, scale) = self.state(x);
+        let mut forces = vec![[0.0; 3]; self.nodes];
+        let ev = self.field.borrow_mut().evaluate(&positions, &cell, &mut forces);
+        self.evaluations.set(self.evaluations.get() + 1);
+        if !ev.energy.is_finite() {
+            return Err(argmin::core::Error::msg(format!("non-finite energy {}", ev.energy)));
+        }
+        let c = self.metric();
+        let mut g: Vec<f64> = forces.iter().flat_map(|f| [-f[0] * scale[0] / c, -f[1] * scale[1] / c, -f[2] / c]).collect();
+        let bf = box_force(&ev, self.coupling, self.nodes);
+        g.extend(bf[..self.box_coordinates()].iter().map(|f| -f));
+        *self.last.borrow_mut() = Some((x.to_vec(), ev.energy, g.clone()));
+        Ok((ev.energy, g))
+    }
+}
+
+// For the reference, so that the problem outlives argmin's run (its counters and cache are read after).
+impl CostFunction for &Scaled<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+
+    fn cost(&self, x: &Vec<f64>) -> Result<f64, argmin::core::Error> {
+        Ok(self.evaluate(x)?.0)
+    }
+}
+
+impl Gradient for &Scaled<'_> {
+    type Param = Vec<f64>;
+    type Gradient = Vec<f64>;
+
+    fn gradient(&self, x: &Vec<f64>) -> Result<Vec<f64>, argmin::core::Error> {
+        Ok(self.evaluate(x)?.1)
+    }
+}
+
+/// L-BFGS on [`Scaled`]: argmin stops at `‖∇_x E‖₂ < force_tolerance/2` (which implies the force
+/// and stress tests while `A > N/2`) or when its line search can make no more progress (the rounding
+/// floor of E); the convergence test of [`relax`] then decides.
+fn lbfgs(field: &mut ForceField, positions: &mut [Vec3], cell: &mut PeriodicBox, settings: &RelaxSettings) -> Relaxation {
+    let nodes = positions.len();
+    let problem = Scaled {
+        field: RefCell::new(field),
+        reference: *cell,
+        coupling: settings.box_relaxation,
+        nodes,
+        last: RefCell::new(None),
+        evaluations: Cell::new(0),
+    };
+    let x0 = problem.coordinates(positions, cell);
+    let solver = LBFGS::new(MoreThuenteLineSearch::new(), LBFGS_MEMORY)
+        .with_tolerance_grad(0.5 * settings.force_tolerance)
+        .and_then(|s| s.with_tolerance_cost(0.0));
+    let result = solver.and_then(|solver| {
+        Executor::new(&problem, solver)
+            .configure(|state| state.param(x0.clone()).max_iters(settings.max_iterations))
+            .timer(false)
+            .run()
+    });
+    let (x, iterations, de) = match &result {
+        Ok(r) => {
+            let state = &r.state;
+            let x = state.best_param.clone().unwrap_or(x0);
+            (x, state.iter, state.cost - state.prev_cost)
+        }
+        // A non-finite energy: report the last finite point, not converged.
+        Err(_) => (problem.last.borrow().as_ref().map_or(x0, |(x, _, _)| x.clone()), 0, f64::INFINITY),
+    };
+    let (relaxed, relaxed_cell, _) = problem.state(&x);
+    let evaluations = problem.evaluations.get();
+    let field = problem.field.into_inner();
+    positions.copy_from_slice(&relaxed);
+    *cell = relaxed_cell;
+    let mut forces = vec![[0.0; 3]; nodes];
+    let evaluation = field.evaluate(positions, cell, &mut forces);
+    let (rms_force, stress) = measure(&forces, &evaluation, cell, settings.box_relaxation);
+    let done = evaluation.energy.is_finite() && converged(rms_force, stress, if de.is_nan() { 0.0 } else { de }, nodes, settings);
+    Relaxation { converged: done, iterations, evaluations: evaluations + 1, evaluation, rms_force, stress }
 }

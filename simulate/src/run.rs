@@ -56,10 +56,18 @@ pub struct RelaxSummary {
     pub h0: f64,
     /// Staggered magnetization.
     pub m_st: f64,
-    /// Whether every FIRE tolerance was met.
+    /// Whether every tolerance of the relaxation was met.
     pub converged: bool,
-    /// FIRE iterations.
+    /// The minimizer: `fire` or `lbfgs`.
+    pub minimizer: &'static str,
+    /// Iterations of the minimizer.
     pub iterations: u64,
+    /// Energy and force evaluations of the minimizer.
+    pub evaluations: u64,
+    /// Lowest eigenvalue of the Hessian over node and box coordinates with the three translations
+    /// removed (`hessian::min_eigenvalue`); positive at a minimum. Only for `L_N ≤ 48`
+    /// (`hessian::HESSIAN_MAX_SIDE`), else absent (`null`).
+    pub hessian_min_eigenvalue: Option<f64>,
 }
 
 fn layout_code(layout: Layout) -> pucker_schema::Layout {
@@ -117,7 +125,7 @@ fn writer_options(cfg: &RunConfig) -> WriterOptions {
     WriterOptions { compression: if cfg.zstd { Compression::Zstd } else { Compression::None } }
 }
 
-/// Relax from the configured initial state (FIRE with box relaxation) and summarise.
+/// Relax from the configured initial state (FIRE or L-BFGS with box relaxation) and summarise.
 pub fn relax_state(cfg: &RunConfig) -> Result<(ForceField, Vec<Vec3>, PeriodicBox, Relaxation, Rng), SimError> {
     let lattice = Lattice::new(cfg.model).map_err(|e| SimError::Config(e.to_string()))?;
     let mut field = ForceField::new(lattice);
@@ -125,17 +133,17 @@ pub fn relax_state(cfg: &RunConfig) -> Result<(ForceField, Vec<Vec3>, PeriodicBo
     let mut positions = initial_positions(field.lattice(), cfg.init, INITIAL_JITTER, &mut rng);
     let l = cfg.model.n_side as f64;
     let mut cell = PeriodicBox::new(l, l);
-    let result = relax(&mut field, &mut positions, &mut cell, &cfg.fire);
+    let result = relax(&mut field, &mut positions, &mut cell, &cfg.relax);
     if !result.converged {
         return Err(SimError::NotConverged(format!(
             "{} iterations, rms force {:.3e}, stress {:.3e} (tolerance {:.1e}); raise --max-iterations or the tolerances",
-            result.iterations, result.rms_force, result.stress, cfg.fire.force_tolerance
+            result.iterations, result.rms_force, result.stress, cfg.relax.force_tolerance
         )));
     }
     Ok((field, positions, cell, result, rng))
 }
 
-fn summarize(field: &ForceField, positions: &[Vec3], cell: &PeriodicBox, r: &Relaxation) -> RelaxSummary {
+fn summarize(cfg: &RunConfig, field: &ForceField, positions: &[Vec3], cell: &PeriodicBox, r: &Relaxation) -> RelaxSummary {
     let lat = field.lattice();
     let mut spins = vec![0; lat.spin_sites.len()];
     let s = assign_spins(lat, positions, cell, &mut spins);
@@ -148,14 +156,22 @@ fn summarize(field: &ForceField, positions: &[Vec3], cell: &PeriodicBox, r: &Rel
         h0: s.mean_abs_displacement,
         m_st: s.staggered_magnetization,
         converged: r.converged,
+        minimizer: cfg.relax.minimizer.name(),
         iterations: r.iterations,
+        evaluations: r.evaluations,
+        hessian_min_eigenvalue: None,
     }
 }
 
-/// `pucker-simulate relax`: relax and write the one-frame relaxed state (frame + checkpoint).
-pub fn relax_command(cfg: &RunConfig) -> Result<RelaxSummary, SimError> {
-    let (field, positions, cell, result, rng) = relax_state(cfg)?;
-    let summary = summarize(&field, &positions, &cell, &result);
+/// `pucker-simulate relax`: relax and write the one-frame relaxed state (frame + checkpoint); with
+/// `hessian` and `L_N ≤ HESSIAN_MAX_SIDE`, also the lowest eigenvalue of the Hessian.
+pub fn relax_command(cfg: &RunConfig, hessian: bool) -> Result<RelaxSummary, SimError> {
+    let (mut field, positions, cell, result, rng) = relax_state(cfg)?;
+    let mut summary = summarize(cfg, &field, &positions, &cell, &result);
+    if hessian && cfg.model.n_side <= crate::hessian::HESSIAN_MAX_SIDE {
+        let lowest = crate::hessian::min_eigenvalue(&mut field, &positions, &cell, cfg.relax.box_relaxation).map_err(SimError::Config)?;
+        summary.hessian_min_eigenvalue = Some(lowest);
+    }
     let info = run_info(cfg, "relax", cfg.init.name(), cell.area(), result.evaluation.energy);
     create_parent(&cfg.out)?;
     let mut w = TrajectoryWriter::create_file(&cfg.out, &info, &writer_options(cfg))?;

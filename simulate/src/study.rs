@@ -154,7 +154,7 @@ pub fn relax_states(study: &Study) -> Result<(), SimError> {
             return Ok(());
         }
         let s = Settings { out: Some(path.clone()), init: Some("afm".into()), ..study.settings(layout, *n) };
-        crate::run::relax_command(&RunConfig::resolve(s, true)?).map(|_| ())
+        crate::run::relax_command(&RunConfig::resolve(s, true)?, false).map(|_| ())
     })
 }
 

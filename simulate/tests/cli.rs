@@ -23,11 +23,20 @@ fn relax_json_reports_the_ground_state() {
     let dir = tempfile::tempdir().expect("tempdir");
     let text = ok(dir.path(), &["relax", "--size", "8", "--json", "--out", "r.mcap"]);
     let v: serde_json::Value = serde_json::from_str(text.trim()).expect("one JSON object");
-    for key in ["energy_per_node", "energy_per_spin", "lx", "ly", "area", "h0", "m_st", "converged", "iterations"] {
+    for key in ["energy_per_node", "energy_per_spin", "lx", "ly", "area", "h0", "m_st", "converged", "minimizer", "iterations", "evaluations", "hessian_min_eigenvalue"] {
         assert!(v.get(key).is_some(), "missing {key} in {text}");
     }
     assert_eq!(v["m_st"].as_f64(), Some(1.0));
     assert_eq!(v["converged"].as_bool(), Some(true));
+    assert_eq!(v["minimizer"].as_str(), Some("fire"));
+    // A minimum: the lowest eigenvalue without the translations is positive (tests/minimizers.rs).
+    assert!(v["hessian_min_eigenvalue"].as_f64().unwrap_or(-1.0) > 0.0, "{text}");
+    let lbfgs = ok(dir.path(), &["relax", "--size", "8", "--json", "--minimizer", "lbfgs", "--out", "l.mcap"]);
+    let w: serde_json::Value = serde_json::from_str(lbfgs.trim()).expect("one JSON object");
+    assert_eq!(w["minimizer"].as_str(), Some("lbfgs"));
+    let de = w["energy_per_node"].as_f64().unwrap_or(0.0) - v["energy_per_node"].as_f64().unwrap_or(1.0);
+    assert!(de.abs() < 1e-9, "FIRE and L-BFGS: {text} {lbfgs}");
+    assert!(!simulate(dir.path(), &["relax", "--size", "8", "--minimizer", "newton"]).status.success());
     // Positive dilations add area: A0 > L_N².
     assert!(v["area"].as_f64().unwrap_or(0.0) > 64.0);
     let recs = records(&dir.path().join("r.mcap"));

@@ -6,7 +6,7 @@ use pucker::init::{INITIAL_JITTER, InitialState, Rng, initial_positions};
 use pucker::lattice::{Lattice, Layout, ModelParams};
 use pucker::spins::assign_spins;
 use pucker_simulate::md::{Ensemble, Integrator, IntegratorSettings, State, maxwell_boltzmann};
-use pucker_simulate::relax::{FireSettings, relax};
+use pucker_simulate::relax::{RelaxSettings, relax};
 
 fn field(n: usize, layout: Layout) -> ForceField {
     ForceField::new(Lattice::new(ModelParams::paper(n, layout)).expect("valid parameters"))
@@ -20,7 +20,7 @@ fn relaxed_with_jitter(n: usize, layout: Layout, init: InitialState, jitter: f64
     let mut ff = field(n, layout);
     let mut pos = initial_positions(ff.lattice(), init, jitter, &mut Rng::new(1));
     let mut cell = PeriodicBox::new(n as f64, n as f64);
-    let r = relax(&mut ff, &mut pos, &mut cell, &FireSettings::default());
+    let r = relax(&mut ff, &mut pos, &mut cell, &RelaxSettings::default());
     assert!(r.converged, "{layout} {init:?} L={n}: {r:?}");
     (ff, pos, cell, r.evaluation.energy)
 }
