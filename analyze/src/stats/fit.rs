@@ -5,19 +5,24 @@
 //!   errors). `*_err_scaled` multiply them by the Birge ratio `√(χ²/dof)` (scipy's
 //!   `absolute_sigma=False`), for when the scatter says the σ are off; report which one you use.
 //! - [`fit_power_law`]: `y = A L^p` as a line in `ln y` vs `ln L`, `σ_{ln y} = σ_y / y` (first order).
-//! - [`fit_tc_scaling`]: `T_c(L) = T_c(∞) + s L^{−1/ν}`, which is `L = c0 |T_c(L) − T_c(∞)|^{−ν}` with
-//!   `c0 = |s|^ν`. This form is fitted because it is well conditioned: the data are the `T_c(L)` with
-//!   their errors, and for fixed `θ = 1/ν` the model is linear in `(T_c(∞), s)`. The fit minimises
-//!   `χ²(θ)` over θ (variable projection: grid scan on `[`[`THETA_RANGE`]`]`, then golden section) and
-//!   takes the covariance of `(T_c(∞), s, θ)` from the full Jacobian at the optimum; `σ_ν = σ_θ/θ²`.
-//! - [`fit_offset_power_law`]: `y = c0 + c1 L^p` with `p` free, by the same variable projection (the
-//!   specific-heat peak over a regular background; `c0 + c1 ln L` is its `p → 0` limit, fitted as a
-//!   line in `ln L` with [`fit_line`]); [`fit_corrected_power_law`]: `y = L^p (c0 + c1/L)`, a power law
-//!   with its leading analytic correction, by the same method.
+//! - Three-parameter models, nonlinear in the exponent, by Gauss–Newton (argmin's `GaussNewtonLS`
+//!   with a backtracking Armijo line search, on nalgebra vectors) in all three parameters from the
+//!   best of a few starting exponents (for each, the two linear parameters by [`fit_line`]):
+//!   [`fit_offset_power_law`], `y = c0 + c1 L^p` (the specific-heat peak over a regular background;
+//!   `c0 + c1 ln L` is its `p → 0` limit, fitted as a line in `ln L` with [`fit_line`]);
+//!   [`fit_corrected_power_law`], `y = L^p (c0 + c1/L)`, a power law with its leading analytic
+//!   correction; [`fit_tc_scaling`], `T_c(L) = T_c(∞) + s L^{−1/ν}` with ν free (equivalently
+//!   `L = c0 |T_c(L) − T_c(∞)|^{−ν}`, `c0 = |s|^ν`). Their covariance is `(JᵀJ)⁻¹` of the residuals
+//!   `(f(L_i) − y_i)/σ_i` at the optimum (unscaled, like [`fit_line`]'s);
+//!   [`OffsetPowerFit::scaled_covariance`] multiplies it by `χ²/dof`.
 //! - [`nu_from_hyperscaling`]: `ν = 1/(1 + (α/ν)/2)` in d = 2, `σ_ν = (ν²/2) σ_{α/ν}`.
 
-use super::linalg::invert;
 use super::{Estimate, StatsError};
+use argmin::core::{Executor, Jacobian, Operator, TerminationReason, TerminationStatus};
+use argmin::solver::gaussnewton::GaussNewtonLS;
+use argmin::solver::linesearch::BacktrackingLineSearch;
+use argmin::solver::linesearch::condition::ArmijoCondition;
+use nalgebra::{DMatrix, DVector};
 
 /// A straight-line fit `y = intercept + slope · x`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -170,7 +175,7 @@ pub fn fit_power_law(l: &[f64], y: &[f64], sigma: &[f64]) -> Result<PowerLawFit,
     })
 }
 
-/// The range of `θ = 1/ν` searched by [`fit_tc_scaling`].
+/// The range of `θ = 1/ν` a [`fit_tc_scaling`] result must lie in.
 pub const THETA_RANGE: (f64, f64) = (0.05, 10.0);
 
 /// The fit `T_c(L) = T_c(∞) + s L^{−1/ν}`, i.e. `L = c0 |T_c(L) − T_c(∞)|^{−ν}`.
@@ -192,7 +197,7 @@ pub struct TcFit {
     pub dof: usize,
 }
 
-/// A fit `y = c0 + c1 L^p` with the exponent `p` free.
+/// A fit `y = c0 + c1 L^p` (or `L^p (c0 + c1/L)`) with the exponent `p` free.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OffsetPowerFit {
     /// The constant `c0` (a background, or `T_c(∞)`).
@@ -201,7 +206,7 @@ pub struct OffsetPowerFit {
     pub c1: Estimate,
     /// The exponent `p`.
     pub p: Estimate,
-    /// Covariance of `(c0, c1, p)`, row-major.
+    /// Covariance `(JᵀJ)⁻¹` of `(c0, c1, p)`, row-major.
     pub covariance: [f64; 9],
     /// `χ²` at the optimum.
     pub chi2: f64,
@@ -209,143 +214,171 @@ pub struct OffsetPowerFit {
     pub dof: usize,
 }
 
-/// The range of `α/ν` searched by [`fit_offset_power_law`] for `C_max = c0 + c1 L^{α/ν}`.
-pub const ALPHA_NU_RANGE: (f64, f64) = (-3.0, 3.0);
-
-/// Least squares of `y = c0 + c1 L^p` by variable projection: for fixed `p` the model is a line in
-/// `L^p` ([`fit_line`]); `χ²(p)` is scanned over `p = p_of(u)` for the grid `us`, then minimised by
-/// golden section in `u` between the best grid point's neighbours; the covariance of `(c0, c1, p)` is
-/// `(JᵀJ)⁻¹` with `J_i = (1, L^p, c1 ln L · L^p)/σ_i` at the optimum.
-/// Errors: bad data, or a best `u` at an end of the grid (`what` names the exponent in the message).
-fn offset_power(
-    l: &[f64],
-    y: &[f64],
-    sigma: &[f64],
-    us: &[f64],
-    p_of: impl Fn(f64) -> f64,
-    what: &'static str,
-) -> Result<OffsetPowerFit, StatsError> {
-    power_fit(Model::Offset, l, y, sigma, us, p_of, what)
+impl OffsetPowerFit {
+    /// The covariance times `χ²/dof` (scipy's `absolute_sigma=False`; unchanged when dof = 0).
+    pub fn scaled_covariance(&self) -> [f64; 9] {
+        let f = if self.dof == 0 { 1.0 } else { self.chi2 / self.dof as f64 };
+        self.covariance.map(|c| c * f)
+    }
 }
+
+/// The range of `p` a [`fit_offset_power_law`] or [`fit_corrected_power_law`] result must lie in.
+pub const ALPHA_NU_RANGE: (f64, f64) = (-3.0, 3.0);
 
 /// The two three-parameter models of this module, linear in `(c0, c1)` for fixed `p`.
 #[derive(Clone, Copy)]
 enum Model {
-    /// `y = c0 + c1 L^p`: a line in `L^p`.
+    /// `y = c0 + c1 L^p`.
     Offset,
-    /// `y = L^p (c0 + c1/L)`: `y L^{−p}` is a line in `1/L` with errors `σ L^{−p}`.
+    /// `y = L^p (c0 + c1/L)`.
     Corrected,
 }
 
-/// Variable projection for either [`Model`] (see [`offset_power`]).
-fn power_fit(
-    model: Model,
-    l: &[f64],
-    y: &[f64],
-    sigma: &[f64],
-    us: &[f64],
-    p_of: impl Fn(f64) -> f64,
-    what: &'static str,
-) -> Result<OffsetPowerFit, StatsError> {
-    check_data(l, y, sigma, 3)?;
-    if let Some(&bad) = l.iter().find(|&&l| l <= 0.0) {
-        return Err(StatsError::InvalidValue {
-            what: "size L (must be positive)",
-            value: bad,
-        });
-    }
-    let line = |p: f64| match model {
-        Model::Offset => {
-            let x: Vec<f64> = l.iter().map(|l| l.powf(p)).collect();
-            fit_line(&x, y, sigma)
-        }
-        Model::Corrected => {
-            let x: Vec<f64> = l.iter().map(|l| 1.0 / l).collect();
-            let scaled: Vec<f64> = l.iter().zip(y).map(|(l, y)| y * l.powf(-p)).collect();
-            let s: Vec<f64> = l.iter().zip(sigma).map(|(l, s)| s * l.powf(-p)).collect();
-            fit_line(&x, &scaled, &s)
-        }
-    };
-    let mut best = (0, f64::INFINITY);
-    for (i, &u) in us.iter().enumerate() {
-        // A p where the columns 1 and L^p are collinear (p → 0) is skipped, not fatal.
-        if let Ok(f) = line(p_of(u))
-            && f.chi2 < best.1
-        {
-            best = (i, f.chi2);
-        }
-    }
-    if best.0 == 0 || best.0 + 1 == us.len() || !best.1.is_finite() {
-        return Err(StatsError::InvalidValue {
-            what,
-            value: p_of(us[best.0]),
-        });
-    }
-    // A degenerate p inside the bracket (p → 0) counts as the worst χ², so the search moves off it.
-    let peak = super::curves::find_peak(
-        |u: f64| Ok::<_, StatsError>(line(p_of(u)).map_or(f64::NEG_INFINITY, |f| -f.chi2)),
-        us[best.0 - 1],
-        us[best.0 + 1],
-        5,
-    )?;
-    let p = p_of(peak.x);
-    let fit = line(p)?;
-    let (c0, c1) = (fit.intercept, fit.slope);
-    let mut jtj = [0.0; 9];
-    for i in 0..l.len() {
-        let x = l[i].powf(p);
-        let row = match model {
-            Model::Offset => [1.0 / sigma[i], x / sigma[i], c1 * l[i].ln() * x / sigma[i]],
-            Model::Corrected => [x / sigma[i], x / l[i] / sigma[i], l[i].ln() * x * (c0 + c1 / l[i]) / sigma[i]],
-        };
-        for a in 0..3 {
-            for b in 0..3 {
-                jtj[a * 3 + b] += row[a] * row[b];
+impl Model {
+    /// `f(L)` and its gradient in `(c0, c1, p)`.
+    fn eval(self, l: f64, c: &[f64]) -> (f64, [f64; 3]) {
+        let x = l.powf(c[2]);
+        match self {
+            Model::Offset => (c[0] + c[1] * x, [1.0, x, c[1] * l.ln() * x]),
+            Model::Corrected => {
+                let f = x * (c[0] + c[1] / l);
+                (f, [x, x / l, l.ln() * f])
             }
         }
     }
-    let cov_vec = invert(&jtj, 3, "offset power-law fit covariance")?;
+
+    /// The best `(c0, c1)` for a fixed `p` by [`fit_line`], with its χ².
+    fn linear(self, l: &[f64], y: &[f64], sigma: &[f64], p: f64) -> Result<([f64; 3], f64), StatsError> {
+        let f = match self {
+            Model::Offset => {
+                let x: Vec<f64> = l.iter().map(|l| l.powf(p)).collect();
+                fit_line(&x, y, sigma)?
+            }
+            Model::Corrected => {
+                // y L^{−p} is a line in 1/L with errors σ L^{−p}.
+                let x: Vec<f64> = l.iter().map(|l| 1.0 / l).collect();
+                let scaled: Vec<f64> = l.iter().zip(y).map(|(l, y)| y * l.powf(-p)).collect();
+                let s: Vec<f64> = l.iter().zip(sigma).map(|(l, s)| s * l.powf(-p)).collect();
+                fit_line(&x, &scaled, &s)?
+            }
+        };
+        Ok(([f.intercept, f.slope, p], f.chi2))
+    }
+}
+
+/// The weighted residuals `r_i = (f(L_i) − y_i)/σ_i` of a [`Model`] as an argmin problem.
+struct Residuals<'a> {
+    model: Model,
+    l: &'a [f64],
+    y: &'a [f64],
+    sigma: &'a [f64],
+}
+
+impl Operator for Residuals<'_> {
+    type Param = DVector<f64>;
+    type Output = DVector<f64>;
+
+    fn apply(&self, c: &DVector<f64>) -> Result<DVector<f64>, argmin::core::Error> {
+        Ok(DVector::from_iterator(self.l.len(), (0..self.l.len()).map(|i| (self.model.eval(self.l[i], c.as_slice()).0 - self.y[i]) / self.sigma[i])))
+    }
+}
+
+impl Jacobian for Residuals<'_> {
+    type Param = DVector<f64>;
+    type Jacobian = DMatrix<f64>;
+
+    fn jacobian(&self, c: &DVector<f64>) -> Result<DMatrix<f64>, argmin::core::Error> {
+        Ok(DMatrix::from_fn(self.l.len(), 3, |i, j| self.model.eval(self.l[i], c.as_slice()).1[j] / self.sigma[i]))
+    }
+}
+
+/// Gauss–Newton iterations at most; a fit that needs more is reported as failed.
+const MAX_ITERATIONS: u64 = 200;
+
+/// Least squares of a [`Model`] (≥ 3 sizes > 0, σ > 0): Gauss–Newton from the start among
+/// `starts` (exponents, each with its best linear parameters) with the smallest χ²; the result's
+/// `p` must lie in `range` (`what` names the exponent in the error otherwise).
+fn power_fit(model: Model, l: &[f64], y: &[f64], sigma: &[f64], starts: &[f64], range: (f64, f64), what: &'static str) -> Result<OffsetPowerFit, StatsError> {
+    check_data(l, y, sigma, 3)?;
+    if let Some(&bad) = l.iter().find(|&&l| l <= 0.0) {
+        return Err(StatsError::InvalidValue { what: "size L (must be positive)", value: bad });
+    }
+    // A start where the columns are collinear (p → 0 for the offset model) is skipped.
+    let start = starts
+        .iter()
+        .filter_map(|&p| model.linear(l, y, sigma, p).ok())
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .ok_or(StatsError::Singular("power-law fit (no starting exponent gives a line fit)"))?;
+    let problem = Residuals { model, l, y, sigma };
+    // argmin's line search sees the cost ‖r‖₂ with the gradient Jᵀr of ½‖r‖²: the Armijo test with
+    // c = 1e-4 still accepts a short enough step while ‖r‖ < 1/c (χ² < 10⁸).
+    let solver = ArmijoCondition::new(1e-4)
+        .map(BacktrackingLineSearch::new)
+        .and_then(|ls| GaussNewtonLS::new(ls).with_tolerance(1e-13));
+    // argmin fails only where a Gauss–Newton step cannot be solved (JᵀJ singular).
+    let result = solver
+        .and_then(|solver| Executor::new(problem, solver).configure(|s| s.param(DVector::from_row_slice(&start.0)).max_iters(MAX_ITERATIONS)).run())
+        .map_err(|_| StatsError::Singular("a Gauss–Newton step of the power-law fit"))?;
+    if result.state.termination_status != TerminationStatus::Terminated(TerminationReason::SolverConverged) {
+        return Err(StatsError::NotConverged {
+            what: "power-law fit (Gauss–Newton)",
+            iterations: MAX_ITERATIONS as usize,
+            residual: (result.state.prev_cost - result.state.cost).abs(),
+        });
+    }
+    let c = result.state.best_param.clone().unwrap_or_else(|| DVector::from_row_slice(&start.0));
+    let problem = Residuals { model, l, y, sigma };
+    let (r, j) = match (problem.apply(&c), problem.jacobian(&c)) {
+        (Ok(r), Ok(j)) => (r, j),
+        _ => return Err(StatsError::Singular("power-law fit residuals")),
+    };
+    if !(range.0..=range.1).contains(&c[2]) || !c.iter().all(|v| v.is_finite()) {
+        return Err(StatsError::InvalidValue { what, value: c[2] });
+    }
+    let cov = (j.transpose() * &j).try_inverse().ok_or(StatsError::Singular("power-law fit covariance"))?;
     let mut covariance = [0.0; 9];
-    covariance.copy_from_slice(&cov_vec);
+    for a in 0..3 {
+        for b in 0..3 {
+            covariance[a * 3 + b] = cov[(a, b)];
+        }
+    }
+    let err = |k: usize| covariance[k * 4].max(0.0).sqrt();
     Ok(OffsetPowerFit {
-        c0: Estimate { value: c0, error: covariance[0].sqrt() },
-        c1: Estimate { value: c1, error: covariance[4].sqrt() },
-        p: Estimate { value: p, error: covariance[8].sqrt() },
+        c0: Estimate { value: c[0], error: err(0) },
+        c1: Estimate { value: c[1], error: err(1) },
+        p: Estimate { value: c[2], error: err(2) },
         covariance,
-        chi2: fit.chi2,
+        chi2: r.norm_squared(),
         dof: l.len() - 3,
     })
 }
 
-/// Fits `y = c0 + c1 L^p` (≥ 3 sizes > 0) with `p` in [`ALPHA_NU_RANGE`] (a uniform grid of 601 points;
-/// `p = 0`, where the model degenerates into `c0 + c1 ln L` in the limit, is skipped): the specific-heat
-/// peak `C_max = c0 + c1 L^{α/ν}` with a regular background `c0`. Errors: bad data, or the best `p` at
-/// an end of the range.
+/// Starting exponents of the power-law fits: both signs, a factor of 2 apart (`p = 0` is skipped
+/// for the offset model, where its two columns coincide).
+const STARTS: [f64; 9] = [-2.0, -1.0, -0.5, -0.25, 0.0, 0.25, 0.5, 1.0, 2.0];
+
+/// Fits `y = c0 + c1 L^p` (≥ 3 sizes > 0) with `p` in [`ALPHA_NU_RANGE`]: the specific-heat peak
+/// `C_max = c0 + c1 L^{α/ν}` with a regular background `c0`. Errors: bad data, a fit that does not
+/// converge, or a `p` outside the range.
 pub fn fit_offset_power_law(l: &[f64], y: &[f64], sigma: &[f64]) -> Result<OffsetPowerFit, StatsError> {
-    let (lo, hi) = ALPHA_NU_RANGE;
-    let us: Vec<f64> = (0..601).map(|i| lo + (hi - lo) * i as f64 / 600.0).collect();
-    offset_power(l, y, sigma, &us, |u| u, "best exponent (at an end of the search range −3–3)")
+    power_fit(Model::Offset, l, y, sigma, &STARTS, ALPHA_NU_RANGE, "fitted exponent (outside the range −3–3)")
 }
 
 /// Fits `y = L^p (c0 + c1/L)` (≥ 3 sizes > 0; `c0`, `c1` and `p` in the fields of the same names of
-/// the result, `p` in [`ALPHA_NU_RANGE`] on the grid of [`fit_offset_power_law`]): a power law with its
-/// leading analytic correction, for `⟨|m|⟩(T_c(L)) = L^{−β/ν}(c0 + c1/L)`, where the shift of T_c(L)
-/// by ~1/L brings such a term. Errors: bad data, or the best `p` at an end of the range.
+/// the result, `p` in [`ALPHA_NU_RANGE`]): a power law with its leading analytic correction, for
+/// `⟨|m|⟩(T_c(L)) = L^{−β/ν}(c0 + c1/L)`, where the shift of T_c(L) by ~1/L brings such a term.
+/// Errors: bad data, a fit that does not converge, or a `p` outside the range.
 pub fn fit_corrected_power_law(l: &[f64], y: &[f64], sigma: &[f64]) -> Result<OffsetPowerFit, StatsError> {
-    let (lo, hi) = ALPHA_NU_RANGE;
-    let us: Vec<f64> = (0..601).map(|i| lo + (hi - lo) * i as f64 / 600.0).collect();
-    power_fit(Model::Corrected, l, y, sigma, &us, |u| u, "best exponent (at an end of the search range −3–3)")
+    power_fit(Model::Corrected, l, y, sigma, &STARTS, ALPHA_NU_RANGE, "fitted exponent (outside the range −3–3)")
 }
 
 /// Fits `T_c(L) = T_c(∞) + s L^{−1/ν}` to pseudo-critical temperatures `tc ± sigma` at sizes `l`
-/// (≥ 3 distinct sizes > 0): [`offset_power`] with `p = −θ`, `θ = 1/ν` on a log grid of 400 points over
-/// [`THETA_RANGE`]. Errors: bad data, or a best `1/ν` at an end of [`THETA_RANGE`] (no finite-size
-/// shift visible in the data).
+/// (≥ 3 distinct sizes > 0) as the offset model with `p = −θ`, `θ = 1/ν` started at θ = 0.25–4.
+/// Errors: bad data, a fit that does not converge (no finite-size shift in the data makes the
+/// Jacobian singular), or a `1/ν` outside [`THETA_RANGE`].
 pub fn fit_tc_scaling(l: &[f64], tc: &[f64], sigma: &[f64]) -> Result<TcFit, StatsError> {
-    let points = 400;
-    let (lo, hi) = (THETA_RANGE.0.ln(), THETA_RANGE.1.ln());
-    let us: Vec<f64> = (0..points).map(|i| lo + (hi - lo) * i as f64 / (points - 1) as f64).collect();
-    let f = offset_power(l, tc, sigma, &us, |u| -u.exp(), "best 1/ν (at an end of the search range 0.05–10)")?;
+    let starts = [-0.25, -0.5, -1.0, -2.0, -4.0];
+    let f = power_fit(Model::Offset, l, tc, sigma, &starts, (-THETA_RANGE.1, -THETA_RANGE.0), "fitted 1/ν (outside the range 0.05–10)")?;
     let (s, theta) = (f.c1.value, -f.p.value);
     // (T_c(∞), s, θ) = (c0, c1, −p): flip the sign of the p row and column.
     let mut covariance = f.covariance;
@@ -532,6 +565,30 @@ mod tests {
         assert!(f.chi2 < 1e-8 && f.dof == 2);
         let pure = fit_power_law(&sizes, &y, &sigma).unwrap();
         assert!((pure.exponent + 0.125).abs() > 10.0 * pure.exponent_err, "{pure:?}");
+        // With 0.3% Gaussian noise at 7 sizes over 300 seeded replicas, the pulls of p and c0 have
+        // mean 0 ± 3/√300 = ±0.17 and std 1 ± 3/√600 = ±0.12 (plus nonlinearity: ±0.15); the mean of
+        // χ²/dof is 1 ± 3·√(2/dof)/√300 = ±0.14, and the scaled covariance is the unscaled one times it.
+        let sizes = [8.0, 12.0, 16.0, 24.0, 32.0, 48.0, 64.0];
+        let truth: Vec<f64> = sizes.iter().map(|l: &f64| l.powf(-0.125) * (0.9 + 0.4 / l)).collect();
+        let sigma: Vec<f64> = truth.iter().map(|v| 3e-3 * v).collect();
+        let replicas = 300;
+        let noise = gaussians(11, replicas * sizes.len());
+        let (mut p_p, mut p_c0, mut reduced) = (Vec::new(), Vec::new(), 0.0);
+        for r in 0..replicas {
+            let y: Vec<f64> = (0..sizes.len()).map(|i| truth[i] + sigma[i] * noise[r * sizes.len() + i]).collect();
+            let f = fit_corrected_power_law(&sizes, &y, &sigma).unwrap();
+            p_p.push((f.p.value + 0.125) / f.p.error);
+            p_c0.push((f.c0.value - 0.9) / f.c0.error);
+            let ratio = f.chi2 / f.dof as f64;
+            reduced += ratio / replicas as f64;
+            assert!((f.scaled_covariance()[8] - f.covariance[8] * ratio).abs() <= 1e-12 * f.covariance[8] * ratio.max(1.0));
+        }
+        for pulls in [p_p, p_c0] {
+            let mean = pulls.iter().sum::<f64>() / replicas as f64;
+            let std = (pulls.iter().map(|p| (p - mean).powi(2)).sum::<f64>() / (replicas - 1) as f64).sqrt();
+            assert!(mean.abs() < 0.2 && (std - 1.0).abs() < 0.15, "pull mean {mean}, std {std}");
+        }
+        assert!((reduced - 1.0).abs() < 0.14, "mean χ²/dof {reduced}");
     }
 
     #[test]

@@ -25,7 +25,6 @@ pub mod averages;
 pub mod curves;
 pub mod fit;
 pub mod jackknife;
-mod linalg;
 pub mod reweighting;
 #[cfg(test)]
 mod testutil;

@@ -30,7 +30,6 @@
 //! rebuild the [`MultiHistogram`] from [`merge_groups`] of each leave-one-out subset.
 
 use super::autocorrelation::block_ranges;
-use super::linalg::invert;
 use super::{Averages, Sample, StatsError, finite, log_sum_exp};
 
 /// Convergence tolerance of the multi-histogram free energies (dimensionless, see the module docs).
@@ -232,14 +231,9 @@ impl MultiHistogram {
                 }
             }
             let mut accepted = None;
-            if let Ok(inv) = invert(&reduced, m, "multi-histogram Newton step") {
-                let step: Vec<f64> = (0..m)
-                    .map(|a| {
-                        -(0..m)
-                            .map(|b| inv[a * m + b] * (s[b + 1] - self.counts[b + 1]))
-                            .sum::<f64>()
-                    })
-                    .collect();
+            let gradient = nalgebra::DVector::from_fn(m, |b, _| s[b + 1] - self.counts[b + 1]);
+            if let Some(solved) = nalgebra::DMatrix::from_row_slice(m, m, &reduced).lu().solve(&gradient) {
+                let step: Vec<f64> = solved.iter().map(|v| -v).collect();
                 let mut t = 1.0;
                 for _ in 0..40 {
                     let trial: Vec<f64> = (0..k_runs)
