@@ -25,7 +25,8 @@ use pucker::geometry::{PeriodicBox, Vec3};
 pub const STEP: f64 = 1e-5;
 
 /// Largest `L_N` for which `relax` reports the lowest eigenvalue: the dense matrix has
-/// `(3N + 1)²` entries, 382 MB at L_N = 48, and its eigenvalues cost `~(3N)³` operations.
+/// `(3N + 1)²` entries, 382 MB at L_N = 48 (600 MB resident in all), and its eigenvalues cost
+/// `~(3N)³` operations (6 min at L_N = 48 on the loaded 2-core development machine, debug build).
 pub const HESSIAN_MAX_SIDE: usize = 48;
 
 /// The gradient of `E` in the Hessian's coordinates (see the module documentation) at the node
