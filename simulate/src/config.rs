@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 use crate::error::SimError;
 use crate::md::{Coupling, Ensemble, IntegratorSettings};
-use crate::relax::FireSettings;
+use crate::relax::{Minimizer, MinimizerSettings};
 
 /// Every setting of a run; each `None` falls back to the next source (file, then default).
 ///
@@ -124,20 +124,23 @@ fn is_f64_compute(compute: &Option<String>) -> bool {
     compute.as_deref().is_none_or(|c| c == "f64")
 }
 
-/// The FIRE relaxation of positions and box.
+/// The relaxation of positions and box (FIRE or L-BFGS).
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq, clap::Args)]
-#[command(next_help_heading = "Relaxation (FIRE)")]
+#[command(next_help_heading = "Relaxation (FIRE or L-BFGS)")]
 pub struct RelaxSettings {
+    /// Relaxation algorithm: fire or lbfgs [default: fire].
+    #[arg(long)]
+    pub minimizer: Option<String>,
     /// FIRE initial time step [default: 0.005].
     #[arg(long)]
     pub fire_dt: Option<f64>,
-    /// FIRE force and stress tolerance [default: 1e-6].
+    /// Relaxation force and stress tolerance [default: 1e-6].
     #[arg(long)]
     pub force_tolerance: Option<f64>,
-    /// FIRE energy-change tolerance per node between iterations [default: 1e-10].
+    /// Relaxation energy-change tolerance per node [default: 1e-10].
     #[arg(long)]
     pub energy_tolerance: Option<f64>,
-    /// FIRE iteration limit [default: 1000000].
+    /// Relaxation iteration limit [default: 1000000].
     #[arg(long)]
     pub max_iterations: Option<u64>,
 }
@@ -155,7 +158,7 @@ macro_rules! or_each {
 }
 or_each!(SheetSettings { n_side, layout, eps, k, kappa, seed, init, coupling, out, precision, compression });
 or_each!(MdSettings { temperature, steps, dt, from, frame_every, thermo_every, checkpoint_every, ensemble, tau, tau_p, chain_length, compute });
-or_each!(RelaxSettings { fire_dt, force_tolerance, energy_tolerance, max_iterations });
+or_each!(RelaxSettings { minimizer, fire_dt, force_tolerance, energy_tolerance, max_iterations });
 
 /// The keys (and their old spellings) a configuration table may hold: the ids of the flags.
 fn known_keys() -> Vec<String> {
@@ -249,8 +252,8 @@ pub struct RunConfig {
     pub checkpoint_every: u64,
     /// Integrator settings.
     pub integrator: IntegratorSettings,
-    /// FIRE settings.
-    pub fire: FireSettings,
+    /// Relaxation settings.
+    pub relax: MinimizerSettings,
     /// zstd chunks.
     pub zstd: bool,
     /// Precision of the force kernel.
@@ -299,6 +302,7 @@ impl RunConfig {
                 compute: Some("f64".into()),
             },
             relax: RelaxSettings {
+                minimizer: Some("fire".into()),
                 fire_dt: Some(0.005),
                 force_tolerance: Some(1e-6),
                 energy_tolerance: Some(1e-10),
@@ -367,7 +371,12 @@ impl RunConfig {
                 other => return Err(bad("chain_length", other.unwrap_or(0), "1 to 10")),
             },
         };
-        let fire = FireSettings {
+        let relax = MinimizerSettings {
+            minimizer: match s.relax.minimizer.as_deref() {
+                Some("fire") => Minimizer::Fire,
+                Some("lbfgs") => Minimizer::Lbfgs,
+                other => return Err(bad("minimizer", other.unwrap_or(""), "fire or lbfgs")),
+            },
             dt: positive("fire_dt", s.relax.fire_dt)?,
             dt_max: 10.0 * positive("fire_dt", s.relax.fire_dt)?,
             force_tolerance: positive("force_tolerance", s.relax.force_tolerance)?,
@@ -388,7 +397,7 @@ impl RunConfig {
             thermo_every: stride("thermo_every", s.md.thermo_every)?,
             checkpoint_every: stride("checkpoint_every", s.md.checkpoint_every)?,
             integrator,
-            fire,
+            relax,
             zstd,
             compute,
             resolved: s,

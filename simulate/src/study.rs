@@ -163,7 +163,7 @@ pub fn relax_states(study: &Study) -> Result<(), SimError> {
     crate::threads::fill_cores(&todo, cores, |(_, n, _)| crate::threads::default_threads(*n, cores), |(layout, n, path)| {
         let mut s = study.settings(*layout, *n);
         (s.sheet.out, s.sheet.init) = (Some(path.clone()), Some("afm".into()));
-        crate::run::relax_command(&RunConfig::resolve(s, true)?).map(|_| ())
+        crate::run::relax_command(&RunConfig::resolve(s, true)?, false).map(|_| ())
     })
 }
 
