@@ -49,7 +49,7 @@ exclude_smallest = 0
 # CSVs that still carry `#` metadata lines, written by code outside this test's change (issue 15,
 # items 3 and 4: the figure data of analyze/src/figure_set.rs and the snapshot files it reads).
 # Strict: once they are fixed the test fails, and the entry goes.
-STILL_COMMENTED = ("figures/", "summary/snapshots/")
+STILL_COMMENTED = ("summary/snapshots/",)
 
 
 def binary(var, name):
