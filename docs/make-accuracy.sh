@@ -1,5 +1,5 @@
 #!/bin/sh
-# Regenerates docs/accuracy.md: builds examples/accuracy.rs in release and runs it (about 10 minutes of
+# Regenerates the single-run sections of docs/accuracy.md: builds examples/accuracy.rs in release and runs it (about 10 minutes of
 # one core; the machine's load, which the throughput column feels, is recorded before and after).
 # Then appends the FIRE/L-BFGS relaxation section from examples/minimizers.rs (a few minutes more).
 # Usage: docs/make-accuracy.sh [PRODUCTION_TIME]   (default 1000 time units per run)
@@ -11,8 +11,12 @@ exe="${CARGO_TARGET_DIR:-target}/release/examples/accuracy"
 load_before="$(cut -d' ' -f1-3 /proc/loadavg)"
 "$exe" "$production" > docs/accuracy.md.tmp
 load_after="$(cut -d' ' -f1-3 /proc/loadavg)"
+# The page's first part (the time step from independent runs, scripts/dt-trade.sh, up to the
+# single-run heading) is kept; the single-run tables below it are regenerated.
+kept="$(awk '/^### T = 0.15/ {exit} {print}' docs/accuracy.md)"
 {
-    cat docs/accuracy.md.tmp
+    printf '%s\n\n' "$kept"
+    tail -n +2 docs/accuracy.md.tmp | sed 's/^## T = /### T = /'
     echo
     echo "---"
     echo "Command: \`docs/make-accuracy.sh $production\`; run $(date -u '+%Y-%m-%d %H:%M UTC') on"

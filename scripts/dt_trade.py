@@ -19,6 +19,8 @@ from pathlib import Path
 DTS = [0.0005, 0.001, 0.002, 0.004, 0.005]
 LAYOUTS = ["positive", "negative"]
 TEMPS = [0.15, 0.3]
+# (summary folder, layout) -> how its T_c(L) was found: reweighted or grid (peaks.csv).
+METHODS = {}
 
 
 def rows(path):
@@ -41,7 +43,8 @@ def measure(summary):
             out[(layout, f"alpha_T T={t}")] = (alpha, err)
         peaks = {r["layout"]: r for r in rows(summary / "peaks.csv") if r["n_side"] == "24"}
         p = peaks[layout]
-        out[(layout, f"T_c(L) ({p['method']})")] = (float(p["tc_l"]), float(p["tc_l_err"]))
+        out[(layout, "T_c(L)")] = (float(p["tc_l"]), float(p["tc_l_err"]))
+        METHODS[(summary.name, layout)] = p["method"]
     return out
 
 
@@ -85,7 +88,8 @@ def main():
         for dt in DTS:
             v, e = data[dt][key]
             z = (v - a) / math.hypot(e, ea)
-            cells.append(f"{v:.5g} ± {e:.2g} (Δ/σ {z:+.1f}; bias {c * dt * dt:+.2g} ± {ec * dt * dt:.1g})")
+            method = f", {METHODS[(f'sum{dt}', key[0])]}" if key[1] == "T_c(L)" else ""
+            cells.append(f"{v:.5g} ± {e:.2g} (Δ/σ {z:+.1f}; bias {c * dt * dt:+.2g} ± {ec * dt * dt:.1g}{method})")
         print(f"| {key[0]} | {key[1]} | " + " | ".join(cells) + " |")
 
 
