@@ -139,7 +139,7 @@ fn lammps_energy_matches_on_a_bent_state() {
 /// Export a short NPT run, run it with LAMMPS; returns (export folder, summary).
 fn short_lammps_run(tmp: &Path) -> (PathBuf, serde_json::Value) {
     let dir = tmp.join("positive_L8_T0.2_r0");
-    let summary = export(&dir, &["--n-side", "8", "--layout", "positive", "--temperature", "0.2", "--steps", "200", "--frame-every", "50", "--seed", "3"]);
+    let summary = export(&dir, &["--n-side", "8", "--layout", "positive", "--temperature", "0.2", "--dt", "0.002", "--steps", "200", "--frame-every", "50", "--seed", "3"]);
     let (header, rows) = run_lammps(&dir, &[]);
     // The dynamics stayed sane: a finite energy at every thermo row.
     assert!(rows.iter().all(|r| r[column(&header, "PotEng")].is_finite()), "{rows:?}");
@@ -283,7 +283,7 @@ fn npt_averages_agree_between_pucker_and_lammps() {
 /// returns the observables that differ by 3 combined run-to-run standard errors or more.
 fn npt_state(layout: &str, t: &str) -> Vec<String> {
     let tmp = tempfile::tempdir().expect("temp dir");
-    let common = ["--n-side", "24", "--layout", layout, "--temperature", t, "--steps", "100000", "--frame-every", "500", "--thermo-every", "1000"];
+    let common = ["--n-side", "24", "--layout", layout, "--temperature", t, "--dt", "0.002", "--steps", "100000", "--frame-every", "500", "--thermo-every", "1000"];
     let red = tmp.path().join("reduced");
     let red_s = red.to_str().expect("utf-8");
     let mut rows: Vec<(&str, Vec<[f64; 3]>)> = vec![("pucker", vec![]), ("lammps", vec![])];

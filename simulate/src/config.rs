@@ -84,7 +84,8 @@ pub struct MdSettings {
     /// MD steps after the start [default: 100000].
     #[arg(long)]
     pub steps: Option<u64>,
-    /// MD time step [default: 0.002, the largest within 3σ of dt = 0.001 in docs/accuracy.md].
+    /// MD time step [default: 0.001, whose α_T and T_c(L) biases are below 0.005 and the error of
+    /// T_c(L) in docs/accuracy.md; 0.002 is twice as fast, for exploring].
     #[arg(long)]
     pub dt: Option<f64>,
     /// Start from the relaxed state in this MCAP file instead of relaxing first.
@@ -272,7 +273,9 @@ impl RunConfig {
     pub fn resolve(settings: Settings, relax: bool) -> Result<RunConfig, SimError> {
         let layout = settings.sheet.layout.unwrap_or(Layout::Positive);
         let default_eps = ModelParams::paper(4, layout).eps;
-        let md_defaults = IntegratorSettings::new(Ensemble::Npt, 0.002, 0.2);
+        // dt = 0.001: the step whose α_T and T_c(L) biases stay below 0.005 and T_c(L)'s error
+        // (docs/accuracy.md, 8 independent runs per dt).
+        let md_defaults = IntegratorSettings::new(Ensemble::Npt, 0.001, 0.2);
         let s = settings.or(Settings {
             sheet: SheetSettings {
                 n_side: Some(24),
