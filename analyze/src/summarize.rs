@@ -481,8 +481,9 @@ fn fit_through_origin(points: &[(f64, f64, f64, f64)]) -> Result<(f64, f64, f64,
 }
 
 /// Copy the last snapshot of the first run of each (layout, L_N, T) into `dir` as
-/// `LAYOUT_L{L_N}_T{T}_{kind}.csv` with a `# layout=…,n_side=…,temperature=…,step=…,kind=…` line and
-/// `ix,iy,value` rows: kind `relaxed_height` (T = 0 states) or `height`, and `spin`.
+/// `LAYOUT_L{L_N}_T{T}_{kind}.csv` with the columns `layout,n_side,temperature,step,kind,ix,iy,value`
+/// (the map's identity repeated on every row, so the file is a plain table): kind `relaxed_height`
+/// (T = 0 states) or `height`, and `spin`.
 fn export_snapshots(meta_path: &Path, dir: &Path, exported: &mut Vec<(Layout, usize, u64)>) -> Result<(), AnalyzeError> {
     let meta = table::read_run_metadata(meta_path)?;
     let t = meta.temperature.unwrap_or(f64::NAN);
@@ -511,9 +512,10 @@ fn export_snapshots(meta_path: &Path, dir: &Path, exported: &mut Vec<(Layout, us
         if kind == "spin" && (meta.layout == Layout::Pristine || relaxed || (0..step.len()).any(|r| step[r] == last && value[r] == 0.0)) {
             continue;
         }
-        let mut text = format!("# layout={},n_side={},temperature={t},step={last},kind={kind}\nix,iy,value\n", meta.layout, meta.n_side);
+        let mut text = String::from("layout,n_side,temperature,step,kind,ix,iy,value\n");
+        let map = format!("{},{},{t},{last},{kind}", meta.layout, meta.n_side);
         for r in (0..step.len()).filter(|&r| step[r] == last) {
-            text += &format!("{},{},{:e}\n", ix[r], iy[r], value[r]);
+            text += &format!("{map},{},{},{:e}\n", ix[r], iy[r], value[r]);
         }
         let name = format!("{}_L{}_T{t}_{kind}.csv", meta.layout, meta.n_side);
         table::write_bytes_atomic(&dir.join(name), text.as_bytes())?;

@@ -380,10 +380,10 @@ fn bad_values_in_other_tables_are_errors_with_their_position() {
         ),
         (
             "summary/snapshots/spin_positive_L12_T0.2.csv",
-            3,
-            "0,0,1",
-            "0,0,0",
-            "3:3: column value: spin 0 is not +1 or −1",
+            2,
+            ",0,0,1",
+            ",0,0,0",
+            "2:8: column value: spin 0 is not +1 or −1",
         ),
         (
             "fss/fits.csv",

@@ -1,8 +1,7 @@
-//! The snapshot files `snapshots/*.csv` of the summary (docs/summary-format.md): a first line
-//! `# layout=..,n_side=..,temperature=..,step=..,kind=spin|height|relaxed_height`, then rows
-//! `ix,iy,value`; and the map panels drawn from them.
+//! The snapshot files `snapshots/*.csv` of the summary (docs/summary-format.md): the columns
+//! `layout,n_side,temperature,step,kind,ix,iy,value`, one row per cell (kind spin, height or
+//! relaxed_height); and the map panels drawn from them.
 
-use std::collections::BTreeMap;
 use std::io;
 use std::path::Path;
 
@@ -66,79 +65,72 @@ pub(super) fn load_snapshots(dir: &Path) -> Result<Vec<Snapshot>> {
     Ok(out)
 }
 
-/// Parses a snapshot: first line `# key=value,…` with layout, n_side, kind (temperature, step
-/// optional; other keys ignored), an optional header `ix,iy,value`, then rows `ix,iy,value`.
+/// The columns of a snapshot file.
+const COLUMNS: [&str; 8] = ["layout", "n_side", "temperature", "step", "kind", "ix", "iy", "value"];
+
+/// Parses a snapshot: the header `layout,n_side,temperature,step,kind,ix,iy,value`, then one row per
+/// cell; the map's identity (layout, n_side, kind; temperature and step may be empty) is that of
+/// the first row, and every row must repeat it.
 fn parse_snapshot(path: &Path, text: &str) -> Result<Snapshot> {
     let err = |line, column, message: String| FigureSetError::parse(path, line, column, message);
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let mut lines = text.lines().enumerate();
-    let meta = match lines.next() {
-        Some((_, l)) if l.starts_with('#') => &l[1..],
-        _ => {
-            return Err(err(
-                1,
-                None,
-                "expected a header line `# layout=..,n_side=..,temperature=..,step=..,kind=..`".into(),
-            ));
-        }
-    };
-    let mut keys: BTreeMap<&str, &str> = BTreeMap::new();
-    for pair in meta.split(',') {
-        let pair = pair.trim();
-        if pair.is_empty() {
-            continue;
-        }
-        let (k, v) = pair.split_once('=').ok_or_else(|| err(1, None, format!("header entry {pair:?} is not key=value")))?;
-        keys.insert(k.trim(), v.trim());
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()).peekable();
+    match lines.next() {
+        Some((_, l)) if split_record(l).is_ok_and(|f| f == COLUMNS) => {}
+        _ => return Err(err(1, None, format!("expected the header line `{}`", COLUMNS.join(",")))),
     }
-    let get = |k: &str| keys.get(k).copied().ok_or_else(|| err(1, None, format!("header has no {k}=")));
-    let layout_s = get("layout")?;
-    let layout = Layout::from_name(layout_s).ok_or_else(|| err(1, None, format!("unknown layout {layout_s:?}")))?;
-    let n_s = get("n_side")?;
-    let n_side: u32 = n_s
+    let (first_line, first) = match lines.peek() {
+        Some(&(k, l)) => (k + 1, split_record(l).map_err(|(c, m)| err(k + 1, Some(c), m))?),
+        None => return Err(err(2, None, "no cells".into())),
+    };
+    if first.len() != COLUMNS.len() {
+        return Err(err(first_line, None, format!("{} fields, expected {}", first.len(), COLUMNS.len())));
+    }
+    let identity: Vec<String> = first[..5].to_vec();
+    let err1 = |message: String| err(first_line, None, message);
+    let layout = Layout::from_name(&identity[0]).ok_or_else(|| err1(format!("unknown layout {:?}", identity[0])))?;
+    let n_side: u32 = identity[1]
         .parse()
         .ok()
         .filter(|n| *n >= 2 && n % 2 == 0)
-        .ok_or_else(|| err(1, None, format!("n_side {n_s:?} is not an even integer ≥ 2")))?;
-    let kind = match get("kind")? {
+        .ok_or_else(|| err1(format!("n_side {:?} is not an even integer ≥ 2", identity[1])))?;
+    let kind = match identity[4].as_str() {
         "spin" => SnapKind::Spin,
         "height" => SnapKind::Height,
         "relaxed_height" => SnapKind::RelaxedHeight,
-        other => return Err(err(1, None, format!("kind {other:?} is not spin, height or relaxed_height"))),
+        other => return Err(err1(format!("kind {other:?} is not spin, height or relaxed_height"))),
     };
-    let temperature = match keys.get("temperature").copied() {
-        None | Some("") => f64::NAN,
-        Some(s) => s.parse().map_err(|_| err(1, None, format!("temperature {s:?} is not a number")))?,
+    let temperature = match identity[2].as_str() {
+        "" => f64::NAN,
+        s => s.parse().map_err(|_| err1(format!("temperature {s:?} is not a number")))?,
     };
-    let step = match keys.get("step").copied() {
-        None | Some("") => None,
-        Some(s) => Some(s.parse().map_err(|_| err(1, None, format!("step {s:?} is not an integer")))?),
+    let step = match identity[3].as_str() {
+        "" => None,
+        s => Some(s.parse().map_err(|_| err1(format!("step {s:?} is not an integer")))?),
     };
     let side = if kind == SnapKind::Spin { n_side as usize / 2 } else { n_side as usize };
     let mut values = vec![f64::NAN; side * side];
     let mut seen = vec![0usize; side * side];
     for (k, raw) in lines {
         let line = k + 1;
-        if raw.trim().is_empty() || raw.starts_with('#') {
-            continue;
+        let all = split_record(raw).map_err(|(c, m)| err(line, Some(c), m))?;
+        if all.len() != COLUMNS.len() {
+            return Err(err(line, None, format!("{} fields, expected {}", all.len(), COLUMNS.len())));
         }
-        let fields = split_record(raw).map_err(|(c, m)| err(line, Some(c), m))?;
-        if fields.len() != 3 {
-            return Err(err(line, None, format!("{} fields, expected ix,iy,value", fields.len())));
+        if all[..5] != identity[..] {
+            return Err(err(line, None, format!("the map's layout, n_side, temperature, step and kind differ from line {first_line}")));
         }
-        if fields[0] == "ix" && fields[1] == "iy" && fields[2] == "value" {
-            continue;
-        }
+        let fields = &all[5..];
         let index = |c: usize, name: &str| -> Result<usize> {
             fields[c].parse::<usize>().ok().filter(|i| *i < side).ok_or_else(|| {
-                err(line, Some(c + 1), format!("column {name}: {:?} is not an index in 0..{side}", fields[c]))
+                err(line, Some(c + 6), format!("column {name}: {:?} is not an index in 0..{side}", fields[c]))
             })
         };
         let (ix, iy) = (index(0, "ix")?, index(1, "iy")?);
         let v: f64 =
-            fields[2].parse().map_err(|_| err(line, Some(3), format!("column value: {:?} is not a number", fields[2])))?;
+            fields[2].parse().map_err(|_| err(line, Some(8), format!("column value: {:?} is not a number", fields[2])))?;
         if kind == SnapKind::Spin && v != 1.0 && v != -1.0 {
-            return Err(err(line, Some(3), format!("column value: spin {v} is not +1 or −1")));
+            return Err(err(line, Some(8), format!("column value: spin {v} is not +1 or −1")));
         }
         let cell = iy * side + ix;
         if seen[cell] != 0 {

@@ -46,12 +46,6 @@ blocks = 4
 exclude_smallest = 0
 """
 
-# CSVs that still carry `#` metadata lines, written by code outside this test's change (issue 15,
-# items 3 and 4: the figure data of analyze/src/figure_set.rs and the snapshot files it reads).
-# Strict: once they are fixed the test fails, and the entry goes.
-STILL_COMMENTED = ("summary/snapshots/",)
-
-
 def binary(var, name):
     path = Path(os.environ.get(var, ROOT / "target" / "debug" / name))
     if not path.exists():
@@ -84,7 +78,7 @@ READERS = {
 
 
 def test_every_csv_reads_with_default_options(study):
-    failures, fixed = [], []
+    failures = []
     for name in csv_files(study):
         errors = []
         for reader, read in READERS.items():
@@ -96,18 +90,14 @@ def test_every_csv_reads_with_default_options(study):
             columns = list(table.columns) if reader != "pyarrow" else table.column_names
             if any(c.startswith("#") for c in columns):
                 errors.append(f"{reader}: a `#` line was read as the header")
-        expected_to_fail = name.startswith(STILL_COMMENTED)
-        if errors and not expected_to_fail:
+        if errors:
             failures.append(f"{name}: {'; '.join(errors)}")
-        if not errors and expected_to_fail:
-            fixed.append(name)
     assert not failures, "\n".join(failures)
-    assert not fixed, "these now read; remove their folder from STILL_COMMENTED:\n" + "\n".join(fixed)
 
 
 def test_no_metadata_lines_in_the_summary_and_fss_tables(study):
     for name in csv_files(study):
-        if name.startswith(("summary/", "fss/")) and not name.startswith(STILL_COMMENTED):
+        if name.startswith(("summary/", "fss/")):
             lines = (study / name).read_text().splitlines()
             assert not any(l.startswith("#") for l in lines), name
 
