@@ -1,15 +1,15 @@
 //! The error of building and drawing the figure set.
 
-use std::fmt;
 use std::io;
 use std::path::{Path, PathBuf};
 
 use crate::figures::FigureError;
 
 /// Errors of building and drawing the figure set.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum FigureSetError {
     /// Reading a table or directory, or writing a file, failed.
+    #[error("{}: {source}", path.display())]
     Io {
         /// The file or directory.
         path: PathBuf,
@@ -17,6 +17,7 @@ pub enum FigureSetError {
         source: io::Error,
     },
     /// A table holds a malformed or inconsistent value.
+    #[error("{}:{line}{}: {message}", path.display(), column.map(|c| format!(":{c}")).unwrap_or_default())]
     Parse {
         /// The file.
         path: PathBuf,
@@ -28,36 +29,8 @@ pub enum FigureSetError {
         message: String,
     },
     /// Drawing or writing a figure failed.
-    Figure(FigureError),
-}
-
-impl fmt::Display for FigureSetError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Self::Io { path, source } => write!(f, "{}: {source}", path.display()),
-            Self::Parse { path, line, column: Some(column), message } => {
-                write!(f, "{}:{line}:{column}: {message}", path.display())
-            }
-            Self::Parse { path, line, column: None, message } => write!(f, "{}:{line}: {message}", path.display()),
-            Self::Figure(e) => write!(f, "{e}"),
-        }
-    }
-}
-
-impl std::error::Error for FigureSetError {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        match self {
-            Self::Io { source, .. } => Some(source),
-            Self::Figure(e) => Some(e),
-            Self::Parse { .. } => None,
-        }
-    }
-}
-
-impl From<FigureError> for FigureSetError {
-    fn from(e: FigureError) -> Self {
-        Self::Figure(e)
-    }
+    #[error("{0}")]
+    Figure(#[from] FigureError),
 }
 
 impl FigureSetError {

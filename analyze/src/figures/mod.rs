@@ -351,9 +351,10 @@ impl fmt::Display for FigureOutcome {
 }
 
 /// Errors of rendering, reading and diffing figures.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum FigureError {
     /// Reading or writing a file or directory failed.
+    #[error("{}: {source}", path.display())]
     Io {
         /// The file or directory.
         path: PathBuf,
@@ -361,11 +362,13 @@ pub enum FigureError {
         source: io::Error,
     },
     /// A figure name that cannot be a file stem.
+    #[error("invalid figure name {name:?}: use ASCII letters, digits, '_', '-', '.', not starting with '.'")]
     InvalidName {
         /// The name given.
         name: String,
     },
     /// Inconsistent figure data (lengths, negative errors, duplicate labels, bad map values).
+    #[error("figure {figure}: {message}")]
     Invalid {
         /// The figure's name.
         figure: String,
@@ -373,6 +376,7 @@ pub enum FigureError {
         message: String,
     },
     /// The drawing backend failed.
+    #[error("figure {figure}: drawing failed: {message}")]
     Render {
         /// The figure's name.
         figure: String,
@@ -380,6 +384,7 @@ pub enum FigureError {
         message: String,
     },
     /// A figure data file is malformed.
+    #[error("{}:{line}: {message}", path.display())]
     Parse {
         /// The file.
         path: PathBuf,
@@ -388,36 +393,6 @@ pub enum FigureError {
         /// What is wrong.
         message: String,
     },
-}
-
-impl fmt::Display for FigureError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Self::Io { path, source } => write!(f, "{}: {source}", path.display()),
-            Self::InvalidName { name } => write!(
-                f,
-                "invalid figure name {name:?}: use ASCII letters, digits, '_', '-', '.', not starting with '.'"
-            ),
-            Self::Invalid { figure, message } => write!(f, "figure {figure}: {message}"),
-            Self::Render { figure, message } => {
-                write!(f, "figure {figure}: drawing failed: {message}")
-            }
-            Self::Parse {
-                path,
-                line,
-                message,
-            } => write!(f, "{}:{line}: {message}", path.display()),
-        }
-    }
-}
-
-impl std::error::Error for FigureError {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        match self {
-            Self::Io { source, .. } => Some(source),
-            _ => None,
-        }
-    }
 }
 
 impl FigureError {
