@@ -1,6 +1,6 @@
 //! Command-line interface of `pucker-analyze`.
 
-use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
+use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
 use crate::error::AnalyzeError;
@@ -15,21 +15,6 @@ pub struct Cli {
     /// What to do.
     #[command(subcommand)]
     pub command: Command,
-}
-
-/// The command line, with `--version` naming the git revision and the schema version
-/// ([`pucker_schema::version_text`]).
-pub fn command() -> clap::Command {
-    // clap keeps the version as a `&'static str`; this runs once per process.
-    let version: &'static str = Box::leak(pucker_schema::version_text(env!("CARGO_PKG_VERSION")).into_boxed_str());
-    Cli::command().version(version)
-}
-
-/// Parse the process's arguments through [`command`] (exits with clap's message and code 2 on
-/// bad flags, and prints help or version with code 0).
-pub fn parse() -> Cli {
-    let matches = command().get_matches();
-    Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit())
 }
 
 /// Sub-commands.

@@ -62,6 +62,16 @@ pub fn version_text(tool_version: &str) -> String {
     format!("{tool_version} (git {GIT_REVISION}, schema {SCHEMA_NAME} v{SCHEMA_VERSION})")
 }
 
+/// Parse the process's arguments into a binary's command line `P`, with `--version` printing
+/// [`version_text`] of `tool_version` (exits with clap's message and code 2 on bad flags, and
+/// prints help or version with code 0).
+pub fn parse_command_line<P: clap::Parser>(tool_version: &str) -> P {
+    // clap keeps the version as a `&'static str`; this runs once per process.
+    let version: &'static str = Box::leak(version_text(tool_version).into_boxed_str());
+    let matches = P::command().version(version).get_matches();
+    P::from_arg_matches(&matches).unwrap_or_else(|e| e.exit())
+}
+
 /// The one conversion from the core's [`pucker::Layout`] to the wire enum (whose numeric codes
 /// are the schema's, `Unspecified = 0`, and never change).
 impl From<pucker::Layout> for Layout {
