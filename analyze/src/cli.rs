@@ -83,6 +83,11 @@ pub enum Command {
         /// Relative tolerance between logged and recomputed energies of --energy cross-check.
         #[arg(long, alias = "energy-tolerance", default_value_t = 1e-6)]
         cross_check_tolerance: f64,
+        /// Precision of the force kernel that recomputes energies: f64 or f32 [default: f32 for
+        /// files that store f32 coordinates (HOOMD GSD, our f32 MCAP), else f64; the f32 kernel's
+        /// rounding is below that of f32 coordinates, docs/accuracy.md].
+        #[arg(long)]
+        compute: Option<String>,
         /// Also write CSV copies of every table.
         #[arg(long)]
         csv: bool,
@@ -204,7 +209,7 @@ pub enum FigureFormat {
 /// Run the command line; returns what to print on success.
 pub fn run(cli: Cli) -> Result<String, AnalyzeError> {
     match cli.command {
-        Command::Reduce { inputs, out, format, manifest, n_side, layout, eps, k, kappa, temperature, run, name, a0, energy, cross_check_tolerance, csv, no_spectrum, spectrum_grid, snapshot_steps, dt, threads } => {
+        Command::Reduce { inputs, out, format, manifest, n_side, layout, eps, k, kappa, temperature, run, name, a0, energy, cross_check_tolerance, compute, csv, no_spectrum, spectrum_grid, snapshot_steps, dt, threads } => {
             let energy = match energy.as_str() {
                 "auto" => EnergyChoice::Auto,
                 "logged" => EnergyChoice::Logged,
@@ -212,6 +217,10 @@ pub fn run(cli: Cli) -> Result<String, AnalyzeError> {
                 "cross-check" => EnergyChoice::CrossCheck(cross_check_tolerance),
                 "none" => EnergyChoice::None,
                 other => return Err(AnalyzeError::Usage(format!("--energy {other}: expected auto, logged, recompute, cross-check or none"))),
+            };
+            let compute = match compute.as_deref() {
+                None => None,
+                Some(name) => Some(pucker::energy::Compute::from_name(name).ok_or_else(|| AnalyzeError::Usage(format!("--compute {name}: expected f64 or f32")))?),
             };
             if (run.is_some() || name.is_some()) && (inputs.len() > 1 || inputs.iter().any(|p| p.is_dir()) || manifest.is_some()) {
                 return Err(AnalyzeError::Usage("--run and --name describe one file; with several files use a manifest".into()));
@@ -224,7 +233,7 @@ pub fn run(cli: Cli) -> Result<String, AnalyzeError> {
                 let _ = rayon::ThreadPoolBuilder::new().num_threads(n).build_global();
             }
             let flags = RunParams { file: None, n_side, layout, eps, k, kappa, temperature, run, a0, out: name, dt: None };
-            let opts = ReduceOptions { out: out.clone(), format, flags, manifest, energy, csv, spectrum: !no_spectrum, spectrum_grid, snapshot_steps, dt, threads: threads.unwrap_or(0) };
+            let opts = ReduceOptions { out: out.clone(), format, flags, manifest, energy, csv, spectrum: !no_spectrum, spectrum_grid, snapshot_steps, dt, threads: threads.unwrap_or(0), compute };
             let report = reduce(&inputs, &opts)?;
             for line in report.skipped.iter().chain(&report.notes) {
                 eprintln!("pucker-analyze: {line}");

@@ -25,6 +25,7 @@
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex, mpsc};
 
+use pucker::energy::Compute;
 use pucker::geometry::PeriodicBox;
 use pucker::lattice::Lattice;
 
@@ -62,6 +63,7 @@ struct Tools {
 struct Workshop {
     lattice: Arc<Lattice>,
     source: EnergySource,
+    compute: Compute,
     spectrum: bool,
     spare: Mutex<Vec<Tools>>,
 }
@@ -70,7 +72,7 @@ impl Workshop {
     fn take(&self) -> Tools {
         let spare = self.spare.lock().unwrap_or_else(|p| p.into_inner()).pop();
         spare.unwrap_or_else(|| Tools {
-            meter: FrameMeter::new(Arc::clone(&self.lattice), self.source),
+            meter: FrameMeter::new(Arc::clone(&self.lattice), self.source, self.compute),
             transform: self.spectrum.then(|| HeightTransform::new(&self.lattice)),
         })
     }
@@ -121,7 +123,8 @@ pub struct Ending {
 }
 
 /// Read every frame after `first` from `reader` (opened by [`crate::formats::open_with`], whose
-/// frames are checked finite), measure them with energies from `source`, and
+/// frames are checked finite), measure them with energies from `source` (recomputed, where it
+/// does, by the kernel of precision `compute`), and
 /// add them with `first` into `sinks` in stream order; `on_frame` is called after each frame is
 /// added. Errors of the frames are mapped by `observe` (which names the file).
 pub fn run(
@@ -129,6 +132,7 @@ pub fn run(
     first: Frame,
     lattice: &Arc<Lattice>,
     source: EnergySource,
+    compute: Compute,
     sinks: Sinks<'_>,
     on_frame: impl Fn(),
     observe: impl Fn(ObservableError) -> AnalyzeError,
@@ -137,7 +141,7 @@ pub fn run(
     let capacity = slots();
     let want_spectrum = sinks.spectrum.is_some();
     let n_side = lattice.n_side();
-    let workshop = Arc::new(Workshop { lattice: Arc::clone(lattice), source, spectrum: want_spectrum, spare: Mutex::new(Vec::new()) });
+    let workshop = Arc::new(Workshop { lattice: Arc::clone(lattice), source, compute, spectrum: want_spectrum, spare: Mutex::new(Vec::new()) });
     let (free, free_slots) = mpsc::channel::<Slot>();
     let (done, measured) = mpsc::channel::<Slot>();
     std::thread::scope(|scope| {

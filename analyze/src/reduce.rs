@@ -44,6 +44,7 @@ use std::sync::{Arc, Mutex};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use indicatif::{ProgressBar, ProgressStyle};
+use pucker::energy::Compute;
 use pucker::geometry::PeriodicBox;
 use pucker::lattice::{Lattice, Layout, ModelParams};
 
@@ -240,6 +241,9 @@ pub struct ReduceOptions {
     pub dt: Option<f64>,
     /// File pipelines (files reduced at once); 0 means one per rayon worker.
     pub threads: usize,
+    /// Precision of the kernel for recomputed energies; `None`: f32 for files that store f32
+    /// coordinates ([`Frame::single_precision`] of the first frame), f64 otherwise.
+    pub compute: Option<Compute>,
 }
 
 impl ReduceOptions {
@@ -257,6 +261,7 @@ impl ReduceOptions {
             snapshot_steps: vec![],
             dt: None,
             threads: 0,
+            compute: None,
         }
     }
 }
@@ -556,6 +561,9 @@ fn reduce_one(job: &Job, name: &str, opts: &ReduceOptions, progress: Option<(&Pr
         EnergyChoice::CrossCheck(tolerance) => EnergySource::CrossCheck { tolerance },
         EnergyChoice::None => EnergySource::None,
     };
+    // f32 coordinates carry a rounding of 6e-8 relative to L_N, the f32 kernel one of 6e-8
+    // relative to each O(1) term (docs/accuracy.md): the faster kernel loses nothing the file kept.
+    let compute = opts.compute.unwrap_or(if frame.single_precision { Compute::F32 } else { Compute::F64 });
     let mut table = FramesTable::default();
     let mut spectrum = opts.spectrum.then(|| HeightSpectrum::new(&lattice));
     let mut steps = vec![frame.step];
@@ -569,7 +577,7 @@ fn reduce_one(job: &Job, name: &str, opts: &ReduceOptions, progress: Option<(&Pr
             bar.inc(1);
         }
     };
-    let ending = pipeline::run(reader.as_mut(), frame, &lattice, source, sinks, on_frame, observe)?;
+    let ending = pipeline::run(reader.as_mut(), frame, &lattice, source, compute, sinks, on_frame, observe)?;
     let (last, partial) = (ending.last, ending.partial);
     if let Some((bar, true)) = progress {
         bar.inc(1);
@@ -598,7 +606,7 @@ fn reduce_one(job: &Job, name: &str, opts: &ReduceOptions, progress: Option<(&Pr
         producer: own.producer,
         partial,
     };
-    let reduction = Reduction { params: &params, energy_source: source, frames: &frames, spectrum: spectrum.as_ref(), snapshots: Some(&snaps) };
+    let reduction = Reduction { params: &params, energy_source: source, energy_compute: compute, frames: &frames, spectrum: spectrum.as_ref(), snapshots: Some(&snaps) };
     Ok(table::write_reduction(&opts.out, name, &run_source, &reduction, OutputOptions { csv: opts.csv, spectrum_grid: opts.spectrum_grid })?)
 }
 

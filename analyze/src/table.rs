@@ -23,6 +23,7 @@ use parquet::file::properties::{EnabledStatistics, WriterProperties};
 use parquet::file::reader::{FileReader, SerializedFileReader};
 use parquet::file::writer::SerializedFileWriter;
 use parquet::schema::types::Type;
+use pucker::energy::Compute;
 use pucker::lattice::{Layout, ModelParams, TOPOLOGY_RULE};
 use pucker::spins::SPIN_RULE;
 use pucker_schema::PartialFile;
@@ -835,6 +836,10 @@ pub struct RunMetadata {
     pub energy_source: String,
     /// Relative tolerance of the cross-check, when there was one.
     pub energy_tolerance: Option<f64>,
+    /// Precision of the force kernel that recomputed the energies (`f64` or `f32`), when they
+    /// were recomputed.
+    #[serde(default)]
+    pub energy_compute: Option<String>,
     /// Frames with at least one tied spin.
     pub tie_frames: u64,
     /// The spectrum's conventions, when a spectrum was written.
@@ -888,6 +893,8 @@ pub struct Reduction<'a> {
     pub params: &'a ModelParams,
     /// Energy source of the frames table.
     pub energy_source: EnergySource,
+    /// Precision of the kernel that recomputed energies (used where `energy_source` recomputes).
+    pub energy_compute: Compute,
     /// The frames table.
     pub frames: &'a FramesTable,
     /// The height spectrum, if computed.
@@ -980,6 +987,7 @@ pub fn write_reduction(
         topology_rule: TOPOLOGY_RULE.into(),
         energy_source: reduction.energy_source.name().into(),
         energy_tolerance: reduction.energy_source.tolerance(),
+        energy_compute: reduction.energy_source.recomputes().then(|| reduction.energy_compute.name().into()),
         tie_frames: reduction.frames.tie_frames(),
         spectrum: reduction.spectrum.map(|s| SpectrumConventions {
             frames: s.frames,
@@ -1188,6 +1196,7 @@ mod tests {
         let reduction = Reduction {
             params: &params,
             energy_source: EnergySource::Recomputed,
+            energy_compute: pucker::energy::Compute::F64,
             frames: &frames,
             spectrum: Some(&spectrum),
             snapshots: Some(&snapshots),

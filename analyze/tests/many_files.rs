@@ -195,3 +195,44 @@ fn a_folder_reduces_every_trajectory_it_recognises_and_says_what_it_skipped() {
     assert_eq!(code, 2, "{stderr}");
     assert!(stderr.contains("says temperature = 0.3, but the file records temperature = 0.15"), "{stderr}");
 }
+
+/// The `energy` column of a frames CSV.
+fn energies(csv: &Path) -> Vec<f64> {
+    let text = std::fs::read_to_string(csv).expect("frames csv");
+    let mut lines = text.lines();
+    let column = lines.next().expect("header").split(',').position(|c| c == "energy").expect("energy column");
+    lines.map(|l| l.split(',').nth(column).expect("field").parse().expect("a number")).collect()
+}
+
+#[test]
+fn f32_coordinates_get_energies_from_the_f32_kernel_within_its_rounding() {
+    // HOOMD stores f32 coordinates, so by default the f32 kernel recomputes the energies; against
+    // the f64 kernel on the same coordinates it may differ by its own rounding, about 1e-7 per node
+    // (simulate/tests/dynamics.rs bounds it by 6e-7), far below the frames' energy fluctuations.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let data = dir.path().join("data");
+    make_sheets(&data, 64, 6, 1, false);
+    let file = std::fs::read_dir(&data).expect("data").flatten().map(|e| e.path()).find(|p| p.extension().is_some_and(|e| e == "gsd")).expect("a gsd file");
+    let file = file.display().to_string();
+    let mut by_kernel = Vec::new();
+    for (compute, flags) in [("f32", &[][..]), ("f64", &["--compute", "f64"][..])] {
+        let out = dir.path().join(compute);
+        let out_s = out.display().to_string();
+        let mut args = vec!["reduce", "--layout", "positive", "--temperature", "0.2", "--a0", "4160", "--csv", "--out", &out_s, &file];
+        args.extend(flags);
+        let (code, _, stderr) = analyze(&args, DEADLINE);
+        assert_eq!(code, 0, "{compute}: {stderr}");
+        let stem = Path::new(&file).file_stem().expect("stem").to_string_lossy().into_owned();
+        let meta = std::fs::read_to_string(out.join(format!("{stem}.meta.json"))).expect("meta");
+        assert!(meta.contains(&format!("\"energy_compute\": \"{compute}\"")), "{meta}");
+        by_kernel.push(energies(&out.join(format!("{stem}.frames.csv"))));
+    }
+    let (e32, e64) = (&by_kernel[0], &by_kernel[1]);
+    let nodes = (64 * 64) as f64;
+    let mean = e64.iter().sum::<f64>() / e64.len() as f64;
+    let spread = (e64.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / (e64.len() - 1) as f64).sqrt();
+    for (a, b) in e32.iter().zip(e64) {
+        assert!((a - b).abs() / nodes < 6e-7, "f32 {a} against f64 {b}");
+        assert!((a - b).abs() < 1e-3 * spread, "f32 {a} against f64 {b}: not negligible against the spread {spread}");
+    }
+}

@@ -38,7 +38,9 @@ fn every_format_gives_the_same_observables() {
     if cfg!(feature = "h5md") {
         files.push(repo("tests/fixtures/h5md/sheet.h5"));
     }
-    let opts = ReduceOptions { energy: EnergyChoice::Recompute, ..ReduceOptions::new(dir.path().join("reduced")) };
+    // One kernel for every format: by default GSD and f32 MCAP files would get the f32 kernel and
+    // the LAMMPS text the f64 one (tests/many_files.rs checks that choice).
+    let opts = ReduceOptions { energy: EnergyChoice::Recompute, compute: Some(pucker::energy::Compute::F64), ..ReduceOptions::new(dir.path().join("reduced")) };
     std::fs::create_dir_all(&opts.out).expect("mkdir");
     let mut tables = Vec::new();
     for (k, f) in files.iter().enumerate() {

@@ -718,6 +718,7 @@ impl TrajectoryRead for GsdReader {
             }
         }
         self.positions_at = (position.location, 3 * position.ty.size());
+        frame.single_precision = position.ty == ChunkType::F32;
 
         frame.potential_energy = match chunks.energy.or(first.energy) {
             Some(entry) => {

@@ -109,6 +109,8 @@ mod reader {
         path: PathBuf,
         group_name: String,
         value: Dataset,
+        /// `value` holds 4-byte floats ([`Frame::single_precision`]).
+        single_precision: bool,
         steps: Vec<i64>,
         times: Vec<f64>,
         n: usize,
@@ -359,10 +361,12 @@ mod reader {
             } else {
                 Ids::RowOrder
             };
+            let single_precision = matches!(value.dtype().map(|t| (t.to_descriptor(), t.size())), Ok((Ok(hdf5::types::TypeDescriptor::Float(_)), 4)));
             Ok(Self {
                 path: path.to_path_buf(),
                 group_name,
                 value,
+                single_precision,
                 steps,
                 times,
                 n,
@@ -483,6 +487,7 @@ mod reader {
             frame.ly = ly;
             frame.lz = Some(lz);
             frame.potential_energy = None;
+            frame.single_precision = self.single_precision;
             self.next += 1;
             Ok(true)
         }

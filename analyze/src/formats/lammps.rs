@@ -379,6 +379,8 @@ impl TrajectoryRead for LammpsDumpReader {
         frame.ly = ly;
         frame.lz = Some(lz);
         frame.potential_energy = None;
+        // Text: the digits written decide the precision, not a binary type.
+        frame.single_precision = false;
         self.frame_index += 1;
         Ok(true)
     }

@@ -81,6 +81,7 @@ impl TrajectoryRead for McapReader {
                     frame.positions.clear();
                     frame.positions.extend(self.scratch.chunks_exact(3).map(|c| [c[0], c[1], c[2]]));
                     frame.potential_energy = self.last_energy.filter(|(s, _)| *s == f.step).map(|(_, e)| e);
+                    frame.single_precision = matches!(f.positions(), pucker_schema::Positions::F32(_));
                     self.index += 1;
                     return Ok(true);
                 }

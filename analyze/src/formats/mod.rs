@@ -60,6 +60,10 @@ pub struct Frame {
     pub positions: Vec<[f64; 3]>,
     /// Total potential energy when the file logs it (energy units of the file).
     pub potential_energy: Option<f64>,
+    /// The file stores this frame's coordinates as IEEE single-precision (f32) values, widened
+    /// exactly into `positions`: energies recomputed from them lose nothing measurable with the
+    /// f32 force kernel (docs/accuracy.md).
+    pub single_precision: bool,
 }
 
 impl Frame {

@@ -1,7 +1,7 @@
 //! The per-frame series: spins, staggered magnetization, energy and projected area of every frame.
 
 use super::{CheckedFrame, FrameView, ObservableError};
-use pucker::energy::ForceField;
+use pucker::energy::{Compute, ForceField};
 use pucker::lattice::Lattice;
 use pucker::spins::assign_spins;
 use std::sync::Arc;
@@ -37,6 +37,11 @@ impl EnergySource {
             EnergySource::Recomputed => "recomputed",
             EnergySource::CrossCheck { .. } => "cross-check",
         }
+    }
+
+    /// Whether energies are recomputed from the positions (`recomputed`, `cross-check`).
+    pub fn recomputes(self) -> bool {
+        matches!(self, EnergySource::Recomputed | EnergySource::CrossCheck { .. })
     }
 
     /// The cross-check tolerance, if any.
@@ -141,12 +146,9 @@ pub struct FrameMeter {
 
 impl FrameMeter {
     /// A meter for frames of `lattice` (shared by the meters of one stream), with energies from
-    /// `source`.
-    pub fn new(lattice: Arc<Lattice>, source: EnergySource) -> FrameMeter {
-        let field = match source {
-            EnergySource::Logged | EnergySource::None => None,
-            EnergySource::Recomputed | EnergySource::CrossCheck { .. } => Some(ForceField::new(Arc::clone(&lattice))),
-        };
+    /// `source`, recomputed (where the source does) by the force kernel of precision `compute`.
+    pub fn new(lattice: Arc<Lattice>, source: EnergySource, compute: Compute) -> FrameMeter {
+        let field = source.recomputes().then(|| ForceField::with_compute(Arc::clone(&lattice), compute));
         let spins = vec![0; lattice.spin_sites.len()];
         FrameMeter { lattice, source, field, spins }
     }
@@ -207,9 +209,9 @@ pub struct FrameSeries {
 }
 
 impl FrameSeries {
-    /// A series for frames of `lattice`, with energies from `source`.
+    /// A series for frames of `lattice`, with energies from `source` (recomputed in f64).
     pub fn new(lattice: Lattice, source: EnergySource) -> FrameSeries {
-        FrameSeries { meter: FrameMeter::new(Arc::new(lattice), source), table: FramesTable::default() }
+        FrameSeries { meter: FrameMeter::new(Arc::new(lattice), source, Compute::F64), table: FramesTable::default() }
     }
 
     /// Reduce one frame into one row.
