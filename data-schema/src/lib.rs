@@ -39,7 +39,7 @@ mod resume;
 mod writer;
 
 pub use error::SchemaError;
-pub use file::{PartialFile, partial_path};
+pub use file::{CommitBatch, PartialFile, partial_path};
 pub use reader::{Record, TrajectoryReader};
 pub use resume::{Resumed, resume, resume_into};
 pub use writer::{Compression, TrajectoryWriter, WriterOptions};
