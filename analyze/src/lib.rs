@@ -3,6 +3,7 @@
 //! - [`formats`]: readers (MCAP, HOOMD GSD, LAMMPS dump, H5MD) behind one trait;
 //! - [`observables`]: per-frame reducers (frames series, height spectrum, snapshots);
 //! - [`table`]: the tables `reduce` writes (Parquet, CSV, JSON run metadata) and their readers;
+//! - [`phonons`]: the harmonic (phonon) reference of the height spectrum;
 //! - [`stats`]: jackknife, autocorrelation, histogram reweighting and finite-size-scaling fits;
 //! - [`figures`]: deterministic SVG figures with their data, and the figure diff;
 //! - [`figure_set`]: the paper's figures (docs/model.md §8) from the summary and FSS tables;
@@ -19,6 +20,7 @@ pub mod formats;
 pub mod fss;
 pub mod lock;
 pub mod observables;
+pub mod phonons;
 pub(crate) mod pipeline;
 pub mod reduce;
 pub mod stats;

@@ -33,7 +33,8 @@
 //! [`temperature_spacing`] gives the spacing a size needs for its histograms to overlap.
 //!
 //! **Membrane.** κ_R(T, L) from the smallest-q height modes, and the flexural–Ising coupling g of
-//! α_T = α_pristine − (g/(μ+λ)) d⟨m²⟩/dT per puckered size (docs/model.md §6).
+//! α_T = α_pristine − (g/(μ+λ)) d⟨m²⟩/dT per puckered size (docs/model.md §6); the harmonic
+//! (phonon) reference of the height spectrum of the relaxed T = 0 state (docs/model.md §5.5).
 //! Output tables: docs/summary-format.md.
 
 use pucker::Layout;
@@ -407,6 +408,7 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
     reweighted_tables(&groups, out, opts, &mut report)?;
     phase("spectra and traces");
     spectrum_table(&groups, out)?;
+    harmonic_table(&groups, out, &mut report)?;
     traces_table(&groups, &disordered, out)?;
     if let Some(b) = bar {
         b.finish_and_clear();
@@ -947,6 +949,39 @@ fn spectrum_table(groups: &BTreeMap<Key, Vec<RunData>>, out: &Path) -> Result<()
     }
     write_table(&out.join("spectrum.csv"), &["layout", "n_side", "temperature", "q", "q_over_qth", "h2", "h2_err", "collapse"], &rows)?;
     write_table(&out.join("kappa_r.csv"), &["layout", "n_side", "temperature", "q", "kappa_r", "kappa_r_err", "kappa_r_over_kappa"], &kappa_rows)?;
+    Ok(())
+}
+
+/// The harmonic (phonon) reference of every group's spectrum (`crate::phonons`, docs/model.md
+/// §5.5): the relaxed T = 0 state's ⟨|h(q)|²⟩ at the group's T and its collapse, in the radial bins
+/// of the data, at the relaxed box. The force constants are made once per sheet (layout, ε, k, κ̂),
+/// the spectrum once per size; a sheet without them (not a minimum, …) is a note, not an error.
+fn harmonic_table(groups: &BTreeMap<Key, Vec<RunData>>, out: &Path, report: &mut SummaryReport) -> Result<(), AnalyzeError> {
+    type Sheet = (Layout, u64, u64, u64);
+    let mut sheets: BTreeMap<Sheet, Option<crate::phonons::Phonons>> = BTreeMap::new();
+    let mut spectra: BTreeMap<(Sheet, usize), Option<crate::phonons::HarmonicSpectrum>> = BTreeMap::new();
+    let mut rows = Vec::new();
+    for (Key(layout, n_side, t), runs) in groups {
+        if runs.iter().all(|r| r.spectrum.is_none()) {
+            continue;
+        }
+        let m = &runs[0].meta;
+        let sheet = (*layout, m.eps.to_bits(), m.k.to_bits(), m.kappa.to_bits());
+        let params = pucker::lattice::ModelParams { n_side: *n_side, layout: *layout, eps: m.eps, k: m.k, kappa: m.kappa };
+        let phonons = sheets.entry(sheet).or_insert_with(|| {
+            crate::phonons::Phonons::relaxed(params).map_err(|e| report.notes.push(format!("harmonic spectrum {layout}: {e}"))).ok()
+        });
+        let Some(phonons) = phonons.as_ref() else { continue };
+        let spectrum = spectra.entry((sheet, *n_side)).or_insert_with(|| {
+            phonons.height_spectrum(*n_side).map_err(|e| report.notes.push(format!("harmonic spectrum {layout} L_N = {n_side}: {e}"))).ok()
+        });
+        let Some(spectrum) = spectrum.as_ref() else { continue };
+        let scale = ThermalScale::from_lattice_constants(m.k, m.kappa, *t);
+        for bin in spectrum.radial(*t) {
+            rows.push(vec![layout.into(), (*n_side).into(), (*t).into(), bin.q.into(), (bin.q / scale.q_th()).into(), bin.power.into(), (bin.area_q4_power * m.kappa / t).into()]);
+        }
+    }
+    write_table(&out.join("harmonic_spectrum.csv"), &["layout", "n_side", "temperature", "q", "q_over_qth", "h2", "collapse"], &rows)?;
     Ok(())
 }
 

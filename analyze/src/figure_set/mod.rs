@@ -191,8 +191,8 @@ static FIGURES: &[FigureSpec] = &[
     },
     FigureSpec {
         stem: "figS_height_spectrum_collapse",
-        drawn_from: "`spectrum.csv` collapse",
-        content: "log-log collapse vs q/q_th, largest size, ≤ 6 temperatures spread over the range, harmonic line y = 1; puckered sheets without the Bragg bin |q| ≈ π/√2 of the buckling pattern",
+        drawn_from: "`spectrum.csv` collapse, `harmonic_spectrum.csv`",
+        content: "log-log collapse vs q/q_th, largest size, ≤ 6 temperatures spread over the range, the continuum harmonic line y = 1 and, in each temperature's colour, the harmonic phonon reference of the relaxed T = 0 state at fixed box (docs/model.md §5.5: the low-T limit, without box fluctuations or anharmonicity); puckered sheets without the Bragg bin |q| ≈ π/√2 of the buckling pattern",
         build: Build::EachLayout(spectrum::collapse),
     },
     FigureSpec {

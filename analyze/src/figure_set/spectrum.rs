@@ -22,6 +22,17 @@ pub(super) fn bragg_bin(n_side: u32) -> usize {
     (f64::from(n_side) * std::f64::consts::SQRT_2 / 4.0).round() as usize
 }
 
+/// Removes bin `bin` (1-based) from the points of one spectrum sorted by q: every bin from 1 up is
+/// filled on the square grid, so the i-th point is bin i.
+fn drop_bin<T>(points: &mut Vec<T>, bin: Option<usize>) {
+    if let Some(b) = bin
+        && b >= 1
+        && b <= points.len()
+    {
+        points.remove(b - 1);
+    }
+}
+
 pub(super) fn collapse(inp: &Inputs, name: &str, layout: Layout) -> Result<Planned> {
     let cols = ["layout", "n_side", "temperature", "q_over_qth", "h2", "h2_err", "collapse"];
     let (t, idx) = match inp.spectrum.need(&cols) {
@@ -45,11 +56,23 @@ pub(super) fn collapse(inp: &Inputs, name: &str, layout: Layout) -> Result<Plann
         return Ok(Planned::skip(name, format!("rows with layout={} in spectrum.csv", layout.name())));
     };
     let temps: Vec<Ordered> = data.range((n_max, Ordered(f64::NEG_INFINITY))..).map(|(k, _)| k.1).collect();
-    // Every bin from 1 up is filled on the square grid, so the i-th point by q is bin i.
+    // The harmonic reference (crate::phonons) is optional: without it the points are drawn alone.
+    let mut harmonic: BTreeMap<(u32, Ordered), Vec<(f64, f64)>> = BTreeMap::new();
+    if let Ok((t, idx)) = inp.harmonic_spectrum.need(&["layout", "n_side", "temperature", "q_over_qth", "collapse"]) {
+        for row in t.rows() {
+            if t.layout(row, idx[0])? == layout {
+                let key = (t.int(row, idx[1])?, Ordered(t.num(row, idx[2])?));
+                harmonic.entry(key).or_default().push((t.num(row, idx[3])?, t.num(row, idx[4])?));
+            }
+        }
+    }
     let bragg = (layout != Layout::Pristine).then(|| bragg_bin(n_max));
     let mut title = format!("Height-spectrum collapse — {}, {}", describe(layout), size_label(n_max));
     if bragg.is_some() {
         title.push_str("; Bragg bin |q| ≈ π/√2 of the buckling left out");
+    }
+    if harmonic.keys().any(|k| k.0 == n_max) {
+        title.push_str("; lines: harmonic phonons of the T = 0 state");
     }
     let mut fig = Figure::new(name, title, notation::Q_OVER_Q_TH, notation::HEIGHT_SPECTRUM_COLLAPSE);
     fig.x_scale = Scale::Log;
@@ -58,16 +81,12 @@ pub(super) fn collapse(inp: &Inputs, name: &str, layout: Layout) -> Result<Plann
     for temp in spread(&temps, COLLAPSE_TEMPERATURES) {
         let mut pts = data[&(n_max, temp)].clone();
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-        if let Some(b) = bragg
-            && b >= 1
-            && b <= pts.len()
-        {
-            pts.remove(b - 1);
-        }
+        drop_bin(&mut pts, bragg);
         for p in pts.iter().filter(|p| p.0 > 0.0 && p.0.is_finite()) {
             lo = lo.min(p.0);
             hi = hi.max(p.0);
         }
+        let key = SeriesKey::new("data").layout(layout).size(n_max).temperature(temp.0);
         fig.series.push(
             Series::points(
                 format!("T = {}", fmt_t(temp.0)),
@@ -75,8 +94,16 @@ pub(super) fn collapse(inp: &Inputs, name: &str, layout: Layout) -> Result<Plann
                 pts.iter().map(|p| p.1).collect(),
                 pts.iter().map(|p| p.2).collect(),
             )
-            .with_key(SeriesKey::new("data").layout(layout).size(n_max).temperature(temp.0)),
+            .with_key(key.clone()),
         );
+        // The same bins as the points.
+        if let Some(line) = harmonic.get(&(n_max, temp)) {
+            let mut line = line.clone();
+            line.sort_by(|a, b| a.0.total_cmp(&b.0));
+            drop_bin(&mut line, bragg);
+            let (x, y) = line.into_iter().unzip();
+            fig.series.push(Series::line("", x, y).with_key(SeriesKey { kind: "phonons".into(), ..key }));
+        }
     }
     if lo < hi {
         fig.series.push(Series::reference("harmonic (= 1)", vec![lo, hi], vec![1.0, 1.0], "harmonic"));

@@ -70,7 +70,7 @@ pub struct RadialBin {
 /// the rounded integer in the low mantissa bits (exact for `x < 2³¹`; a branch-free form that
 /// vectorises, where a float-to-integer cast does not).
 #[inline(always)]
-fn radial_bin(x: f64) -> u32 {
+pub(crate) fn radial_bin(x: f64) -> u32 {
     (x + 4_503_599_627_370_496.0).to_bits() as u32
 }
 
