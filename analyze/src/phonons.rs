@@ -48,8 +48,10 @@
 //!
 //! the fluctuation about the static state (its own pattern, at the Bragg wave vectors
 //! `(±π/2, ±π/2)` only, is not included), at the fixed relaxed box `A0 = (L_N a)²` (no box
-//! fluctuations). Pristine continuum limit: `ω² = κ q⁴` for the flexural branch and
-//! `⟨|h(q)|²⟩ = k_B T/(A κ q⁴)` at small q (`q` physical, `k/a`).
+//! fluctuations). Pristine continuum limit: `ω² = κ_eff q⁴` for the flexural branch and
+//! `⟨|h(q)|²⟩ = k_B T/(A κ_eff q⁴)` at small q (`q` physical, `k/a`), with `κ_eff = 3κ̂/4`: the two
+//! sublattices relax against each other in a curved sheet, below the affine `κ = κ̂` of
+//! docs/model.md §2.3 (the tests check both).
 
 use nalgebra::{Complex, SMatrix, SymmetricEigen};
 use pucker::energy::ForceField;
@@ -476,12 +478,17 @@ mod tests {
 
     #[test]
     fn bloch_blocks_match_the_dense_hessian_of_a_larger_sheet() {
-        // Force constants from the relaxed 8 × 8 sheet, blocks on the grid of L_N = 12, against the
-        // dense Hessian of a 12 × 12 sheet relaxed on its own (432 modes).
+        for layout in [Layout::Positive, Layout::Pristine] {
+            dense_check(layout);
+        }
+    }
+
+    /// Force constants from the relaxed 8 × 8 sheet, blocks on the grid of L_N = 12, against the
+    /// dense Hessian of a 12 × 12 sheet relaxed on its own (432 modes).
+    fn dense_check(layout: Layout) {
         let l = 12;
-        let ph = Phonons::relaxed(paper(Layout::Positive)).expect("phonons");
-        assert_eq!(ph.symmetry(), CellSymmetry::Screw);
-        let (full, spacing) = full_modes(Layout::Positive, l);
+        let ph = Phonons::relaxed(paper(layout)).expect("phonons");
+        let (full, spacing) = full_modes(layout, l);
         assert!((spacing - ph.spacing()).abs() < 1e-7, "{spacing} vs {}", ph.spacing());
         let mut blocks: Vec<f64> = Vec::new();
         for px in 0..l / CELL {
@@ -494,7 +501,7 @@ mod tests {
         let top = full.last().expect("modes").0;
         for (b, (f, _)) in blocks.iter().zip(&full) {
             // Two relaxations to force 1e-6 and two finite-difference Hessians: 1e-6 of the top.
-            assert!((b - f).abs() < 1e-6 * top, "block {b} vs full {f}");
+            assert!((b - f).abs() < 1e-6 * top, "{layout}: block {b} vs full {f}");
         }
         // The three translations are the only zero modes, the rest is stable.
         assert!(full[..3].iter().all(|m| m.0.abs() < 1e-6 * top) && full[3].0 > 1e-4, "{:?}", &full[..4].iter().map(|m| m.0).collect::<Vec<_>>());
@@ -519,7 +526,7 @@ mod tests {
                     .sum()
             };
             let got = harmonic.power_per_t[m];
-            assert!((got - direct).abs() < 1e-5 * largest, "mode ({nx}, {ny}): blocks {got} vs dense {direct}");
+            assert!((got - direct).abs() < 1e-5 * largest, "{layout} mode ({nx}, {ny}): blocks {got} vs dense {direct}");
         }
     }
 
