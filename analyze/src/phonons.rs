@@ -185,7 +185,7 @@ fn deviations(positions: &[Vec3], cell: &PeriodicBox, l: usize) -> (f64, f64) {
 /// The relaxed T = 0 state of `params` (FIRE with the box, the settings of `pucker-simulate
 /// relax`): from the AFM state without jitter for a puckered sheet, which keeps its screw symmetry
 /// exactly; the flat lattice, already relaxed, for a pristine one (ε = 0).
-fn relaxed_state(params: ModelParams) -> Result<(ForceField, Vec<Vec3>, PeriodicBox), PhononError> {
+pub fn relaxed_state(params: ModelParams) -> Result<(ForceField, Vec<Vec3>, PeriodicBox), PhononError> {
     let mut field = ForceField::new(Lattice::new(params)?);
     let l = params.n_side as f64;
     let mut cell = PeriodicBox::new(l, l);
