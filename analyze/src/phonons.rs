@@ -404,6 +404,50 @@ impl Phonons {
     }
 }
 
+/// One wave vector of [`Phonons::bands`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct BandPoint {
+    /// Distance along the path from Γ (per node spacing).
+    pub path: f64,
+    /// The (twisted) Bloch wave vector (per node spacing).
+    pub q: [f64; 2],
+    /// `G` (Γ), `X` or `M` at a corner of the path.
+    pub corner: Option<&'static str>,
+    /// `ω_s` ascending, `sign(ω²)·√|ω²|` (a negative value is an unstable mode; the
+    /// translations are zero to the rounding of the finite differences).
+    pub omega: [f64; BLOCK],
+}
+
+/// The corners of the band path Γ–X–M–Γ through the zone of the 2 × 2 cell (per node spacing); Γ is
+/// written `G`.
+pub const BAND_PATH: [(&str, [f64; 2]); 4] = [("G", [0.0, 0.0]), ("X", [PI / 2.0, 0.0]), ("M", [PI / 2.0, PI / 2.0]), ("G", [0.0, 0.0])];
+
+impl Phonons {
+    /// The bands `ω_s(q)` along [`BAND_PATH`], `per_segment` steps per leg.
+    pub fn bands(&self, per_segment: usize) -> Vec<BandPoint> {
+        let mut out = Vec::new();
+        let mut path = 0.0;
+        for (leg, pair) in BAND_PATH.windows(2).enumerate() {
+            let ((from_name, a), (to_name, b)) = (pair[0], pair[1]);
+            let length = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+            // Every leg but the first starts where the last ended.
+            for step in usize::from(leg > 0)..=per_segment {
+                let f = step as f64 / per_segment as f64;
+                let q = [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])];
+                let corner = match step {
+                    0 => Some(from_name),
+                    s if s == per_segment => Some(to_name),
+                    _ => None,
+                };
+                let omega = self.squared_frequencies(q).map(|w2| w2.signum() * w2.abs().sqrt());
+                out.push(BandPoint { path: path + f * length, q, corner, omega });
+            }
+            path += length;
+        }
+        out
+    }
+}
+
 /// The harmonic height spectrum of a sheet of `n_side` nodes at its relaxed box, per unit
 /// temperature.
 #[derive(Clone, Debug, PartialEq)]
@@ -613,6 +657,23 @@ mod tests {
             // Stable everywhere on the grid of L_N = 16.
             ph.height_spectrum(16).expect("stable");
         }
+    }
+
+    #[test]
+    fn bands_follow_the_path_and_the_blocks() {
+        let ph = Phonons::relaxed(paper(Layout::Positive)).expect("phonons");
+        let bands = ph.bands(4);
+        // Three legs of 4 steps, the shared corners once: 13 points, Γ X M Γ at 0, 4, 8, 12.
+        assert_eq!(bands.len(), 13);
+        let corners: Vec<(usize, &str)> = bands.iter().enumerate().filter_map(|(i, b)| b.corner.map(|c| (i, c))).collect();
+        assert_eq!(corners, [(0, "G"), (4, "X"), (8, "M"), (12, "G")]);
+        assert!((bands[12].path - PI * (1.0 + FRAC_1_SQRT_2)).abs() < 1e-12);
+        // ω² back from ω equals the block's eigenvalues; the z translation sits at M = Q.
+        let w = ph.squared_frequencies(bands[6].q);
+        for (o, w2) in bands[6].omega.iter().zip(w) {
+            assert!((o * o.abs() - w2).abs() < 1e-9 * w2.abs().max(1.0));
+        }
+        assert!(bands[8].omega[0].abs() < 1e-2 && bands[8].omega[1] > 1.0, "{:?}", bands[8].omega);
     }
 
     #[test]

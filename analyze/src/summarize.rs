@@ -982,8 +982,21 @@ fn harmonic_table(groups: &BTreeMap<Key, Vec<RunData>>, out: &Path, report: &mut
         }
     }
     write_table(&out.join("harmonic_spectrum.csv"), &["layout", "n_side", "temperature", "q", "q_over_qth", "h2", "collapse"], &rows)?;
+    let mut bands = Vec::new();
+    for phonons in sheets.values().flatten() {
+        let layout = phonons.layout();
+        for point in phonons.bands(BAND_STEPS) {
+            for (branch, omega) in point.omega.iter().enumerate() {
+                bands.push(vec![layout.into(), point.path.into(), point.q[0].into(), point.q[1].into(), point.corner.unwrap_or("").into(), branch.into(), (*omega).into()]);
+            }
+        }
+    }
+    write_table(&out.join("phonon_bands.csv"), &["layout", "path", "qx", "qy", "corner", "branch", "omega"], &bands)?;
     Ok(())
 }
+
+/// Steps per leg of the phonon band path Γ–X–M–Γ in `phonon_bands.csv`.
+pub const BAND_STEPS: usize = 24;
 
 /// Every frame (before the discard) of the first run of each group and initial state; `run` is the
 /// run's index within its group.

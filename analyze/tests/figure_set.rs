@@ -92,18 +92,22 @@ fn full_fixture_writes_every_figure_it_has_data_for() {
         .map(|(n, _)| n.as_str())
         .collect();
     assert_eq!(written, WRITTEN);
-    // The only figure without data: the fixture has no finite-T height snapshot of negative dilations.
+    // The figures without data: the fixture has no finite-T height snapshot of negative dilations
+    // and no phonon_bands.csv (older than the phonon bands).
     let skipped: Vec<(&String, &String)> = got
         .iter()
         .filter_map(|(n, r)| r.as_ref().err().map(|e| (n, e)))
         .collect();
-    assert_eq!(skipped.len(), 1, "{skipped:?}");
+    assert_eq!(skipped.len(), 4, "{skipped:?}");
     assert_eq!(skipped[0].0, "fig3_snapshot_height_negative");
     assert!(
         skipped[0].1.contains("layout=negative and kind=height"),
         "{}",
         skipped[0].1
     );
+    for (name, needs) in &skipped[1..] {
+        assert!(name.starts_with("figS_phonon_bands_") && needs.contains("phonon_bands.csv"), "{name}: {needs}");
+    }
     assert!(out.path().join("exponents.md").is_file());
     // Nothing else in the directory: no temporary files left behind.
     let files = std::fs::read_dir(out.path()).unwrap().count();

@@ -196,6 +196,12 @@ static FIGURES: &[FigureSpec] = &[
         build: Build::EachLayout(spectrum::collapse),
     },
     FigureSpec {
+        stem: "figS_phonon_bands",
+        drawn_from: "`phonon_bands.csv`",
+        content: "phonon bands ω_s(q) of the relaxed T = 0 state (12 branches of the 2 × 2 cell, docs/model.md §5.5) along Γ–X–M–Γ, thin lines at X and M; for the puckered sheets q is the screw-twisted Bloch vector (heights at q + (π/2, π/2))",
+        build: Build::EachLayout(spectrum::bands),
+    },
+    FigureSpec {
         stem: exponents::NAME,
         drawn_from: "`fss/exponents.csv`",
         content: "table of γ/ν, α/ν, β/ν, ν, ν (hyperscaling), the ln L amplitude and T_c(∞) per layout ± err beside the 2D Ising values; the same table as `exponents.md`",

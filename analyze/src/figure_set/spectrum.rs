@@ -111,6 +111,43 @@ pub(super) fn collapse(inp: &Inputs, name: &str, layout: Layout) -> Result<Plann
     Ok(Planned::plot(fig, format!("rows with layout={} and values in column collapse of spectrum.csv", layout.name())))
 }
 
+/// The phonon bands of the relaxed T = 0 state along Γ–X–M–Γ (`phonon_bands.csv`, docs/model.md
+/// §5.5): one line per branch (ascending ω), thin lines at the corners X and M.
+pub(super) fn bands(inp: &Inputs, name: &str, layout: Layout) -> Result<Planned> {
+    let (t, idx) = match inp.phonon_bands.need(&["layout", "path", "corner", "branch", "omega"]) {
+        Ok(v) => v,
+        Err(needs) => return Ok(Planned::skip(name, needs)),
+    };
+    let mut branches: BTreeMap<u32, (Vec<f64>, Vec<f64>)> = BTreeMap::new();
+    let mut corners: Vec<(String, f64)> = Vec::new();
+    for row in t.rows() {
+        if t.layout(row, idx[0])? != layout {
+            continue;
+        }
+        let (path, corner, branch, omega) = (t.num(row, idx[1])?, t.field(row, idx[2]), t.int(row, idx[3])?, t.num(row, idx[4])?);
+        let line = branches.entry(branch).or_default();
+        line.0.push(path);
+        line.1.push(omega);
+        if branch == 0 && (corner == "X" || corner == "M") {
+            corners.push((corner.to_string(), path));
+        }
+    }
+    let top = branches.values().flat_map(|b| b.1.iter().copied()).filter(|w| w.is_finite()).fold(0.0, f64::max);
+    // Under the screw symmetry q is the twisted Bloch vector (docs/model.md §5.5).
+    let title = match layout {
+        Layout::Pristine => format!("Phonon bands — {}, relaxed T = 0 state, 2 × 2 cell", describe(layout)),
+        _ => format!("Phonon bands — {}, T = 0; heights at q + (π/2, π/2)", describe(layout)),
+    };
+    let mut fig = Figure::new(name, title, notation::BAND_PATH, notation::OMEGA);
+    for (branch, (x, y)) in branches {
+        fig.series.push(Series::line("", x, y).with_key(SeriesKey::new(&format!("branch_{}", branch + 1)).layout(layout)));
+    }
+    for (corner, x) in corners {
+        fig.series.push(Series::reference("", vec![x, x], vec![0.0, top], &format!("corner_{corner}")));
+    }
+    Ok(Planned::plot(fig, format!("rows with layout={} in phonon_bands.csv", layout.name())))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

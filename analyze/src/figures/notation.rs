@@ -32,3 +32,7 @@ pub const STEP: &str = "step";
 pub const M_ST: &str = "m_{st}";
 /// Linear size `L` (spins per side).
 pub const SIZE: &str = "L";
+/// Distance along the band path Γ–X–M–Γ, in radians per lattice spacing.
+pub const BAND_PATH: &str = "path Γ–X–M–Γ (rad/a; X at π/2, M at π)";
+/// Phonon frequency `ω` (units of √(κ̂/(m a0²))).
+pub const OMEGA: &str = "ω";
