@@ -5,9 +5,10 @@
 //!
 //! ## The state and its symmetry
 //!
-//! The state is the relaxed sheet of [`SUPERCELL`] × [`SUPERCELL`] nodes (FIRE with the box, the
-//! settings of `pucker-simulate relax`, from the AFM state without jitter, so that it keeps the
-//! symmetry exactly), at its relaxed box: lattice spacing `a = Lx/L_N`. The topology (dilation
+//! The state is the relaxed sheet of [`SUPERCELL`] × [`SUPERCELL`] nodes ([`relaxed_state`]: FIRE
+//! with the box, the settings of `pucker-simulate relax`, from the AFM state without jitter for a
+//! puckered sheet, so that it keeps its symmetry exactly; the flat lattice for a pristine one), at
+//! its relaxed box: lattice spacing `a = Lx/L_N`. The topology (dilation
 //! sites at even `(i, j)`, the diagonal by the parity of `i + j`) repeats with the 2 × 2 cell,
 //! origins `R = (2m, 2n)` in node units, basis nodes `κ = (i mod 2) + 2 (j mod 2)` at `τ_κ`.
 //! The flat pristine sheet is invariant under the cell translations `T`. The buckled AFM state is
@@ -60,8 +61,6 @@ use pucker::init::{InitialState, Rng, initial_positions};
 use pucker::lattice::{Lattice, Layout, ModelError, ModelParams};
 use pucker_simulate::relax::{MinimizerSettings, relax};
 use std::f64::consts::{PI, TAU};
-#[cfg(test)]
-use std::f64::consts::FRAC_1_SQRT_2;
 
 use crate::observables::spectrum::radial_bin;
 use crate::observables::{RadialBin, fft_wavenumber};
@@ -502,6 +501,7 @@ impl HarmonicSpectrum {
 mod tests {
     use super::*;
     use nalgebra::DMatrix;
+    use std::f64::consts::FRAC_1_SQRT_2;
 
     fn paper(layout: Layout) -> ModelParams {
         ModelParams::paper(SUPERCELL, layout)
