@@ -1,12 +1,12 @@
 #!/bin/sh
-# Regenerates the single-run sections of docs/accuracy.md: builds examples/accuracy.rs in release and runs it (about 10 minutes of
+# Regenerates the single-run sections of docs/accuracy.md: builds validation/examples/accuracy.rs in release and runs it (about 10 minutes of
 # one core; the machine's load, which the throughput column feels, is recorded before and after).
-# Then appends the FIRE/L-BFGS relaxation section from examples/minimizers.rs (a few minutes more).
+# Then appends the FIRE/L-BFGS relaxation section from validation/examples/minimizers.rs (a few minutes more).
 # Usage: docs/make-accuracy.sh [PRODUCTION_TIME]   (default 1000 time units per run)
 set -eu
 cd "$(dirname "$0")/.."
 production="${1:-1000}"
-cargo build --release --example accuracy --example minimizers
+cargo build --release -p pucker-validation --example accuracy --example minimizers
 exe="${CARGO_TARGET_DIR:-target}/release/examples/accuracy"
 load_before="$(cut -d' ' -f1-3 /proc/loadavg)"
 "$exe" "$production" > docs/accuracy.md.tmp

@@ -25,8 +25,8 @@ use std::path::{Path, PathBuf};
 
 /// Top-level folders of the repository whose paths are checked; `shared` is the project's shared
 /// folder outside the repository, listed so that citing it fails.
-const ROOTS: [&str; 11] =
-    [".ci", "analyze", "data-schema", "docs", "examples", "scripts", "shared", "simulate", "src", "studies", "tests"];
+const ROOTS: [&str; 12] =
+    [".ci", "analyze", "data-schema", "docs", "examples", "scripts", "shared", "simulate", "src", "studies", "tests", "validation"];
 
 /// File extensions that make a plain-text word a path.
 const EXTENSIONS: [&str; 20] = [

@@ -98,7 +98,7 @@ fn check_calibration(sets: Vec<Vec<PathBuf>>, root: &Path, expect: &str) {
 }
 
 #[test]
-#[ignore = "calibration (about 20 s in release): cargo test --release --test error_calibration -- --ignored"]
+#[ignore = "calibration (about 20 s in release): cargo test -p pucker-validation --release --test error_calibration -- --ignored"]
 fn single_run_block_errors_match_the_scatter_of_independent_runs() {
     // 32 runs of 150 000 steps, a frame every 50: 2250 frames after the discard, cut into blocks of
     // ≥ 10 τ_int of the slowest observable (m², τ_int ≈ 600 steps = 12 frames here, its estimate
@@ -109,7 +109,7 @@ fn single_run_block_errors_match_the_scatter_of_independent_runs() {
 }
 
 #[test]
-#[ignore = "calibration (about 20 s in release): cargo test --release --test error_calibration -- --ignored"]
+#[ignore = "calibration (about 20 s in release): cargo test -p pucker-validation --release --test error_calibration -- --ignored"]
 fn run_jackknife_errors_match_the_scatter_of_independent_sets() {
     // 32 sets of 8 independent runs of 20 000 steps (≈ 30 τ_int of m² each; the run jackknife needs
     // independent runs, not long ones): each set's jackknife over its 8 runs.

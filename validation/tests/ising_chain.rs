@@ -8,7 +8,7 @@
 //! T_c(∞) = 2/ln(1+√2) (both methods) and ν = 1 within 3σ, α/ν consistent with 0 with the ln L form
 //! preferred, and every fit ok. Temperatures are in Ising units (any consistent unit works). The seeds
 //! (7000 + …) were not used while tuning the analysis. Opt-in:
-//! `cargo test --release --test ising_chain -- --ignored` (about a minute).
+//! `cargo test -p pucker-validation --release --test ising_chain -- --ignored` (about a minute).
 
 #[path = "support/gsd_writer.rs"]
 mod gsd_writer;
@@ -48,7 +48,7 @@ fn grid(l: usize) -> Vec<f64> {
 }
 
 #[test]
-#[ignore = "validation suite (a minute in release): cargo test --release --test ising_chain -- --ignored"]
+#[ignore = "validation suite (a minute in release): cargo test -p pucker-validation --release --test ising_chain -- --ignored"]
 fn reduce_summarize_fss_recovers_2d_ising_from_gsd() {
     let dir = tempfile::tempdir().expect("tempdir");
     let sizes = [8usize, 12, 16, 24, 32, 48];

@@ -15,7 +15,7 @@
 //! the data hold the static pattern there) the mean over runs ± its standard error must hold the
 //! harmonic value within 4σ plus 2 %.
 //!
-//! Opt-in (about 30 s in debug, a few in release): `cargo test --release --test phonons_md -- --ignored`.
+//! Opt-in (about 30 s in debug, a few in release): `cargo test -p pucker-validation --release --test phonons_md -- --ignored`.
 
 use pucker::energy::ForceField;
 use pucker::init::Rng;
@@ -71,7 +71,7 @@ fn check(layout: Layout, seed: u64) {
 }
 
 #[test]
-#[ignore = "low-T MD validation (a few seconds in release): cargo test --release --test phonons_md -- --ignored"]
+#[ignore = "low-T MD validation (a few seconds in release): cargo test -p pucker-validation --release --test phonons_md -- --ignored"]
 fn low_temperature_md_follows_the_harmonic_spectrum() {
     check(Layout::Positive, 100);
     check(Layout::Pristine, 1000);

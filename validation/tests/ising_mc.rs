@@ -225,7 +225,7 @@ fn grid(l: usize) -> Vec<f64> {
 }
 
 #[test]
-#[ignore = "validation suite (about a minute in debug): cargo test --test ising_mc -- --ignored"]
+#[ignore = "validation suite (about a minute in debug): cargo test -p pucker-validation --test ising_mc -- --ignored"]
 fn ising_exponents_from_multi_histogram_finite_size_scaling() {
     // Wolff MC at L = 8 … 48 on a temperature grid around T_c; per size, multi-histogram reweighting
     // gives χ'(T), C(T) and U_L(T) as continuous curves; errors by the jackknife over 10 blocks (block j

@@ -265,7 +265,7 @@ fn mean_and_error(per_run: &[f64]) -> (f64, f64) {
 /// 3 combined standard errors of the mean over runs, for each of four states. Prints the table of
 /// docs/engines.md.
 #[test]
-#[ignore = "opt-in NPT cross-engine validation (cargo test --release --test engines -- --ignored npt)"]
+#[ignore = "opt-in NPT cross-engine validation (cargo test -p pucker-validation --release --test engines -- --ignored npt)"]
 fn npt_averages_agree_between_pucker_and_lammps() {
     if !have_lammps("npt_averages_agree_between_pucker_and_lammps") {
         return;

@@ -1,0 +1,10 @@
+//! Cross-crate validation of pucker, kept out of the crates it checks so that their dependency
+//! trees stay their own (the core and the simulator build and test without the analysis stack).
+//!
+//! - `tests/`: the whole chain on the 2D Ising class (`ising_chain`, `ising_mc`), error bars
+//!   against independent MD runs (`error_calibration`), the harmonic height spectrum against
+//!   low-T MD (`phonons_md`), pucker against LAMMPS (`engines`); the long ones are `#[ignore]`d
+//!   and run in release by `.ci/run`;
+//! - `examples/`: the accuracy studies behind `docs/accuracy.md` (`accuracy`, `minimizers`).
+//!
+//! The library itself is empty.
