@@ -8,6 +8,8 @@
 
 use std::fmt;
 
+use crate::geometry::{PeriodicBox, Vec3};
+
 /// Which sites carry dilations and which of them buckle (docs/model.md §1, §4).
 ///
 /// The one layout type of the workspace: files, flags and tables spell it by [`Layout::name`]
@@ -304,6 +306,21 @@ impl Lattice {
         let l = self.n_side();
         (0..self.n_nodes()).map(|n| [(n % l) as f64, (n / l) as f64, 0.0]).collect()
     }
+
+    /// The largest in-plane component of a bond in units of its box side,
+    /// `max over bonds and a ∈ {x, y} of |d_a|/L_a` with `d` the minimum-image separation.
+    ///
+    /// The minimum-image convention joins each bond to the right image of its partner only while
+    /// every true component stays below `L_a/2`: past it the separation jumps to the other image,
+    /// the energy with it, and the sheet is no longer the lattice's. Scaling nodes with the box
+    /// leaves the value unchanged (1/L_N for the flat reference sheet); it grows when the box
+    /// shrinks under bonds that keep their length by folding, as small sheets do at high T.
+    pub fn bond_extent(&self, positions: &[Vec3], cell: &PeriodicBox) -> f64 {
+        self.bonds.iter().fold(0.0, |m, b| {
+            let d = cell.separation(positions[b.i as usize], positions[b.j as usize]);
+            m.max(d[0].abs() / cell.lx).max(d[1].abs() / cell.ly)
+        })
+    }
 }
 
 /// Whether node n carries a dilation: `i` and `j` both even (the "(0,2)" tiling).
@@ -358,6 +375,21 @@ fn spin_sites(layout: Layout, l: usize) -> Vec<SpinSite> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn bond_extent_is_the_largest_bond_component_over_its_box_side() {
+        let lattice = Lattice::new(ModelParams::paper(4, Layout::Positive)).expect("valid parameters");
+        let mut positions = lattice.reference_positions();
+        // Flat reference sheet: every bond spans one spacing of a box of 4 along x or y, or both.
+        assert_eq!(lattice.bond_extent(&positions, &PeriodicBox::new(4.0, 4.0)), 0.25);
+        // Scaled with the box: unchanged.
+        let scaled: Vec<Vec3> = positions.iter().map(|r| [0.625 * r[0], 0.625 * r[1], r[2]]).collect();
+        assert_eq!(lattice.bond_extent(&scaled, &PeriodicBox::new(2.5, 2.5)), 0.25);
+        // Node 0 moved by +0.9 along x: its bond to node 3 (x = 3, across the boundary) spans
+        // 4 − 3 + 0.9 = 1.9 of 4; the one to node 1 only 0.1.
+        positions[0][0] += 0.9;
+        assert!((lattice.bond_extent(&positions, &PeriodicBox::new(4.0, 4.0)) - 1.9 / 4.0).abs() < 1e-15);
+    }
 
     /// The lattices of every layout valid at `L_N = n`, in the order pristine, positive, negative
     /// (the puckered ones only when n is a multiple of 4).

@@ -59,6 +59,9 @@ pub enum Command {
         /// Overwrite an existing --out (without it, an existing trajectory is never replaced).
         #[arg(long, conflicts_with = "resume")]
         force: bool,
+        /// Print the summary (steps, A0, the drift of the conserved quantity) as one JSON object.
+        #[arg(long)]
+        json: bool,
         /// Worker threads (results do not depend on it) [default: 1 below L_N = 64, all cores from it].
         #[arg(long)]
         threads: Option<usize>,
@@ -171,7 +174,7 @@ pub fn run(cli: Cli) -> Result<String, SimError> {
                 )
             })
         }
-        Command::Run { config, resume, force, threads, sheet, md, relax } => {
+        Command::Run { config, resume, force, json, threads, sheet, md, relax } => {
             let settings = Settings { sheet, md, relax };
             let cfg = RunConfig::resolve(settings_with_file(settings, config.as_ref())?.with_relaxed_state()?, false)?;
             if cfg.out.exists() && !resume && !force {
@@ -179,10 +182,16 @@ pub fn run(cli: Cli) -> Result<String, SimError> {
             }
             let threads = threads.unwrap_or_else(|| crate::threads::default_threads(cfg.model.n_side, crate::threads::cores()));
             let s = crate::threads::pool(threads)?.install(|| crate::run::run_command(&cfg, resume))?;
+            if json {
+                return Ok(serde_json::to_string(&s).unwrap_or_default());
+            }
             if s.complete_already {
                 return Ok(format!("{} is complete already ({} steps, A0 = {:.6}): nothing to do", s.out, s.steps, s.relaxed_area));
             }
-            Ok(format!("{} {} steps, A0 = {:.6}\nwrote {}", if s.resumed { "resumed;" } else { "ran" }, s.steps, s.relaxed_area, s.out))
+            let drift = s.conserved.map_or(String::new(), |c| {
+                format!(", conserved quantity drifted by at most {:.3e} ({:.3e} relative, {:.3e} N_f·T)", c.max_drift, c.relative, c.per_thermal_energy)
+            });
+            Ok(format!("{} {} steps, A0 = {:.6}{drift}\nwrote {}", if s.resumed { "resumed;" } else { "ran" }, s.steps, s.relaxed_area, s.out))
         }
         Command::Export { engine, config, json, sheet, md, relax } => {
             let settings = settings_with_file(Settings { sheet, md, relax }, config.as_ref())?;

@@ -34,6 +34,14 @@ use crate::relax::{Relaxation, relax};
 /// stretches bonds by a fraction of a spacing, `~k·a0²/2` per node, five orders above the floor.
 pub const DRIFT_FLOOR: f64 = 1e-6;
 
+/// The largest [`Lattice::bond_extent`] a run accepts at a sample: a bond's in-plane component over
+/// its box side. The minimum-image convention fails at ½ (the bond jumps to its partner's other
+/// image, and the energy with it); the margin of 0.05 box sides is what a bond may move between
+/// two samples. Sheets that keep their shape stay near 1/L_N: measured up to 0.38 at L_N = 4 and
+/// T = 1 and 0.25 at L_N = 8 and T = 3, whose box shrinks under bonds that fold (docs/accuracy.md,
+/// "Stability at the extremes").
+pub const MAX_BOND_EXTENT: f64 = 0.45;
+
 /// Tool name written into every output.
 pub const TOOL_NAME: &str = "pucker-simulate";
 /// Tool version written into every output.
@@ -206,7 +214,7 @@ fn finished(cfg: &RunConfig) -> Result<RunSummary, SimError> {
             cfg.out.display(), info.config_toml, cfg.to_toml()
         )));
     }
-    Ok(RunSummary { out: cfg.out.display().to_string(), steps: cfg.steps, relaxed_area: info.relaxed_area, resumed: false, complete_already: true })
+    Ok(RunSummary { out: cfg.out.display().to_string(), steps: cfg.steps, relaxed_area: info.relaxed_area, resumed: false, complete_already: true, conserved: None })
 }
 
 /// The relaxed state stored in a `relax` output: positions, box, energy and the initial state it
@@ -278,7 +286,40 @@ pub struct RunSummary {
     pub resumed: bool,
     /// Whether `--resume` found the run complete and did nothing.
     pub complete_already: bool,
+    /// The drift of the conserved quantity over the steps this command computed (absent when it
+    /// computed none).
+    pub conserved: Option<ConservedDrift>,
 }
+
+/// How far the integrator's conserved quantity (H' of MTK NPT, K + U of NVE; [`crate::md::Thermo`])
+/// strayed from its value at the step a command started from, over the samples it wrote (every
+/// thermo sample and frame).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ConservedDrift {
+    /// H'_0, at the start (step 0, or the checkpoint a resumed run continued from).
+    pub start: f64,
+    /// max |H'(t) − H'_0| over the samples.
+    pub max_drift: f64,
+    /// max |H'(t) − H'_0| / |H'_0|.
+    pub relative: f64,
+    /// max |H'(t) − H'_0| / (N_f·T), in units of the thermal energy the blow-up limit is built on.
+    pub per_thermal_energy: f64,
+}
+
+impl ConservedDrift {
+    fn new(start: f64) -> ConservedDrift {
+        ConservedDrift { start, max_drift: 0.0, relative: 0.0, per_thermal_energy: 0.0 }
+    }
+
+    /// Take the sample `value` of H' into the maximum; `thermal` = N_f·T.
+    fn record(&mut self, value: f64, thermal: f64) {
+        let d = (value - self.start).abs();
+        if d > self.max_drift {
+            *self = ConservedDrift { start: self.start, max_drift: d, relative: d / self.start.abs(), per_thermal_energy: d / thermal };
+        }
+    }
+}
+
 
 /// `pucker-simulate run`: relax (or read `--from`), then NPT/NVE with streamed output; a progress
 /// bar on a terminal.
@@ -333,9 +374,11 @@ pub fn run_with_progress(cfg: &RunConfig, resume: bool, progress: Option<&indica
     let mut md = Integrator::new(cfg.integrator, ForceField::with_compute(lattice, cfg.compute), &state);
     let precision = if cfg.f64_positions { PositionPrecision::F64 } else { PositionPrecision::F32 };
     let reference = md.thermo(&state).conserved;
+    let thermal_energy = md.dof() * cfg.temperature;
+    let mut drift = ConservedDrift::new(reference);
     // A run whose conserved quantity moves by more than the whole thermal energy N_f·T has blown
     // up; the floor keeps the limit above round-off as T → 0 (see DRIFT_FLOOR).
-    let blow_up = md.dof() * cfg.temperature + DRIFT_FLOOR * (cfg.model.n_side * cfg.model.n_side) as f64 * cfg.model.k;
+    let blow_up = thermal_energy + DRIFT_FLOOR * (cfg.model.n_side * cfg.model.n_side) as f64 * cfg.model.k;
     if let Some(bar) = progress {
         bar.inc(state.step);
     }
@@ -353,10 +396,21 @@ pub fn run_with_progress(cfg: &RunConfig, resume: bool, progress: Option<&indica
         let th = md.thermo(state);
         if !th.conserved.is_finite() || (th.conserved - reference).abs() > blow_up {
             return Err(SimError::Unstable(format!(
-                "at step {step} the conserved quantity moved by {:.3e} (more than N_f·T + {DRIFT_FLOOR}·N·k = {blow_up:.3e}); reduce --dt",
+                "at step {step} the conserved quantity moved by {:.3e} (more than N_f·T + {DRIFT_FLOOR:e}·N·k = {blow_up:.3e}); reduce --dt",
                 th.conserved - reference
             )));
         }
+        let extent = md.field().lattice().bond_extent(&state.positions, &state.cell);
+        if extent > MAX_BOND_EXTENT {
+            return Err(SimError::Unstable(format!(
+                "at step {step} a bond spans {extent:.3} of the box side (box {:.4} × {:.4}, limit {MAX_BOND_EXTENT}): the sheet \
+                 has folded until its bonds reach across half the box, where the minimum-image convention joins them to the \
+                 wrong image; the sheet is too small for this temperature (raise --n-side or lower --temperature) or the time \
+                 step too large (reduce --dt)",
+                state.cell.lx, state.cell.ly
+            )));
+        }
+        drift.record(th.conserved, thermal_energy);
         let time = step as f64 * cfg.integrator.dt;
         // Every frame gets the thermo sample of its step, so its energy is known to the analysis.
         if thermo_due || frame_due {
@@ -403,7 +457,7 @@ pub fn run_with_progress(cfg: &RunConfig, resume: bool, progress: Option<&indica
         md.step(&mut state);
         if !md.evaluation().energy.is_finite() {
             outcome = Err(SimError::Unstable(format!(
-                "non-finite energy at step {} (a triangle degenerated or the time step {} is too large)",
+                "at step {} the energy is not finite: the time step {} is too large (or a triangle degenerated); reduce --dt",
                 state.step, cfg.integrator.dt
             )));
             break;
@@ -424,5 +478,5 @@ pub fn run_with_progress(cfg: &RunConfig, resume: bool, progress: Option<&indica
         return Err(SimError::Unstable(format!("{reason}; the trajectory up to then is kept in {}", partial.display())));
     }
     let out = writer.finish_file()?;
-    Ok(RunSummary { out: out.display().to_string(), steps: state.step, relaxed_area: a0, resumed: was_resumed, complete_already: false })
+    Ok(RunSummary { out: out.display().to_string(), steps: state.step, relaxed_area: a0, resumed: was_resumed, complete_already: false, conserved: Some(drift) })
 }

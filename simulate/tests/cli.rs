@@ -237,6 +237,46 @@ fn run_from_a_relaxed_file_takes_the_sheet_from_it() {
 }
 
 #[test]
+fn run_reports_the_drift_of_the_conserved_quantity() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let args = ["run", "--n-side", "8", "--steps", "400", "--thermo-every", "20", "--frame-every", "100"];
+    let text = ok(dir.path(), &[&args[..], &["--json", "--out", "j.mcap"]].concat());
+    let v: serde_json::Value = serde_json::from_str(text.trim()).expect("one JSON object");
+    let c = &v["conserved"];
+    let number = |key: &str| c[key].as_f64().unwrap_or_else(|| panic!("conserved.{key} in {text}"));
+    // The same maximum over the file's thermo samples, recomputed from the file.
+    let h: Vec<f64> = records(&dir.path().join("j.mcap")).iter().filter_map(|r| if let Record::Thermo(t) = r { Some(t.conserved) } else { None }).collect();
+    let max_drift = h.iter().map(|x| (x - h[0]).abs()).fold(0.0, f64::max);
+    assert_eq!((number("start"), number("max_drift")), (h[0], max_drift), "{text}");
+    assert_eq!(number("relative"), max_drift / h[0].abs());
+    // At the default dt = 0.001 and T = 0.2 H' strays by ~5e-5 N_f·T (tests/stability.rs).
+    let thermal = (3 * 64 - 3) as f64 * 0.2;
+    assert!(number("per_thermal_energy") < 1e-3 && (number("per_thermal_energy") - max_drift / thermal).abs() < 1e-12, "{text}");
+    let plain = ok(dir.path(), &[&args[..], &["--out", "t.mcap"]].concat());
+    assert!(plain.contains(&format!("conserved quantity drifted by at most {max_drift:.3e}")), "{plain}");
+}
+
+#[test]
+fn a_box_smaller_than_twice_a_bond_stops_before_any_frame_is_written() {
+    // The relaxed L_N = 4 sheet (box ≈ 4.07, bonds ≈ 1) in half its box: its bonds span about half
+    // the box side, past run::MAX_BOND_EXTENT, where the minimum-image convention would pick the
+    // wrong images. The run must refuse at step 0, before writing a frame the model cannot represent.
+    let dir = tempfile::tempdir().expect("tempdir");
+    ok(dir.path(), &["relax", "--n-side", "4", "--out", "r.mcap"]);
+    let recs = records(&dir.path().join("r.mcap"));
+    let (Some(Record::RunInfo(info)), Some(Record::Checkpoint(c))) = (recs.first(), recs.last()) else { panic!("layout") };
+    let mut w = pucker_schema::TrajectoryWriter::create_file(dir.path().join("small.mcap"), info, &Default::default()).expect("create");
+    w.write_checkpoint(&pucker_schema::Checkpoint { lx: 0.5 * c.lx, ly: 0.5 * c.ly, ..c.clone() }).expect("write");
+    w.finish_file().expect("finish");
+    let out = simulate(dir.path(), &["run", "--from", "small.mcap", "--steps", "100", "--out", "t.mcap"]);
+    assert_eq!(out.status.code(), Some(4));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("at step 0 a bond spans 0.") && stderr.contains("minimum-image convention") && stderr.contains("t.mcap.partial"), "{stderr}");
+    let kept = records(&dir.path().join("t.mcap.partial"));
+    assert!(matches!(kept[0], Record::RunInfo(_)) && !kept.iter().any(|r| matches!(r, Record::Frame(_) | Record::Thermo(_))), "{kept:?}");
+}
+
+#[test]
 fn temperatures_near_zero_raise_no_false_alarm() {
     // The blow-up limit N_f·T is 2e-18 here, far below the round-off and FIRE residual of the
     // conserved quantity (~1e-7 measured); the documented floor (DRIFT_FLOOR·N·k) holds it.
