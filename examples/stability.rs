@@ -2,12 +2,14 @@
 //! its Markdown (run it with `scripts/stability.sh`).
 //!
 //! For every L_N, temperature T and kernel precision (f64, f32), short `pucker-simulate run`s (MTK
-//! NPT, positive layout, from the relaxed AFM state, every other setting the default) at
+//! NPT, positive layout, from the relaxed AFM state (tiled from L_N = 24 for the large sheets),
+//! every other setting the default) at
 //! dt = 0.0005·2^k, k = 0, 1, …, up to the first dt at which the run stops (or `MAX_DT`). Each cell
 //! records whether it completed, the relative drift of the conserved quantity H' (max |H'(t) −
 //! H'(0)|/|H'(0)| over 50 thermo samples), the message and step of a stop, whether the file (complete
 //! or `OUT.partial`) read back and reduced, and whether every frame and sample is finite
-//! (`tests/support/stability.rs`).
+//! (`tests/support/stability.rs`). Per size it also prints the velocity-Verlet limit 2/ω_max of the
+//! relaxed state and the wall time.
 //!
 //! Usage: `stability [L_N:STEPS,…]` (default `4:4000,8:4000,192:1000,384:500`); one thread
 //! (`RAYON_NUM_THREADS=1` is set by the script); progress goes to stderr.
@@ -15,13 +17,13 @@
 #[path = "../tests/support/stability.rs"]
 mod stability;
 
-use stability::{COMPUTES, Cell, Outcome, TEMPERATURES, relaxed_state, run_cell};
+use stability::{COMPUTES, Cell, Outcome, TEMPERATURES, relaxed_state, run_cell, verlet_limit};
 use std::time::Instant;
 
 /// The first time step of each ladder; each next one doubles it.
 const FIRST_DT: f64 = 0.0005;
 /// The last rung tried when nothing stops before it.
-const MAX_DT: f64 = 0.256;
+const MAX_DT: f64 = 0.128;
 
 /// `L_N:STEPS,…`.
 fn sizes(arg: &str) -> Result<Vec<(usize, u64)>, String> {
@@ -80,12 +82,14 @@ fn main() {
     let mut problems = Vec::new();
     let mut stops = Vec::new();
     let mut timings = Vec::new();
+    let mut limits = Vec::new();
     println!("| L_N | steps | T | kernel | {} | first stopping dt |", dts.iter().map(|dt| format!("dt = {dt}")).collect::<Vec<_>>().join(" | "));
     println!("|---|---|---|---|{}---|", "---|".repeat(dts.len()));
     for &(n_side, steps) in &sizes {
         let t0 = Instant::now();
         let relaxed = relaxed_state(dir.path(), n_side);
         let relax_s = t0.elapsed().as_secs_f64();
+        limits.push(format!("L_N = {n_side}: {:.4}", verlet_limit(&relaxed, n_side)));
         let mut cells = 0;
         for &temperature in &TEMPERATURES {
             for &compute in &COMPUTES {
@@ -112,7 +116,7 @@ fn main() {
                 println!("| {n_side} | {steps} | {} | {compute} | {} | {first} |", temperature_name(temperature), row.join(" | "));
             }
         }
-        timings.push(format!("L_N = {n_side}: relaxation {relax_s:.1} s, {cells} cells of {steps} steps {:.1} s", t0.elapsed().as_secs_f64() - relax_s));
+        timings.push(format!("L_N = {n_side}: relaxed state {relax_s:.1} s, {cells} cells of {steps} steps {:.1} s", t0.elapsed().as_secs_f64() - relax_s));
     }
     println!();
     println!("Stopped cells (the last kept thermo sample's step; frames kept in `OUT.partial`; the message `pucker-simulate` prints after its name):");
@@ -131,6 +135,8 @@ fn main() {
             println!("- {p}");
         }
     }
+    println!();
+    println!("Velocity-Verlet limit 2/ω_max of the relaxed state (`verlet_limit`): {}.", limits.join(", "));
     println!();
     println!("Wall time (one thread): {}; {:.0} s in all.", timings.join("; "), started.elapsed().as_secs_f64());
 }

@@ -2,8 +2,8 @@
 # The stability matrix of docs/accuracy.md ("Stability at the extremes", issue 13 item 7): builds
 # examples/stability.rs in release and runs every cell (L_N, T, f64/f32 kernel, the dt ladder
 # 0.0005·2^k up to the first stopping dt) on one thread at nice 10, printing the Markdown tables.
-# About 15 minutes of one core with the default sizes; scratch trajectories live in a temporary
-# folder and are deleted cell by cell.
+# About 8 minutes of one core with the default sizes (7.6 min measured on the shared 2-core
+# machine); scratch trajectories live in a temporary folder and are deleted cell by cell.
 # Usage: bash scripts/stability.sh [L_N:STEPS,…]   (default 4:4000,8:4000,192:1000,384:500)
 set -euo pipefail
 cd "$(dirname "$0")/.."

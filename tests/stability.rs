@@ -12,8 +12,8 @@ use stability::{COMPUTES, Cell, TEMPERATURES, relaxed_state, run_cell};
 
 /// The default time step of `pucker-simulate run`.
 const DEFAULT_DT: f64 = 0.001;
-/// The ladder: the default, 4× and 16× it, and 64× (past the stability limit of the stiffest bond
-/// modes, ω_max·dt ≈ 2 near dt ≈ 0.07–0.1 for k = 100).
+/// The ladder: the default, 4× and 16× it, and 64×, 0.82 of the velocity-Verlet limit 2/ω_max =
+/// 0.0785 of these sheets (the second test).
 const LADDER: [f64; 4] = [DEFAULT_DT, 0.004, 0.016, 0.064];
 /// Steps per cell.
 const STEPS: u64 = 1500;
@@ -22,7 +22,7 @@ const STEPS: u64 = 1500;
 /// nodes and spring constant k = 100: `c·N_f·T + 1e-8·N·k`.
 ///
 /// `c = 200·dt²` is the splitting's O(dt²) error of H' at a thermal state (measured ≈ 50·dt² for
-/// dt ≤ 0.016 at T ≥ 1e-6, and 80–130·dt² at dt = 0.064, where ω_max·dt ≈ 1.5–1.9). Above T = 1 a
+/// dt ≤ 0.016 at T ≥ 1e-6, and 80–130·dt² at dt = 0.064, where ω_max·dt = 1.63). Above T = 1 a
 /// triangle of these small sheets now and then passes close to collinear (|N| down to 0.01 of its
 /// rest value at L_N = 4, T = 3), where the bending force ~κ̂/|N| spikes and H' jumps by a few per
 /// cent of N_f·T whatever the dt (measured 0.03–0.05): there `c` is at least 0.1. The second term is
@@ -81,6 +81,7 @@ fn a_cold_sheet_is_stable_below_the_verlet_limit_and_reported_unstable_above_it(
     let dir = tempfile::tempdir().expect("tempdir");
     let relaxed = relaxed_state(dir.path(), 8);
     let dt_c = stability::verlet_limit(&relaxed, 8);
+    eprintln!("L_N = 8: velocity-Verlet limit 2/ω_max = {dt_c:.5}");
     assert!((0.05..0.15).contains(&dt_c), "dt_c = {dt_c}: ω_max = 2/dt_c of bonds with k = 100 is 13–40");
     for compute in COMPUTES {
         let below = run_cell(dir.path(), &relaxed, Cell { n_side: 8, temperature: 1e-12, compute, dt: 0.9 * dt_c, steps: STEPS });

@@ -70,12 +70,38 @@ pub struct Outcome {
     pub readable: Result<(), String>,
 }
 
-/// Relax the sheet of side `n_side` into `dir/relaxed-L{n_side}.mcap` (the start of every cell of that size).
+/// Sheets larger than this, with a side that is a multiple of it, start from its relaxed state
+/// tiled (exactly stationary: the relaxed state is periodic in the smaller box), so that the
+/// matrix does not spend minutes in FIRE (over 6 min at L_N = 384 on the loaded 2-core machine).
+pub const TILE: usize = 24;
+
+/// The relaxed state of the sheet of side `n_side`, written to `dir/relaxed-L{n_side}.mcap` (the
+/// start of every cell of that size): relaxed by `pucker-simulate relax`, or tiled from [`TILE`].
 pub fn relaxed_state(dir: &Path, n_side: usize) -> PathBuf {
     let out = dir.join(format!("relaxed-L{n_side}.mcap"));
-    let sheet = SheetSettings { n_side: Some(n_side), layout: Some(LAYOUT), out: Some(out.clone()), ..SheetSettings::default() };
+    let relax_size = if n_side > TILE && n_side.is_multiple_of(TILE) { TILE } else { n_side };
+    let relaxed = dir.join(format!("relaxed-L{relax_size}.mcap"));
+    let sheet = SheetSettings { n_side: Some(relax_size), layout: Some(LAYOUT), out: Some(relaxed.clone()), ..SheetSettings::default() };
     let cfg = RunConfig::resolve(Settings { sheet, ..Settings::default() }, true).expect("relax configuration");
     relax_command(&cfg, false).expect("relaxation");
+    if relax_size == n_side {
+        return out;
+    }
+    let records: Vec<Record> = TrajectoryReader::open(&relaxed).expect("relaxed state").map(|r| r.expect("record")).collect();
+    let (Some(Record::RunInfo(small)), Some(Record::Checkpoint(c))) = (records.first(), records.last()) else { panic!("run info, then the relaxed state") };
+    let m = n_side / TILE;
+    let mut positions = Vec::with_capacity(3 * n_side * n_side);
+    for node in 0..n_side * n_side {
+        let (i, j) = (node % n_side, node / n_side);
+        let k = 3 * ((i % TILE) + TILE * (j % TILE));
+        positions.extend([c.positions[k] + (i / TILE) as f64 * c.lx, c.positions[k + 1] + (j / TILE) as f64 * c.ly, c.positions[k + 2]]);
+    }
+    let copies = (m * m) as f64;
+    let info = pucker_schema::RunInfo { n_side: n_side as u32, relaxed_area: small.relaxed_area * copies, relaxed_energy: small.relaxed_energy * copies, ..small.clone() };
+    let mut w = pucker_schema::TrajectoryWriter::create_file(&out, &info, &Default::default()).expect("create the tiled state");
+    let (lx, ly) = (m as f64 * c.lx, m as f64 * c.ly);
+    w.write_checkpoint(&pucker_schema::Checkpoint { lx, ly, velocities: vec![0.0; positions.len()], positions, ..Default::default() }).expect("write");
+    w.finish_file().expect("finish");
     out
 }
 
