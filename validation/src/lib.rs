@@ -7,4 +7,10 @@
 //!   and run in release by `.ci/run`;
 //! - `examples/`: the accuracy studies behind `docs/accuracy.md` (`accuracy`, `minimizers`).
 //!
-//! The library itself is empty.
+//! The library holds what several of them share: an independent 2D Ising Monte Carlo
+//! ([`ising`]), a GSD writer for HOOMD-style test files ([`gsd_writer`]) and one cell of the
+//! stability matrix ([`stability`]).
+
+pub mod gsd_writer;
+pub mod ising;
+pub mod stability;

@@ -10,10 +10,8 @@
 //! (7000 + …) were not used while tuning the analysis. Opt-in:
 //! `cargo test -p pucker-validation --release --test ising_chain -- --ignored` (about a minute).
 
-#[path = "support/gsd_writer.rs"]
-mod gsd_writer;
-#[path = "support/ising.rs"]
-mod ising;
+use pucker_validation::gsd_writer;
+use pucker_validation::ising;
 
 use gsd_writer::GsdWriter;
 use ising::{Ising, Schedule, critical_temperature, staggered};

@@ -1,8 +1,7 @@
-//! The 2D Ising sampler of `support/ising.rs` against exact results, and the statistics chain of
+//! The 2D Ising sampler of `src/ising.rs` against exact results, and the statistics chain of
 //! `pucker_analyze::stats` recovering the 2D Ising exponents from it.
 
-#[path = "support/ising.rs"]
-mod ising;
+use pucker_validation::ising;
 
 use ising::{
     Ising, Schedule, critical_temperature, onsager_energy_per_spin, staggered,

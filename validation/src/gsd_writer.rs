@@ -3,9 +3,6 @@
 //! `configuration/box` (6 × f32), `particles/N` (u32), `particles/position` (N × 3 f32) and the
 //! logged potential energy `log/md/compute/ThermodynamicQuantities/potential_energy` (f64), the name
 //! HOOMD-blue 3–4 write. The whole file is kept in memory and written once by [`GsdWriter::finish`].
-//!
-//! Included from test crates with `#[path = "support/gsd_writer.rs"] mod gsd_writer;`.
-#![allow(dead_code)]
 
 use pucker_simulate::export::gsd::{Chunk, ChunkData, file};
 use std::path::Path;

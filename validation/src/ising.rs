@@ -9,9 +9,6 @@
 //! The toolkit measures the *staggered* magnetization of antiferromagnetic order; since the square
 //! lattice is bipartite, `s_ab → s_ab (−1)^(a+b)` maps a ferromagnetic configuration onto an
 //! antiferromagnetic one of the same energy with `J → −J` ([`staggered`]).
-//!
-//! Included from test crates with `#[path = "support/ising.rs"] mod ising;`.
-#![allow(dead_code)] // each including test crate uses a different part of this file
 
 use pucker::init::Rng;
 
