@@ -17,6 +17,13 @@ fi
 python3 -c "import mcap, mcap_protobuf, pytest, gsd, numpy, pyarrow, polars, pandas" 2>/dev/null \
   || python3 -m pip install -q mcap mcap-protobuf-support pytest gsd numpy pyarrow polars pandas
 
+# polars is for pucker-analyze alone: the core and the simulator build without it.
+for crate in pucker pucker-simulate; do
+  if cargo tree -q -p "$crate" -e normal --prefix none | grep -qE '^polars(-[a-z-]+)? '; then
+    echo "$crate depends on polars (only pucker-analyze may)" >&2
+    exit 1
+  fi
+done
 cargo nextest run --workspace --features pucker-analyze/h5md --no-fail-fast
 # The HOOMD export check and the table check run the binaries (already built for the integration tests).
 cargo build -q --workspace --features pucker-analyze/h5md --bins

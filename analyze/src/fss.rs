@@ -23,39 +23,12 @@
 use std::fmt::Display;
 use std::path::Path;
 
-use crate::csv::{CsvTable, write_table};
+use crate::summary_schema::{self as schema, write_rows};
 use pucker::Layout;
 use crate::error::AnalyzeError;
 use crate::stats::{Estimate, fit_corrected_power_law, fit_line, fit_offset_power_law, fit_power_law, fit_tc_scaling, nu_from_hyperscaling};
-use crate::table::{ColumnKind, ColumnRef, TableSpec, col, write_csv, write_parquet};
-
-/// The exponent table (`exponents.csv` and `exponents.parquet`, the same columns): `layout`,
-/// `sizes` (the L_N fitted, space-separated), then for each fit of [`FIT_COLUMNS`] its value,
-/// `_err`, `_chi2`, `_dof` and `_status` (`ok` or `failed: reason`; a failed value is empty in the
-/// CSV and missing in Parquet), and `c_max_preferred`.
-pub fn exponents_table() -> &'static TableSpec {
-    static SPEC: std::sync::OnceLock<TableSpec> = std::sync::OnceLock::new();
-    SPEC.get_or_init(|| {
-        // Column names are built once per process and live as long as it.
-        let name = |s: String| -> &'static str { Box::leak(s.into_boxed_str()) };
-        let mut columns = vec![
-            col("layout", ColumnKind::Text, "1", "pristine, positive or negative"),
-            col("sizes", ColumnKind::Text, "1", "the L_N fitted, space-separated"),
-        ];
-        for (n, _) in &FIT_COLUMNS {
-            let unit = if n.starts_with("tc_") { "temperature" } else { "1" };
-            columns.extend([
-                col(n, ColumnKind::OptionalF64, unit, "the fitted value (docs/summary-format.md)"),
-                col(name(format!("{n}_err")), ColumnKind::OptionalF64, unit, "its error"),
-                col(name(format!("{n}_chi2")), ColumnKind::OptionalF64, "1", "χ² of its fit"),
-                col(name(format!("{n}_dof")), ColumnKind::U64, "1", "degrees of freedom of its fit"),
-                col(name(format!("{n}_status")), ColumnKind::Text, "1", "ok, or failed: reason"),
-            ]);
-        }
-        columns.push(col("c_max_preferred", ColumnKind::Text, "1", "log or power (likelihood-ratio test, 95 %), empty when either fit failed"));
-        TableSpec { name: "exponents", version: 3, columns: Box::leak(columns.into_boxed_slice()) }
-    })
-}
+use crate::table::{self, frame, values, write_csv, write_parquet};
+use polars::prelude::DataFrame;
 
 /// The 95 % quantile of χ² with one degree of freedom: the drop in χ² the extra exponent of
 /// `c0 + c1 L^{α/ν}` must beat for that form to be preferred over `c0 + c1 ln L`.
@@ -152,27 +125,32 @@ struct Peak {
     q: [Estimate; 4], // tc_l, chi_prime_max, c_max, abs_m_at_tc
 }
 
-/// The layout in row `r`, column `c` of `t`, or an error naming the file and line.
-fn layout_at(t: &CsvTable, r: usize, c: usize) -> Result<Layout, AnalyzeError> {
-    t.rows[r][c].parse().map_err(|e| AnalyzeError::Data(format!("{}: line {}: {e}", t.path, r + 2)))
+/// The layouts of a summary table read by [`table::read_csv`], or an error naming the file and line.
+fn layouts(path: &Path, t: &DataFrame) -> Result<Vec<Layout>, AnalyzeError> {
+    let names = table::texts(path, t, "layout")?;
+    // Line r + 2: the header is line 1 and our tables have one record per line.
+    names.iter().enumerate().map(|(r, n)| n.parse().map_err(|e| AnalyzeError::Data(format!("{}: line {}: {e}", path.display(), r + 2)))).collect()
+}
+
+/// Sizes of an integer column of a summary table.
+fn sizes(path: &Path, t: &DataFrame, name: &str) -> Result<Vec<usize>, AnalyzeError> {
+    let v = table::u64s(path, t, name)?;
+    v.into_iter().map(|n| usize::try_from(n).map_err(|_| AnalyzeError::Data(format!("{}: column `{name}`: {n} is not a size", path.display())))).collect()
+}
+
+/// A float column of a summary table, NaN where missing.
+fn floats(path: &Path, t: &DataFrame, name: &str) -> Result<Vec<f64>, AnalyzeError> {
+    Ok(table::optional_f64s(path, t, name)?.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect())
 }
 
 fn read_peaks(path: &Path) -> Result<Vec<Peak>, AnalyzeError> {
-    let t = CsvTable::read(path).map_err(AnalyzeError::Data)?;
-    let col = |n: &str| t.column(n).map_err(AnalyzeError::Data);
-    let (lc, nc) = (col("layout")?, col("n_side")?);
+    let t = table::read_csv(path, &schema::PEAKS)?;
+    let (layout, n_side) = (layouts(path, &t)?, sizes(path, &t, "n_side")?);
     let names = ["tc_l", "chi_prime_max", "c_max", "abs_m_at_tc"];
-    let cols: Vec<(usize, usize)> = names.iter().map(|n| Ok((col(n)?, col(&format!("{n}_err"))?))).collect::<Result<_, AnalyzeError>>()?;
-    let mut out = Vec::new();
-    for r in 0..t.rows.len() {
-        let n_side = t.rows[r][nc].parse().map_err(|_| AnalyzeError::Data(format!("{}: line {}: bad n_side", t.path, r + 2)))?;
-        let mut q = [Estimate { value: f64::NAN, error: f64::NAN }; 4];
-        for (k, &(v, e)) in cols.iter().enumerate() {
-            q[k] = Estimate { value: t.float(r, v).map_err(AnalyzeError::Data)?.unwrap_or(f64::NAN), error: t.float(r, e).map_err(AnalyzeError::Data)?.unwrap_or(f64::NAN) };
-        }
-        out.push(Peak { layout: layout_at(&t, r, lc)?, n_side, q });
-    }
-    Ok(out)
+    let cols: Vec<(Vec<f64>, Vec<f64>)> = names.iter().map(|n| Ok((floats(path, &t, n)?, floats(path, &t, &format!("{n}_err"))?))).collect::<Result<_, AnalyzeError>>()?;
+    Ok((0..t.height())
+        .map(|r| Peak { layout: layout[r], n_side: n_side[r], q: std::array::from_fn(|k| Estimate { value: cols[k].0[r], error: cols[k].1[r] }) })
+        .collect())
 }
 
 /// A Binder crossing of two sizes.
@@ -192,25 +170,22 @@ fn read_crossings(dir: &Path) -> Result<(Vec<CrossingRow>, Covariances), Analyze
     if !path.exists() {
         return Ok((rows, cov));
     }
-    let int = |t: &CsvTable, r: usize, c: usize| t.rows[r][c].parse::<usize>().map_err(|_| AnalyzeError::Data(format!("{}: line {}: column `{}`: not a size", t.path, r + 2, t.header[c])));
-    let t = CsvTable::read(&path).map_err(AnalyzeError::Data)?;
-    let col = |n: &str| t.column(n).map_err(AnalyzeError::Data);
-    let (lc, c1, c2, tc, te) = (col("layout")?, col("n_side_1")?, col("n_side_2")?, col("temperature")?, col("temperature_err")?);
-    for r in 0..t.rows.len() {
-        let value = t.float(r, tc).map_err(AnalyzeError::Data)?.unwrap_or(f64::NAN);
-        let error = t.float(r, te).map_err(AnalyzeError::Data)?.unwrap_or(f64::NAN);
-        rows.push(CrossingRow { layout: layout_at(&t, r, lc)?, sizes: (int(&t, r, c1)?, int(&t, r, c2)?), t: Estimate { value, error } });
+    let t = table::read_csv(&path, &schema::CROSSINGS)?;
+    let (layout, n1, n2) = (layouts(&path, &t)?, sizes(&path, &t, "n_side_1")?, sizes(&path, &t, "n_side_2")?);
+    let (value, error) = (floats(&path, &t, "temperature")?, floats(&path, &t, "temperature_err")?);
+    for r in 0..t.height() {
+        rows.push(CrossingRow { layout: layout[r], sizes: (n1[r], n2[r]), t: Estimate { value: value[r], error: error[r] } });
     }
     let cov_path = dir.join("crossings_covariance.csv");
     if cov_path.exists() {
-        let t = CsvTable::read(&cov_path).map_err(AnalyzeError::Data)?;
-        let col = |n: &str| t.column(n).map_err(AnalyzeError::Data);
-        let (lc, cc) = (col("layout")?, col("covariance")?);
-        let ns = [col("n_side_1")?, col("n_side_2")?, col("n_side_3")?, col("n_side_4")?];
-        for r in 0..t.rows.len() {
-            let n: Vec<usize> = ns.iter().map(|&c| int(&t, r, c)).collect::<Result<_, _>>()?;
-            if let Some(v) = t.float(r, cc).map_err(AnalyzeError::Data)? {
-                cov.insert((layout_at(&t, r, lc)?, n[0], n[1], n[2], n[3]), v);
+        let t = table::read_csv(&cov_path, &schema::CROSSINGS_COVARIANCE)?;
+        let layout = layouts(&cov_path, &t)?;
+        let ns = ["n_side_1", "n_side_2", "n_side_3", "n_side_4"].map(|c| sizes(&cov_path, &t, c));
+        let [n1, n2, n3, n4] = ns;
+        let (n1, n2, n3, n4) = (n1?, n2?, n3?, n4?);
+        for (r, v) in table::optional_f64s(&cov_path, &t, "covariance")?.into_iter().enumerate() {
+            if let Some(v) = v {
+                cov.insert((layout[r], n1[r], n2[r], n3[r], n4[r]), v);
             }
         }
     }
@@ -343,13 +318,13 @@ pub fn fss(summary_dir: &Path, out: &Path, opts: &FssOptions) -> Result<Vec<Expo
         });
     }
     write_exponents(out, &results)?;
-    write_table(&out.join("fits.csv"), &["layout", "n_side", "quantity", "value", "value_err", "fit_value"], &fit_rows)?;
+    write_rows(out, &schema::FITS, &fit_rows)?;
     Ok(results)
 }
 
 /// The fits of [`Exponents`] in table order: (column prefix, accessor).
 type FitColumn = (&'static str, fn(&Exponents) -> &Fitted);
-const FIT_COLUMNS: [FitColumn; 10] = [
+pub(crate) const FIT_COLUMNS: [FitColumn; 10] = [
     ("gamma_over_nu", |e| &e.gamma_over_nu),
     ("alpha_over_nu", |e| &e.alpha_over_nu),
     ("c_max_background", |e| &e.c_max_background),
@@ -362,7 +337,7 @@ const FIT_COLUMNS: [FitColumn; 10] = [
     ("tc_crossings", |e| &e.tc_crossings),
 ];
 
-/// `exponents.csv`, `.json` and `.parquet` (the CSV and Parquet copies: [`exponents_table`]).
+/// `exponents.csv`, `.json` and `.parquet` (the CSV and Parquet copies: [`schema::exponents_table`]).
 fn write_exponents(out: &Path, results: &[Exponents]) -> Result<(), AnalyzeError> {
     let text = |f: &dyn Fn(&Exponents) -> String| -> Vec<String> { results.iter().map(f).collect() };
     let layout = text(&|e| e.layout.name().to_string());
@@ -379,15 +354,18 @@ fn write_exponents(out: &Path, results: &[Exponents]) -> Result<(), AnalyzeError
         statuses.push(results.iter().map(|e| get(e).status.replace(',', ";")).collect());
     }
     let preferred = text(&|e| e.c_max_preferred.clone());
-    let mut refs = vec![ColumnRef::Text(&layout), ColumnRef::Text(&sizes)];
+    let mut columns = vec![values(layout), values(sizes)];
     for k in 0..FIT_COLUMNS.len() {
-        refs.extend(floats[3 * k..3 * k + 3].iter().map(|c| ColumnRef::OptionalF64(c)));
-        refs.push(ColumnRef::U64(&dofs[k]));
-        refs.push(ColumnRef::Text(&statuses[k]));
+        columns.extend(floats[3 * k..3 * k + 3].iter().map(values));
+        columns.push(values(&dofs[k]));
+        columns.push(values(&statuses[k]));
     }
-    refs.push(ColumnRef::Text(&preferred));
-    write_csv(&out.join("exponents.csv"), exponents_table(), &refs)?;
-    write_parquet(&out.join("exponents.parquet"), exponents_table(), &refs)?;
+    columns.push(values(preferred));
+    let spec = schema::exponents_table();
+    let path = out.join("exponents.parquet");
+    let mut df = frame(&path, spec, columns)?;
+    write_csv(&out.join("exponents.csv"), &mut df)?;
+    write_parquet(&path, spec, &mut df)?;
     let json = serde_json::json!({ "exponents": results, "ising_2d": ISING_2D.iter().map(|(k, v)| (k.to_string(), *v)).collect::<std::collections::BTreeMap<_, _>>() });
     let text = serde_json::to_string_pretty(&json).unwrap_or_default() + "\n";
     crate::table::write_bytes_atomic(&out.join("exponents.json"), text.as_bytes())?;

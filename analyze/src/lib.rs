@@ -24,4 +24,5 @@ pub mod reduce;
 pub mod stats;
 pub mod study;
 pub mod summarize;
+pub mod summary_schema;
 pub mod table;

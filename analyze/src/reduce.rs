@@ -36,7 +36,11 @@
 //!   next frame and on the joins; pool workers never wait on a channel or a join of ours, so the
 //!   pool always drains: there is no cycle (the deadlock of issue 10 was pipelines running *inside*
 //!   the pool, blocked on channels while their reader threads waited for a free worker).
-//! - Nothing here depends on which thread ran what: the tables are the same bytes for any `threads`.
+//! - Each pipeline thread writes its run's tables itself, with polars (crate::table): the
+//!   writers run single-threaded on that thread, not in rayon's pool nor polars' own pool
+//!   (`POLARS_MAX_THREADS`), so no rayon worker waits on them.
+//! - Nothing here depends on which thread ran what: the tables are the same bytes for any `threads`
+//!   (and any `RAYON_NUM_THREADS` or `POLARS_MAX_THREADS`).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -40,7 +40,7 @@ use pucker::Layout;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use crate::csv::{Cell, write_table};
+use crate::summary_schema::{self as schema, Cell, write_rows};
 use crate::error::AnalyzeError;
 use crate::observables::{EnergySource, RadialBin, ThermalScale};
 use crate::stats::autocorrelation::BLOCK_TAU_FACTOR;
@@ -49,8 +49,8 @@ use crate::stats::{
     integrated_autocorrelation, jackknife, jackknife_covariance, jackknife_vec, merge_groups, split_into_blocks,
     steepest_crossing, temperature_spacing,
 };
-use crate::observables::FramesTable;
 use crate::table::{self, RunMetadata};
+use polars::prelude::{DataType, IntoLazy, LazyFrame, PlRefPath, ScanArgsParquet, col, lit};
 
 /// Reweighted points carried by fewer effective frames than this are marked unreliable.
 pub const MIN_EFFECTIVE_FRAMES: f64 = 100.0;
@@ -123,7 +123,8 @@ struct RunData {
     samples: Vec<Sample>,
     area: Vec<f64>,
     taus: RunTaus,
-    frames: FramesTable,
+    /// Every frame's step, potential energy and m_st (before the discard), for the traces.
+    trace: Trace,
     spectrum: Option<Vec<RadialBin>>,
 }
 
@@ -197,14 +198,15 @@ fn load_run(meta_path: &Path, opts: &SummarizeOptions) -> Result<Option<RunData>
         return Ok(None); // a relaxed T = 0 state: snapshots only
     }
     let frames_path = dir.join(format!("{stem}.frames.parquet"));
-    let frames = table::read_frames_table(&frames_path)?;
-    table::check_against_metadata(&meta, meta_path, table::FRAMES_TABLE.name, &frames_path, frames.len())?;
-    let skip = ((frames.len() as f64) * opts.discard).floor() as usize;
-    if frames.len() - skip < 2 {
-        return Err(AnalyzeError::Data(format!("{}: {} frames, {} after discarding {}: too few", meta_path.display(), frames.len(), frames.len() - skip, opts.discard)));
+    let (trace, area) = scan_frames(&frames_path)?;
+    let n = trace.step.len();
+    table::check_against_metadata(&meta, meta_path, table::FRAMES_TABLE.name, &frames_path, n)?;
+    let skip = ((n as f64) * opts.discard).floor() as usize;
+    if n - skip < 2 {
+        return Err(AnalyzeError::Data(format!("{}: {n} frames, {} after discarding {}: too few", meta_path.display(), n - skip, opts.discard)));
     }
-    let samples: Vec<Sample> = (skip..frames.len()).map(|i| Sample { energy: frames.energy[i], m: frames.m_st[i] }).collect();
-    let area = frames.area[skip..].to_vec();
+    let samples: Vec<Sample> = (skip..n).map(|i| Sample { energy: trace.energy[i], m: trace.m_st[i] }).collect();
+    let area = area[skip..].to_vec();
     let taus = RunTaus::of(&samples, &area);
     let spectrum_path = dir.join(format!("{stem}.spectrum.parquet"));
     let spectrum = if spectrum_path.exists() {
@@ -215,10 +217,31 @@ fn load_run(meta_path: &Path, opts: &SummarizeOptions) -> Result<Option<RunData>
         None
     };
     let a0 = meta.relaxed_area.or(opts.a0);
-    Ok(Some(RunData { meta, a0, temperature, samples, area, taus, frames, spectrum }))
+    Ok(Some(RunData { meta, a0, temperature, samples, area, taus, trace, spectrum }))
 }
 
-/// Per-group observables in a fixed order (see [`OBSERVABLES`]).
+/// Step, potential energy and m_st of every frame of a run.
+struct Trace {
+    step: Vec<u64>,
+    energy: Vec<f64>,
+    m_st: Vec<f64>,
+}
+
+/// The columns of a frames table that summarize uses (step, energy, m_st, area), by a lazy polars
+/// scan of the Parquet file (only these columns are read), after checking the file's table tag.
+fn scan_frames(path: &Path) -> Result<(Trace, Vec<f64>), AnalyzeError> {
+    table::parquet_rows(path, &table::FRAMES_TABLE)?;
+    let args = ScanArgsParquet { glob: false, ..ScanArgsParquet::default() };
+    let df = PlRefPath::try_from_path(path)
+        .and_then(|p| LazyFrame::scan_parquet(p, args))
+        .and_then(|lf| lf.select([col("step"), col("energy"), col("m_st"), col("area")]).collect())
+        .map_err(table::polars_error(path))?;
+    let trace = Trace { step: table::u64s(path, &df, "step")?, energy: table::f64s(path, &df, "energy")?, m_st: table::f64s(path, &df, "m_st")? };
+    Ok((trace, table::f64s(path, &df, "area")?))
+}
+
+/// Per-group observables in the order of their columns in [`schema::OBSERVABLES`]: m2, abs_m, m4,
+/// chi, chi_prime, heat_capacity, binder, area_ratio, energy_per_node (each followed there by its error).
 fn observables(groups: &[Group<'_>], n_spins: f64, n_nodes: f64, t: f64, a0: Option<f64>) -> Result<Vec<f64>, StatsError> {
     let samples: Vec<&[Sample]> = groups.iter().map(|g| g.0).collect();
     let avg = Averages::of_groups(&samples)?;
@@ -236,8 +259,6 @@ fn observables(groups: &[Group<'_>], n_spins: f64, n_nodes: f64, t: f64, a0: Opt
         avg.energy / n_nodes,
     ])
 }
-
-const OBSERVABLES: [&str; 9] = ["m2", "abs_m", "m4", "chi", "chi_prime", "heat_capacity", "binder", "area_ratio", "energy_per_node"];
 
 /// Contiguous blocks of one run for its jackknife ([`block_count`] of them, by [`block_ranges`]).
 fn blocks_of(run: &RunData, wanted: usize) -> Result<Vec<Group<'_>>, StatsError> {
@@ -297,14 +318,7 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
     report.groups = groups.len();
     phase("averages and α_T");
 
-    // Ensemble averages per (layout, L_N, T).
-    let mut header = vec!["layout", "n_side", "temperature", "n_runs", "n_frames"];
-    let err_names: Vec<String> = OBSERVABLES.iter().map(|o| format!("{o}_err")).collect();
-    for (o, e) in OBSERVABLES.iter().zip(&err_names) {
-        header.push(o);
-        header.push(e);
-    }
-    header.extend(["tau_int_m2", "tau_int_energy", "tau_int_area", "a0", "short_run", "error_method", "n_groups"]);
+    // Ensemble averages per (layout, L_N, T): the columns of schema::OBSERVABLES.
     let mut rows = Vec::new();
     // (layout, L_N) → (T, ⟨A⟩/A0, error, runs) points.
     let mut area_series: BTreeMap<(Layout, usize), Vec<[f64; 4]>> = BTreeMap::new();
@@ -348,7 +362,7 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
         heat.entry((*layout, *n_side)).or_default().push((*t, est[5].value));
         m2_series.entry((*layout, *n_side)).or_default().push([*t, est[0].value, est[0].error]);
     }
-    write_table(&out.join("observables.csv"), &header, &rows)?;
+    write_rows(out, &schema::OBSERVABLES, &rows)?;
 
     // α_T by finite differences of ⟨A⟩/A0 over each size's temperature grid.
     let mut alpha_rows = Vec::new();
@@ -370,7 +384,7 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
             alpha.entry((*layout, *n_side)).or_default().push([t[i], d.value, d.error]);
         }
     }
-    write_table(&out.join("alpha_t.csv"), &["layout", "n_side", "temperature", "alpha_t", "alpha_t_err", "n_runs", "error_method"], &alpha_rows)?;
+    write_rows(out, &schema::ALPHA_T, &alpha_rows)?;
 
     coupling_table(&groups, &alpha, &m2_series, out)?;
 
@@ -386,10 +400,10 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
             if ok == Some(false) && c.is_finite() {
                 report.notes.push(format!("spacing: {layout} L_N = {n_side}: T = {t} → {:.4} is wider than the {:.4} its histograms allow", next.unwrap_or(f64::NAN), needed.unwrap_or(f64::NAN)));
             }
-            spacing_rows.push(vec![layout.into(), (*n_side).into(), t.into(), c.into(), needed.into(), next.into(), ok.map(u64::from).map_or(Cell::Float(None), Cell::Int)]);
+            spacing_rows.push(vec![layout.into(), (*n_side).into(), t.into(), c.into(), needed.into(), next.into(), ok.map(u64::from).into()]);
         }
     }
-    write_table(&out.join("spacing.csv"), &["layout", "n_side", "temperature", "heat_capacity", "max_spacing", "spacing", "spacing_ok"], &spacing_rows)?;
+    write_rows(out, &schema::SPACING, &spacing_rows)?;
 
     // Pristine theory curve (docs/model.md §6) over the data's temperature range.
     let any = groups.values().next().map(|r| &r[0].meta);
@@ -400,7 +414,7 @@ pub fn summarize(dirs: &[PathBuf], out: &Path, opts: &SummarizeOptions) -> Resul
             let t = t_min + (t_max - t_min) * i as f64 / 49.0;
             vec![t.into(), pristine_alpha_t(m.k, m.kappa, t).into()]
         }).collect();
-        write_table(&out.join("theory_alpha_t.csv"), &["temperature", "alpha_t"], &theory)?;
+        write_rows(out, &schema::THEORY_ALPHA_T, &theory)?;
     }
 
     phase("reweighting, peaks and crossings");
@@ -454,7 +468,7 @@ fn coupling_table(groups: &BTreeMap<Key, Vec<RunData>>, alpha: &BTreeMap<(Layout
         };
         rows.push(row);
     }
-    write_table(&out.join("coupling.csv"), &["layout", "n_side", "g", "g_err", "chi2", "dof", "pristine_source", "status"], &rows)?;
+    write_rows(out, &schema::COUPLING, &rows)?;
     Ok(())
 }
 
@@ -496,29 +510,38 @@ fn export_snapshots(meta_path: &Path, dir: &Path, exported: &mut Vec<(Layout, us
     }
     exported.push(key);
     crate::lock::create_output_dir(dir)?;
-    let as_u64 = |c: &table::ColumnData| match c { table::ColumnData::U64(v) => v.clone(), _ => Vec::new() };
-    let as_f64 = |c: &table::ColumnData| match c {
-        table::ColumnData::F64(v) => v.clone(),
-        table::ColumnData::I64(v) => v.iter().map(|&x| x as f64).collect(),
-        _ => Vec::new(),
-    };
     let relaxed = t == 0.0;
     for (path, spec, kind) in [(&heights, &table::HEIGHT_MAPS_TABLE, if relaxed { "relaxed_height" } else { "height" }), (&spins, &table::SPIN_MAPS_TABLE, "spin")] {
         let data = table::read_parquet(path, spec)?;
-        let (step, ix, iy, value) = (as_u64(&data.columns[0]), as_u64(&data.columns[1]), as_u64(&data.columns[2]), as_f64(&data.columns[3]));
-        let Some(&last) = step.iter().max() else { continue };
+        let Some(last) = table::u64s(path, &data, "step")?.into_iter().max() else { continue };
+        // The last snapshot as the columns of schema::SNAPSHOT (the table's columns are step,
+        // x index, y index, value in spec order).
+        let [step, ix, iy, value] = [0, 1, 2, 3].map(|i| col(spec.columns[i].name));
+        let map = data
+            .lazy()
+            .filter(step.clone().eq(lit(last)))
+            .select([
+                lit(meta.layout.name()).alias("layout"),
+                // An integer literal is a dynamic integer to polars: cast it to the schema's type.
+                lit(meta.n_side as u64).cast(DataType::UInt64).alias("n_side"),
+                lit(t).alias("temperature"),
+                step,
+                lit(kind).alias("kind"),
+                ix.alias("ix"),
+                iy.alias("iy"),
+                value.cast(DataType::Float64).alias("value"),
+            ])
+            .collect()
+            .map_err(table::polars_error(path))?;
+        let values = table::f64s(path, &map, "value")?;
         // No spin maps of pristine sheets (no puckers) or of T = 0 states (fig. 1 shows their heights);
         // a tied spin has no colour on a ±1 map (the tie count is in the frames table).
-        if kind == "spin" && (meta.layout == Layout::Pristine || relaxed || (0..step.len()).any(|r| step[r] == last && value[r] == 0.0)) {
+        if kind == "spin" && (meta.layout == Layout::Pristine || relaxed || values.contains(&0.0)) {
             continue;
         }
-        let mut text = String::from("layout,n_side,temperature,step,kind,ix,iy,value\n");
-        let map = format!("{},{},{t},{last},{kind}", meta.layout, meta.n_side);
-        for r in (0..step.len()).filter(|&r| step[r] == last) {
-            text += &format!("{map},{},{},{:e}\n", ix[r], iy[r], value[r]);
-        }
-        let name = format!("{}_L{}_T{t}_{kind}.csv", meta.layout, meta.n_side);
-        table::write_bytes_atomic(&dir.join(name), text.as_bytes())?;
+        let name = dir.join(format!("{}_L{}_T{t}_{kind}.csv", meta.layout, meta.n_side));
+        let mut map = table::conform(&name, &schema::SNAPSHOT, &map)?;
+        table::write_csv(&name, &mut map)?;
     }
     Ok(())
 }
@@ -818,9 +841,8 @@ fn reweighted_tables(groups: &BTreeMap<Key, Vec<RunData>>, out: &Path, opts: &Su
         }
         sizes.push(size);
     }
-    write_table(&out.join("reweighted.csv"), &["layout", "n_side", "temperature", "chi_prime", "heat_capacity", "binder", "abs_m", "m2", "reliable"], &curve_rows)?;
-    write_table(&out.join("peaks.csv"), &["layout", "n_side", "tc_l", "tc_l_err", "chi_prime_max", "chi_prime_max_err", "c_max", "c_max_err", "abs_m_at_tc", "abs_m_at_tc_err",
-        "method", "search_lo", "search_hi", "error_method", "n_groups"], &peak_rows)?;
+    write_rows(out, &schema::REWEIGHTED, &curve_rows)?;
+    write_rows(out, &schema::PEAKS, &peak_rows)?;
     crossing_tables(&sizes, out, report)
 }
 
@@ -914,8 +936,8 @@ fn crossing_tables(sizes: &[SizeData], out: &Path, report: &mut SummaryReport) -
             }
         }
     }
-    write_table(&out.join("crossings.csv"), &["layout", "n_side_1", "n_side_2", "temperature", "temperature_err", "method", "error_method", "n_groups"], &rows)?;
-    write_table(&out.join("crossings_covariance.csv"), &["layout", "n_side_1", "n_side_2", "n_side_3", "n_side_4", "covariance"], &cov_rows)?;
+    write_rows(out, &schema::CROSSINGS, &rows)?;
+    write_rows(out, &schema::CROSSINGS_COVARIANCE, &cov_rows)?;
     Ok(())
 }
 
@@ -945,8 +967,8 @@ fn spectrum_table(groups: &BTreeMap<Key, Vec<RunData>>, out: &Path) -> Result<()
             }
         }
     }
-    write_table(&out.join("spectrum.csv"), &["layout", "n_side", "temperature", "q", "q_over_qth", "h2", "h2_err", "collapse"], &rows)?;
-    write_table(&out.join("kappa_r.csv"), &["layout", "n_side", "temperature", "q", "kappa_r", "kappa_r_err", "kappa_r_over_kappa"], &kappa_rows)?;
+    write_rows(out, &schema::SPECTRUM, &rows)?;
+    write_rows(out, &schema::KAPPA_R, &kappa_rows)?;
     Ok(())
 }
 
@@ -967,13 +989,13 @@ fn traces_table(groups: &BTreeMap<Key, Vec<RunData>>, disordered: &BTreeMap<Key,
             }
             seen.push(init.clone());
             let n = (n_side * n_side) as f64;
-            for i in 0..r.frames.len() {
+            for i in 0..r.trace.step.len() {
                 rows.push(vec![layout.into(), (*n_side).into(), (*t).into(), k.into(), init.as_str().into(),
-                    r.frames.step[i].into(), (r.frames.energy[i] / n).into(), r.frames.m_st[i].into()]);
+                    r.trace.step[i].into(), (r.trace.energy[i] / n).into(), r.trace.m_st[i].into()]);
             }
         }
     }
-    write_table(&out.join("traces.csv"), &["layout", "n_side", "temperature", "run", "init", "step", "energy_per_node", "m_st"], &rows)?;
+    write_rows(out, &schema::TRACES, &rows)?;
     Ok(())
 }
 

@@ -6,29 +6,33 @@
 //! On an error the partial file is removed. [`write_reduction`] writes the metadata file last: its
 //! presence means every table of the run is there.
 //!
-//! Parquet files use the low-level API of the `parquet` crate (no arrow): one row group, plain
-//! encoding, uncompressed, unsigned columns annotated `INTEGER(64, false)`, nullable columns
-//! `OPTIONAL`, and the key-value metadata `pucker.table = NAME/VERSION`. CSV files have one header
-//! line of column names; floats are written in Rust's shortest round-trip form (`0.1`, `1e-7`,
-//! `NaN`, `inf`), a missing value is an empty field. Both formats read back bit for bit.
-//! Output is deterministic: the same tables give the same bytes.
+//! A table is a polars [`DataFrame`] whose columns are those of its [`TableSpec`], in order, with
+//! the spec's types (`uint64`, `int64`, `float64`, `string`). **Parquet**: one row group, zstd
+//! compressed, column statistics (min, max, null count), and the key-value metadata
+//! `pucker.table = NAME/VERSION`. **CSV**: polars' writer: one header line of column names, floats
+//! in shortest round-trip form (`0.1`, `1e-7`, `NaN`, `inf`), a field quoted only where it holds a
+//! comma, quote or line break. **Missing vs NaN**, one rule for every table: a value that is not
+//! there (a frame without a time, a fit that failed) is *missing* — null in Parquet, an empty CSV
+//! field; NaN is a float like any other and is written as `NaN`. Both formats read back bit for bit.
+//!
+//! **Threads.** polars keeps its own thread pool (`POLARS_MAX_THREADS`, default one thread per
+//! core), separate from rayon's global pool. The writers here run single-threaded on the calling
+//! thread (Parquet with `set_parallel(false)`, CSV with one thread), so the bytes do not depend on
+//! any pool and no rayon worker ever waits on polars; `reduce` calls them from its file-pipeline
+//! threads and `summarize`/`fss` from the main thread, never from inside a rayon task. Reading
+//! (summarize's lazy scans) may use polars' pool; its results do not depend on the thread count.
 
 use crate::observables::{EnergySource, FramesTable, HeightSpectrumResult, RadialBin, SnapshotsResult};
-use parquet::basic::{LogicalType, Repetition, Type as PhysicalType};
-use parquet::column::reader::get_typed_column_reader;
-use parquet::data_type::{ByteArray, ByteArrayType, DoubleType, Int64Type};
-use parquet::errors::ParquetError;
-use parquet::file::metadata::KeyValue;
-use parquet::file::properties::{EnabledStatistics, WriterProperties};
-use parquet::file::reader::{FileReader, SerializedFileReader};
-use parquet::file::writer::SerializedFileWriter;
-use parquet::schema::types::Type;
+use polars::prelude::{
+    Column, CsvReadOptions, CsvWriter, DataFrame, DataType, KeyValueMetadata, NamedFrom, ParquetCompression, ParquetReader,
+    ParquetWriter, PlSmallStr, PolarsError, Schema, SerReader, SerWriter, Series, StatisticsOptions,
+};
 use pucker::lattice::{Layout, ModelParams, TOPOLOGY_RULE};
 use pucker::spins::SPIN_RULE;
 use pucker_schema::PartialFile;
 use serde::{Deserialize, Serialize};
 use std::fs::File;
-use std::io::{self, BufRead, BufReader, Write};
+use std::io::{self, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -46,19 +50,35 @@ pub enum ColumnKind {
     F64,
     /// 64-bit float that may be missing.
     OptionalF64,
-    /// UTF-8 text, never missing (names such as a layout; no commas, quotes or newlines, so that
-    /// the CSV copy needs no quoting).
+    /// Unsigned 64-bit integer that may be missing.
+    OptionalU64,
+    /// UTF-8 text, never missing (names such as a layout, a fit's status).
     Text,
 }
 
 impl ColumnKind {
-    /// Type name in the run metadata: `uint64`, `int64` or `float64`.
+    /// Type name in the run metadata: `uint64`, `int64`, `float64` or `string`.
     pub fn dtype(self) -> &'static str {
         match self {
-            ColumnKind::U64 => "uint64",
+            ColumnKind::U64 | ColumnKind::OptionalU64 => "uint64",
             ColumnKind::I64 => "int64",
             ColumnKind::F64 | ColumnKind::OptionalF64 => "float64",
             ColumnKind::Text => "string",
+        }
+    }
+
+    /// Whether values may be missing.
+    pub fn nullable(self) -> bool {
+        matches!(self, ColumnKind::OptionalF64 | ColumnKind::OptionalU64)
+    }
+
+    /// The polars type of its column.
+    pub fn data_type(self) -> DataType {
+        match self {
+            ColumnKind::U64 | ColumnKind::OptionalU64 => DataType::UInt64,
+            ColumnKind::I64 => DataType::Int64,
+            ColumnKind::F64 | ColumnKind::OptionalF64 => DataType::Float64,
+            ColumnKind::Text => DataType::String,
         }
     }
 }
@@ -158,90 +178,14 @@ pub const SPIN_MAPS_TABLE: TableSpec = TableSpec {
     ],
 };
 
-/// Column values borrowed for writing.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum ColumnRef<'a> {
-    /// Unsigned integers.
-    U64(&'a [u64]),
-    /// Signed integers.
-    I64(&'a [i64]),
-    /// Floats.
-    F64(&'a [f64]),
-    /// Floats that may be missing.
-    OptionalF64(&'a [Option<f64>]),
-    /// Text.
-    Text(&'a [String]),
-}
 
-impl ColumnRef<'_> {
-    fn kind(&self) -> ColumnKind {
-        match self {
-            ColumnRef::U64(_) => ColumnKind::U64,
-            ColumnRef::I64(_) => ColumnKind::I64,
-            ColumnRef::F64(_) => ColumnKind::F64,
-            ColumnRef::OptionalF64(_) => ColumnKind::OptionalF64,
-            ColumnRef::Text(_) => ColumnKind::Text,
-        }
-    }
-
-    fn len(&self) -> usize {
-        match self {
-            ColumnRef::U64(v) => v.len(),
-            ColumnRef::I64(v) => v.len(),
-            ColumnRef::F64(v) => v.len(),
-            ColumnRef::OptionalF64(v) => v.len(),
-            ColumnRef::Text(v) => v.len(),
-        }
-    }
-
-    fn write_csv_field(&self, row: usize, out: &mut impl Write) -> io::Result<()> {
-        match self {
-            ColumnRef::U64(v) => write!(out, "{}", v[row]),
-            ColumnRef::I64(v) => write!(out, "{}", v[row]),
-            ColumnRef::F64(v) => write!(out, "{:?}", v[row]),
-            ColumnRef::OptionalF64(v) => match v[row] {
-                Some(x) => write!(out, "{x:?}"),
-                None => Ok(()),
-            },
-            ColumnRef::Text(v) => out.write_all(v[row].as_bytes()),
-        }
-    }
-}
-
-/// Column values read back.
-#[derive(Clone, Debug, PartialEq)]
-pub enum ColumnData {
-    /// Unsigned integers.
-    U64(Vec<u64>),
-    /// Signed integers.
-    I64(Vec<i64>),
-    /// Floats.
-    F64(Vec<f64>),
-    /// Floats that may be missing.
-    OptionalF64(Vec<Option<f64>>),
-    /// Text.
-    Text(Vec<String>),
-}
-
-impl ColumnData {
-    fn empty(kind: ColumnKind) -> ColumnData {
-        match kind {
-            ColumnKind::U64 => ColumnData::U64(Vec::new()),
-            ColumnKind::I64 => ColumnData::I64(Vec::new()),
-            ColumnKind::F64 => ColumnData::F64(Vec::new()),
-            ColumnKind::OptionalF64 => ColumnData::OptionalF64(Vec::new()),
-            ColumnKind::Text => ColumnData::Text(Vec::new()),
-        }
-    }
-}
-
-/// A table read back: the columns of its spec, in spec order.
-#[derive(Clone, Debug, PartialEq)]
-pub struct TableData {
-    /// Rows.
-    pub rows: usize,
-    /// Columns in the order of the spec.
-    pub columns: Vec<ColumnData>,
+/// Values of one column, unnamed: [`frame`] names it after its spec (`values(&[1u64, 2])`,
+/// `values(&[Some(0.5), None])`, `values(&names)` for text).
+pub fn values<T, P: ?Sized>(v: T) -> Series
+where
+    Series: NamedFrom<T, P>,
+{
+    Series::new(PlSmallStr::EMPTY, v)
 }
 
 /// Why a table could not be written or read. Every variant names the file.
@@ -257,23 +201,13 @@ pub enum TableError {
         /// The error.
         source: io::Error,
     },
-    /// The Parquet library rejected the file or the data.
+    /// polars rejected the file or the data (not Parquet, a CSV field that does not parse, …).
     #[error("{}: {source}", path.display())]
-    Parquet {
+    Polars {
         /// The file.
         path: PathBuf,
         /// The error.
-        source: ParquetError,
-    },
-    /// A CSV line that does not parse.
-    #[error("{}:{line}: {message}", path.display())]
-    Csv {
-        /// The file.
-        path: PathBuf,
-        /// 1-based line number.
-        line: usize,
-        /// What is wrong.
-        message: String,
+        source: PolarsError,
     },
     /// The file is readable but is not the expected table (missing column, wrong type, …).
     #[error("{}: {message}", path.display())]
@@ -297,8 +231,9 @@ fn io_error<'a>(path: &'a Path, action: &'static str) -> impl FnOnce(io::Error) 
     move |source| TableError::Io { path: path.to_path_buf(), action: action.into(), source }
 }
 
-fn parquet_error(path: &Path) -> impl FnOnce(ParquetError) -> TableError + '_ {
-    move |source| TableError::Parquet { path: path.to_path_buf(), source }
+/// A polars error as a table error naming `path`.
+pub fn polars_error(path: &Path) -> impl FnOnce(PolarsError) -> TableError + '_ {
+    move |source| TableError::Polars { path: path.to_path_buf(), source }
 }
 
 fn schema_error(path: &Path, message: String) -> TableError {
@@ -340,377 +275,192 @@ fn schema_io(path: &Path) -> impl FnOnce(pucker_schema::SchemaError) -> TableErr
     }
 }
 
-fn check_columns(path: &Path, spec: &TableSpec, columns: &[ColumnRef<'_>]) -> Result<usize, TableError> {
+/// Check that `df` holds every column of `spec` with its type, nulls only in nullable columns,
+/// and return those columns in spec order (extra columns are dropped); `path` names the file in
+/// errors.
+pub fn conform(path: &Path, spec: &TableSpec, df: &DataFrame) -> Result<DataFrame, TableError> {
+    let mut columns = Vec::with_capacity(spec.columns.len());
+    for c in spec.columns {
+        let column = df.column(c.name).map_err(|_| schema_error(path, format!("column {} is missing", c.name)))?;
+        if *column.dtype() != c.kind.data_type() {
+            return Err(schema_error(path, format!("column {} is {}, expected {}", c.name, column.dtype(), c.kind.dtype())));
+        }
+        if !c.kind.nullable() && column.null_count() > 0 {
+            return Err(schema_error(path, format!("column {} has {} missing values; it may have none", c.name, column.null_count())));
+        }
+        columns.push(column.clone());
+    }
+    DataFrame::new(df.height(), columns).map_err(polars_error(path))
+}
+
+/// The table `spec` from column values in spec order (see [`values`]), all of the same length;
+/// `path` names the file it is for, in errors.
+pub fn frame(path: &Path, spec: &TableSpec, columns: Vec<Series>) -> Result<DataFrame, TableError> {
     if columns.len() != spec.columns.len() {
         return Err(schema_error(path, format!("{} columns given for table {} of {}", columns.len(), spec.name, spec.columns.len())));
     }
-    let rows = columns.first().map_or(0, |c| c.len());
-    for (c, s) in columns.iter().zip(spec.columns) {
-        if c.kind() != s.kind || c.len() != rows {
-            return Err(schema_error(path, format!("column {} is not {} rows of {}", s.name, rows, s.kind.dtype())));
-        }
+    let rows = columns.first().map_or(0, |s| s.len());
+    let named: Vec<Column> = columns.into_iter().zip(spec.columns).map(|(s, c)| Column::from(s.with_name(c.name.into()))).collect();
+    if let Some((c, s)) = named.iter().zip(spec.columns).find(|(c, _)| c.len() != rows) {
+        return Err(schema_error(path, format!("column {} has {} rows, the first column {rows}", s.name, c.len())));
     }
-    Ok(rows)
+    conform(path, spec, &DataFrame::new(rows, named).map_err(polars_error(path))?)
 }
 
-fn parquet_schema(spec: &TableSpec) -> Result<Type, ParquetError> {
-    let fields = spec
-        .columns
-        .iter()
-        .map(|c| {
-            let (physical, logical, repetition) = match c.kind {
-                ColumnKind::U64 => (PhysicalType::INT64, Some(LogicalType::integer(64, false)), Repetition::REQUIRED),
-                ColumnKind::I64 => (PhysicalType::INT64, Some(LogicalType::integer(64, true)), Repetition::REQUIRED),
-                ColumnKind::F64 => (PhysicalType::DOUBLE, None, Repetition::REQUIRED),
-                ColumnKind::OptionalF64 => (PhysicalType::DOUBLE, None, Repetition::OPTIONAL),
-                ColumnKind::Text => (PhysicalType::BYTE_ARRAY, Some(LogicalType::String), Repetition::REQUIRED),
-            };
-            Type::primitive_type_builder(c.name, physical)
-                .with_logical_type(logical)
-                .with_repetition(repetition)
-                .build()
-                .map(Arc::new)
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    Type::group_type_builder(spec.name).with_fields(fields).build()
+/// The key-value entry naming a table: `NAME/VERSION`.
+fn tag(spec: &TableSpec) -> String {
+    format!("{}/{}", spec.name, spec.version)
 }
 
-fn encode_parquet(out: &mut PartialFile, spec: &TableSpec, columns: &[ColumnRef<'_>]) -> Result<(), ParquetError> {
-    let props = WriterProperties::builder()
-        .set_dictionary_enabled(false)
-        .set_statistics_enabled(EnabledStatistics::Chunk)
-        .set_key_value_metadata(Some(vec![KeyValue::new(TABLE_KEY.to_string(), format!("{}/{}", spec.name, spec.version))]))
-        .build();
-    let mut writer = SerializedFileWriter::new(out, Arc::new(parquet_schema(spec)?), Arc::new(props))?;
-    let mut group = writer.next_row_group()?;
-    for column in columns {
-        let mut cw = group.next_column()?.ok_or_else(|| ParquetError::General("fewer columns in schema than data".into()))?;
-        match column {
-            ColumnRef::U64(v) => {
-                // Parquet stores unsigned 64-bit integers in INT64 bit for bit.
-                let bits: Vec<i64> = v.iter().map(|&x| x as i64).collect();
-                cw.typed::<Int64Type>().write_batch(&bits, None, None)?;
-            }
-            ColumnRef::I64(v) => {
-                cw.typed::<Int64Type>().write_batch(v, None, None)?;
-            }
-            ColumnRef::F64(v) => {
-                cw.typed::<DoubleType>().write_batch(v, None, None)?;
-            }
-            ColumnRef::OptionalF64(v) => {
-                let defs: Vec<i16> = v.iter().map(|x| i16::from(x.is_some())).collect();
-                let values: Vec<f64> = v.iter().flatten().copied().collect();
-                cw.typed::<DoubleType>().write_batch(&values, Some(&defs), None)?;
-            }
-            ColumnRef::Text(v) => {
-                let bytes: Vec<ByteArray> = v.iter().map(|t| ByteArray::from(t.as_str())).collect();
-                cw.typed::<ByteArrayType>().write_batch(&bytes, None, None)?;
-            }
-        }
-        cw.close()?;
-    }
-    group.close()?;
-    writer.close()?;
-    Ok(())
-}
-
-/// Write a table as Parquet, atomically. `columns` are in spec order, all of the same length.
-pub fn write_parquet(path: &Path, spec: &TableSpec, columns: &[ColumnRef<'_>]) -> Result<(), TableError> {
-    check_columns(path, spec, columns)?;
-    let partial = partial_path(path);
-    write_atomic(path, |out| encode_parquet(out, spec, columns).map_err(parquet_error(&partial)))
-}
-
-/// Write a table as CSV, atomically: a header line, then one line per row.
-pub fn write_csv(path: &Path, spec: &TableSpec, columns: &[ColumnRef<'_>]) -> Result<(), TableError> {
-    let rows = check_columns(path, spec, columns)?;
+/// Write `df` (a table of `spec`, see [`frame`]) as Parquet, atomically.
+pub fn write_parquet(path: &Path, spec: &TableSpec, df: &mut DataFrame) -> Result<(), TableError> {
     let partial = partial_path(path);
     write_atomic(path, |out| {
-        let mut body = || -> io::Result<()> {
-            let names: Vec<&str> = spec.columns.iter().map(|c| c.name).collect();
-            writeln!(out, "{}", names.join(","))?;
-            for row in 0..rows {
-                for (i, c) in columns.iter().enumerate() {
-                    if i > 0 {
-                        out.write_all(b",")?;
-                    }
-                    c.write_csv_field(row, out)?;
-                }
-                out.write_all(b"\n")?;
-            }
-            Ok(())
-        };
-        body().map_err(io_error(&partial, "write"))
+        ParquetWriter::new(out)
+            .with_compression(ParquetCompression::Zstd(None))
+            .with_statistics(StatisticsOptions::default())
+            .with_key_value_metadata(Some(KeyValueMetadata::from_static(vec![(TABLE_KEY.into(), tag(spec))])))
+            .with_row_group_size(Some(df.height().max(1)))
+            .set_parallel(false)
+            .finish(df)
+            .map(|_| ())
+            .map_err(polars_error(&partial))
     })
+}
+
+/// Write `df` as CSV, atomically: a header line, then one line per row (module docs).
+pub fn write_csv(path: &Path, df: &mut DataFrame) -> Result<(), TableError> {
+    let partial = partial_path(path);
+    write_atomic(path, |out| CsvWriter::new(out).include_header(true).n_threads(1).finish(df).map_err(polars_error(&partial)))
+}
+
+/// Check the key-value entry of the Parquet file `path` names the table `spec`.
+fn check_tag(path: &Path, reader: &mut ParquetReader<File>, spec: &TableSpec) -> Result<(), TableError> {
+    let meta = reader.get_metadata().map_err(polars_error(path))?;
+    let found = meta.key_value_metadata().as_ref().and_then(|kv| kv.iter().find(|e| e.key == TABLE_KEY)).and_then(|e| e.value.clone());
+    match found {
+        Some(t) if t == tag(spec) => Ok(()),
+        Some(t) => Err(schema_error(path, format!("holds table {t}, expected {}", tag(spec)))),
+        None => Err(schema_error(path, format!("not a pucker table (no {TABLE_KEY} entry)"))),
+    }
+}
+
+/// Check that the Parquet file `path` is the table `spec` (its key-value entry); returns its rows.
+/// Reads the footer only.
+pub fn parquet_rows(path: &Path, spec: &TableSpec) -> Result<usize, TableError> {
+    let mut reader = ParquetReader::new(File::open(path).map_err(io_error(path, "open"))?);
+    check_tag(path, &mut reader, spec)?;
+    reader.num_rows().map_err(polars_error(path))
 }
 
 /// Read a Parquet table written by [`write_parquet`] with this spec: the key-value entry must name
 /// the table, and every column of the spec must be there with its type (columns are found by name;
-/// extra columns are ignored).
-pub fn read_parquet(path: &Path, spec: &TableSpec) -> Result<TableData, TableError> {
-    let file = File::open(path).map_err(io_error(path, "open"))?;
-    let reader = SerializedFileReader::new(file).map_err(parquet_error(path))?;
-    let meta = reader.metadata();
-    let tag = meta
-        .file_metadata()
-        .key_value_metadata()
-        .and_then(|kv| kv.iter().find(|e| e.key == TABLE_KEY))
-        .and_then(|e| e.value.clone());
-    let expected_tag = format!("{}/{}", spec.name, spec.version);
-    match tag {
-        Some(t) if t == expected_tag => {}
-        Some(t) => return Err(schema_error(path, format!("holds table {t}, expected {expected_tag}"))),
-        None => return Err(schema_error(path, format!("not a pucker table (no {TABLE_KEY} entry)"))),
-    }
-    let schema = meta.file_metadata().schema_descr();
-    let mut indices = Vec::with_capacity(spec.columns.len());
-    for c in spec.columns {
-        let i = (0..schema.num_columns())
-            .find(|&i| schema.column(i).name() == c.name)
-            .ok_or_else(|| schema_error(path, format!("column {} is missing", c.name)))?;
-        let d = schema.column(i);
-        let physical = match c.kind {
-            ColumnKind::F64 | ColumnKind::OptionalF64 => PhysicalType::DOUBLE,
-            ColumnKind::Text => PhysicalType::BYTE_ARRAY,
-            ColumnKind::U64 | ColumnKind::I64 => PhysicalType::INT64,
-        };
-        let max_def = i16::from(c.kind == ColumnKind::OptionalF64);
-        if d.physical_type() != physical || d.max_def_level() != max_def || d.max_rep_level() != 0 {
-            return Err(schema_error(path, format!("column {} is not {}", c.name, c.kind.dtype())));
-        }
-        indices.push(i);
-    }
-    let mut columns: Vec<ColumnData> = spec.columns.iter().map(|c| ColumnData::empty(c.kind)).collect();
-    let mut rows = 0usize;
-    for g in 0..reader.num_row_groups() {
-        let group = reader.get_row_group(g).map_err(parquet_error(path))?;
-        let n = usize::try_from(group.metadata().num_rows())
-            .map_err(|_| schema_error(path, format!("row group {g} has a negative row count")))?;
-        for (&i, data) in indices.iter().zip(columns.iter_mut()) {
-            let reader = group.get_column_reader(i).map_err(parquet_error(path))?;
-            let name = schema.column(i).name().to_string();
-            read_column(reader, n, data).map_err(|e| match e {
-                ReadFailure::Parquet(source) => TableError::Parquet { path: path.to_path_buf(), source },
-                ReadFailure::Short(got) => schema_error(path, format!("column {name}: {got} of {n} rows in row group {g}")),
-            })?;
-        }
-        rows += n;
-    }
-    Ok(TableData { rows, columns })
+/// extra columns are ignored). Returns the spec's columns in spec order.
+pub fn read_parquet(path: &Path, spec: &TableSpec) -> Result<DataFrame, TableError> {
+    let mut reader = ParquetReader::new(File::open(path).map_err(io_error(path, "open"))?);
+    check_tag(path, &mut reader, spec)?;
+    conform(path, spec, &reader.finish().map_err(polars_error(path))?)
 }
 
-enum ReadFailure {
-    Parquet(ParquetError),
-    Short(usize),
+/// Read a CSV table written by [`write_csv`] with this spec, through polars' reader with the
+/// spec's types (columns found by name in the header; extra columns are ignored).
+pub fn read_csv(path: &Path, spec: &TableSpec) -> Result<DataFrame, TableError> {
+    let schema: Schema = spec.columns.iter().map(|c| (c.name.into(), c.kind.data_type())).collect();
+    let df = CsvReadOptions::default()
+        .with_has_header(true)
+        .with_schema_overwrite(Some(Arc::new(schema)))
+        .try_into_reader_with_file_path(Some(path.to_path_buf()))
+        .and_then(|r| r.finish())
+        .map_err(polars_error(path))?;
+    conform(path, spec, &df)
 }
 
-impl From<ParquetError> for ReadFailure {
-    fn from(e: ParquetError) -> ReadFailure {
-        ReadFailure::Parquet(e)
+/// Column `name` of `df`, which must have no missing values unless `nullable`.
+fn column<'a>(path: &Path, df: &'a DataFrame, name: &str, nullable: bool) -> Result<&'a Column, TableError> {
+    let c = df.column(name).map_err(|_| schema_error(path, format!("column {name} is missing")))?;
+    if !nullable && c.null_count() > 0 {
+        return Err(schema_error(path, format!("column {name} has {} missing values; it may have none", c.null_count())));
     }
+    Ok(c)
 }
 
-fn read_column(reader: parquet::column::reader::ColumnReader, rows: usize, data: &mut ColumnData) -> Result<(), ReadFailure> {
-    match data {
-        ColumnData::U64(out) => {
-            let mut bits = Vec::with_capacity(rows);
-            read_required::<Int64Type>(reader, rows, &mut bits)?;
-            out.extend(bits.into_iter().map(|x| x as u64));
-        }
-        ColumnData::I64(out) => read_required::<Int64Type>(reader, rows, out)?,
-        ColumnData::F64(out) => read_required::<DoubleType>(reader, rows, out)?,
-        ColumnData::Text(out) => {
-            let mut bytes = Vec::with_capacity(rows);
-            read_required::<ByteArrayType>(reader, rows, &mut bytes)?;
-            for b in bytes {
-                let text = b.as_utf8().map_err(ReadFailure::Parquet)?;
-                out.push(text.to_string());
-            }
-        }
-        ColumnData::OptionalF64(out) => {
-            let mut r = get_typed_column_reader::<DoubleType>(reader);
-            let (mut defs, mut values) = (Vec::with_capacity(rows), Vec::with_capacity(rows));
-            let mut got = 0;
-            while got < rows {
-                let (records, _, _) = r.read_records(rows - got, Some(&mut defs), None, &mut values)?;
-                if records == 0 {
-                    return Err(ReadFailure::Short(got));
-                }
-                got += records;
-            }
-            let mut values = values.into_iter();
-            for d in defs {
-                out.push(if d == 1 { Some(values.next().ok_or(ReadFailure::Short(got))?) } else { None });
-            }
-        }
-    }
-    Ok(())
+/// Unsigned integers of a column without missing values.
+pub fn u64s(path: &Path, df: &DataFrame, name: &str) -> Result<Vec<u64>, TableError> {
+    Ok(column(path, df, name, false)?.u64().map_err(polars_error(path))?.into_no_null_iter().collect())
 }
 
-fn read_required<T: parquet::data_type::DataType>(
-    reader: parquet::column::reader::ColumnReader,
-    rows: usize,
-    out: &mut Vec<T::T>,
-) -> Result<(), ReadFailure>
-where
-    T::T: Default,
-{
-    let mut r = get_typed_column_reader::<T>(reader);
-    let start = out.len();
-    let mut got = 0;
-    while got < rows {
-        let (records, _, _) = r.read_records(rows - got, None, None, out)?;
-        if records == 0 {
-            return Err(ReadFailure::Short(got));
-        }
-        got += records;
-    }
-    debug_assert_eq!(out.len() - start, rows);
-    Ok(())
+/// Signed integers of a column without missing values.
+pub fn i64s(path: &Path, df: &DataFrame, name: &str) -> Result<Vec<i64>, TableError> {
+    Ok(column(path, df, name, false)?.i64().map_err(polars_error(path))?.into_no_null_iter().collect())
 }
 
-/// Read a CSV table written by [`write_csv`] with this spec (columns found by name in the header;
-/// extra columns are ignored).
-pub fn read_csv(path: &Path, spec: &TableSpec) -> Result<TableData, TableError> {
-    let file = File::open(path).map_err(io_error(path, "open"))?;
-    let csv_error = |line: usize, message: String| TableError::Csv { path: path.to_path_buf(), line, message };
-    let mut lines = BufReader::new(file).lines();
-    let header = match lines.next() {
-        Some(h) => h.map_err(io_error(path, "read"))?,
-        None => return Err(csv_error(1, "empty file, expected a header line".into())),
-    };
-    let names: Vec<&str> = header.split(',').collect();
-    let mut positions = Vec::with_capacity(spec.columns.len());
-    for c in spec.columns {
-        let p = names.iter().position(|n| *n == c.name).ok_or_else(|| csv_error(1, format!("column {} is missing", c.name)))?;
-        positions.push(p);
-    }
-    let mut columns: Vec<ColumnData> = spec.columns.iter().map(|c| ColumnData::empty(c.kind)).collect();
-    let mut rows = 0;
-    for (n, line) in lines.enumerate() {
-        let line_no = n + 2;
-        let line = line.map_err(io_error(path, "read"))?;
-        let fields: Vec<&str> = line.split(',').collect();
-        if fields.len() != names.len() {
-            return Err(csv_error(line_no, format!("{} fields, the header has {}", fields.len(), names.len())));
-        }
-        for ((&p, data), c) in positions.iter().zip(columns.iter_mut()).zip(spec.columns) {
-            let field = fields[p];
-            let bad = || csv_error(line_no, format!("column {}: cannot parse {field:?} as {}", c.name, c.kind.dtype()));
-            match data {
-                ColumnData::U64(v) => v.push(field.parse().map_err(|_| bad())?),
-                ColumnData::I64(v) => v.push(field.parse().map_err(|_| bad())?),
-                ColumnData::F64(v) => v.push(field.parse().map_err(|_| bad())?),
-                ColumnData::Text(v) => v.push(field.to_string()),
-                ColumnData::OptionalF64(v) => {
-                    v.push(if field.is_empty() { None } else { Some(field.parse().map_err(|_| bad())?) })
-                }
-            }
-        }
-        rows += 1;
-    }
-    Ok(TableData { rows, columns })
+/// Floats of a column without missing values.
+pub fn f64s(path: &Path, df: &DataFrame, name: &str) -> Result<Vec<f64>, TableError> {
+    Ok(column(path, df, name, false)?.f64().map_err(polars_error(path))?.into_no_null_iter().collect())
 }
 
-fn frames_columns(t: &FramesTable) -> [ColumnRef<'_>; 9] {
-    [
-        ColumnRef::U64(&t.step),
-        ColumnRef::OptionalF64(&t.time),
-        ColumnRef::F64(&t.m_st),
-        ColumnRef::F64(&t.abs_m_st),
-        ColumnRef::F64(&t.m_uniform),
-        ColumnRef::F64(&t.energy),
-        ColumnRef::F64(&t.area),
-        ColumnRef::U64(&t.ties),
-        ColumnRef::F64(&t.h0),
+/// Floats of a nullable column (`None` where missing).
+pub fn optional_f64s(path: &Path, df: &DataFrame, name: &str) -> Result<Vec<Option<f64>>, TableError> {
+    Ok(column(path, df, name, true)?.f64().map_err(polars_error(path))?.iter().collect())
+}
+
+/// Text of a column without missing values.
+pub fn texts(path: &Path, df: &DataFrame, name: &str) -> Result<Vec<String>, TableError> {
+    // No nulls (checked), so every value is there.
+    Ok(column(path, df, name, false)?.str().map_err(polars_error(path))?.iter().map(|s| s.unwrap_or_default().to_string()).collect())
+}
+
+fn frames_columns(t: &FramesTable) -> Vec<Series> {
+    vec![
+            values(&t.step),
+            values(&t.time),
+            values(&t.m_st),
+            values(&t.abs_m_st),
+            values(&t.m_uniform),
+            values(&t.energy),
+            values(&t.area),
+            values(&t.ties),
+        values(&t.h0),
     ]
 }
 
-fn frames_from(path: &Path, data: TableData) -> Result<FramesTable, TableError> {
-    let wrong = || schema_error(path, "column types differ from the frames schema".into());
-    let mut it = data.columns.into_iter();
-    let u64s = |it: &mut std::vec::IntoIter<ColumnData>| match it.next() {
-        Some(ColumnData::U64(v)) => Ok(v),
-        _ => Err(wrong()),
-    };
-    let f64s = |it: &mut std::vec::IntoIter<ColumnData>| match it.next() {
-        Some(ColumnData::F64(v)) => Ok(v),
-        _ => Err(wrong()),
-    };
-    let step = u64s(&mut it)?;
-    let time = match it.next() {
-        Some(ColumnData::OptionalF64(v)) => v,
-        _ => return Err(wrong()),
-    };
-    let (m_st, abs_m_st, m_uniform, energy, area) =
-        (f64s(&mut it)?, f64s(&mut it)?, f64s(&mut it)?, f64s(&mut it)?, f64s(&mut it)?);
-    let ties = u64s(&mut it)?;
-    let h0 = f64s(&mut it)?;
-    Ok(FramesTable { step, time, m_st, abs_m_st, m_uniform, energy, area, ties, h0 })
+fn frames_from(path: &Path, df: &DataFrame) -> Result<FramesTable, TableError> {
+    let f = |name| f64s(path, df, name);
+    Ok(FramesTable {
+        step: u64s(path, df, "step")?,
+        time: optional_f64s(path, df, "time")?,
+        m_st: f("m_st")?,
+        abs_m_st: f("abs_m_st")?,
+        m_uniform: f("m_uniform")?,
+        energy: f("energy")?,
+        area: f("area")?,
+        ties: u64s(path, df, "ties")?,
+        h0: f("h0")?,
+    })
 }
 
 /// Write the frames table as Parquet, atomically.
 pub fn write_frames_parquet(path: &Path, frames: &FramesTable) -> Result<(), TableError> {
-    write_parquet(path, &FRAMES_TABLE, &frames_columns(frames))
-}
-
-/// Write the frames table as CSV, atomically.
-pub fn write_frames_csv(path: &Path, frames: &FramesTable) -> Result<(), TableError> {
-    write_csv(path, &FRAMES_TABLE, &frames_columns(frames))
+    write_parquet(path, &FRAMES_TABLE, &mut frame(path, &FRAMES_TABLE, frames_columns(frames))?)
 }
 
 /// Read a frames table written by [`write_frames_parquet`].
 pub fn read_frames_table(path: &Path) -> Result<FramesTable, TableError> {
-    frames_from(path, read_parquet(path, &FRAMES_TABLE)?)
+    frames_from(path, &read_parquet(path, &FRAMES_TABLE)?)
 }
 
-/// Read a frames table written by [`write_frames_csv`].
-pub fn read_frames_csv(path: &Path) -> Result<FramesTable, TableError> {
-    frames_from(path, read_csv(path, &FRAMES_TABLE)?)
-}
-
-/// The radial spectrum's columns, in [`SPECTRUM_TABLE`] order.
-struct SpectrumColumns {
-    bin: Vec<u64>,
-    q: Vec<f64>,
-    power: Vec<f64>,
-    area_q4_power: Vec<f64>,
-    samples: Vec<u64>,
-}
-
-impl SpectrumColumns {
-    fn new(radial: &[RadialBin]) -> SpectrumColumns {
-        SpectrumColumns {
-            bin: radial.iter().map(|b| b.bin).collect(),
-            q: radial.iter().map(|b| b.q).collect(),
-            power: radial.iter().map(|b| b.power).collect(),
-            area_q4_power: radial.iter().map(|b| b.area_q4_power).collect(),
-            samples: radial.iter().map(|b| b.samples).collect(),
-        }
-    }
-
-    fn refs(&self) -> [ColumnRef<'_>; 5] {
-        [
-            ColumnRef::U64(&self.bin),
-            ColumnRef::F64(&self.q),
-            ColumnRef::F64(&self.power),
-            ColumnRef::F64(&self.area_q4_power),
-            ColumnRef::U64(&self.samples),
-        ]
-    }
+fn spectrum_columns(radial: &[RadialBin]) -> Vec<Series> {
+    let col = |f: fn(&RadialBin) -> f64| values(radial.iter().map(f).collect::<Vec<f64>>());
+    let int = |f: fn(&RadialBin) -> u64| values(radial.iter().map(f).collect::<Vec<u64>>());
+    vec![int(|b| b.bin), col(|b| b.q), col(|b| b.power), col(|b| b.area_q4_power), int(|b| b.samples)]
 }
 
 /// Read a radial spectrum table written by [`write_reduction`] (Parquet).
 pub fn read_spectrum_table(path: &Path) -> Result<Vec<RadialBin>, TableError> {
-    let data = read_parquet(path, &SPECTRUM_TABLE)?;
-    match <[ColumnData; 5]>::try_from(data.columns) {
-        Ok([ColumnData::U64(bin), ColumnData::F64(q), ColumnData::F64(power), ColumnData::F64(aq4), ColumnData::U64(samples)]) => {
-            Ok((0..data.rows)
-                .map(|r| RadialBin { bin: bin[r], q: q[r], power: power[r], area_q4_power: aq4[r], samples: samples[r] })
-                .collect())
-        }
-        _ => Err(schema_error(path, "column types differ from the spectrum schema".into())),
-    }
+    let df = read_parquet(path, &SPECTRUM_TABLE)?;
+    let (bin, samples) = (u64s(path, &df, "bin")?, u64s(path, &df, "samples")?);
+    let (q, power, aq4) = (f64s(path, &df, "q")?, f64s(path, &df, "power")?, f64s(path, &df, "area_q4_power")?);
+    Ok((0..df.height()).map(|r| RadialBin { bin: bin[r], q: q[r], power: power[r], area_q4_power: aq4[r], samples: samples[r] }).collect())
 }
 
 /// Schema of one column as recorded in the run metadata.
@@ -751,7 +501,7 @@ impl TableRecord {
             .map(|c| ColumnSchema {
                 name: c.name.into(),
                 dtype: c.kind.dtype().into(),
-                nullable: c.kind == ColumnKind::OptionalF64,
+                nullable: c.kind.nullable(),
                 unit: c.unit.into(),
                 description: c.description.into(),
             })
@@ -896,16 +646,18 @@ pub struct Reduction<'a> {
     pub snapshots: Option<&'a SnapshotsResult>,
 }
 
-fn write_both(dir: &Path, stem: &str, spec: &TableSpec, columns: &[ColumnRef<'_>], csv: bool) -> Result<TableRecord, TableError> {
-    let rows = columns.first().map_or(0, |c| c.len());
+fn write_both(dir: &Path, stem: &str, spec: &TableSpec, columns: Vec<Series>, csv: bool) -> Result<TableRecord, TableError> {
     let mut files = vec![format!("{stem}.{}.parquet", spec.name)];
-    write_parquet(&dir.join(&files[0]), spec, columns)?;
+    let path = dir.join(&files[0]);
+    let mut df = frame(&path, spec, columns)?;
+    write_parquet(&path, spec, &mut df)?;
     if csv {
         files.push(format!("{stem}.{}.csv", spec.name));
-        write_csv(&dir.join(&files[1]), spec, columns)?;
+        write_csv(&dir.join(&files[1]), &mut df)?;
     }
-    Ok(TableRecord::new(spec, files, rows))
+    Ok(TableRecord::new(spec, files, df.height()))
 }
+
 
 /// Write every table of one run into `dir` as `STEM.TABLE.parquet` (and `.csv`), then the run
 /// metadata `STEM.meta.json`, each atomically. Returns the metadata it wrote.
@@ -919,15 +671,13 @@ pub fn write_reduction(
     reduction: &Reduction<'_>,
     options: OutputOptions,
 ) -> Result<RunMetadata, TableError> {
-    let mut tables = vec![write_both(dir, stem, &FRAMES_TABLE, &frames_columns(reduction.frames), options.csv)?];
+    let mut tables = vec![write_both(dir, stem, &FRAMES_TABLE, frames_columns(reduction.frames), options.csv)?];
     if let Some(spectrum) = reduction.spectrum {
-        let radial = SpectrumColumns::new(&spectrum.radial);
-        tables.push(write_both(dir, stem, &SPECTRUM_TABLE, &radial.refs(), options.csv)?);
+        tables.push(write_both(dir, stem, &SPECTRUM_TABLE, spectrum_columns(&spectrum.radial), options.csv)?);
         if options.spectrum_grid {
             let (nx, ny): (Vec<i64>, Vec<i64>) = (0..spectrum.power.len()).map(|m| spectrum.wavenumbers(m)).unzip();
-            let columns =
-                [ColumnRef::I64(&nx), ColumnRef::I64(&ny), ColumnRef::F64(&spectrum.q), ColumnRef::F64(&spectrum.power)];
-            tables.push(write_both(dir, stem, &SPECTRUM_GRID_TABLE, &columns, options.csv)?);
+            let columns = vec![values(nx), values(ny), values(&spectrum.q), values(&spectrum.power)];
+            tables.push(write_both(dir, stem, &SPECTRUM_GRID_TABLE, columns, options.csv)?);
         }
     }
     if let Some(snapshots) = reduction.snapshots {
@@ -949,10 +699,10 @@ pub fn write_reduction(
                 s.push(i64::from(spin));
             }
         }
-        let heights = [ColumnRef::U64(&step), ColumnRef::U64(&i), ColumnRef::U64(&j), ColumnRef::F64(&h)];
-        tables.push(write_both(dir, stem, &HEIGHT_MAPS_TABLE, &heights, options.csv)?);
-        let spins = [ColumnRef::U64(&s_step), ColumnRef::U64(&a), ColumnRef::U64(&b), ColumnRef::I64(&s)];
-        tables.push(write_both(dir, stem, &SPIN_MAPS_TABLE, &spins, options.csv)?);
+        let heights = vec![values(step), values(i), values(j), values(h)];
+        tables.push(write_both(dir, stem, &HEIGHT_MAPS_TABLE, heights, options.csv)?);
+        let spins = vec![values(s_step), values(a), values(b), values(s)];
+        tables.push(write_both(dir, stem, &SPIN_MAPS_TABLE, spins, options.csv)?);
     }
     let p = reduction.params;
     let meta = RunMetadata {
@@ -1100,18 +850,20 @@ mod tests {
         let dir = scratch_dir("round-trip");
         let frames = awkward_frames();
         let (pq, csv) = (dir.join("f.frames.parquet"), dir.join("f.frames.csv"));
+        let write_csv_copy = || write_csv(&csv, &mut frame(&csv, &FRAMES_TABLE, frames_columns(&frames)).expect("valid")).expect("writes");
         write_frames_parquet(&pq, &frames).expect("writes");
-        write_frames_csv(&csv, &frames).expect("writes");
+        write_csv_copy();
         assert_same_bits(&read_frames_table(&pq).expect("reads"), &frames);
-        assert_same_bits(&read_frames_csv(&csv).expect("reads"), &frames);
+        assert_same_bits(&frames_from(&csv, &read_csv(&csv, &FRAMES_TABLE).expect("reads")).expect("typed"), &frames);
         // Deterministic bytes.
         let first = (fs::read(&pq).expect("readable"), fs::read(&csv).expect("readable"));
         write_frames_parquet(&pq, &frames).expect("writes");
-        write_frames_csv(&csv, &frames).expect("writes");
+        write_csv_copy();
         assert_eq!(first, (fs::read(&pq).expect("readable"), fs::read(&csv).expect("readable")));
         let text = String::from_utf8(first.1).expect("utf-8");
         assert_eq!(text.lines().next(), Some("step,time,m_st,abs_m_st,m_uniform,energy,area,ties,h0"));
         assert_eq!(text.lines().nth(2).map(|l| l.split(',').nth(1)), Some(Some("")), "a missing time is empty");
+        assert!(text.contains(",NaN,") && text.contains(",inf,"), "NaN and inf are values, written as such: {text}");
         // An empty table round-trips too.
         write_frames_parquet(&pq, &FramesTable::default()).expect("writes");
         assert_eq!(read_frames_table(&pq).expect("reads"), FramesTable::default());
@@ -1133,9 +885,13 @@ mod tests {
         assert_eq!(dir_listing(&dir), vec!["t.csv"]);
         assert_eq!(fs::read_to_string(&target).expect("readable"), "old contents\n", "the old file is untouched");
         // A table the schema rejects is refused before any file is made.
-        let short = [ColumnRef::U64(&[1, 2]), ColumnRef::F64(&[0.5])];
         let spec = TableSpec { name: "pair", version: 1, columns: &SPIN_MAPS_TABLE.columns[..2] };
-        assert!(write_parquet(&dir.join("p.parquet"), &spec, &short).is_err());
+        let short = frame(&dir.join("p.parquet"), &spec, vec![values(&[1u64, 2]), values(&[0.5])]).expect_err("rows differ");
+        assert!(short.to_string().ends_with("p.parquet: column a has 1 rows, the first column 2"), "{short}");
+        let typed = frame(&dir.join("p.parquet"), &spec, vec![values(&[1u64]), values(&[0.5])]).expect_err("a float for an integer");
+        assert!(typed.to_string().ends_with("p.parquet: column a is f64, expected uint64"), "{typed}");
+        let missing = frame(&dir.join("p.parquet"), &spec, vec![values(&[1u64]), values(&[None::<u64>])]).expect_err("a null integer");
+        assert!(missing.to_string().contains("column a has 1 missing values"), "{missing}");
         assert_eq!(dir_listing(&dir), vec!["t.csv"]);
         // A directory that does not exist: the error names the partial file.
         let missing = dir.join("no-such-dir").join("f.parquet");
@@ -1150,18 +906,18 @@ mod tests {
         let garbage = dir.join("garbage.parquet");
         fs::write(&garbage, b"PAR1 this is not a parquet file").expect("writable");
         let err = read_frames_table(&garbage).expect_err("garbage");
-        assert!(matches!(err, TableError::Parquet { .. }) && err.to_string().starts_with(&garbage.display().to_string()), "{err}");
+        assert!(matches!(err, TableError::Polars { .. }) && err.to_string().starts_with(&garbage.display().to_string()), "{err}");
         let spectrum = dir.join("s.parquet");
-        write_parquet(&spectrum, &SPECTRUM_TABLE, &SpectrumColumns::new(&[]).refs()).expect("writes");
+        write_parquet(&spectrum, &SPECTRUM_TABLE, &mut frame(&spectrum, &SPECTRUM_TABLE, spectrum_columns(&[])).expect("valid")).expect("writes");
         let err = read_frames_table(&spectrum).expect_err("wrong table");
         assert_eq!(err.to_string(), format!("{}: holds table spectrum/1, expected frames/1", spectrum.display()));
         let csv = dir.join("bad.csv");
         fs::write(&csv, "step,time,m_st,abs_m_st,m_uniform,energy,area,ties,h0\n1,,0,0,0,0,1,0,0\n2,,0,0,zero,0,1,0,0\n").expect("writable");
-        let err = read_frames_csv(&csv).expect_err("bad field");
-        assert_eq!(err.to_string(), format!("{}:3: column m_uniform: cannot parse \"zero\" as float64", csv.display()));
+        let err = read_csv(&csv, &FRAMES_TABLE).expect_err("bad field");
+        assert!(matches!(err, TableError::Polars { .. }) && err.to_string().starts_with(&csv.display().to_string()) && err.to_string().contains("zero"), "{err}");
         fs::write(&csv, "step,time\n").expect("writable");
-        let err = read_frames_csv(&csv).expect_err("missing column");
-        assert_eq!(err.to_string(), format!("{}:1: column m_st is missing", csv.display()));
+        let err = read_csv(&csv, &FRAMES_TABLE).expect_err("missing column");
+        assert_eq!(err.to_string(), format!("{}: column m_st is missing", csv.display()));
         let err = read_frames_table(&dir.join("absent.parquet")).expect_err("absent");
         assert!(err.to_string().contains("absent.parquet: cannot open"), "{err}");
         let _ = fs::remove_dir_all(&dir);
@@ -1201,12 +957,16 @@ mod tests {
         assert_eq!(dir_listing(&dir), expected);
         assert_same_bits(&read_frames_table(&dir.join("r7.frames.parquet")).expect("reads"), &frames);
         assert_eq!(read_spectrum_table(&dir.join("r7.spectrum.parquet")).expect("reads"), spectrum.radial);
-        let grid = read_parquet(&dir.join("r7.spectrum_grid.parquet"), &SPECTRUM_GRID_TABLE).expect("reads");
-        assert_eq!(grid.rows, 64);
-        assert_eq!(grid.columns[3], ColumnData::F64(spectrum.power.clone()));
-        let spins = read_csv(&dir.join("r7.spin_maps.csv"), &SPIN_MAPS_TABLE).expect("reads");
+        let grid_path = dir.join("r7.spectrum_grid.parquet");
+        let grid = read_parquet(&grid_path, &SPECTRUM_GRID_TABLE).expect("reads");
+        assert_eq!(grid.height(), 64);
+        assert_eq!(f64s(&grid_path, &grid, "power").expect("floats"), spectrum.power);
+        let spins_path = dir.join("r7.spin_maps.csv");
+        let spins = read_csv(&spins_path, &SPIN_MAPS_TABLE).expect("reads");
         let planted: Vec<i64> = snapshots.snapshots[0].spins.iter().map(|&s| i64::from(s)).collect();
-        assert_eq!(spins.columns[3], ColumnData::I64(planted));
+        assert_eq!(i64s(&spins_path, &spins, "s").expect("integers"), planted);
+        // Parquet with zstd and the table's key-value entry (parquet_rows reads the footer only).
+        assert_eq!(parquet_rows(&dir.join("r7.frames.parquet"), &FRAMES_TABLE).expect("reads"), 3);
         // The metadata reads back as written and carries what summarize needs.
         let back = read_run_metadata(&dir.join("r7.meta.json")).expect("reads");
         assert_eq!(back, meta);

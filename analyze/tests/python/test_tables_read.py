@@ -4,8 +4,10 @@ A reduced copy of studies/quick.toml (three layouts, L_N = 8 and 12, four temper
 and a random start, 3000 steps: a few seconds in a debug build) is simulated and analysed by the
 binaries, then every CSV under its output (summary tables, snapshots, FSS tables, figure data) is
 read by the three libraries with no options: a header row, one record per line, no comment or
-metadata lines, the same number of fields everywhere. The Parquet copy of the exponent table has
-the CSV's columns, with names (no codes).
+metadata lines, the same number of fields everywhere. Every Parquet file (the reduced runs' frames,
+spectrum and snapshot tables, the exponent table) reads with the three libraries too, carries its
+`pucker.table` key and is zstd-compressed with column statistics. The Parquet copy of the exponent
+table has the CSV's columns, with names (no codes).
 
 Needs `pip install pytest pyarrow polars pandas` and the binaries: $PUCKER_SIMULATE and
 $PUCKER_ANALYZE, else target/debug/ (scripts/test.sh sets both).
@@ -93,6 +95,41 @@ def test_every_csv_reads_with_default_options(study):
         if errors:
             failures.append(f"{name}: {'; '.join(errors)}")
     assert not failures, "\n".join(failures)
+
+
+PARQUET_READERS = {
+    "pandas": pandas.read_parquet,
+    "polars": polars.read_parquet,
+    "pyarrow": pyarrow.parquet.read_table,
+}
+
+
+def test_every_parquet_reads_and_is_a_tagged_compressed_table(study):
+    files = sorted(study.rglob("*.parquet"))
+    names = {p.name.split(".")[-2] for p in files}
+    assert {"frames", "spectrum", "height_maps", "spin_maps", "exponents"} <= names, names
+    failures = []
+    for path in files:
+        for reader, read in PARQUET_READERS.items():
+            try:
+                table = read(path)
+            except Exception as e:
+                failures.append(f"{path.name}: {reader}: {str(e).splitlines()[0]}")
+                continue
+            if len(table) == 0 and path.name.split(".")[-2] == "frames":
+                failures.append(f"{path.name}: {reader}: no rows")
+        meta = pyarrow.parquet.read_metadata(path)
+        tag = (meta.metadata or {}).get(b"pucker.table", b"").decode()
+        if tag.split("/")[0] != path.name.split(".")[-2]:
+            failures.append(f"{path.name}: pucker.table = {tag!r}")
+        for g in range(meta.num_row_groups):
+            for c in range(meta.num_columns):
+                column = meta.row_group(g).column(c)
+                if column.compression != "ZSTD" or not column.is_stats_set:
+                    failures.append(f"{path.name}: column {column.path_in_schema}: {column.compression}, statistics {column.is_stats_set}")
+    assert not failures, "\n".join(failures)
+    frames = pyarrow.parquet.read_table(next(p for p in files if p.name.endswith(".frames.parquet")))
+    assert str(frames.schema.field("step").type) == "uint64" and str(frames.schema.field("energy").type) == "double"
 
 
 def test_no_metadata_lines_in_the_summary_and_fss_tables(study):

@@ -1,0 +1,488 @@
+//! The one schema of the summary and FSS tables (written by `summarize` and `fss`, read by `fss`
+//! and `figures`): each table's columns in file order, with type, unit and meaning. The list in
+//! docs/summary-format.md is checked against it (names and order, a test below).
+//!
+//! Writers give one row at a time as [`Cell`]s in spec order ([`write_rows`]); the table is built
+//! as a polars DataFrame with the spec's types and written by [`crate::table::write_csv`] (one CSV
+//! rule for every table). **Missing values:** a quantity that could not be computed (a NaN or an
+//! infinity from the statistics, or no value at all) is missing — an empty CSV field, null in
+//! Parquet; so the summary tables hold no NaN.
+
+use std::path::Path;
+
+use polars::prelude::Series;
+
+use crate::table::{ColumnKind, ColumnSpec, TableError, TableSpec, col, frame, values, write_csv};
+
+use crate::table::ColumnKind::{OptionalF64 as F, OptionalU64 as OU, Text as S, U64 as U};
+
+/// One cell of a summary row.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Cell {
+    /// Text.
+    Text(String),
+    /// An unsigned integer.
+    Int(u64),
+    /// An unsigned integer that may be missing.
+    OptionalInt(Option<u64>),
+    /// A float; `None` or a non-finite value is missing.
+    Float(Option<f64>),
+}
+
+impl From<pucker::Layout> for Cell {
+    /// A layout is written by its name.
+    fn from(v: pucker::Layout) -> Cell {
+        Cell::Text(v.name().into())
+    }
+}
+
+impl From<&pucker::Layout> for Cell {
+    fn from(v: &pucker::Layout) -> Cell {
+        Cell::from(*v)
+    }
+}
+
+impl From<f64> for Cell {
+    fn from(v: f64) -> Cell {
+        Cell::Float(Some(v))
+    }
+}
+
+impl From<Option<f64>> for Cell {
+    fn from(v: Option<f64>) -> Cell {
+        Cell::Float(v)
+    }
+}
+
+impl From<usize> for Cell {
+    fn from(v: usize) -> Cell {
+        Cell::Int(v as u64)
+    }
+}
+
+impl From<u64> for Cell {
+    fn from(v: u64) -> Cell {
+        Cell::Int(v)
+    }
+}
+
+impl From<Option<u64>> for Cell {
+    fn from(v: Option<u64>) -> Cell {
+        Cell::OptionalInt(v)
+    }
+}
+
+impl From<&str> for Cell {
+    fn from(v: &str) -> Cell {
+        Cell::Text(v.to_string())
+    }
+}
+
+impl From<String> for Cell {
+    fn from(v: String) -> Cell {
+        Cell::Text(v)
+    }
+}
+
+/// Column `c` of `rows` as values of `kind`; `None` when a cell does not fit the kind.
+fn column(rows: &[Vec<Cell>], c: usize, kind: ColumnKind) -> Option<Series> {
+    let cells = rows.iter().map(|r| r.get(c));
+    Some(match kind {
+        ColumnKind::Text => values(cells.map(|x| match x {
+            Some(Cell::Text(s)) => Some(s.clone()),
+            _ => None,
+        }).collect::<Option<Vec<String>>>()?),
+        ColumnKind::U64 => values(cells.map(|x| match x {
+            Some(Cell::Int(v)) => Some(*v),
+            _ => None,
+        }).collect::<Option<Vec<u64>>>()?),
+        ColumnKind::OptionalU64 => values(cells.map(|x| match x {
+            Some(Cell::Int(v)) => Some(Some(*v)),
+            Some(Cell::OptionalInt(v)) => Some(*v),
+            _ => None,
+        }).collect::<Option<Vec<Option<u64>>>>()?),
+        ColumnKind::OptionalF64 | ColumnKind::F64 => values(cells.map(|x| match x {
+            Some(Cell::Float(v)) => Some(v.filter(|v| v.is_finite())),
+            _ => None,
+        }).collect::<Option<Vec<Option<f64>>>>()?),
+        ColumnKind::I64 => return None,
+    })
+}
+
+/// Write `rows` (cells in the order of `spec`'s columns) as the CSV table `dir/NAME.csv`,
+/// atomically.
+pub fn write_rows(dir: &Path, spec: &TableSpec, rows: &[Vec<Cell>]) -> Result<(), TableError> {
+    let path = dir.join(format!("{}.csv", spec.name));
+    if let Some(r) = rows.iter().position(|r| r.len() != spec.columns.len()) {
+        return Err(TableError::Schema { path, message: format!("row {r} has {} cells, the table {} columns", rows[r].len(), spec.columns.len()) });
+    }
+    let bad = |c: &ColumnSpec| TableError::Schema { path: path.clone(), message: format!("column {}: a row lacks a {} cell", c.name, c.kind.dtype()) };
+    let columns = spec.columns.iter().enumerate().map(|(i, c)| column(rows, i, c.kind).ok_or_else(|| bad(c))).collect::<Result<Vec<_>, _>>()?;
+    write_csv(&path, &mut frame(&path, spec, columns)?)
+}
+
+const LAYOUT: ColumnSpec = col("layout", S, "1", "pristine, positive or negative");
+const N_SIDE: ColumnSpec = col("n_side", U, "1", "nodes per side L_N");
+const TEMPERATURE: ColumnSpec = col("temperature", F, "temperature", "k_B T (k_B = 1)");
+const ERROR_METHOD: ColumnSpec = col("error_method", S, "1", "runs (jackknife over independent runs) or blocks (over blocks of runs)");
+const N_GROUPS: ColumnSpec = col("n_groups", U, "1", "jackknife groups");
+
+/// `observables.csv`: one row per (layout, n_side, temperature).
+pub const OBSERVABLES: TableSpec = TableSpec {
+    name: "observables",
+    version: 1,
+    columns: &[
+        LAYOUT,
+        N_SIDE,
+        TEMPERATURE,
+        col("n_runs", U, "1", "runs averaged"),
+        col("n_frames", U, "1", "frames averaged (after the discard)"),
+        col("m2", F, "1", "<m_st^2>"),
+        col("m2_err", F, "1", "its error"),
+        col("abs_m", F, "1", "<|m_st|>"),
+        col("abs_m_err", F, "1", "its error"),
+        col("m4", F, "1", "<m_st^4>"),
+        col("m4_err", F, "1", "its error"),
+        col("chi", F, "1/temperature", "(N_I/T)(<m^2> - <m>^2)"),
+        col("chi_err", F, "1/temperature", "its error"),
+        col("chi_prime", F, "1/temperature", "(N_I/T)(<m^2> - <|m|>^2)"),
+        col("chi_prime_err", F, "1/temperature", "its error"),
+        col("heat_capacity", F, "1", "(<E^2> - <E>^2)/(N T^2) per node"),
+        col("heat_capacity_err", F, "1", "its error"),
+        col("binder", F, "1", "1 - <m^4>/(3 <m^2>^2)"),
+        col("binder_err", F, "1", "its error"),
+        col("area_ratio", F, "1", "<A>/A0"),
+        col("area_ratio_err", F, "1", "its error"),
+        col("energy_per_node", F, "energy", "<E>/N"),
+        col("energy_per_node_err", F, "energy", "its error"),
+        col("tau_int_m2", F, "frames", "integrated autocorrelation time of m^2, mean over the runs"),
+        col("tau_int_energy", F, "frames", "that of E"),
+        col("tau_int_area", F, "frames", "that of A"),
+        col("a0", F, "a0^2", "relaxed T = 0 area A0"),
+        col("short_run", U, "1", "1 where a run is shorter than 50 tau_int"),
+        ERROR_METHOD,
+        N_GROUPS,
+    ],
+};
+
+/// `alpha_t.csv`: the thermal expansion by finite differences.
+pub const ALPHA_T: TableSpec = TableSpec {
+    name: "alpha_t",
+    version: 1,
+    columns: &[
+        LAYOUT,
+        N_SIDE,
+        TEMPERATURE,
+        col("alpha_t", F, "1/temperature", "(1/A0) d<A>/dT"),
+        col("alpha_t_err", F, "1/temperature", "its error"),
+        col("n_runs", U, "1", "fewest runs at the two temperatures used"),
+        ERROR_METHOD,
+    ],
+};
+
+/// `theory_alpha_t.csv`: the pristine theory curve.
+pub const THEORY_ALPHA_T: TableSpec = TableSpec {
+    name: "theory_alpha_t",
+    version: 1,
+    columns: &[TEMPERATURE, col("alpha_t", F, "1/temperature", "pristine theory (docs/model.md §6)")],
+};
+
+/// `reweighted.csv`: multi-histogram curves on a fine grid.
+pub const REWEIGHTED: TableSpec = TableSpec {
+    name: "reweighted",
+    version: 1,
+    columns: &[
+        LAYOUT,
+        N_SIDE,
+        TEMPERATURE,
+        col("chi_prime", F, "1/temperature", "reweighted chi'"),
+        col("heat_capacity", F, "1", "reweighted C per node"),
+        col("binder", F, "1", "reweighted U_L"),
+        col("abs_m", F, "1", "reweighted <|m|>"),
+        col("m2", F, "1", "reweighted <m^2>"),
+        col("reliable", U, "1", "1 where enough frames carry the point and histograms overlap"),
+    ],
+};
+
+/// `peaks.csv`: the chi' peak per size.
+pub const PEAKS: TableSpec = TableSpec {
+    name: "peaks",
+    version: 1,
+    columns: &[
+        LAYOUT,
+        N_SIDE,
+        col("tc_l", F, "temperature", "T_c(L), the chi' peak"),
+        col("tc_l_err", F, "temperature", "its error"),
+        col("chi_prime_max", F, "1/temperature", "chi' at the peak"),
+        col("chi_prime_max_err", F, "1/temperature", "its error"),
+        col("c_max", F, "1", "largest C per node"),
+        col("c_max_err", F, "1", "its error"),
+        col("abs_m_at_tc", F, "1", "<|m|> at T_c(L)"),
+        col("abs_m_at_tc_err", F, "1", "its error"),
+        col("method", S, "1", "reweighted or grid"),
+        col("search_lo", F, "temperature", "reliable interval searched, low end (empty for grid)"),
+        col("search_hi", F, "temperature", "its high end"),
+        ERROR_METHOD,
+        N_GROUPS,
+    ],
+};
+
+/// `crossings.csv`: Binder crossings of consecutive sizes.
+pub const CROSSINGS: TableSpec = TableSpec {
+    name: "crossings",
+    version: 1,
+    columns: &[
+        LAYOUT,
+        col("n_side_1", U, "1", "smaller size"),
+        col("n_side_2", U, "1", "larger size"),
+        col("temperature", F, "temperature", "crossing temperature"),
+        col("temperature_err", F, "temperature", "its error"),
+        col("method", S, "1", "reweighted or grid"),
+        ERROR_METHOD,
+        N_GROUPS,
+    ],
+};
+
+/// `crossings_covariance.csv`: covariance of two crossings of a layout.
+pub const CROSSINGS_COVARIANCE: TableSpec = TableSpec {
+    name: "crossings_covariance",
+    version: 1,
+    columns: &[
+        LAYOUT,
+        col("n_side_1", U, "1", "first crossing, smaller size"),
+        col("n_side_2", U, "1", "first crossing, larger size"),
+        col("n_side_3", U, "1", "second crossing, smaller size"),
+        col("n_side_4", U, "1", "second crossing, larger size"),
+        col("covariance", F, "temperature^2", "jackknife covariance"),
+    ],
+};
+
+/// `spacing.csv`: the temperature spacing a size needs for reweighting.
+pub const SPACING: TableSpec = TableSpec {
+    name: "spacing",
+    version: 1,
+    columns: &[
+        LAYOUT,
+        N_SIDE,
+        TEMPERATURE,
+        col("heat_capacity", F, "1", "measured C per node"),
+        col("max_spacing", F, "temperature", "2T/sqrt(C N)"),
+        col("spacing", F, "temperature", "step to the next simulated temperature"),
+        col("spacing_ok", OU, "1", "1 if spacing <= max_spacing"),
+    ],
+};
+
+/// `spectrum.csv`: radially binned height spectra.
+pub const SPECTRUM: TableSpec = TableSpec {
+    name: "spectrum",
+    version: 1,
+    columns: &[
+        LAYOUT,
+        N_SIDE,
+        TEMPERATURE,
+        col("q", F, "1/a0", "mean |q| of the bin"),
+        col("q_over_qth", F, "1", "q/q_th"),
+        col("h2", F, "a0^2", "<|h(q)|^2>"),
+        col("h2_err", F, "a0^2", "its error over the runs"),
+        col("collapse", F, "1", "<|h(q)|^2> A kappa q^4/(k_B T)"),
+    ],
+};
+
+/// `kappa_r.csv`: the renormalized bending rigidity.
+pub const KAPPA_R: TableSpec = TableSpec {
+    name: "kappa_r",
+    version: 1,
+    columns: &[
+        LAYOUT,
+        N_SIDE,
+        TEMPERATURE,
+        col("q", F, "1/a0", "smallest non-zero q bin"),
+        col("kappa_r", F, "energy", "k_B T/<|h(q)|^2 A q^4>"),
+        col("kappa_r_err", F, "energy", "its error over the runs"),
+        col("kappa_r_over_kappa", F, "1", "kappa_R/kappa"),
+    ],
+};
+
+/// `coupling.csv`: the flexural–Ising coupling per puckered size.
+pub const COUPLING: TableSpec = TableSpec {
+    name: "coupling",
+    version: 1,
+    columns: &[
+        LAYOUT,
+        N_SIDE,
+        col("g", F, "energy/a0^2", "coupling g (docs/model.md §6)"),
+        col("g_err", F, "energy/a0^2", "its error"),
+        col("chi2", F, "1", "chi^2 of the fit"),
+        col("dof", U, "1", "degrees of freedom"),
+        col("pristine_source", S, "1", "data or theory"),
+        col("status", S, "1", "ok or failed: reason"),
+    ],
+};
+
+/// `traces.csv`: equilibration traces.
+pub const TRACES: TableSpec = TableSpec {
+    name: "traces",
+    version: 1,
+    columns: &[
+        LAYOUT,
+        N_SIDE,
+        TEMPERATURE,
+        col("run", U, "1", "index of the run in its group"),
+        col("init", S, "1", "initial state"),
+        col("step", U, "step", "simulation step"),
+        col("energy_per_node", F, "energy", "E/N"),
+        col("m_st", F, "1", "staggered magnetization"),
+    ],
+};
+
+/// `snapshots/*.csv`: one spin or height map, one row per cell.
+pub const SNAPSHOT: TableSpec = TableSpec {
+    name: "snapshot",
+    version: 1,
+    columns: &[
+        LAYOUT,
+        N_SIDE,
+        TEMPERATURE,
+        col("step", U, "step", "step of the snapshot"),
+        col("kind", S, "1", "spin, height or relaxed_height"),
+        col("ix", U, "1", "cell index along x"),
+        col("iy", U, "1", "cell index along y"),
+        col("value", F, "1 or a0", "spin (-1, +1) or height z - mean z"),
+    ],
+};
+
+/// `FSS_DIR/fits.csv`: data points and fitted curves for the figures.
+pub const FITS: TableSpec = TableSpec {
+    name: "fits",
+    version: 1,
+    columns: &[
+        LAYOUT,
+        N_SIDE,
+        col("quantity", S, "1", "chi_prime_max, c_max, c_max_log, abs_m_at_tc or tc_l"),
+        col("value", F, "1", "the data point"),
+        col("value_err", F, "1", "its error"),
+        col("fit_value", F, "1", "the fitted curve there (empty where the fit failed)"),
+    ],
+};
+
+/// `FSS_DIR/exponents.csv` and `exponents.parquet` (the same columns): `layout`, `sizes` (the L_N
+/// fitted, space-separated), then for each fit of [`crate::fss::FIT_COLUMNS`] its value, `_err`,
+/// `_chi2`, `_dof` and `_status` (`ok` or `failed: reason`; a failed value is missing), and
+/// `c_max_preferred`.
+pub fn exponents_table() -> &'static TableSpec {
+    static SPEC: std::sync::OnceLock<TableSpec> = std::sync::OnceLock::new();
+    SPEC.get_or_init(|| {
+        // Column names are built once per process and live as long as it.
+        let name = |s: String| -> &'static str { Box::leak(s.into_boxed_str()) };
+        let mut columns = vec![LAYOUT, col("sizes", S, "1", "the L_N fitted, space-separated")];
+        for (n, _) in &crate::fss::FIT_COLUMNS {
+            let unit = if n.starts_with("tc_") { "temperature" } else { "1" };
+            columns.extend([
+                col(n, F, unit, "the fitted value (docs/summary-format.md)"),
+                col(name(format!("{n}_err")), F, unit, "its error"),
+                col(name(format!("{n}_chi2")), F, "1", "χ² of its fit"),
+                col(name(format!("{n}_dof")), U, "1", "degrees of freedom of its fit"),
+                col(name(format!("{n}_status")), S, "1", "ok, or failed: reason"),
+            ]);
+        }
+        columns.push(col("c_max_preferred", S, "1", "log or power (likelihood-ratio test, 95 %), empty when either fit failed"));
+        TableSpec { name: "exponents", version: 3, columns: Box::leak(columns.into_boxed_slice()) }
+    })
+}
+
+/// Every summary table of `summarize`'s SUMMARY_DIR, in docs/summary-format.md order.
+pub const SUMMARY_TABLES: [&TableSpec; 13] =
+    [&OBSERVABLES, &ALPHA_T, &THEORY_ALPHA_T, &REWEIGHTED, &PEAKS, &CROSSINGS, &CROSSINGS_COVARIANCE, &SPACING, &SPECTRUM, &KAPPA_R, &COUPLING, &TRACES, &SNAPSHOT];
+
+/// The schema of the CSV file `name` (`observables.csv`, a snapshot `snapshots/…csv`,
+/// `exponents.csv`, …) of a summary or FSS folder.
+pub fn table_of(name: &str) -> Option<&'static TableSpec> {
+    if name.starts_with("snapshots/") {
+        return Some(&SNAPSHOT);
+    }
+    let stem = name.strip_suffix(".csv")?;
+    if stem == exponents_table().name {
+        return Some(exponents_table());
+    }
+    SUMMARY_TABLES.into_iter().chain([&FITS]).find(|t| t.name == stem)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The column lists of docs/summary-format.md: `DIR/NAME.csv — a,b,c` (continued on indented
+    /// lines until a line opening with `(`), as (file, columns).
+    fn documented() -> Vec<(String, Vec<String>)> {
+        let text = include_str!("../../docs/summary-format.md");
+        let mut out: Vec<(String, Vec<String>)> = Vec::new();
+        let mut open = false;
+        for line in text.lines() {
+            let trimmed = line.trim();
+            if let Some((file, rest)) = trimmed.split_once(" — ").filter(|(f, _)| f.ends_with(".csv") && f.contains("_DIR/")) {
+                let file = file.split_once('/').map_or(file, |(_, f)| f).to_string();
+                // `NAME — a,b,c   (notes)`, `NAME — label: a,b,c`, or `NAME — prose` with the columns below.
+                let mut cols = rest.split("   ").next().unwrap_or("").trim();
+                cols = cols.split_once(": ").map_or(cols, |(_, c)| c);
+                if cols.contains(' ') {
+                    cols = "";
+                }
+                open = cols.is_empty() || cols.ends_with(',');
+                out.push((file, cols.split(',').map(str::trim).filter(|c| !c.is_empty()).map(String::from).collect()));
+            } else if open && line.starts_with("  ") && !trimmed.starts_with('(') {
+                let last = out.last_mut().expect("a table was opened");
+                open = trimmed.ends_with(',');
+                last.1.extend(trimmed.split(',').map(str::trim).filter(|c| !c.is_empty()).map(String::from));
+            } else {
+                open = false;
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn the_format_document_lists_every_column_of_the_schema_in_order() {
+        let doc = documented();
+        let names = |t: &TableSpec| t.columns.iter().map(|c| c.name.to_string()).collect::<Vec<_>>();
+        let mut expected: Vec<(String, Vec<String>)> = SUMMARY_TABLES.iter().map(|t| (format!("{}.csv", t.name), names(t))).collect();
+        expected.push(("fits.csv".into(), names(&FITS)));
+        // Snapshots are documented as `snapshots/*.csv`.
+        let doc: Vec<(String, Vec<String>)> = doc.into_iter().map(|(f, c)| (if f == "snapshots/*.csv" { "snapshot.csv".into() } else { f }, c)).collect();
+        for (file, cols) in &expected {
+            let found = doc.iter().find(|(f, _)| f == file).unwrap_or_else(|| panic!("docs/summary-format.md does not list {file}"));
+            assert_eq!(&found.1, cols, "{file}: docs/summary-format.md and the schema differ");
+        }
+        let files: Vec<&String> = doc.iter().map(|(f, _)| f).collect();
+        assert_eq!(files, expected.iter().map(|(f, _)| f).collect::<Vec<_>>(), "the same tables in the same order");
+    }
+
+    #[test]
+    fn the_exponents_table_follows_the_documented_fits() {
+        let text = include_str!("../../docs/summary-format.md");
+        let fits = text.split("for each fit F of").nth(1).and_then(|t| t.split(" the columns").next()).expect("the exponents paragraph");
+        let fits: Vec<&str> = fits.split(',').map(str::trim).collect();
+        let mut cols = vec!["layout".to_string(), "sizes".to_string()];
+        for f in &fits {
+            cols.extend([f.to_string(), format!("{f}_err"), format!("{f}_chi2"), format!("{f}_dof"), format!("{f}_status")]);
+        }
+        cols.push("c_max_preferred".into());
+        let spec = exponents_table();
+        assert_eq!(spec.columns.iter().map(|c| c.name).collect::<Vec<_>>(), cols);
+    }
+
+    #[test]
+    fn rows_become_typed_columns_and_non_finite_floats_are_missing() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let rows = vec![
+            vec![Cell::from(1.5), Cell::from(f64::NAN)],
+            vec![Cell::from(0.1), Cell::from(None::<f64>)],
+        ];
+        write_rows(dir.path(), &THEORY_ALPHA_T, &rows).expect("writes");
+        let text = std::fs::read_to_string(dir.path().join("theory_alpha_t.csv")).expect("readable");
+        assert_eq!(text, "temperature,alpha_t\n1.5,\n0.1,\n");
+        let bad = write_rows(dir.path(), &THEORY_ALPHA_T, &[vec![Cell::from("x"), Cell::from(1.0)]]).expect_err("text in a float column");
+        assert!(bad.to_string().ends_with("theory_alpha_t.csv: column temperature: a row lacks a float64 cell"), "{bad}");
+        let short = write_rows(dir.path(), &THEORY_ALPHA_T, &[vec![Cell::from(1.0)]]).expect_err("one cell");
+        assert!(short.to_string().contains("row 0 has 1 cells"), "{short}");
+    }
+}
