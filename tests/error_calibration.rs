@@ -10,7 +10,8 @@
 //! g − 1 degrees of freedom, whose standard deviation is √((g−1)/(g−3)) even for exact errors,
 //! while its robust spread stays within 10 % of 1 for g ≥ 5 (1.10 at g = 5, 1.06 at g = 7).
 
-use pucker_analyze::csv::CsvTable;
+use pucker_analyze::summary_schema::OBSERVABLES;
+use pucker_analyze::table::{optional_f64s, read_csv, texts, u64s};
 use pucker_analyze::reduce::{EnergyChoice, ReduceOptions, reduce};
 use pucker_analyze::summarize::{SummarizeOptions, summarize};
 use pucker::Layout;
@@ -48,12 +49,13 @@ fn summarize_group(dir: &Path, files: &[PathBuf]) -> (Vec<(f64, f64)>, String, u
     reduce(files, &opts).expect("reduce");
     let summary = dir.join("summary");
     summarize(&[reduced], &summary, &SummarizeOptions { discard: 0.25, ..SummarizeOptions::default() }).expect("summarize");
-    let t = CsvTable::read(&summary.join("observables.csv")).expect("observables.csv");
-    assert_eq!(t.rows.len(), 1, "one group");
-    let value = |name: &str| t.float(0, t.column(name).unwrap()).unwrap().unwrap();
+    let path = summary.join("observables.csv");
+    let t = read_csv(&path, &OBSERVABLES).expect("observables.csv");
+    assert_eq!(t.height(), 1, "one group");
+    let value = |name: &str| optional_f64s(&path, &t, name).expect("a float column")[0].expect("a value");
     let est = CHECKED.iter().map(|c| (value(c), value(&format!("{c}_err")))).collect();
-    let method = t.rows[0][t.column("error_method").unwrap()].clone();
-    let groups = t.rows[0][t.column("n_groups").unwrap()].parse().unwrap();
+    let method = texts(&path, &t, "error_method").expect("text")[0].clone();
+    let groups = u64s(&path, &t, "n_groups").expect("integers")[0] as usize;
     (est, method, groups)
 }
 

@@ -90,15 +90,6 @@ pub struct CsvTable {
 }
 
 impl CsvTable {
-    /// Read a table written by [`write_table`].
-    pub fn read(path: &Path) -> Result<CsvTable, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        Self::parse(path, &text).map_err(|e| match e.column {
-            Some(c) => format!("{}:{}:{c}: {}", path.display(), e.line, e.message),
-            None => format!("{}:{}: {}", path.display(), e.line, e.message),
-        })
-    }
-
     /// Parses CSV `text` (of the file `path`): a leading byte-order mark and blank lines are skipped,
     /// the first line is the header (names non-empty and unique), every later line a record with as
     /// many fields as the header (fields as [`split_record`] splits them).
@@ -136,20 +127,6 @@ impl CsvTable {
         }
         let header = header.ok_or_else(|| err(1, None, "empty file".into()))?;
         Ok(CsvTable { header, rows, lines, path: path.display().to_string() })
-    }
-
-    /// Index of column `name`.
-    pub fn column(&self, name: &str) -> Result<usize, String> {
-        self.header.iter().position(|h| h == name).ok_or_else(|| format!("{}: no column `{name}`", self.path))
-    }
-
-    /// The float in row `row`, column `col` (`None` when empty).
-    pub fn float(&self, row: usize, col: usize) -> Result<Option<f64>, String> {
-        let s = &self.rows[row][col];
-        if s.is_empty() {
-            return Ok(None);
-        }
-        s.parse().map(Some).map_err(|_| format!("{}: line {}: column `{}`: `{s}` is not a number", self.path, self.lines[row], self.header[col]))
     }
 }
 
