@@ -130,6 +130,13 @@ impl Slot {
 
     /// The table and the indices of `cols`, or what is missing.
     pub fn need(&self, cols: &[&str]) -> std::result::Result<(&Table, Vec<usize>), String> {
+        // The figures ask only for columns the one schema of these tables has (a misspelt or
+        // retired name fails every test that draws the figure).
+        debug_assert!(
+            cols.iter().all(|c| crate::summary_schema::table_of(self.file).is_some_and(|t| t.columns.iter().any(|s| s.name == *c))),
+            "{}: {cols:?} are not all columns of its schema (crate::summary_schema)",
+            self.file
+        );
         let table = self.table.as_ref().ok_or_else(|| self.absent.clone())?;
         let idx = cols
             .iter()
