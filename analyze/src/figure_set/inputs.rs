@@ -265,3 +265,23 @@ pub(super) fn points_of(label: String, key: SeriesKey, pts: &[Point], k: usize) 
     )
     .with_key(key)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    #[cfg(debug_assertions)]
+    #[should_panic(expected = "are not all columns of its schema")]
+    fn a_figure_asking_for_a_column_the_schema_lacks_fails_in_tests() {
+        let slot = Slot::load(None, "summary", "observables.csv").expect("no directory: an absent slot");
+        let _ = slot.need(&["layout", "chi_primee"]);
+    }
+
+    #[test]
+    fn a_figure_asking_for_schema_columns_is_told_what_is_absent() {
+        let slot = Slot::load(None, "summary", "observables.csv").expect("no directory: an absent slot");
+        let err = slot.need(&["layout", "chi_prime"]).expect_err("no table");
+        assert!(err.contains("observables.csv (no summary directory given)"), "{err}");
+    }
+}
