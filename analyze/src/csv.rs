@@ -1,89 +1,8 @@
-//! Small CSV tables for the summary and FSS outputs (their columns: docs/summary-format.md): a header
-//! row, then one record per line; floats in shortest round-trip `{:e}` form, missing values empty.
-//! Written atomically.
+//! Reading the small CSV tables of the summary and FSS outputs (their columns:
+//! docs/summary-format.md, [`crate::summary_schema`]) and figure data; they are written by
+//! [`crate::table::write_csv`].
 
 use std::path::Path;
-
-use crate::table::{TableError, write_bytes_atomic};
-
-/// One cell.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Cell {
-    /// Text (must not contain commas, quotes or newlines).
-    Text(String),
-    /// An integer.
-    Int(u64),
-    /// A float; `None` or non-finite values are written empty.
-    Float(Option<f64>),
-}
-
-impl From<pucker::Layout> for Cell {
-    /// A layout is written by its name.
-    fn from(v: pucker::Layout) -> Cell {
-        Cell::Text(v.name().into())
-    }
-}
-
-impl From<&pucker::Layout> for Cell {
-    fn from(v: &pucker::Layout) -> Cell {
-        Cell::from(*v)
-    }
-}
-
-impl From<f64> for Cell {
-    fn from(v: f64) -> Cell {
-        Cell::Float(Some(v))
-    }
-}
-
-impl From<Option<f64>> for Cell {
-    fn from(v: Option<f64>) -> Cell {
-        Cell::Float(v)
-    }
-}
-
-impl From<usize> for Cell {
-    fn from(v: usize) -> Cell {
-        Cell::Int(v as u64)
-    }
-}
-
-impl From<u64> for Cell {
-    fn from(v: u64) -> Cell {
-        Cell::Int(v)
-    }
-}
-
-impl From<&str> for Cell {
-    fn from(v: &str) -> Cell {
-        Cell::Text(v.to_string())
-    }
-}
-
-impl From<String> for Cell {
-    fn from(v: String) -> Cell {
-        Cell::Text(v)
-    }
-}
-
-fn render(cell: &Cell) -> String {
-    match cell {
-        Cell::Text(s) => s.clone(),
-        Cell::Int(i) => i.to_string(),
-        Cell::Float(Some(v)) if v.is_finite() => format!("{v:e}"),
-        Cell::Float(_) => String::new(),
-    }
-}
-
-/// Write `header` and `rows` to `path` atomically.
-pub fn write_table(path: &Path, header: &[&str], rows: &[Vec<Cell>]) -> Result<(), TableError> {
-    let text = std::iter::once(header.join(","))
-        .chain(rows.iter().map(|r| r.iter().map(render).collect::<Vec<_>>().join(",")))
-        .collect::<Vec<_>>()
-        .join("\n")
-        + "\n";
-    write_bytes_atomic(path, text.as_bytes())
-}
 
 /// A malformed CSV file: 1-based line, 1-based field where the problem is in one field, and what is
 /// wrong. Callers add the file name.
@@ -171,15 +90,6 @@ pub struct CsvTable {
 }
 
 impl CsvTable {
-    /// Read a table written by [`write_table`].
-    pub fn read(path: &Path) -> Result<CsvTable, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        Self::parse(path, &text).map_err(|e| match e.column {
-            Some(c) => format!("{}:{}:{c}: {}", path.display(), e.line, e.message),
-            None => format!("{}:{}: {}", path.display(), e.line, e.message),
-        })
-    }
-
     /// Parses CSV `text` (of the file `path`): a leading byte-order mark and blank lines are skipped,
     /// the first line is the header (names non-empty and unique), every later line a record with as
     /// many fields as the header (fields as [`split_record`] splits them).
@@ -217,20 +127,6 @@ impl CsvTable {
         }
         let header = header.ok_or_else(|| err(1, None, "empty file".into()))?;
         Ok(CsvTable { header, rows, lines, path: path.display().to_string() })
-    }
-
-    /// Index of column `name`.
-    pub fn column(&self, name: &str) -> Result<usize, String> {
-        self.header.iter().position(|h| h == name).ok_or_else(|| format!("{}: no column `{name}`", self.path))
-    }
-
-    /// The float in row `row`, column `col` (`None` when empty).
-    pub fn float(&self, row: usize, col: usize) -> Result<Option<f64>, String> {
-        let s = &self.rows[row][col];
-        if s.is_empty() {
-            return Ok(None);
-        }
-        s.parse().map(Some).map_err(|_| format!("{}: line {}: column `{}`: `{s}` is not a number", self.path, self.lines[row], self.header[col]))
     }
 }
 

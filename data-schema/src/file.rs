@@ -112,6 +112,14 @@ impl CommitBatch {
         self.files.push(file);
     }
 
+    /// Removes every file's `PATH.partial` (after a failure elsewhere), leaving the paths as they
+    /// were.
+    pub fn abandon(self) {
+        for file in self.files {
+            file.abandon();
+        }
+    }
+
     /// Commits every file; returns their paths in the order pushed. On an error, the files not
     /// yet renamed are removed (their paths are left as they were) and the first error is
     /// returned.

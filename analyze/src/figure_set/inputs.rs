@@ -130,6 +130,13 @@ impl Slot {
 
     /// The table and the indices of `cols`, or what is missing.
     pub fn need(&self, cols: &[&str]) -> std::result::Result<(&Table, Vec<usize>), String> {
+        // The figures ask only for columns the one schema of these tables has (a misspelt or
+        // retired name fails every test that draws the figure).
+        debug_assert!(
+            cols.iter().all(|c| crate::summary_schema::table_of(self.file).is_some_and(|t| t.columns.iter().any(|s| s.name == *c))),
+            "{}: {cols:?} are not all columns of its schema (crate::summary_schema)",
+            self.file
+        );
         let table = self.table.as_ref().ok_or_else(|| self.absent.clone())?;
         let idx = cols
             .iter()
@@ -261,4 +268,24 @@ pub(super) fn points_of(label: String, key: SeriesKey, pts: &[Point], k: usize) 
         pts.iter().map(|p| p.1[k + 1]).collect(),
     )
     .with_key(key)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    #[cfg(debug_assertions)]
+    #[should_panic(expected = "are not all columns of its schema")]
+    fn a_figure_asking_for_a_column_the_schema_lacks_fails_in_tests() {
+        let slot = Slot::load(None, "summary", "observables.csv").expect("no directory: an absent slot");
+        let _ = slot.need(&["layout", "chi_primee"]);
+    }
+
+    #[test]
+    fn a_figure_asking_for_schema_columns_is_told_what_is_absent() {
+        let slot = Slot::load(None, "summary", "observables.csv").expect("no directory: an absent slot");
+        let err = slot.need(&["layout", "chi_prime"]).expect_err("no table");
+        assert!(err.contains("observables.csv (no summary directory given)"), "{err}");
+    }
 }
