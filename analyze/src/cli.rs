@@ -84,8 +84,9 @@ pub enum Command {
         #[arg(long, alias = "energy-tolerance", default_value_t = 1e-6)]
         cross_check_tolerance: f64,
         /// Precision of the force kernel that recomputes energies: f64 or f32 [default: f32 for
-        /// files that store f32 coordinates (HOOMD GSD, our f32 MCAP), else f64; the f32 kernel's
-        /// rounding is below that of f32 coordinates, docs/accuracy.md].
+        /// files that store f32 coordinates (HOOMD GSD, our f32 MCAP), else f64, and f64 for
+        /// --energy cross-check; the f32 kernel's rounding is below that of f32 coordinates,
+        /// docs/accuracy.md].
         #[arg(long)]
         compute: Option<String>,
         /// Also write CSV copies of every table.

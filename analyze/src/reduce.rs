@@ -245,8 +245,9 @@ pub struct ReduceOptions {
     pub dt: Option<f64>,
     /// File pipelines (files reduced at once); 0 means one per rayon worker.
     pub threads: usize,
-    /// Precision of the kernel for recomputed energies; `None`: f32 for files that store f32
-    /// coordinates ([`Frame::single_precision`] of the first frame), f64 otherwise.
+    /// Precision of the kernel for recomputed energies; `None`: f32 for recomputed energies of
+    /// files that store f32 coordinates ([`Frame::single_precision`] of the first frame), f64
+    /// otherwise (cross-checks included).
     pub compute: Option<Compute>,
 }
 
@@ -567,7 +568,9 @@ fn reduce_one(job: &Job, name: &str, opts: &ReduceOptions, progress: Option<(&Pr
     };
     // f32 coordinates carry a rounding of 6e-8 relative to L_N, the f32 kernel one of 6e-8
     // relative to each O(1) term (docs/accuracy.md): the faster kernel loses nothing the file kept.
-    let compute = opts.compute.unwrap_or(if frame.single_precision { Compute::F32 } else { Compute::F64 });
+    // A cross-check compares with logged values to a tolerance of its own: in f64.
+    let single = frame.single_precision && source == EnergySource::Recomputed;
+    let compute = opts.compute.unwrap_or(if single { Compute::F32 } else { Compute::F64 });
     let mut table = FramesTable::default();
     let mut spectrum = opts.spectrum.then(|| HeightSpectrum::new(&lattice));
     let mut steps = vec![frame.step];
