@@ -17,9 +17,10 @@ fi
 python3 -c "import mcap, mcap_protobuf, pytest, gsd, numpy, pyarrow, polars, pandas" 2>/dev/null \
   || python3 -m pip install -q mcap mcap-protobuf-support pytest gsd numpy pyarrow polars pandas
 
-# polars is for pucker-analyze alone: the core and the simulator build without it.
+# polars is for pucker-analyze alone: the core and the simulator build and test without it
+# (dev-dependencies included; the cross-crate tests live in validation/).
 for crate in pucker pucker-simulate; do
-  if cargo tree -q -p "$crate" -e normal --prefix none | grep -qE '^polars(-[a-z-]+)? '; then
+  if cargo tree -q -p "$crate" --prefix none | grep -qE '^polars(-[a-z-]+)? '; then
     echo "$crate depends on polars (only pucker-analyze may)" >&2
     exit 1
   fi
