@@ -6,7 +6,11 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 profile="${1:-debug}"
-cargo build -q $([ "$profile" = release ] && echo --release) -p pucker-simulate -p pucker-analyze
+# The binaries as the test command builds them (the same packages and features, with the H5MD
+# reader where HDF5 is installed), so that after it nothing is rebuilt.
+features=()
+if pkg-config --exists hdf5 2>/dev/null; then features=(--features pucker-analyze/h5md); fi
+cargo build -q $([ "$profile" = release ] && echo --release) --workspace --bins "${features[@]}"
 bin="${CARGO_TARGET_DIR:-target}/$profile"
 rm -rf out/ci
 "$bin/pucker-simulate" study studies/ci.toml

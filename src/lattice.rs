@@ -246,22 +246,26 @@ impl Lattice {
             }
         }
 
-        // Edge → the two triangles sharing it. Sorting the edge keys gives a deterministic pairing.
-        let mut edges: Vec<(u32, u32, u32)> = Vec::with_capacity(6 * n_nodes);
-        for (t, tri) in triangles.iter().enumerate() {
-            for s in 0..3 {
+        // Edge → the two triangles sharing it, in the order of the edge keys (a < b, then the
+        // triangle): grouped by a (a counting sort), each group sorted by (b, triangle), which is
+        // deterministic and linear in N (a whole sort of the keys was most of the start-up).
+        let (edge_start, mut edge_ends) = group_by_node(n_nodes, triangles.iter().enumerate().flat_map(|(t, tri)| {
+            (0..3).map(move |s| {
                 let (a, b) = (tri[s], tri[(s + 1) % 3]);
-                edges.push((a.min(b), a.max(b), t as u32));
-            }
+                (a.min(b), (a.max(b), t as u32))
+            })
+        }));
+        for group in edge_start.windows(2) {
+            edge_ends[group[0] as usize..group[1] as usize].sort_unstable();
         }
-        edges.sort_unstable();
         let mut hinges = Vec::with_capacity(3 * n_nodes);
         let mut neighbour_fill = vec![0usize; triangles.len()];
         let mut triangle_neighbours = vec![[u32::MAX; 3]; triangles.len()];
-        for pair in edges.chunks(2) {
-            // Every edge of this lattice is shared by exactly two triangles (L_N ≥ 4, periodic).
-            let (ta, tb) = (pair[0].2, pair[1].2);
-            debug_assert_eq!((pair[0].0, pair[0].1), (pair[1].0, pair[1].1));
+        // Every edge of this lattice is shared by exactly two triangles (L_N ≥ 4, periodic), so
+        // each group holds pairs.
+        for pair in edge_ends.chunks(2) {
+            let (ta, tb) = (pair[0].1, pair[1].1);
+            debug_assert_eq!(pair[0].0, pair[1].0);
             hinges.push([ta.min(tb), ta.max(tb)]);
             triangle_neighbours[ta as usize][neighbour_fill[ta as usize]] = tb;
             triangle_neighbours[tb as usize][neighbour_fill[tb as usize]] = ta;
@@ -338,12 +342,15 @@ fn group_by_node<T: Copy>(n_nodes: usize, items: impl Iterator<Item = (u32, T)> 
         start[n + 1] += start[n];
     }
     let mut fill: Vec<u32> = start[..n_nodes].to_vec();
-    let mut grouped: Vec<Option<T>> = vec![None; start[n_nodes] as usize];
+    // Every slot is written below (one item per slot); the first item only fills the array first,
+    // so it is allocated once, at its final size.
+    let Some((_, first)) = items.clone().next() else { return (start, Vec::new()) };
+    let mut grouped: Vec<T> = vec![first; start[n_nodes] as usize];
     for (n, item) in items {
-        grouped[fill[n as usize] as usize] = Some(item);
+        grouped[fill[n as usize] as usize] = item;
         fill[n as usize] += 1;
     }
-    (start, grouped.into_iter().flatten().collect())
+    (start, grouped)
 }
 
 /// Spin sites and their reference neighbours for a layout (docs/model.md §4).
@@ -399,6 +406,30 @@ mod tests {
             .filter(|&layout| layout == Layout::Pristine || n.is_multiple_of(4))
             .map(|layout| Lattice::new(ModelParams::paper(n, layout)).expect("valid parameters"))
             .collect()
+    }
+
+    #[test]
+    fn hinges_pair_the_triangles_of_every_edge_in_edge_key_order() {
+        for l in [4, 8, 12] {
+            let lattice = Lattice::new(ModelParams::paper(l, Layout::Negative)).expect("valid parameters");
+            // The definition, independently: all (a < b, triangle) keys sorted at once, paired.
+            let mut keys: Vec<(u32, u32, u32)> = lattice.triangles.iter().enumerate()
+                .flat_map(|(t, tri)| (0..3).map(move |s| (tri[s].min(tri[(s + 1) % 3]), tri[s].max(tri[(s + 1) % 3]), t as u32)))
+                .collect();
+            keys.sort();
+            let hinges: Vec<[u32; 2]> = keys.chunks(2).map(|p| {
+                assert_eq!((p[0].0, p[0].1), (p[1].0, p[1].1), "each edge has two triangles");
+                [p[0].2.min(p[1].2), p[0].2.max(p[1].2)]
+            }).collect();
+            assert_eq!(lattice.hinges, hinges, "L_N = {l}");
+            for (t, nb) in lattice.triangle_neighbours.iter().enumerate() {
+                let mut expected: Vec<u32> = hinges.iter().filter(|h| h.contains(&(t as u32))).map(|h| h[0] + h[1] - t as u32).collect();
+                let mut got = nb.to_vec();
+                expected.sort();
+                got.sort();
+                assert_eq!(got, expected, "triangle {t}");
+            }
+        }
     }
 
     #[test]

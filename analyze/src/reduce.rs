@@ -52,6 +52,7 @@ use pucker::energy::Compute;
 use pucker::geometry::PeriodicBox;
 use pucker::lattice::{Lattice, Layout, ModelParams};
 
+use crate::csv::{Comments, CsvTable};
 use crate::error::AnalyzeError;
 use crate::formats::{self, Frame, OpenOptions};
 use crate::observables::{EnergySource, FramesTable, HeightSpectrum, Snapshots};
@@ -337,8 +338,8 @@ pub fn read_manifest(path: &Path) -> Result<Vec<Job>, AnalyzeError> {
     Ok(jobs)
 }
 
-/// The CSV form of [`read_manifest`]: a header line, then one row per run; blank lines and lines
-/// starting with `#` are skipped; fields are trimmed (no quoting).
+/// The CSV form of [`read_manifest`]: a header line, then one row per run ([`CsvTable::parse`]:
+/// quoting as RFC 4180, fields trimmed, blank lines and lines starting with `#` skipped).
 fn parse_csv_manifest(path: &Path, text: &str) -> Result<Vec<(String, RunParams)>, AnalyzeError> {
     const COLUMNS: &str = "file, n_side, layout, eps, temperature, run, k, kappa, a0, out, dt";
     let canonical = |c: &'static str| match c {
@@ -347,30 +348,24 @@ fn parse_csv_manifest(path: &Path, text: &str) -> Result<Vec<(String, RunParams)
         c => c,
     };
     let name = path.display();
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
-    let Some((_, header)) = lines.next() else { return Err(AnalyzeError::Usage(format!("manifest {name}: empty"))) };
+    let table = CsvTable::parse(path, text, Comments::Hash).map_err(|e| {
+        let field = e.column.map(|c| format!(" field {c}")).unwrap_or_default();
+        AnalyzeError::Usage(format!("manifest {name} line {}{field}: {}", e.line, e.message))
+    })?;
     let mut cols: Vec<&str> = Vec::new();
-    for c in header.split(',').map(str::trim) {
-        let Some(known) = COLUMNS.split(", ").chain(["L_N", "T"]).find(|k| *k == c) else {
+    for c in &table.header {
+        let Some(known) = COLUMNS.split(", ").chain(["L_N", "T"]).find(|k| *k == c.as_str()) else {
             return Err(AnalyzeError::Usage(format!("manifest {name}: unknown column `{c}` (known: {COLUMNS})")));
         };
-        cols.push(canonical(known));
-    }
-    for (i, c) in cols.iter().enumerate() {
-        if !COLUMNS.split(", ").any(|k| k == *c) {
-            return Err(AnalyzeError::Usage(format!("manifest {name}: unknown column `{c}` (known: {COLUMNS})")));
+        let known = canonical(known);
+        if cols.contains(&known) {
+            return Err(AnalyzeError::Usage(format!("manifest {name}: column `{known}` appears twice in the header")));
         }
-        if cols[..i].contains(c) {
-            return Err(AnalyzeError::Usage(format!("manifest {name}: column `{c}` appears twice in the header")));
-        }
+        cols.push(known);
     }
     let mut rows = Vec::new();
-    for (i, line) in lines {
-        let at = format!("manifest {name} line {}", i + 1);
-        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-        if fields.len() != cols.len() {
-            return Err(AnalyzeError::Usage(format!("{at}: {} fields, the header has {}", fields.len(), cols.len())));
-        }
+    for (fields, line) in table.rows.iter().zip(&table.lines) {
+        let at = format!("manifest {name} line {line}");
         let mut row = RunParams::default();
         for (c, v) in cols.iter().zip(fields) {
             let num = |v: &str| v.parse::<f64>().map_err(|_| AnalyzeError::Usage(format!("{at}: column {c}: `{v}` is not a number")));
@@ -858,6 +853,10 @@ mod tests {
         assert_eq!(jobs[1].given.run.as_deref(), Some("2"));
         assert_eq!(jobs[1].given.temperature, Some(0.2));
         assert!(jobs[1].origin.ends_with("m.csv line 3"), "{}", jobs[1].origin);
+        // Comment lines are skipped but counted, and fields may be quoted.
+        let jobs = manifest("# study A\nfile, T, out\n\n\"x/a.gsd\", 0.2,\"a-1\"\n").expect("valid");
+        assert_eq!((jobs[0].path.as_path(), jobs[0].given.out.as_deref()), (Path::new("x/a.gsd"), Some("a-1")));
+        assert!(jobs[0].origin.ends_with("m.csv line 4"), "{}", jobs[0].origin);
         // TOML rows may give the replicate as a number.
         let jobs = manifest("[[run]]\nfile = \"a.gsd\"\nlayout = \"negative\"\nT = 0.3\nrun = 4\n").expect("valid");
         assert_eq!(jobs[0].given.run.as_deref(), Some("4"));

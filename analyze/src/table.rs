@@ -22,10 +22,11 @@
 //! threads and `summarize`/`fss` from the main thread, never from inside a rayon task. Reading
 //! (summarize's lazy scans) may use polars' pool; its results do not depend on the thread count.
 
+use crate::csv::{Comments, CsvTable};
 use crate::observables::{EnergySource, FramesTable, HeightSpectrumResult, RadialBin, SnapshotsResult};
 use polars::prelude::{
-    Column, CsvReadOptions, CsvWriter, DataFrame, DataType, KeyValueMetadata, NamedFrom, ParquetCompression, ParquetReader,
-    ParquetWriter, PlSmallStr, PolarsError, Schema, SerReader, SerWriter, Series, StatisticsOptions,
+    Column, CsvWriter, DataFrame, DataType, KeyValueMetadata, NamedFrom, ParquetCompression, ParquetReader,
+    ParquetWriter, PlSmallStr, PolarsError, SerReader, SerWriter, Series, StatisticsOptions,
 };
 use pucker::energy::Compute;
 use pucker::lattice::{Layout, ModelParams, TOPOLOGY_RULE};
@@ -35,7 +36,6 @@ use serde::{Deserialize, Serialize};
 use std::fs::File;
 use std::io::{self, BufReader, Write};
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
 /// Key of the Parquet key-value metadata entry naming the table and its schema version.
 pub const TABLE_KEY: &str = "pucker.table";
@@ -210,6 +210,18 @@ pub enum TableError {
         /// The error.
         source: PolarsError,
     },
+    /// A CSV table with a malformed value or record.
+    #[error("{}:{line}{}: {message}", path.display(), column.map(|c| format!(":{c}")).unwrap_or_default())]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// 1-based field number, where the problem is in one field.
+        column: Option<usize>,
+        /// What is wrong (names the column).
+        message: String,
+    },
     /// The file is readable but is not the expected table (missing column, wrong type, …).
     #[error("{}: {message}", path.display())]
     Schema {
@@ -382,17 +394,42 @@ pub fn read_parquet(path: &Path, spec: &TableSpec) -> Result<DataFrame, TableErr
     conform(path, spec, &reader.finish().map_err(polars_error(path))?)
 }
 
-/// Read a CSV table written by [`write_csv`] with this spec, through polars' reader with the
-/// spec's types (columns found by name in the header; extra columns are ignored).
+/// Read a CSV table written by [`write_csv`] with this spec through [`CsvTable`] (columns found by
+/// name in the header, extra columns ignored; an empty field is a missing value), so that a value
+/// that is not of its column's type is an error naming its line and field.
 pub fn read_csv(path: &Path, spec: &TableSpec) -> Result<DataFrame, TableError> {
-    let schema: Schema = spec.columns.iter().map(|c| (c.name.into(), c.kind.data_type())).collect();
-    let df = CsvReadOptions::default()
-        .with_has_header(true)
-        .with_schema_overwrite(Some(Arc::new(schema)))
-        .try_into_reader_with_file_path(Some(path.to_path_buf()))
-        .and_then(|r| r.finish())
-        .map_err(polars_error(path))?;
-    conform(path, spec, &df)
+    let text = std::fs::read_to_string(path).map_err(io_error(path, "read"))?;
+    let parse_error = |line, column: Option<usize>, message: String| TableError::Parse { path: path.to_path_buf(), line, column, message };
+    let table = CsvTable::parse(path, &text, Comments::None).map_err(|e| parse_error(e.line, e.column, e.message))?;
+    let mut columns = Vec::with_capacity(spec.columns.len());
+    for c in spec.columns {
+        let k = table.header.iter().position(|h| h == c.name).ok_or_else(|| schema_error(path, format!("column {} is missing", c.name)))?;
+        let cells = table.rows.iter().map(|r| &r[k]).zip(&table.lines);
+        let bad = |line: &usize, cell: &str, what: &str| parse_error(*line, Some(k + 1), format!("column {}: {cell:?} is not {what}", c.name));
+        fn typed<T: std::str::FromStr>(cell: &str, nullable: bool) -> Result<Option<T>, ()> {
+            match cell {
+                "" if nullable => Ok(None),
+                _ => cell.parse().map(Some).map_err(|_| ()),
+            }
+        }
+        let series = match c.kind {
+            ColumnKind::U64 | ColumnKind::OptionalU64 => {
+                let v: Vec<Option<u64>> = cells.map(|(cell, line)| typed(cell, c.kind.nullable()).map_err(|()| bad(line, cell, "an unsigned integer"))).collect::<Result<_, _>>()?;
+                values(v)
+            }
+            ColumnKind::I64 => {
+                let v: Vec<Option<i64>> = cells.map(|(cell, line)| typed(cell, false).map_err(|()| bad(line, cell, "an integer"))).collect::<Result<_, _>>()?;
+                values(v)
+            }
+            ColumnKind::F64 | ColumnKind::OptionalF64 => {
+                let v: Vec<Option<f64>> = cells.map(|(cell, line)| typed(cell, c.kind.nullable()).map_err(|()| bad(line, cell, "a number"))).collect::<Result<_, _>>()?;
+                values(v)
+            }
+            ColumnKind::Text => values(cells.map(|(cell, _)| cell.to_string()).collect::<Vec<_>>()),
+        };
+        columns.push(series);
+    }
+    frame(path, spec, columns)
 }
 
 /// Column `name` of `df`, which must have no missing values unless `nullable`.
@@ -958,7 +995,13 @@ mod tests {
         let csv = dir.join("bad.csv");
         fs::write(&csv, "step,time,m_st,abs_m_st,m_uniform,energy,area,ties,h0\n1,,0,0,0,0,1,0,0\n2,,0,0,zero,0,1,0,0\n").expect("writable");
         let err = read_csv(&csv, &FRAMES_TABLE).expect_err("bad field");
-        assert!(matches!(err, TableError::Polars { .. }) && err.to_string().starts_with(&csv.display().to_string()) && err.to_string().contains("zero"), "{err}");
+        assert_eq!(err.to_string(), format!("{}:3:5: column m_uniform: \"zero\" is not a number", csv.display()));
+        fs::write(&csv, "step,time,m_st,abs_m_st,m_uniform,energy,area,ties,h0\n1,,0,0,0,0,1,0,0\n-2,,0,0,0,0,1,0,0\n").expect("writable");
+        let err = read_csv(&csv, &FRAMES_TABLE).expect_err("negative step");
+        assert_eq!(err.to_string(), format!("{}:3:1: column step: \"-2\" is not an unsigned integer", csv.display()));
+        fs::write(&csv, "step,time,m_st,abs_m_st,m_uniform,energy,area,ties,h0\n1,,0,0,0,0,1,0\n").expect("writable");
+        let err = read_csv(&csv, &FRAMES_TABLE).expect_err("short record");
+        assert_eq!(err.to_string(), format!("{}:2: 8 fields, the header has 9", csv.display()));
         fs::write(&csv, "step,time\n").expect("writable");
         let err = read_csv(&csv, &FRAMES_TABLE).expect_err("missing column");
         assert_eq!(err.to_string(), format!("{}: column m_st is missing", csv.display()));

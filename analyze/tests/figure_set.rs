@@ -537,7 +537,7 @@ fn figure_csvs_are_plain_tables() {
         if path.extension().is_some_and(|e| e == "csv") {
             let text = std::fs::read_to_string(&path).unwrap();
             assert!(!text.lines().any(|l| l.starts_with('#')), "{}", path.display());
-            let table = pucker_analyze::csv::CsvTable::parse(&path, &text).unwrap();
+            let table = pucker_analyze::csv::CsvTable::parse(&path, &text, pucker_analyze::csv::Comments::None).unwrap();
             assert!(["series", "panel"].contains(&table.header[0].as_str()), "{}", path.display());
         }
     }

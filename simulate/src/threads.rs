@@ -1,8 +1,8 @@
 //! How many threads a run uses, and how a batch of runs fills the cores.
 //!
-//! One run of a small sheet is faster on one thread: its force evaluation and integrator passes are
-//! a few tens of microseconds, so the synchronisation of each parallel pass costs more than the
-//! second core gives back. From [`PARALLEL_FROM_L_N`] on, one run uses every core. Results do not
+//! One run of a small sheet runs on one thread: below [`PARALLEL_FROM_L_N`] nothing in its step runs
+//! in parallel (the force kernel and the node passes have their own thresholds), so a second thread
+//! would only wait. From [`PARALLEL_FROM_L_N`] on, one run uses every core. Results do not
 //! depend on the thread count (fixed blocks, sums in block order), so the choice changes speed only.
 //!
 //! Many runs (a study) are faster side by side, one thread each, than one after the other on all
@@ -14,14 +14,16 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use crate::error::SimError;
 
-/// Smallest L_N whose runs use every core by default (`--threads` unset).
+/// Smallest L_N whose runs use every core by default (`--threads` unset): L_N = 32, the first size
+/// whose force kernel runs its blocks in parallel (1024 nodes); below it nothing in a step runs in
+/// parallel, so a second thread could only wait.
 ///
-/// Measured (`pucker-simulate bench`, node-steps/s, the ratios from one process, best of three; see
-/// docs/performance.md): on the 2-core development machine, 2 threads lose to 1 at L_N ≤ 48
-/// (L_N = 48: 38 vs 27–30 M) and win at L_N = 96 (47 vs 42 M), and at L_N = 64 the two are within a
-/// few per cent, so the crossover is put at 64. `bench` marks the default of each size and the best,
-/// so the choice can be checked on another machine.
-pub const PARALLEL_FROM_L_N: usize = 64;
+/// Measured (`pucker-simulate bench`, node-steps/s, best of three, other work paused; see
+/// docs/performance.md) on the 2-core AMD EPYC (AVX2) machine: 2 threads beat 1 from L_N = 32 on
+/// (f64 at L_N = 32: 29.8 vs 19.0 M; 48: 27.9 vs 17.8 M; 64: 38.8 vs 21.1 M) and tie at 24 (13.2 vs
+/// 13.2 M). (On the Xeon of earlier measurements, 1 thread won up to L_N = 48.) `bench` marks the
+/// default of each size and the best, so the choice can be checked on another machine.
+pub const PARALLEL_FROM_L_N: usize = 32;
 
 /// Cores available to this process.
 pub fn cores() -> usize {
@@ -85,7 +87,7 @@ mod tests {
 
     #[test]
     fn small_sheets_run_on_one_thread_large_ones_on_all() {
-        assert_eq!(default_threads(48, 2), 1);
+        assert_eq!(default_threads(24, 2), 1);
         assert_eq!(default_threads(PARALLEL_FROM_L_N, 2), 2);
         assert_eq!(default_threads(192, 16), 16);
         assert_eq!(default_threads(192, 0), 1);

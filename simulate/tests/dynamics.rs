@@ -260,3 +260,33 @@ fn f32_relaxation_reaches_the_f64_ground_state() {
     let mut spins = vec![0; ff64.lattice().spin_sites.len()];
     assert_eq!(assign_spins(ff64.lattice(), &pos32, &cell, &mut spins).staggered_magnetization.abs(), 1.0);
 }
+
+#[test]
+fn npt_trajectory_has_the_same_bits_on_one_two_and_three_threads() {
+    // L_N = 64 (4096 nodes): the node passes and the kernel's blocks run in parallel on the rayon
+    // pool the integrator steps in. Every block computes and sums the same numbers whichever thread
+    // runs it, so positions, velocities, box and chains agree bit for bit.
+    let n = 64;
+    let lattice = Lattice::new(ModelParams::paper(n, Layout::Positive)).expect("valid parameters");
+    let pos = initial_positions(&lattice, InitialState::Afm, INITIAL_JITTER, &mut Rng::new(1));
+    let start = State::new(pos.clone(), maxwell_boltzmann(pos.len(), 0.3, &mut Rng::new(2)), PeriodicBox::new(n as f64, n as f64), 3);
+    for compute in [Compute::F64, Compute::F32] {
+        let trajectory = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("thread pool");
+            pool.install(|| {
+                let mut state = start.clone();
+                let mut md = Integrator::new(IntegratorSettings::new(Ensemble::Npt, 0.002, 0.3), ForceField::with_compute(lattice.clone(), compute), &state);
+                for _ in 0..20 {
+                    md.step(&mut state);
+                }
+                (state, md.evaluation())
+            })
+        };
+        let (one, e1) = trajectory(1);
+        assert!(one.positions != start.positions && one.nu != start.nu, "the state moved");
+        for threads in [2, 3] {
+            let (other, e) = trajectory(threads);
+            assert!(other == one && e == e1, "{compute:?}: {threads} threads differ from 1");
+        }
+    }
+}

@@ -10,7 +10,7 @@ use pucker::lattice::Layout;
 use super::error::{FigureSetError, Result};
 use super::labels::Ordered;
 use super::snapshots::{SnapKind, Snapshot, load_snapshots};
-use crate::csv::CsvTable;
+use crate::csv::{Comments, CsvTable};
 use crate::figures::{Series, SeriesKey};
 
 /// Reads `path` as UTF-8 text; `Ok(None)` if it does not exist.
@@ -42,7 +42,7 @@ pub(super) struct Table {
 
 impl Table {
     fn parse(path: &Path, text: &str) -> Result<Self> {
-        let csv = CsvTable::parse(path, text)
+        let csv = CsvTable::parse(path, text, Comments::None)
             .map_err(|e| FigureSetError::parse(path, e.line, e.column, e.message))?;
         Ok(Self { path: path.to_path_buf(), csv })
     }

@@ -10,7 +10,7 @@ use pucker::lattice::Layout;
 use super::error::{FigureSetError, Result};
 use super::inputs::read_text;
 use super::labels::{describe, fmt_t, size_label};
-use crate::csv::split_record;
+use crate::csv::{Comments, CsvTable};
 use crate::figures::MapPanel;
 
 /// What a snapshot map holds.
@@ -73,62 +73,50 @@ const COLUMNS: [&str; 8] = ["layout", "n_side", "temperature", "step", "kind", "
 /// the first row, and every row must repeat it.
 fn parse_snapshot(path: &Path, text: &str) -> Result<Snapshot> {
     let err = |line, column, message: String| FigureSetError::parse(path, line, column, message);
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()).peekable();
-    match lines.next() {
-        Some((_, l)) if split_record(l).is_ok_and(|f| f == COLUMNS) => {}
-        _ => return Err(err(1, None, format!("expected the header line `{}`", COLUMNS.join(",")))),
+    let table = CsvTable::parse(path, text, Comments::None).map_err(|e| err(e.line, e.column, e.message))?;
+    if table.header != COLUMNS {
+        return Err(err(1, None, format!("expected the header line `{}`", COLUMNS.join(","))));
     }
-    let (first_line, first) = match lines.peek() {
-        Some(&(k, l)) => (k + 1, split_record(l).map_err(|(c, m)| err(k + 1, Some(c), m))?),
-        None => return Err(err(2, None, "no cells".into())),
-    };
-    if first.len() != COLUMNS.len() {
-        return Err(err(first_line, None, format!("{} fields, expected {}", first.len(), COLUMNS.len())));
-    }
-    let identity: Vec<String> = first[..5].to_vec();
+    let Some(first) = table.rows.first() else { return Err(err(2, None, "no cells".into())) };
+    let first_line = table.lines[0];
+    let identity: Vec<&str> = first.iter().take(5).collect();
     let err1 = |message: String| err(first_line, None, message);
-    let layout = Layout::from_name(&identity[0]).ok_or_else(|| err1(format!("unknown layout {:?}", identity[0])))?;
+    let layout = Layout::from_name(identity[0]).ok_or_else(|| err1(format!("unknown layout {:?}", identity[0])))?;
     let n_side: u32 = identity[1]
         .parse()
         .ok()
         .filter(|n| *n >= 2 && n % 2 == 0)
         .ok_or_else(|| err1(format!("n_side {:?} is not an even integer ≥ 2", identity[1])))?;
-    let kind = match identity[4].as_str() {
+    let kind = match identity[4] {
         "spin" => SnapKind::Spin,
         "height" => SnapKind::Height,
         "relaxed_height" => SnapKind::RelaxedHeight,
         other => return Err(err1(format!("kind {other:?} is not spin, height or relaxed_height"))),
     };
-    let temperature = match identity[2].as_str() {
+    let temperature = match identity[2] {
         "" => f64::NAN,
         s => s.parse().map_err(|_| err1(format!("temperature {s:?} is not a number")))?,
     };
-    let step = match identity[3].as_str() {
+    let step = match identity[3] {
         "" => None,
         s => Some(s.parse().map_err(|_| err1(format!("step {s:?} is not an integer")))?),
     };
     let side = if kind == SnapKind::Spin { n_side as usize / 2 } else { n_side as usize };
     let mut values = vec![f64::NAN; side * side];
     let mut seen = vec![0usize; side * side];
-    for (k, raw) in lines {
-        let line = k + 1;
-        let all = split_record(raw).map_err(|(c, m)| err(line, Some(c), m))?;
-        if all.len() != COLUMNS.len() {
-            return Err(err(line, None, format!("{} fields, expected {}", all.len(), COLUMNS.len())));
-        }
-        if all[..5] != identity[..] {
+    for (all, &line) in table.rows.iter().zip(&table.lines) {
+        if !all.iter().take(5).eq(identity.iter().copied()) {
             return Err(err(line, None, format!("the map's layout, n_side, temperature, step and kind differ from line {first_line}")));
         }
-        let fields = &all[5..];
+        let field = |c: usize| &all[c + 5];
         let index = |c: usize, name: &str| -> Result<usize> {
-            fields[c].parse::<usize>().ok().filter(|i| *i < side).ok_or_else(|| {
-                err(line, Some(c + 6), format!("column {name}: {:?} is not an index in 0..{side}", fields[c]))
+            field(c).parse::<usize>().ok().filter(|i| *i < side).ok_or_else(|| {
+                err(line, Some(c + 6), format!("column {name}: {:?} is not an index in 0..{side}", field(c)))
             })
         };
         let (ix, iy) = (index(0, "ix")?, index(1, "iy")?);
         let v: f64 =
-            fields[2].parse().map_err(|_| err(line, Some(8), format!("column value: {:?} is not a number", fields[2])))?;
+            field(2).parse().map_err(|_| err(line, Some(8), format!("column value: {:?} is not a number", field(2))))?;
         if kind == SnapKind::Spin && v != 1.0 && v != -1.0 {
             return Err(err(line, Some(8), format!("column value: spin {v} is not +1 or −1")));
         }

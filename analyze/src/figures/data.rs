@@ -1,23 +1,22 @@
 //! The data written beside every figure, `NAME.json` (what the figure is) and `NAME.csv` (its
 //! numbers), and reading them back (format: module docs of [`figures`](super)).
 
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use pucker::lattice::Layout;
 use serde::{Deserialize, Serialize};
 
 use super::{Figure, FigureError, MapFigure, MapKind, MapPanel, Scale, Series, SeriesKey, SeriesStyle};
-use crate::csv::{CsvTable, quote};
+use crate::csv::{Comments, CsvTable};
 
 /// The `format` of every figure description.
 const FORMAT: &str = "pucker figure";
 /// Its version.
 const VERSION: u32 = 2;
 /// Header of a plot's CSV.
-const PLOT_HEADER: &str = "series,layout,L_N,T,kind,x,y,y_err";
+const PLOT_HEADER: [&str; 8] = ["series", "layout", "L_N", "T", "kind", "x", "y", "y_err"];
 /// Header of a map's CSV.
-const MAP_HEADER: &str = "panel,ix,iy,value";
+const MAP_HEADER: [&str; 4] = ["panel", "ix", "iy", "value"];
 
 /// A figure read back from its data files.
 #[derive(Debug, Clone, PartialEq)]
@@ -163,21 +162,22 @@ fn json(meta: &Meta) -> String {
 
 /// The CSV and JSON of a plot; `drawn_as` is `Some("table")` for the numbers of a text table.
 pub(crate) fn plot_files(fig: &Figure, drawn_as: Option<&str>) -> (String, String) {
-    let mut csv = format!("{PLOT_HEADER}\n");
+    let mut records = Vec::new();
     for (k, s) in fig.series.iter().enumerate() {
         let key = &s.key;
-        let prefix = format!(
-            "{k},{},{},{},{}",
-            key.layout.map_or("", Layout::name),
+        let prefix = [
+            k.to_string(),
+            key.layout.map_or("", Layout::name).to_string(),
             key.n_side.map(|n| n.to_string()).unwrap_or_default(),
             key.temperature.map(float).unwrap_or_default(),
-            quote(&key.kind),
-        );
+            key.kind.clone(),
+        ];
         for i in 0..s.len() {
             let err = s.y_err.as_ref().map(|e| float(e[i])).unwrap_or_default();
-            let _ = writeln!(csv, "{prefix},{},{},{err}", float(s.x[i]), float(s.y[i]));
+            records.push(prefix.iter().cloned().chain([float(s.x[i]), float(s.y[i]), err]).collect::<Vec<_>>());
         }
     }
+    let csv = crate::csv::write(&PLOT_HEADER, records);
     let meta = Meta {
         format: FORMAT.into(),
         version: VERSION,
@@ -209,14 +209,12 @@ pub(crate) fn plot_files(fig: &Figure, drawn_as: Option<&str>) -> (String, Strin
 
 /// The CSV and JSON of a map figure.
 pub(crate) fn map_files(map: &MapFigure) -> (String, String) {
-    let mut csv = format!("{MAP_HEADER}\n");
-    for (p, panel) in map.panels.iter().enumerate() {
-        for iy in 0..panel.ny {
-            for ix in 0..panel.nx {
-                let _ = writeln!(csv, "{p},{ix},{iy},{}", float(panel.values[iy * panel.nx + ix]));
-            }
-        }
-    }
+    let records = map.panels.iter().enumerate().flat_map(|(p, panel)| {
+        (0..panel.ny).flat_map(move |iy| {
+            (0..panel.nx).map(move |ix| [p.to_string(), ix.to_string(), iy.to_string(), float(panel.values[iy * panel.nx + ix])])
+        })
+    });
+    let csv = crate::csv::write(&MAP_HEADER, records);
     let (kind, colorbar_label) = match &map.kind {
         MapKind::Height { colorbar_label } => (MapName::Height, Some(colorbar_label.clone())),
         MapKind::Spin => (MapName::Spin, None),
@@ -263,7 +261,7 @@ pub fn read_figure(path: &Path) -> Result<StoredFigure, FigureError> {
     }
     let csv_path = json_path.with_extension("csv");
     let csv_text = std::fs::read_to_string(&csv_path).map_err(|e| FigureError::io(&csv_path, e))?;
-    let table = CsvTable::parse(&csv_path, &csv_text).map_err(|e| parse_err(&csv_path, e.line, e.message))?;
+    let table = CsvTable::parse(&csv_path, &csv_text, Comments::None).map_err(|e| parse_err(&csv_path, e.line, e.message))?;
     let at = |row: usize| table.lines[row];
     let num = |row: usize, col: usize, what: &str| -> Result<f64, FigureError> {
         let s = &table.rows[row][col];
@@ -279,16 +277,16 @@ pub fn read_figure(path: &Path) -> Result<StoredFigure, FigureError> {
             .filter(|v| *v < below)
             .ok_or_else(|| parse_err(&csv_path, at(row), format!("{what}: {s:?} is not an index below {below}")))
     };
-    let expect_header = |h: &str| {
-        if table.header.join(",") == h {
+    let expect_header = |h: &[&str]| {
+        if table.header == h {
             Ok(())
         } else {
-            Err(parse_err(&csv_path, 1, format!("expected header row {h}, found {:?}", table.header.join(","))))
+            Err(parse_err(&csv_path, 1, format!("expected header row {}, found {:?}", h.join(","), table.header.join(","))))
         }
     };
     match meta.body {
         Body::Plot { x_scale, y_scale, series, .. } => {
-            expect_header(PLOT_HEADER)?;
+            expect_header(&PLOT_HEADER)?;
             let mut out = Vec::with_capacity(series.len());
             for m in series {
                 let layout = match &m.layout {
@@ -328,7 +326,7 @@ pub fn read_figure(path: &Path) -> Result<StoredFigure, FigureError> {
             }))
         }
         Body::Map { map, colorbar_label, columns, panels } => {
-            expect_header(MAP_HEADER)?;
+            expect_header(&MAP_HEADER)?;
             let kind = match map {
                 MapName::Height => MapKind::Height { colorbar_label: colorbar_label.unwrap_or_default() },
                 MapName::Spin => MapKind::Spin,

@@ -255,7 +255,7 @@ fn data_round_trip_is_exact_for_finite_values() {
     // Every CSV line has as many fields as the header and no comment line.
     for name in ["chi_prime.csv", "height_dilation.csv"] {
         let text = String::from_utf8(read(&dir.path().join(name))).expect("UTF-8");
-        let table = crate::csv::CsvTable::parse(Path::new(name), &text).expect("plain CSV");
+        let table = crate::csv::CsvTable::parse(Path::new(name), &text, crate::csv::Comments::None).expect("plain CSV");
         assert!(!text.contains('#') && !table.rows.is_empty(), "{name}");
     }
 }

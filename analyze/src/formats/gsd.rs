@@ -755,14 +755,25 @@ impl TrajectoryRead for GsdReader {
     }
 }
 
-/// Little-endian f32 values in `bytes` into `out` as f64 (exact), compiled for AVX-512F where the
-/// CPU has it (the same conversions in wider registers).
+/// Little-endian f32 values in `bytes` into `out` as f64 (exact), compiled for AVX-512F or AVX2
+/// where the CPU has it (the same conversions in wider registers).
 fn widen(bytes: &[u8], out: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx512f") {
         // SAFETY: the CPU has AVX-512F (checked just above).
         return unsafe { widen_avx512(bytes, out) };
     }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe { widen_avx2(bytes, out) };
+    }
+    widen_portable(bytes, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn widen_avx2(bytes: &[u8], out: &mut [f64]) {
     widen_portable(bytes, out)
 }
 

@@ -300,6 +300,18 @@ fn extent(positions: &[[f64; 3]]) -> ([f64; 3], [f64; 3], bool) {
         // SAFETY: the CPU has AVX-512F (checked just above).
         return unsafe { extent_avx512(positions) };
     }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe { extent_avx2(positions) };
+    }
+    extent_portable(positions)
+}
+
+/// [`extent`] compiled for AVX2 (the same result).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn extent_avx2(positions: &[[f64; 3]]) -> ([f64; 3], [f64; 3], bool) {
     extent_portable(positions)
 }
 

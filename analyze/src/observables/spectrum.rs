@@ -141,6 +141,18 @@ impl HeightTransform {
             // SAFETY: the CPU has AVX-512F (checked just above).
             return unsafe { self.transform_avx512(checked, out) };
         }
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            return unsafe { self.transform_avx2(checked, out) };
+        }
+        self.transform_portable(checked, out)
+    }
+
+    /// [`HeightTransform::transform`] compiled for AVX2 (no fused multiply–add: the same bits).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn transform_avx2(&mut self, checked: &CheckedFrame<'_>, out: &mut FramePower) {
         self.transform_portable(checked, out)
     }
 
