@@ -47,7 +47,7 @@ pub enum Command {
         /// Print the summary (steps, A0, the drift of the conserved quantity) as one JSON object.
         #[arg(long)]
         json: bool,
-        /// Worker threads (results do not depend on it) [default: 1 below L_N = 64, all cores from it].
+        /// Worker threads (results do not depend on it) [default: 1 below L_N = 32, all cores from it].
         #[arg(long)]
         threads: Option<usize>,
         /// The sheet.
