@@ -9,8 +9,9 @@ use std::path::Path;
 use csv::{ReaderBuilder, StringRecord, Trim, WriterBuilder};
 
 /// A malformed CSV file: 1-based line, 1-based field where the problem is in one field, and what is
-/// wrong. Callers add the file name.
-#[derive(Clone, Debug, PartialEq, Eq)]
+/// wrong; shown as `LINE[:FIELD]: MESSAGE`. Callers add the file name.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{line}{}: {message}", column.map(|c| format!(":{c}")).unwrap_or_default())]
 pub struct ParseError {
     /// 1-based line number.
     pub line: usize,

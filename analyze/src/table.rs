@@ -22,7 +22,7 @@
 //! threads and `summarize`/`fss` from the main thread, never from inside a rayon task. Reading
 //! (summarize's lazy scans) may use polars' pool; its results do not depend on the thread count.
 
-use crate::csv::{Comments, CsvTable};
+use crate::csv::{Comments, CsvTable, ParseError};
 use crate::observables::{EnergySource, FramesTable, HeightSpectrumResult, RadialBin, SnapshotsResult};
 use polars::prelude::{
     Column, CsvWriter, DataFrame, DataType, KeyValueMetadata, NamedFrom, ParquetCompression, ParquetReader,
@@ -211,16 +211,12 @@ pub enum TableError {
         source: PolarsError,
     },
     /// A CSV table with a malformed value or record.
-    #[error("{}:{line}{}: {message}", path.display(), column.map(|c| format!(":{c}")).unwrap_or_default())]
-    Parse {
+    #[error("{}:{source}", path.display())]
+    Csv {
         /// The file.
         path: PathBuf,
-        /// 1-based line number.
-        line: usize,
-        /// 1-based field number, where the problem is in one field.
-        column: Option<usize>,
-        /// What is wrong (names the column).
-        message: String,
+        /// Where in it, and what is wrong (names the column).
+        source: ParseError,
     },
     /// The file is readable but is not the expected table (missing column, wrong type, …).
     #[error("{}: {message}", path.display())]
@@ -399,13 +395,15 @@ pub fn read_parquet(path: &Path, spec: &TableSpec) -> Result<DataFrame, TableErr
 /// that is not of its column's type is an error naming its line and field.
 pub fn read_csv(path: &Path, spec: &TableSpec) -> Result<DataFrame, TableError> {
     let text = std::fs::read_to_string(path).map_err(io_error(path, "read"))?;
-    let parse_error = |line, column: Option<usize>, message: String| TableError::Parse { path: path.to_path_buf(), line, column, message };
-    let table = CsvTable::parse(path, &text, Comments::None).map_err(|e| parse_error(e.line, e.column, e.message))?;
+    let csv_error = |source| TableError::Csv { path: path.to_path_buf(), source };
+    let table = CsvTable::parse(path, &text, Comments::None).map_err(csv_error)?;
     let mut columns = Vec::with_capacity(spec.columns.len());
     for c in spec.columns {
         let k = table.header.iter().position(|h| h == c.name).ok_or_else(|| schema_error(path, format!("column {} is missing", c.name)))?;
         let cells = table.rows.iter().map(|r| &r[k]).zip(&table.lines);
-        let bad = |line: &usize, cell: &str, what: &str| parse_error(*line, Some(k + 1), format!("column {}: {cell:?} is not {what}", c.name));
+        let bad = |line: &usize, cell: &str, what: &str| {
+            csv_error(ParseError { line: *line, column: Some(k + 1), message: format!("column {}: {cell:?} is not {what}", c.name) })
+        };
         fn typed<T: std::str::FromStr>(cell: &str, nullable: bool) -> Result<Option<T>, ()> {
             match cell {
                 "" if nullable => Ok(None),
