@@ -4,7 +4,7 @@
 //! - `tests/`: the whole chain on the 2D Ising class (`ising_chain`, `ising_mc`), error bars
 //!   against independent MD runs (`error_calibration`), the harmonic height spectrum against
 //!   low-T MD (`phonons_md`), pucker against LAMMPS (`engines`); the long ones are `#[ignore]`d
-//!   and run in release by `.ci/run`;
+//!   and run by `.ci/run` (in the test build, whose force kernel is optimised);
 //! - `examples/`: the accuracy studies behind `docs/accuracy.md` (`accuracy`, `minimizers`).
 //!
 //! The library holds what several of them share: an independent 2D Ising Monte Carlo

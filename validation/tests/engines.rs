@@ -46,8 +46,19 @@ fn export(dir: &Path, args: &[&str]) -> serde_json::Value {
 /// Run `lmp -in in.lammps EXTRA` inside `dir`; returns the thermo rows of log.lammps as
 /// (column names, rows).
 fn run_lammps(dir: &Path, extra: &[&str]) -> (Vec<String>, Vec<Vec<f64>>) {
-    let out = Command::new("lmp").current_dir(dir).args(["-in", "in.lammps", "-log", "log.lammps", "-screen", "none"]).args(extra)
-        .output().expect("lmp runs");
+    finish_lammps(start_lammps(dir, extra), dir)
+}
+
+/// Start `lmp -in in.lammps EXTRA` inside `dir` (its output piped), without waiting for it.
+fn start_lammps(dir: &Path, extra: &[&str]) -> std::process::Child {
+    Command::new("lmp").current_dir(dir).args(["-in", "in.lammps", "-log", "log.lammps", "-screen", "none"]).args(extra)
+        .stdout(std::process::Stdio::piped()).stderr(std::process::Stdio::piped())
+        .spawn().expect("lmp starts")
+}
+
+/// Wait for a LAMMPS run of [`start_lammps`] in `dir`; its thermo rows as [`run_lammps`] returns them.
+fn finish_lammps(lmp: std::process::Child, dir: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let out = lmp.wait_with_output().expect("lmp runs");
     let log = std::fs::read_to_string(dir.join("log.lammps")).unwrap_or_default();
     assert!(out.status.success(), "lmp failed ({}):\n{}\n{log}", out.status, String::from_utf8_lossy(&out.stderr));
     let mut lines = log.lines();
@@ -258,7 +269,7 @@ fn mean_and_error(per_run: &[f64]) -> (f64, f64) {
     (mean, (var / n).sqrt())
 }
 
-/// Opt-in (`.ci/run` runs it in release): zero-pressure NPT at L_N = 24 of a pristine sheet at
+/// Opt-in (`.ci/run` runs it): zero-pressure NPT at L_N = 24 of a pristine sheet at
 /// T = 0.2, a positive one at T = 0.15 and 0.3 and a negative one at T = 0.2, 4 independent runs
 /// per engine and state, pucker against LAMMPS on the same exported starting states. Both sample the NPT ensemble of the model (their thermostat and barostat
 /// masses differ, which changes only the dynamics), so ⟨E⟩/N, ⟨A⟩/A0 and ⟨m_st²⟩ must agree within
@@ -289,15 +300,17 @@ fn npt_state(layout: &str, t: &str) -> Vec<String> {
     let mut rows: Vec<(&str, Vec<[f64; 3]>)> = vec![("pucker", vec![]), ("lammps", vec![])];
     for seed in 1..=4u64 {
         let s = seed.to_string();
-        let mcap = tmp.path().join(format!("pucker_{seed}.mcap"));
-        let mut args = vec!["run", "--out", mcap.to_str().expect("utf-8"), "--seed", &s];
-        args.extend_from_slice(&common);
-        simulate(&args);
         let dir = tmp.path().join(format!("lammps_{seed}"));
         let mut args = vec!["--seed", s.as_str()];
         args.extend_from_slice(&common);
         let summary = export(&dir, &args);
-        run_lammps(&dir, &[]);
+        // LAMMPS (one process) runs while pucker (one thread at L_N = 24) does: two cores, half the time.
+        let lmp = start_lammps(&dir, &[]);
+        let mcap = tmp.path().join(format!("pucker_{seed}.mcap"));
+        let mut args = vec!["run", "--out", mcap.to_str().expect("utf-8"), "--seed", &s];
+        args.extend_from_slice(&common);
+        simulate(&args);
+        finish_lammps(lmp, &dir);
         let a0 = number(&summary, "a0").to_string();
         analyze(&["reduce", mcap.to_str().expect("utf-8"), "--out", red_s, "--no-spectrum", "--name", &format!("pucker_{seed}")]);
         analyze(&["reduce", dir.join("traj.lammpstrj").to_str().expect("utf-8"), "--out", red_s, "--no-spectrum", "--layout", layout,
