@@ -129,10 +129,10 @@ const PARALLEL_NODES: usize = 4096;
 /// The floating-point type the force kernel computes in.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Compute {
-    /// Double precision, 8 lanes of AVX-512 (the default).
+    /// Double precision (the default): 8 lanes with AVX-512, 4 with AVX2.
     #[default]
     F64,
-    /// Single precision, 16 lanes of AVX-512: positions are taken relative to their lattice sites
+    /// Single precision, 16 lanes with AVX-512 and 8 with AVX2: positions are taken relative to their lattice sites
     /// (so that a separation is the difference of two O(1) displacements plus the bond's nominal
     /// vector, never of two coordinates of size L_N), forces are returned and energies and virial
     /// summed in f64; the rounding of each term is that of f32 (relative 6e-8). See docs/accuracy.md.
@@ -158,12 +158,6 @@ impl Compute {
     }
 }
 
-/// The structured kernel in the chosen type.
-enum Kernels {
-    F64(kernel::Kernel<f64, { kernel::LANES_F64 }>),
-    F32(kernel::Kernel<f32, { kernel::LANES_F32 }>),
-}
-
 /// Energy and force evaluator for one lattice, owning its scratch buffers.
 pub struct ForceField {
     /// Shared with the other evaluators of the same sheet (a lattice of L_N = 192 is ~13 MB).
@@ -173,7 +167,9 @@ pub struct ForceField {
     slot_forces: Vec<[Vec3; 3]>,
     bond_forces: Vec<Vec3>,
     partials: Vec<Evaluation>,
-    kernel: Kernels,
+    compute: Compute,
+    /// The structured kernel in `compute`'s type, with this CPU's lane count.
+    kernel: Box<dyn kernel::Evaluate>,
 }
 
 impl ForceField {
@@ -186,10 +182,8 @@ impl ForceField {
     pub fn with_compute(lattice: impl Into<Arc<Lattice>>, compute: Compute) -> ForceField {
         let lattice = lattice.into();
         ForceField {
-            kernel: match compute {
-                Compute::F64 => Kernels::F64(kernel::Kernel::new(&lattice)),
-                Compute::F32 => Kernels::F32(kernel::Kernel::new(&lattice)),
-            },
+            kernel: kernel::for_cpu(&lattice, compute == Compute::F32),
+            compute,
             lattice,
             // The reference's scratch is allocated on its first use.
             frames: Vec::new(),
@@ -201,10 +195,7 @@ impl ForceField {
 
     /// The type its kernel computes in.
     pub fn compute(&self) -> Compute {
-        match self.kernel {
-            Kernels::F64(_) => Compute::F64,
-            Kernels::F32(_) => Compute::F32,
-        }
+        self.compute
     }
 
     /// The lattice this evaluator was built for.
@@ -220,10 +211,7 @@ impl ForceField {
     pub fn evaluate(&mut self, positions: &[Vec3], cell: &PeriodicBox, forces: &mut [Vec3]) -> Evaluation {
         let n = self.lattice.n_nodes();
         assert!(positions.len() == n && forces.len() == n, "positions and forces need one entry per node");
-        let mut total = match &mut self.kernel {
-            Kernels::F64(k) => k.evaluate(positions, cell, forces),
-            Kernels::F32(k) => k.evaluate(positions, cell, forces),
-        };
+        let mut total = self.kernel.evaluate(positions, cell, forces);
         total.energy = total.stretching_energy + total.bending_energy;
         total
     }
@@ -350,10 +338,7 @@ impl ForceField {
     /// one; about 410 at L_N = 96, of which 7 are divisions or square roots). For the fraction of the
     /// CPU's peak the kernel reaches (`pucker-simulate bench`).
     pub fn flops_per_node(&self) -> f64 {
-        match &self.kernel {
-            Kernels::F64(k) => k.flops_per_node(),
-            Kernels::F32(k) => k.flops_per_node(),
-        }
+        self.kernel.flops_per_node()
     }
 
     /// Total potential energy alone, by the kernel's energy-only path: no forces and no virial, less
@@ -363,10 +348,7 @@ impl ForceField {
     /// Panics only if `positions` does not have one entry per node (a programming error).
     pub fn energy(&mut self, positions: &[Vec3], cell: &PeriodicBox) -> f64 {
         assert!(positions.len() == self.lattice.n_nodes(), "positions need one entry per node");
-        let parts = match &mut self.kernel {
-            Kernels::F64(k) => k.energy(positions, cell),
-            Kernels::F32(k) => k.energy(positions, cell),
-        };
+        let parts = self.kernel.energy(positions, cell);
         parts.stretching_energy + parts.bending_energy
     }
 }
@@ -691,19 +673,44 @@ mod tests {
         }
     }
 
+    /// Energy parts, energy-only parts and forces of `Kernel<T, L>` at a perturbed unwrapped state
+    /// (seed 31), on this CPU's widest instruction set or (`portable`) the baseline.
+    fn kernel_bits<T: Real, const L: usize>(lattice: &Lattice, portable: bool) -> (Evaluation, Evaluation, Vec<Vec3>) {
+        use kernel::Evaluate;
+        let mut k = kernel::Kernel::<T, L>::new(lattice);
+        if portable {
+            k = k.portable();
+        }
+        let (pos, cell) = perturbed_unwrapped(&ForceField::new(lattice.clone()), 0.15, 31);
+        let mut forces = vec![[0.0; 3]; pos.len()];
+        let full = k.evaluate(&pos, &cell, &mut forces);
+        (full, k.energy(&pos, &cell), forces)
+    }
+
     #[test]
     fn vector_and_portable_kernels_agree_bit_for_bit() {
-        // No fused multiply–add anywhere, so every instruction set computes the same roundings.
+        // No fused multiply–add anywhere, so every instruction set computes the same roundings,
+        // for both lane counts of each type.
         for layout in LAYOUTS {
             let lattice = Lattice::new(ModelParams::paper(12, layout)).expect("valid parameters");
-            let mut vector = kernel::Kernel::<f64, { kernel::LANES_F64 }>::new(&lattice);
-            let mut portable = kernel::Kernel::<f64, { kernel::LANES_F64 }>::new(&lattice).portable();
-            let ff = ForceField::new(lattice);
-            let (pos, cell) = perturbed_unwrapped(&ff, 0.15, 31);
-            let mut f1 = vec![[0.0; 3]; pos.len()];
-            let mut f2 = f1.clone();
-            assert_eq!(vector.evaluate(&pos, &cell, &mut f1), portable.evaluate(&pos, &cell, &mut f2));
-            assert_eq!(f1, f2);
+            assert_eq!(kernel_bits::<f64, 4>(&lattice, false), kernel_bits::<f64, 4>(&lattice, true), "{layout} f64×4");
+            assert_eq!(kernel_bits::<f64, 8>(&lattice, false), kernel_bits::<f64, 8>(&lattice, true), "{layout} f64×8");
+            assert_eq!(kernel_bits::<f32, 8>(&lattice, false), kernel_bits::<f32, 8>(&lattice, true), "{layout} f32×8");
+            assert_eq!(kernel_bits::<f32, 16>(&lattice, false), kernel_bits::<f32, 16>(&lattice, true), "{layout} f32×16");
+        }
+    }
+
+    #[test]
+    fn lane_counts_agree_bit_for_bit() {
+        // AVX-512 machines run 8 f64 (16 f32) lanes, AVX2 machines 4 (8): the same bits either
+        // way, with rows that fill the lanes differently (L_N = 12: 6 column pairs per row, 24: 12,
+        // and 40: 20, in parallel blocks).
+        for layout in LAYOUTS {
+            for n in [12, 24, 40] {
+                let lattice = Lattice::new(ModelParams::paper(n, layout)).expect("valid parameters");
+                assert_eq!(kernel_bits::<f64, 4>(&lattice, false), kernel_bits::<f64, 8>(&lattice, false), "{layout} L={n} f64");
+                assert_eq!(kernel_bits::<f32, 8>(&lattice, false), kernel_bits::<f32, 16>(&lattice, false), "{layout} L={n} f32");
+            }
         }
     }
 

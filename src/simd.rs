@@ -34,6 +34,18 @@ impl Isa {
         }
         Isa::Portable
     }
+
+    /// Width of one vector register of this instruction set, in bits (the baseline's: 128 on
+    /// x86-64 and on most other targets).
+    pub(crate) fn register_bits(self) -> usize {
+        match self {
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => 512,
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => 256,
+            Isa::Portable => 128,
+        }
+    }
 }
 
 /// Minimum image in x and y ([`crate::geometry::minimum_image`]), with the inverse lengths

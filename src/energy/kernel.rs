@@ -25,7 +25,7 @@
 //! even rows) and the odd column `i = 2m+1` ("B"). Per node row, positions are stored as six planes
 //! `x, y, z` of A and of B (structure of arrays), extended periodically past `m = L_N/2 − 1`, and a
 //! block holds the node rows it needs in periodic order, so that the cell loops read `r(i+1)` and
-//! `r(j+1)` at fixed offsets and never wrap. Rows are padded to whole groups of [`LANES`] lanes.
+//! `r(j+1)` at fixed offsets and never wrap. Rows are padded to whole lane groups (one register wide, see [`lanes`]).
 //! Separations are still taken by minimum image (`d − L·roundeven(d/L)`, one rounding instruction
 //! per component), so positions may be wrapped or unwrapped, inside or outside the box.
 //! Unit normals and `1/|N|` of both triangles of every cell are stored the same way, with one ghost
@@ -34,10 +34,14 @@
 //!
 //! ## Instruction sets
 //!
-//! The loops are written over lane groups (`for l in 0..LANES` on fixed-size arrays), which the
+//! The loops are written over lane groups (`for l in 0..L` on fixed-size arrays), which the
 //! compiler vectorizes; each block is compiled for AVX-512F, for AVX2 and for the crate's baseline,
 //! and the widest the CPU supports is chosen at run time (the one `unsafe` call; at L_N = 96 on one
 //! core of the development machine AVX-512 gave 51 M node-evaluations/s, AVX2 35 M, baseline 12 M).
+//! A lane group is one register of that set ([`for_cpu`]): 8 f64 lanes with AVX-512, 4 otherwise.
+//! Groups of two AVX2 registers (the AVX-512 width) spill on AVX2's sixteen registers and pad short
+//! rows more (L_N = 24: 12 column pairs in two groups of 8); one-register groups made the AVX2
+//! kernel 15–20 % faster on one core of an AMD EPYC (docs/performance.md). The bits are the same.
 //!
 //! ## Passes
 //!
@@ -66,7 +70,7 @@
 //! not depend on the number of threads — nor on the instruction set, since no fused multiply–add is
 //! used and vector lanes compute exactly what a scalar loop would.
 
-// Lane loops (`for l in 0..LANES`) index several lane arrays at once: that is the shape the
+// Lane loops (`for l in 0..L`) index several lane arrays at once: that is the shape the
 // compiler turns into one vector instruction per statement.
 #![allow(clippy::needless_range_loop)]
 
@@ -76,11 +80,14 @@ use crate::simd::{Isa, MinImage};
 use crate::lattice::Lattice;
 use rayon::prelude::*;
 
-/// Lanes per vector group of the f64 kernel: one 512-bit register. Row arrays are padded to a
-/// multiple of the lane count `L` of the kernel's type.
-pub(super) const LANES_F64: usize = 8;
-/// Lanes per vector group of the f32 kernel: one 512-bit register.
-pub(super) const LANES_F32: usize = 16;
+/// Lanes per vector group of the kernel `Kernel<T, L>` that [`for_cpu`] chooses: one register of
+/// the widest instruction set. With AVX-512, 8 f64 or 16 f32 lanes; otherwise 4 f64 or 8 f32 (one
+/// 256-bit register: groups of two registers spill on AVX2's sixteen). Row arrays are padded to a
+/// multiple of `L`. The lane count changes no bit of a result: lane `m` of a row is column pair `m`
+/// whatever `L`, and the per-lane sums are totalled in the order of `m`.
+const fn lanes_per_register(register_bits: usize, type_bits: usize) -> usize {
+    register_bits / type_bits
+}
 /// Per-lane sums of one lane group, always in f64 (energies and virial are accumulated in f64
 /// whatever the kernel's type).
 type Sums<const L: usize> = [[f64; L]; SUMS];
@@ -106,9 +113,9 @@ struct Setup<T> {
     half: usize,
     /// Lane groups per row, `⌈half / L⌉`.
     chunks: usize,
-    /// Position plane length: `chunks·LANES + 1` (one lane of periodic extension).
+    /// Position plane length: `chunks·L + 1` (one lane of periodic extension).
     pos_width: usize,
-    /// Normal plane length: `chunks·LANES + 2` (a ghost lane on each side).
+    /// Normal plane length: `chunks·L + 2` (a ghost lane on each side).
     normal_width: usize,
     k: T,
     kappa: T,
@@ -756,10 +763,33 @@ pub(super) const FLOPS_GATHER: f64 = 9.0;
 /// One parallel item of [`Kernel::evaluate`]: block index, its scratch, its force rows, its partial sums.
 type BlockItem<'a, T, const L: usize> = (usize, ((&'a mut BlockScratch<T, L>, &'a mut [Vec3]), &'a mut Evaluation));
 
+/// What [`super::ForceField`] asks of its kernel, whatever its type and lane count.
+pub(super) trait Evaluate: Send + Sync {
+    /// Energy parts, forces (into `forces`) and virial; `energy` is left for the caller to total.
+    fn evaluate(&mut self, positions: &[Vec3], cell: &PeriodicBox, forces: &mut [Vec3]) -> Evaluation;
+    /// Energy parts alone (no forces, zero virial), bit for bit those of [`Evaluate::evaluate`].
+    fn energy(&mut self, positions: &[Vec3], cell: &PeriodicBox) -> Evaluation;
+    /// Floating-point operations of one [`Evaluate::evaluate`] per node, as executed.
+    fn flops_per_node(&self) -> f64;
+}
+
+/// The kernel of this lattice in f64 (`f32` false) or f32, with lane groups of one register of
+/// this CPU's widest instruction set (see [`lanes_per_register`]).
+pub(super) fn for_cpu(lattice: &Lattice, f32: bool) -> Box<dyn Evaluate> {
+    const WIDE: usize = 512;
+    const NARROW: usize = 256;
+    match (f32, Isa::detect().register_bits() >= WIDE) {
+        (false, true) => Box::new(Kernel::<f64, { lanes_per_register(WIDE, 64) }>::new(lattice)),
+        (false, false) => Box::new(Kernel::<f64, { lanes_per_register(NARROW, 64) }>::new(lattice)),
+        (true, true) => Box::new(Kernel::<f32, { lanes_per_register(WIDE, 32) }>::new(lattice)),
+        (true, false) => Box::new(Kernel::<f32, { lanes_per_register(NARROW, 32) }>::new(lattice)),
+    }
+}
+
 /// The structured evaluator of one lattice and its scratch (allocated once).
 ///
-/// `T` is the type the kernel computes in and `L` its lanes per vector group: `Kernel<f64, 8>`
-/// (the default) or `Kernel<f32, 16>` (`--compute f32`, positions relative to their lattice sites);
+/// `T` is the type the kernel computes in and `L` its lanes per vector group: `Kernel<f64, L>`
+/// (the default) or `Kernel<f32, L>` (`--compute f32`, positions relative to their lattice sites);
 /// forces are returned and energies and virial summed in f64 either way.
 pub(super) struct Kernel<T, const L: usize> {
     setup: Setup<T>,
@@ -826,8 +856,10 @@ impl<T: Real, const L: usize> Kernel<T, L> {
         s.nominal = s.site.map(T::from_f64);
     }
 
-    /// Energy parts, forces (into `forces`) and virial; `energy` is left for the caller to total.
-    pub(super) fn evaluate(&mut self, positions: &[Vec3], cell: &PeriodicBox, forces: &mut [Vec3]) -> Evaluation {
+}
+
+impl<T: Real, const L: usize> Evaluate for Kernel<T, L> {
+    fn evaluate(&mut self, positions: &[Vec3], cell: &PeriodicBox, forces: &mut [Vec3]) -> Evaluation {
         self.set_cell(cell);
         let (s, isa, rows) = (self.setup, self.isa, self.block_rows);
         let l = s.n_side;
@@ -857,18 +889,17 @@ impl<T: Real, const L: usize> Kernel<T, L> {
         self.partials.iter().fold(Evaluation::default(), |a, &b| a.accumulate(b))
     }
 
-    /// Floating-point operations of one [`Kernel::evaluate`] per node, as executed: pass 3 and the
-    /// gather once per cell, pass 2 for every block's cell rows plus the two it recomputes.
-    pub(super) fn flops_per_node(&self) -> f64 {
+    /// Pass 3 and the gather once per cell, pass 2 for every block's cell rows plus the two it
+    /// recomputes.
+    fn flops_per_node(&self) -> f64 {
         let l = self.setup.n_side;
         let normal_rows: usize = (0..self.blocks.len()).map(|b| ((b + 1) * self.block_rows).min(l) - b * self.block_rows + 2).sum();
         FLOPS_FORCES + FLOPS_GATHER + FLOPS_NORMALS * normal_rows as f64 / l as f64
     }
 
-    /// Energy parts alone (no forces, zero virial): passes 1 and 2 as in [`Kernel::evaluate`] and
-    /// pass 3 reduced to the energy terms, with the same blocks and summation order, so the energies
-    /// are bit for bit those of [`Kernel::evaluate`].
-    pub(super) fn energy(&mut self, positions: &[Vec3], cell: &PeriodicBox) -> Evaluation {
+    /// Passes 1 and 2 as in [`Evaluate::evaluate`] and pass 3 reduced to the energy terms, with the
+    /// same blocks and summation order, so the energies are bit for bit the same.
+    fn energy(&mut self, positions: &[Vec3], cell: &PeriodicBox) -> Evaluation {
         self.set_cell(cell);
         let (s, isa, rows) = (self.setup, self.isa, self.block_rows);
         let l = s.n_side;
