@@ -182,7 +182,7 @@ impl ForceField {
     pub fn with_compute(lattice: impl Into<Arc<Lattice>>, compute: Compute) -> ForceField {
         let lattice = lattice.into();
         ForceField {
-            kernel: kernel::for_cpu(&lattice, compute == Compute::F32),
+            kernel: kernel::for_cpu(&lattice, compute),
             compute,
             lattice,
             // The reference's scratch is allocated on its first use.

@@ -25,7 +25,8 @@
 //! even rows) and the odd column `i = 2m+1` ("B"). Per node row, positions are stored as six planes
 //! `x, y, z` of A and of B (structure of arrays), extended periodically past `m = L_N/2 − 1`, and a
 //! block holds the node rows it needs in periodic order, so that the cell loops read `r(i+1)` and
-//! `r(j+1)` at fixed offsets and never wrap. Rows are padded to whole lane groups (one register wide, see [`lanes`]).
+//! `r(j+1)` at fixed offsets and never wrap. Rows are padded to whole lane groups (one register
+//! wide, see [`for_cpu`]).
 //! Separations are still taken by minimum image (`d − L·roundeven(d/L)`, one rounding instruction
 //! per component), so positions may be wrapped or unwrapped, inside or outside the box.
 //! Unit normals and `1/|N|` of both triangles of every cell are stored the same way, with one ghost
@@ -74,20 +75,12 @@
 // compiler turns into one vector instruction per statement.
 #![allow(clippy::needless_range_loop)]
 
-use super::{Evaluation, bond_virial, hinge_energy, triangle_bending_forces, triangle_virial};
+use super::{Compute, Evaluation, bond_virial, hinge_energy, triangle_bending_forces, triangle_virial};
 use crate::geometry::{PeriodicBox, Real, Vec3, add, cross, dot, scale, sub};
 use crate::simd::{Isa, MinImage};
 use crate::lattice::Lattice;
 use rayon::prelude::*;
 
-/// Lanes per vector group of the kernel `Kernel<T, L>` that [`for_cpu`] chooses: one register of
-/// the widest instruction set. With AVX-512, 8 f64 or 16 f32 lanes; otherwise 4 f64 or 8 f32 (one
-/// 256-bit register: groups of two registers spill on AVX2's sixteen). Row arrays are padded to a
-/// multiple of `L`. The lane count changes no bit of a result: lane `m` of a row is column pair `m`
-/// whatever `L`, and the per-lane sums are totalled in the order of `m`.
-const fn lanes_per_register(register_bits: usize, type_bits: usize) -> usize {
-    register_bits / type_bits
-}
 /// Per-lane sums of one lane group, always in f64 (energies and virial are accumulated in f64
 /// whatever the kernel's type).
 type Sums<const L: usize> = [[f64; L]; SUMS];
@@ -773,16 +766,17 @@ pub(super) trait Evaluate: Send + Sync {
     fn flops_per_node(&self) -> f64;
 }
 
-/// The kernel of this lattice in f64 (`f32` false) or f32, with lane groups of one register of
-/// this CPU's widest instruction set (see [`lanes_per_register`]).
-pub(super) fn for_cpu(lattice: &Lattice, f32: bool) -> Box<dyn Evaluate> {
-    const WIDE: usize = 512;
-    const NARROW: usize = 256;
-    match (f32, Isa::detect().register_bits() >= WIDE) {
-        (false, true) => Box::new(Kernel::<f64, { lanes_per_register(WIDE, 64) }>::new(lattice)),
-        (false, false) => Box::new(Kernel::<f64, { lanes_per_register(NARROW, 64) }>::new(lattice)),
-        (true, true) => Box::new(Kernel::<f32, { lanes_per_register(WIDE, 32) }>::new(lattice)),
-        (true, false) => Box::new(Kernel::<f32, { lanes_per_register(NARROW, 32) }>::new(lattice)),
+/// The kernel of this lattice in `compute`'s type, its lane groups `L` one register of this CPU's
+/// widest instruction set: with AVX-512, 8 f64 or 16 f32 lanes; otherwise 4 f64 or 8 f32 (one
+/// 256-bit register: groups of two spill on AVX2's sixteen registers). The lane count changes no
+/// bit of a result: lane `m` of a row is column pair `m` whatever `L`, and the per-lane sums are
+/// totalled in the order of `m`.
+pub(super) fn for_cpu(lattice: &Lattice, compute: Compute) -> Box<dyn Evaluate> {
+    match (compute, Isa::detect().register_bits() >= 512) {
+        (Compute::F64, true) => Box::new(Kernel::<f64, 8>::new(lattice)),
+        (Compute::F64, false) => Box::new(Kernel::<f64, 4>::new(lattice)),
+        (Compute::F32, true) => Box::new(Kernel::<f32, 16>::new(lattice)),
+        (Compute::F32, false) => Box::new(Kernel::<f32, 8>::new(lattice)),
     }
 }
 
@@ -855,7 +849,6 @@ impl<T: Real, const L: usize> Kernel<T, L> {
         s.site = [cell.lx / s.n_side as f64, cell.ly / s.n_side as f64];
         s.nominal = s.site.map(T::from_f64);
     }
-
 }
 
 impl<T: Real, const L: usize> Evaluate for Kernel<T, L> {

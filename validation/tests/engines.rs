@@ -49,10 +49,11 @@ fn run_lammps(dir: &Path, extra: &[&str]) -> (Vec<String>, Vec<Vec<f64>>) {
     finish_lammps(start_lammps(dir, extra), dir)
 }
 
-/// Start `lmp -in in.lammps EXTRA` inside `dir` (its output piped), without waiting for it.
+/// Start `lmp -in in.lammps EXTRA` inside `dir` (its errors piped; the thermo goes to log.lammps),
+/// without waiting for it.
 fn start_lammps(dir: &Path, extra: &[&str]) -> std::process::Child {
     Command::new("lmp").current_dir(dir).args(["-in", "in.lammps", "-log", "log.lammps", "-screen", "none"]).args(extra)
-        .stdout(std::process::Stdio::piped()).stderr(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::null()).stderr(std::process::Stdio::piped())
         .spawn().expect("lmp starts")
 }
 
