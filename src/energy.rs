@@ -167,6 +167,8 @@ pub struct ForceField {
     slot_forces: Vec<[Vec3; 3]>,
     bond_forces: Vec<Vec3>,
     partials: Vec<Evaluation>,
+    /// Forces of [`ForceField::energy`] when it falls back to the reference loop.
+    reference_forces: Vec<Vec3>,
     compute: Compute,
     /// The structured kernel in `compute`'s type, with this CPU's lane count.
     kernel: Box<dyn kernel::Evaluate>,
@@ -190,6 +192,7 @@ impl ForceField {
             slot_forces: Vec::new(),
             bond_forces: Vec::new(),
             partials: Vec::new(),
+            reference_forces: Vec::new(),
         }
     }
 
@@ -205,15 +208,21 @@ impl ForceField {
 
     /// Energy, forces `F = −∇E` (written into `forces`, length N) and virial of `positions` in `cell`,
     /// by the lattice-structured kernel. Positions may be wrapped or not, inside the box or not.
-    /// The result is the same, bit for bit, for any number of threads.
+    /// The result is the same, bit for bit, for any number of threads. A sheet with a node further
+    /// than `L (1/4 − 1/(2 L_N))` (per axis) from its lattice site, relative to node 0, is beyond
+    /// the kernel's reach and evaluated by [`ForceField::evaluate_reference`].
     ///
     /// Panics only if `positions` or `forces` do not have one entry per node (a programming error).
     pub fn evaluate(&mut self, positions: &[Vec3], cell: &PeriodicBox, forces: &mut [Vec3]) -> Evaluation {
         let n = self.lattice.n_nodes();
         assert!(positions.len() == n && forces.len() == n, "positions and forces need one entry per node");
-        let mut total = self.kernel.evaluate(positions, cell, forces);
-        total.energy = total.stretching_energy + total.bending_energy;
-        total
+        match self.kernel.evaluate(positions, cell, forces) {
+            Some(mut total) => {
+                total.energy = total.stretching_energy + total.bending_energy;
+                total
+            }
+            None => self.evaluate_reference(positions, cell, forces),
+        }
     }
 
     /// The same as [`ForceField::evaluate`] by the reference loop over the lattice's index lists:
@@ -335,7 +344,7 @@ impl ForceField {
 
     /// Floating-point operations per node of one [`ForceField::evaluate`], counted from the kernel's
     /// code (each add, subtract, multiply, divide, square root, rounding and negation of one lane is
-    /// one; about 410 at L_N = 96, of which 7 are divisions or square roots). For the fraction of the
+    /// one; about 375 at L_N = 96, of which 7 are divisions or square roots). For the fraction of the
     /// CPU's peak the kernel reaches (`pucker-simulate bench`).
     pub fn flops_per_node(&self) -> f64 {
         self.kernel.flops_per_node()
@@ -343,13 +352,21 @@ impl ForceField {
 
     /// Total potential energy alone, by the kernel's energy-only path: no forces and no virial, less
     /// than half the work of [`ForceField::evaluate`], and the same energy bit for bit (same blocks,
-    /// same expressions, same summation order). Nothing is allocated.
+    /// same expressions, same summation order; a sheet beyond the kernel's reach by the reference
+    /// loop in both). Nothing is allocated, but for the reference loop's scratch on its first use.
     ///
     /// Panics only if `positions` does not have one entry per node (a programming error).
     pub fn energy(&mut self, positions: &[Vec3], cell: &PeriodicBox) -> f64 {
-        assert!(positions.len() == self.lattice.n_nodes(), "positions need one entry per node");
-        let parts = self.kernel.energy(positions, cell);
-        parts.stretching_energy + parts.bending_energy
+        let n = self.lattice.n_nodes();
+        assert!(positions.len() == n, "positions need one entry per node");
+        if let Some(parts) = self.kernel.energy(positions, cell) {
+            return parts.stretching_energy + parts.bending_energy;
+        }
+        let mut forces = std::mem::take(&mut self.reference_forces);
+        forces.resize(n, [0.0; 3]);
+        let energy = self.evaluate_reference(positions, cell, &mut forces).energy;
+        self.reference_forces = forces;
+        energy
     }
 }
 
@@ -683,8 +700,79 @@ mod tests {
         }
         let (pos, cell) = perturbed_unwrapped(&ForceField::new(lattice.clone()), 0.15, 31);
         let mut forces = vec![[0.0; 3]; pos.len()];
-        let full = k.evaluate(&pos, &cell, &mut forces);
-        (full, k.energy(&pos, &cell), forces)
+        let full = k.evaluate(&pos, &cell, &mut forces).expect("within the kernel's reach");
+        (full, k.energy(&pos, &cell).expect("within the kernel's reach"), forces)
+    }
+
+    /// Positions of `lattice` in a box centred on the origin (as HOOMD-blue writes them), wrapped,
+    /// with an in-plane displacement field `u = a (sin(2π j/L_N), sin(2π i/L_N))` that reaches
+    /// `a` (a smooth shear that keeps bonds O(1)) and is zero at node 0, and random noise of 0.05.
+    fn sheared(lattice: &Lattice, a: f64, seed: u64) -> (Vec<Vec3>, PeriodicBox) {
+        let mut rng = Rng::new(seed);
+        let n = lattice.n_side();
+        let cell = PeriodicBox::new(n as f64 * 1.02, n as f64 * 0.98);
+        let turn = |k: usize| 2.0 * std::f64::consts::PI * k as f64 / n as f64;
+        let pos = (0..n * n).map(|node| {
+            let (i, j) = (node % n, node / n);
+            let mut noise = || 0.05 * (2.0 * rng.uniform() - 1.0);
+            let x = i as f64 * cell.lx / n as f64 - cell.lx / 2.0 + a * turn(j).sin() + noise();
+            let y = j as f64 * cell.ly / n as f64 - cell.ly / 2.0 + a * turn(i).sin() + noise();
+            let wrap = |v: f64, len: f64| v - len * (v / len).round_ties_even();
+            [wrap(x, cell.lx), wrap(y, cell.ly), noise()]
+        }).collect();
+        (pos, cell)
+    }
+
+    #[test]
+    fn kernel_reaches_to_its_limit_and_hands_torn_sheets_to_the_reference() {
+        // The kernel takes no minimum image of its own: it needs every node within
+        // L (1/4 − 1/(2 L_N)) of its lattice site, relative to node 0's (f64 and f32, AVX and
+        // baseline). Just inside, with the sheet centred on the origin and wrapped, the kernel
+        // evaluates and agrees with the reference; just outside, ForceField hands the sheet to the
+        // reference, bit for bit.
+        use kernel::Evaluate;
+        for n in [8, 24, 40] {
+            let lattice = Lattice::new(ModelParams::paper(n, Layout::Positive)).expect("valid parameters");
+            let limit = 0.98 * n as f64 * (0.25 - 0.5 / n as f64);
+            // The noise moves a node by up to 0.1 from the field (0.05 on it and on node 0).
+            for (fraction, inside) in [(0.9, true), (1.3, false)] {
+                let (pos, cell) = sheared(&lattice, fraction * limit - 0.1, 40 + n as u64);
+                let mut reference = vec![[0.0; 3]; pos.len()];
+                let er = ForceField::new(lattice.clone()).evaluate_reference(&pos, &cell, &mut reference);
+                let kernels: [Box<dyn Evaluate>; 4] = [
+                    Box::new(kernel::Kernel::<f64, 4>::new(&lattice)),
+                    Box::new(kernel::Kernel::<f64, 4>::new(&lattice).portable()),
+                    Box::new(kernel::Kernel::<f32, 8>::new(&lattice)),
+                    Box::new(kernel::Kernel::<f32, 8>::new(&lattice).portable()),
+                ];
+                for (which, mut k) in kernels.into_iter().enumerate() {
+                    let tag = format!("L={n} at {fraction} of the limit, kernel {which}");
+                    let mut fast = vec![[0.0; 3]; pos.len()];
+                    let ev = k.evaluate(&pos, &cell, &mut fast);
+                    assert_eq!(ev.is_some(), inside, "{tag}");
+                    assert_eq!(k.energy(&pos, &cell).is_some(), inside, "{tag}");
+                    let Some(ev) = ev else { continue };
+                    // f64 to rounding; f32 to its 6e-8 per term (k = 100, O(1) separations).
+                    let tol = if which < 2 { 1e-12 } else { 1e-4 };
+                    let scale = max_abs(&reference);
+                    assert!((ev.stretching_energy + ev.bending_energy - er.energy).abs() <= tol * er.energy, "{tag}");
+                    for (f, g) in fast.iter().zip(&reference) {
+                        for c in 0..3 {
+                            assert!((f[c] - g[c]).abs() <= tol * scale, "{tag}: {} vs {}", f[c], g[c]);
+                        }
+                    }
+                }
+                if !inside {
+                    for compute in [Compute::F64, Compute::F32] {
+                        let mut ff = ForceField::with_compute(lattice.clone(), compute);
+                        let mut forces = vec![[0.0; 3]; pos.len()];
+                        assert_eq!(ff.evaluate(&pos, &cell, &mut forces), er, "L={n} {compute:?}");
+                        assert_eq!(forces, reference, "L={n} {compute:?}");
+                        assert_eq!(ff.energy(&pos, &cell), er.energy, "L={n} {compute:?}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]

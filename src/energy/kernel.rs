@@ -27,8 +27,15 @@
 //! block holds the node rows it needs in periodic order, so that the cell loops read `r(i+1)` and
 //! `r(j+1)` at fixed offsets and never wrap. Rows are padded to whole lane groups (one register
 //! wide, see [`for_cpu`]).
-//! Separations are still taken by minimum image (`d − L·roundeven(d/L)`, one rounding instruction
-//! per component), so positions may be wrapped or unwrapped, inside or outside the box.
+//! The minimum image is taken once per node, when it is packed ([`pack_row`]): the f64 kernel packs
+//! positions made continuous over the block (a node moved by whole box lengths to lie within
+//! `L/2` of its lattice site, the periodic extension one box length on), the f32 kernel the
+//! displacements from the lattice sites. A separation in the cell loops is then a plain
+//! difference (plus, in f32, the bond's nominal vector), so positions may be wrapped or
+//! unwrapped, inside or outside the box. This needs every node within `L (1/4 − 1/(2 L_N))` per
+//! axis of its lattice site (relative to node 0's); the packing checks it, and a sheet torn
+//! further is left to the reference loop (the evaluation returns `None`). Taking the image in the
+//! cell loops instead (3.5 separations per cell, twice) cost 15–20 % of the f64 kernel on AVX2.
 //! Unit normals and `1/|N|` of both triangles of every cell are stored the same way, with one ghost
 //! lane on each side. The square roots and divisions (5 and 2 per node, one division per cell for
 //! the three `1/l` of its bonds and one for its two `1/|N|`) are the costliest instructions.
@@ -46,7 +53,7 @@
 //!
 //! ## Passes
 //!
-//! 1. pack positions into the planes;
+//! 1. pack positions into the planes (the minimum image, once per node);
 //! 2. triangle normals `n = N/|N|`, `N = e1 × e2`, cell by cell;
 //! 3. per cell: the three bond forces and, per triangle, the bending forces `f_b = e2 × G`,
 //!    `f_c = G × e1`, `f_a = −f_b − f_c` with `G = κ̂ (M − (M·n) n)/|N|`, M the sum of the three
@@ -114,14 +121,15 @@ struct Setup<T> {
     kappa: T,
     /// Rest lengths `[bottom, left, diagonal]` by `[j mod 2][i mod 2]`.
     rest: [[[T; 3]; 2]; 2],
-    image: MinImage<T>,
-    /// With [`Real::RELATIVE`]: the box, and the lattice vectors `a_x = Lx/L_N`, `a_y = Ly/L_N` in
-    /// f64 and in `T`. Node `(i, j)` is packed as `u = r − (i a_x, j a_y)` (minimum image), and a
-    /// separation is `u_b − u_a` plus the bond's nominal vector, so that no coordinate of size L_N
-    /// enters a subtraction in `T`.
-    image64: MinImage<f64>,
+    /// The box, the lattice vectors `a_x = Lx/L_N`, `a_y = Ly/L_N` (in f64 and in `T`) and the
+    /// lattice's origin `o` (node 0's position rounded to whole lattice vectors). See [`pack_row`].
+    image: MinImage<f64>,
     site: [f64; 2],
     nominal: [T; 2],
+    origin: [f64; 2],
+    /// Largest `|u_x|`, `|u_y|` the cell loops can take without a minimum image:
+    /// `L (1/4 − 1/(2 L_N))` per axis (see [`pack_row`]).
+    limit: [f64; 2],
 }
 
 impl<T: Real> Setup<T> {
@@ -178,13 +186,6 @@ fn lanes<T, const L: usize>(row: &[T], width: usize, plane: usize, offset: usize
     row[start..start + chunks * L].as_chunks::<L>().0
 }
 
-/// The first `P` planes (length `width`) of a row, mutable.
-#[inline(always)]
-fn planes_mut<T, const P: usize>(row: &mut [T], width: usize) -> [&mut [T]; P] {
-    let mut planes = row.chunks_exact_mut(width);
-    std::array::from_fn(|_| planes.next().expect("row holds P planes"))
-}
-
 /// `P` consecutive planes of a row (plane length `width`) from slot `offset`, mutable.
 #[inline(always)]
 fn lanes_mut<T, const L: usize, const P: usize>(row: &mut [T], width: usize, offset: usize, chunks: usize) -> [&mut [[T; L]]; P] {
@@ -205,17 +206,18 @@ struct CellEdges<T> {
     t1: [[T; 3]; 2],
 }
 
-/// Minimum-image separation `r_b − r_a` of packed positions; with [`Real::RELATIVE`] the packed
-/// values are displacements from the lattice sites and the bond's nominal vector `(ox, oy)` (in
-/// units of the lattice vectors) is added.
+/// Separation `r_b − r_a` of packed positions, which [`pack_row`] made continuous so that it is
+/// the minimum image without one: the difference itself in f64; with [`Real::RELATIVE`], the
+/// difference of the displacements from the lattice sites plus the bond's nominal vector
+/// `(ox, oy)` (in units of the lattice vectors).
 #[inline(always)]
 fn packed_sep<T: Real>(s: &Setup<T>, a: [T; 3], b: [T; 3], ox: i8, oy: i8) -> [T; 3] {
+    let d = sub(b, a);
     if T::RELATIVE {
-        let d = sub(b, a);
         let unit = |o: i8, v: T| if o > 0 { v } else if o < 0 { -v } else { T::default() };
-        s.image.image([d[0] + unit(ox, s.nominal[0]), d[1] + unit(oy, s.nominal[1]), d[2]])
+        [d[0] + unit(ox, s.nominal[0]), d[1] + unit(oy, s.nominal[1]), d[2]]
     } else {
-        s.image.sep(a, b)
+        d
     }
 }
 
@@ -346,7 +348,7 @@ fn normals_row<T: Real, const L: usize, const BONDS: bool>(
     rest: [[T; 3]; 2],
     sums: &mut [Sums<L>],
 ) {
-    let (width, padded) = (s.normal_width, s.padded::<L>());
+    let width = s.normal_width;
     let (a, b) = out.split_at_mut(8 * width);
     let (ca, cb) = (CellCorners::<T, L>::new(s, lower, upper, 0), CellCorners::<T, L>::new(s, lower, upper, 1));
     if even {
@@ -356,38 +358,79 @@ fn normals_row<T: Real, const L: usize, const BONDS: bool>(
         cell_normals::<T, L, false, BONDS>(s, ca, lanes_mut(a, width, 1, s.chunks), rest[0], sums);
         cell_normals::<T, L, true, BONDS>(s, cb, lanes_mut(b, width, 1, s.chunks), rest[1], sums);
     }
-    // Ghost lanes: slot m + 1 holds lane m; slot 0 is lane half − 1, and slots past the padded
-    // lanes continue the row periodically.
+    // Ghost lanes: slot m + 1 holds lane m; slot 0 is lane half − 1, and the slots of lanes
+    // `half..` continue the row periodically. Padding lanes are overwritten too: their cells see
+    // positions one box length on, whose differences round otherwise in f64.
     for plane in out.chunks_exact_mut(width) {
         plane[0] = plane[s.half];
-        for slot in padded + 1..width {
+        for slot in s.half + 1..width {
             plane[slot] = plane[slot - s.half];
         }
     }
 }
 
-/// Pass 1 for node row `j`: positions into the six planes of `row`, extended periodically; with
-/// [`Real::RELATIVE`], as displacements from the lattice sites (see [`Setup`]).
+/// Pass 1 for node row `j`, seen `wrap` sheet heights away (−1, 0 or 1: a block's extra rows past
+/// the sheet's first or last row): positions into the six planes of `row`, extended periodically
+/// in x. Returns whether every node of the row is within [`Setup::limit`] of its lattice site.
+///
+/// Node `(i, j)` has the site `s = o + (i a_x, j a_y)` and the displacement `u = r − s − k L`, the
+/// whole numbers of box lengths `k = round((r − s)/L)` (x and y) taking the minimum image once per
+/// node. It is packed as `u` with [`Real::RELATIVE`], else as the continuous position
+/// `r − (k − (0, wrap)) L`, and the periodic extension past column `L_N − 1` as column 0 one box
+/// length on (`+Lx` for f64; `u` repeats). A bond's packed difference is then its nominal vector
+/// (at most one lattice vector per axis) plus `u_b − u_a`: while `|u| < L (1/4 − 1/(2 L_N))` on
+/// every node, it is below `L/2` per axis, so it is the minimum image, and the cell loops take no
+/// image of their own. (For positions that need none, `k = 0` and the f64 kernel packs `r` as it
+/// is.) A sheet torn further than that is evaluated by the reference loop.
 #[inline(always)]
-fn pack_row<T: Real>(s: &Setup<T>, j: usize, nodes: &[Vec3], row: &mut [T]) {
-    let [xa, ya, za, xb, yb, zb] = planes_mut::<T, 6>(row, s.pos_width);
-    let (xa, ya, za) = (&mut xa[..s.half], &mut ya[..s.half], &mut za[..s.half]);
-    let (xb, yb, zb) = (&mut xb[..s.half], &mut yb[..s.half], &mut zb[..s.half]);
-    let nodes = &nodes[..2 * s.half];
-    let at = |i: usize, r: Vec3| -> [T; 3] {
-        let u = if T::RELATIVE { s.image64.image(sub(r, [i as f64 * s.site[0], j as f64 * s.site[1], 0.0])) } else { r };
-        u.map(T::from_f64)
-    };
-    for m in 0..s.half {
-        let (a, b) = (at(2 * m, nodes[2 * m]), at(2 * m + 1, nodes[2 * m + 1]));
-        (xa[m], ya[m], za[m]) = (a[0], a[1], a[2]);
-        (xb[m], yb[m], zb[m]) = (b[0], b[1], b[2]);
-    }
-    for plane in row.chunks_exact_mut(s.pos_width) {
-        for slot in s.half..s.pos_width {
-            plane[slot] = plane[slot - s.half];
+fn pack_row<T: Real>(s: &Setup<T>, j: usize, wrap: f64, nodes: &[Vec3], raw: &mut [f64], row: &mut [T]) -> bool {
+    let half = s.half;
+    let nodes = &nodes[..2 * half];
+    // Columns A and B as six f64 planes x, y, z of A, then of B, so that the loops below vectorize.
+    let mut raw = raw.chunks_exact_mut(half);
+    let raw: [&mut [f64]; POSITION_PLANES] = std::array::from_fn(|_| raw.next().expect("six planes"));
+    for m in 0..half {
+        for c in 0..3 {
+            raw[c][m] = nodes[2 * m][c];
+            raw[3 + c][m] = nodes[2 * m + 1][c];
         }
     }
+    let (img, y_site) = (s.image, s.origin[1] + j as f64 * s.site[1]);
+    let mut outside = 0;
+    for (p, (raw, out)) in raw.iter().zip(row.chunks_exact_mut(s.pos_width)).enumerate() {
+        let (column, axis) = (p / 3, p % 3);
+        let out = &mut out[..half];
+        match axis {
+            0 => outside += place(raw, out, |m| s.origin[0] + (2 * m + column) as f64 * s.site[0], img.lx, img.inv_lx, s.limit[0], 0.0),
+            1 => outside += place(raw, out, |_| y_site, img.ly, img.inv_ly, s.limit[1], wrap),
+            _ => out.iter_mut().zip(raw.iter()).for_each(|(o, &r)| *o = T::from_f64(r)),
+        }
+    }
+    let period = T::from_f64(img.lx);
+    for (p, plane) in row.chunks_exact_mut(s.pos_width).enumerate() {
+        let shifted = !T::RELATIVE && p % 3 == 0;
+        for slot in half..s.pos_width {
+            plane[slot] = if shifted { plane[slot - half] + period } else { plane[slot - half] };
+        }
+    }
+    outside == 0
+}
+
+/// One axis of one column in [`pack_row`]: coordinates `raw` with sites `site(m)`, box length
+/// `len` (inverse `inv`), packed into `out` as `u` or as `r − (k − shift) len`. Returns how many
+/// nodes are not within `limit` of their site (a NaN coordinate counts).
+#[inline(always)]
+fn place<T: Real>(raw: &[f64], out: &mut [T], site: impl Fn(usize) -> f64, len: f64, inv: f64, limit: f64, shift: f64) -> usize {
+    let mut outside = 0;
+    for (m, (&r, o)) in raw.iter().zip(out.iter_mut()).enumerate() {
+        let t = r - site(m);
+        let k = (t * inv).round_ties_even();
+        let u = t - len * k;
+        let inside = u.abs() < limit;
+        outside += usize::from(!inside);
+        *o = T::from_f64(if T::RELATIVE { u } else { r - len * (k - shift) });
+    }
+    outside
 }
 
 /// The normal planes one cell column reads in pass 3.
@@ -527,6 +570,8 @@ fn cell_energies<T: Real, const L: usize, const EVEN: bool>(s: &Setup<T>, nrm: C
 struct BlockScratch<T, const L: usize> {
     /// Packed positions of the block's node rows and one below, two above.
     packed: Vec<T>,
+    /// One node row's coordinates in f64 planes, on their way into `packed`.
+    raw: Vec<f64>,
     /// Normals of three consecutive cell rows (a ring: local cell row t in slot t mod 3).
     normals: Vec<T>,
     /// Corner forces of column A (slot m) and of column B (slot m + 1; slot 0 is lane half − 1).
@@ -545,6 +590,7 @@ impl<T: Real, const L: usize> BlockScratch<T, L> {
         let zero = T::default();
         BlockScratch {
             packed: vec![zero; (rows + 3) * POSITION_PLANES * s.pos_width],
+            raw: vec![0.0; POSITION_PLANES * s.half],
             normals: vec![zero; 3 * NORMAL_PLANES * s.normal_width],
             corners_a: vec![zero; CORNER_PLANES * width],
             corners_b: vec![zero; CORNER_PLANES * width],
@@ -623,16 +669,24 @@ fn evaluate_block<T: Real, const L: usize, const FORCES: bool>(
     rows: std::ops::Range<usize>,
     scratch: &mut BlockScratch<T, L>,
     out: &mut [Vec3],
-) -> Evaluation {
+) -> Option<Evaluation> {
     let l = s.n_side;
     let pos_row = POSITION_PLANES * s.pos_width;
     let nrm_row = NORMAL_PLANES * s.normal_width;
     let width = s.padded::<L>() + 1;
     let (first, count) = (rows.start, rows.len());
     // Local packed row t is node row first − 1 + t; local normal row t is cell row first − 1 + t.
+    let mut within = true;
     for (t, row) in scratch.packed.chunks_exact_mut(pos_row).take(count + 3).enumerate() {
-        let j = (first + l + t - 1) % l;
-        pack_row(s, j, &positions[j * l..][..l], row);
+        let (j, wrap) = match (first + t).checked_sub(1) {
+            None => (l - 1, -1.0),
+            Some(j) if j >= l => (j - l, 1.0),
+            Some(j) => (j, 0.0),
+        };
+        within &= pack_row(s, j, wrap, &positions[j * l..][..l], &mut scratch.raw, row);
+    }
+    if !within {
+        return None;
     }
     for lane in scratch.sums.iter_mut() {
         *lane = [[0.0; L]; SUMS];
@@ -690,7 +744,7 @@ fn evaluate_block<T: Real, const L: usize, const FORCES: bool>(
             total.virial[2] += group[4][l];
         }
     }
-    total
+    Some(total)
 }
 
 /// Copies of [`evaluate_block`] compiled for each instruction set.
@@ -701,7 +755,7 @@ mod compiled {
     #[target_feature(enable = "avx512f")]
     pub(super) fn block_avx512<T: Real, const L: usize, const FORCES: bool>(
         s: &Setup<T>, positions: &[Vec3], rows: std::ops::Range<usize>, scratch: &mut BlockScratch<T, L>, out: &mut [Vec3],
-    ) -> Evaluation {
+    ) -> Option<Evaluation> {
         evaluate_block::<T, L, FORCES>(s, positions, rows, scratch, out)
     }
 
@@ -709,7 +763,7 @@ mod compiled {
     #[target_feature(enable = "avx2")]
     pub(super) fn block_avx2<T: Real, const L: usize, const FORCES: bool>(
         s: &Setup<T>, positions: &[Vec3], rows: std::ops::Range<usize>, scratch: &mut BlockScratch<T, L>, out: &mut [Vec3],
-    ) -> Evaluation {
+    ) -> Option<Evaluation> {
         evaluate_block::<T, L, FORCES>(s, positions, rows, scratch, out)
     }
 }
@@ -717,7 +771,7 @@ mod compiled {
 impl Isa {
     fn block<T: Real, const L: usize, const FORCES: bool>(
         self, s: &Setup<T>, positions: &[Vec3], rows: std::ops::Range<usize>, scratch: &mut BlockScratch<T, L>, out: &mut [Vec3],
-    ) -> Evaluation {
+    ) -> Option<Evaluation> {
         match self {
             // SAFETY: these variants are only constructed by `Isa::detect`, after
             // `is_x86_feature_detected!` confirmed the instruction set on this CPU. (Measured at
@@ -737,31 +791,40 @@ fn block_rows(n_side: usize) -> usize {
     MIN_BLOCK_ROWS.max(n_side / 8)
 }
 
-/// Floating-point operations per cell of pass 2 (normals), counted from the code: the edges, a
-/// minimum-image separation being 11 (3 subtractions, then per in-plane component a multiply, a
-/// rounding, a multiply and a subtraction), 3 separations in an E cell and 4 in an O cell, 38.5 on
-/// average; the two normals 40 (2 cross products of 9, 2 squared norms of 5, 2 square roots, the
-/// shared reciprocal 2 multiplies and 1 division, 2 multiplies for the two `1/|N|`, 6 for `N/|N|`).
-/// Every add, subtract, multiply, divide, square root, rounding and negation of one lane counts 1.
-pub(super) const FLOPS_NORMALS: f64 = 38.5 + 40.0;
-/// Floating-point operations per cell of pass 3 (forces, energy, virial), counted as
-/// [`FLOPS_NORMALS`]: edges 38.5; bonds 54 (3 squared lengths 15, 3 square roots, the shared
-/// reciprocal 2 + 1 division, the three `1/l` 6, stretches 3, energies 9, forces 15); the sums `M`
-/// 12; the bending forces of two triangles 84 (42 each); three hinge energies 32; corner sums 24;
-/// virial 55 (bonds 18 + 6, triangles 28 + 3); per-lane sums 10.
-pub(super) const FLOPS_FORCES: f64 = 38.5 + 54.0 + 12.0 + 84.0 + 32.0 + 24.0 + 55.0 + 10.0;
+/// Floating-point operations per node and packed row of pass 1, counted from the code: per axis
+/// x, y the site 2, `t` 1, `k` 2, `u` 2, and for f64 the continuous position 3 (f64 20, f32 14).
+/// Every add, subtract, multiply, divide, square root, rounding and negation of one lane counts 1
+/// (comparisons and absolute values do not).
+const FLOPS_PACK: [f64; 2] = [20.0, 14.0];
+/// Floating-point operations per cell for its edges: 3 separations in an E cell and 4 in an O
+/// cell of 3 subtractions each (10.5 on average), and for f32 the nominal vectors, 4 and 5 adds
+/// (15 in all).
+const FLOPS_EDGES: [f64; 2] = [10.5, 15.0];
+/// Floating-point operations per cell of pass 2 (normals) besides the edges: 2 cross products of
+/// 9, 2 squared norms of 5, 2 square roots, the shared reciprocal 2 multiplies and 1 division, 2
+/// multiplies for the two `1/|N|`, 6 for `N/|N|`.
+const FLOPS_NORMALS: f64 = 40.0;
+/// Floating-point operations per cell of pass 3 (forces, energy, virial) besides the edges: bonds
+/// 54 (3 squared lengths 15, 3 square roots, the shared reciprocal 2 + 1 division, the three
+/// `1/l` 6, stretches 3, energies 9, forces 15); the sums `M` 12; the bending forces of two
+/// triangles 84 (42 each); three hinge energies 32; corner sums 24; virial 55 (bonds 18 + 6,
+/// triangles 28 + 3); per-lane sums 10.
+const FLOPS_FORCES: f64 = 54.0 + 12.0 + 84.0 + 32.0 + 24.0 + 55.0 + 10.0;
 /// Floating-point operations per node of the corner gather ([`combine_row`]): 9.
-pub(super) const FLOPS_GATHER: f64 = 9.0;
+const FLOPS_GATHER: f64 = 9.0;
 
-/// One parallel item of [`Kernel::evaluate`]: block index, its scratch, its force rows, its partial sums.
-type BlockItem<'a, T, const L: usize> = (usize, ((&'a mut BlockScratch<T, L>, &'a mut [Vec3]), &'a mut Evaluation));
+/// One parallel item of [`Kernel::evaluate`]: block index, its scratch, its force rows, its partial
+/// sums (`None`: a node beyond [`Setup::limit`]).
+type BlockItem<'a, T, const L: usize> = (usize, ((&'a mut BlockScratch<T, L>, &'a mut [Vec3]), &'a mut Option<Evaluation>));
 
-/// What [`super::ForceField`] asks of its kernel, whatever its type and lane count.
+/// What [`super::ForceField`] asks of its kernel, whatever its type and lane count. Both return
+/// `None`, leaving `forces` unspecified, if a node is further from its lattice site than the
+/// kernel supports ([`pack_row`]); the caller then evaluates by the reference loop.
 pub(super) trait Evaluate: Send + Sync {
     /// Energy parts, forces (into `forces`) and virial; `energy` is left for the caller to total.
-    fn evaluate(&mut self, positions: &[Vec3], cell: &PeriodicBox, forces: &mut [Vec3]) -> Evaluation;
+    fn evaluate(&mut self, positions: &[Vec3], cell: &PeriodicBox, forces: &mut [Vec3]) -> Option<Evaluation>;
     /// Energy parts alone (no forces, zero virial), bit for bit those of [`Evaluate::evaluate`].
-    fn energy(&mut self, positions: &[Vec3], cell: &PeriodicBox) -> Evaluation;
+    fn energy(&mut self, positions: &[Vec3], cell: &PeriodicBox) -> Option<Evaluation>;
     /// Floating-point operations of one [`Evaluate::evaluate`] per node, as executed.
     fn flops_per_node(&self) -> f64;
 }
@@ -790,7 +853,7 @@ pub(super) struct Kernel<T, const L: usize> {
     isa: Isa,
     block_rows: usize,
     blocks: Vec<BlockScratch<T, L>>,
-    partials: Vec<Evaluation>,
+    partials: Vec<Option<Evaluation>>,
 }
 
 impl<T: Real, const L: usize> Kernel<T, L> {
@@ -808,7 +871,6 @@ impl<T: Real, const L: usize> Kernel<T, L> {
                 }
             }
         }
-        let unit = PeriodicBox::new(1.0, 1.0);
         let setup = Setup {
             n_side,
             half,
@@ -818,10 +880,11 @@ impl<T: Real, const L: usize> Kernel<T, L> {
             k: T::from_f64(lattice.params.k),
             kappa: T::from_f64(lattice.params.kappa),
             rest,
-            image: MinImage::new(&unit),
-            image64: MinImage::new(&unit),
+            image: MinImage::new(&PeriodicBox::new(1.0, 1.0)),
             site: [0.0; 2],
             nominal: [T::default(); 2],
+            origin: [0.0; 2],
+            limit: [0.0; 2],
         };
         let block_rows = block_rows(n_side);
         let n_blocks = n_side.div_ceil(block_rows);
@@ -830,7 +893,7 @@ impl<T: Real, const L: usize> Kernel<T, L> {
             isa: Isa::detect(),
             block_rows,
             blocks: vec![BlockScratch::new(&setup, block_rows); n_blocks],
-            partials: vec![Evaluation::default(); n_blocks],
+            partials: vec![None; n_blocks],
         }
     }
 
@@ -841,19 +904,27 @@ impl<T: Real, const L: usize> Kernel<T, L> {
         self
     }
 
-    /// The box of the next evaluation.
-    fn set_cell(&mut self, cell: &PeriodicBox) {
+    /// The box and the lattice's origin of the next evaluation: node 0's position in x and y
+    /// rounded to whole lattice vectors (zero for a sheet built at the origin, such as pucker's own).
+    fn set_cell(&mut self, positions: &[Vec3], cell: &PeriodicBox) {
         let s = &mut self.setup;
+        let n = s.n_side as f64;
         s.image = MinImage::new(cell);
-        s.image64 = MinImage::new(cell);
-        s.site = [cell.lx / s.n_side as f64, cell.ly / s.n_side as f64];
+        s.site = [cell.lx / n, cell.ly / n];
         s.nominal = s.site.map(T::from_f64);
+        s.origin = [0, 1].map(|a| s.site[a] * (positions[0][a] / s.site[a]).round_ties_even());
+        s.limit = [cell.lx, cell.ly].map(|len| len * (0.25 - 0.5 / n));
+    }
+
+    /// The total of the blocks' partial sums, if every block was within reach.
+    fn total(&self) -> Option<Evaluation> {
+        self.partials.iter().try_fold(Evaluation::default(), |a, b| Some(a.accumulate((*b)?)))
     }
 }
 
 impl<T: Real, const L: usize> Evaluate for Kernel<T, L> {
-    fn evaluate(&mut self, positions: &[Vec3], cell: &PeriodicBox, forces: &mut [Vec3]) -> Evaluation {
-        self.set_cell(cell);
+    fn evaluate(&mut self, positions: &[Vec3], cell: &PeriodicBox, forces: &mut [Vec3]) -> Option<Evaluation> {
+        self.set_cell(positions, cell);
         let (s, isa, rows) = (self.setup, self.isa, self.block_rows);
         let l = s.n_side;
         let block = |(b, ((scratch, out), partial)): BlockItem<'_, T, L>| {
@@ -866,6 +937,7 @@ impl<T: Real, const L: usize> Evaluate for Kernel<T, L> {
             self.blocks.iter_mut().zip(forces.chunks_mut(rows * l)).zip(self.partials.iter_mut())
                 .enumerate().for_each(block);
         }
+        let total = self.total()?;
         // Seams: the first node row of each block receives the top corners of the block below.
         let n_blocks = self.blocks.len();
         for b in 0..n_blocks {
@@ -879,24 +951,28 @@ impl<T: Real, const L: usize> Evaluate for Kernel<T, L> {
                 }
             }
         }
-        self.partials.iter().fold(Evaluation::default(), |a, &b| a.accumulate(b))
+        Some(total)
     }
 
     /// Pass 3 and the gather once per cell, pass 2 for every block's cell rows plus the two it
-    /// recomputes.
+    /// recomputes, pass 1 for its node rows plus the three it packs again.
     fn flops_per_node(&self) -> f64 {
         let l = self.setup.n_side;
-        let normal_rows: usize = (0..self.blocks.len()).map(|b| ((b + 1) * self.block_rows).min(l) - b * self.block_rows + 2).sum();
-        FLOPS_FORCES + FLOPS_GATHER + FLOPS_NORMALS * normal_rows as f64 / l as f64
+        let rows = |extra: usize| -> f64 {
+            let total: usize = (0..self.blocks.len()).map(|b| ((b + 1) * self.block_rows).min(l) - b * self.block_rows + extra).sum();
+            total as f64 / l as f64
+        };
+        let kind = usize::from(T::RELATIVE);
+        FLOPS_PACK[kind] * rows(3) + (FLOPS_EDGES[kind] + FLOPS_NORMALS) * rows(2) + FLOPS_EDGES[kind] + FLOPS_FORCES + FLOPS_GATHER
     }
 
     /// Passes 1 and 2 as in [`Evaluate::evaluate`] and pass 3 reduced to the energy terms, with the
     /// same blocks and summation order, so the energies are bit for bit the same.
-    fn energy(&mut self, positions: &[Vec3], cell: &PeriodicBox) -> Evaluation {
-        self.set_cell(cell);
+    fn energy(&mut self, positions: &[Vec3], cell: &PeriodicBox) -> Option<Evaluation> {
+        self.set_cell(positions, cell);
         let (s, isa, rows) = (self.setup, self.isa, self.block_rows);
         let l = s.n_side;
-        let block = |(b, (scratch, partial)): (usize, (&mut BlockScratch<T, L>, &mut Evaluation))| {
+        let block = |(b, (scratch, partial)): (usize, (&mut BlockScratch<T, L>, &mut Option<Evaluation>))| {
             *partial = isa.block::<T, L, false>(&s, positions, b * rows..((b + 1) * rows).min(l), scratch, &mut []);
         };
         if l * l >= PARALLEL_NODES {
@@ -904,6 +980,6 @@ impl<T: Real, const L: usize> Evaluate for Kernel<T, L> {
         } else {
             self.blocks.iter_mut().zip(self.partials.iter_mut()).enumerate().for_each(block);
         }
-        self.partials.iter().fold(Evaluation::default(), |a, &b| a.accumulate(b))
+        self.total()
     }
 }
