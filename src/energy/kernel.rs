@@ -88,6 +88,8 @@ use crate::simd::{Isa, MinImage};
 use crate::lattice::Lattice;
 use rayon::prelude::*;
 
+/// Corner forces of one lane group: corners 00, 10, 01, 11, each x, y, z.
+type Corners<T, const L: usize> = [[T; L]; CORNER_PLANES];
 /// Per-lane sums of one lane group, always in f64 (energies and virial are accumulated in f64
 /// whatever the kernel's type).
 type Sums<const L: usize> = [[f64; L]; SUMS];
@@ -130,12 +132,6 @@ struct Setup<T> {
     /// Largest `|u_x|`, `|u_y|` the cell loops can take without a minimum image:
     /// `L (1/4 − 1/(2 L_N))` per axis (see [`pack_row`]).
     limit: [f64; 2],
-}
-
-impl<T: Real> Setup<T> {
-    fn padded<const L: usize>(&self) -> usize {
-        self.chunks * L
-    }
 }
 
 /// Three planes (x, y, z) viewed as lane groups.
@@ -481,11 +477,10 @@ fn cell_forces<T: Real, const L: usize, const EVEN: bool>(
     rest: [T; 3],
     pos: CellCorners<'_, T, L>,
     nrm: CellNormals<'_, T, L>,
-    corners: [&mut [[T; L]]; CORNER_PLANES],
+    corners: &mut [Corners<T, L>],
     sums: &mut [Sums<L>],
 ) {
     let (k, kappa) = (s.k, s.kappa);
-    let mut corners = corners;
     for c in 0..s.chunks {
         let (q00, q10, q01, q11) = (pos.p00.group(c), pos.p10.group(c), pos.p01.group(c), pos.p11.group(c));
         let (t0, t1, below1, above0) = (nrm.t0.group(c), nrm.t1.group(c), nrm.below1.group(c), nrm.above0.group(c));
@@ -537,9 +532,7 @@ fn cell_forces<T: Real, const L: usize, const EVEN: bool>(
                 acc[l] += term[l].to_f64();
             }
         }
-        for (dst, src) in corners.iter_mut().zip(&o) {
-            dst[c] = *src;
-        }
+        corners[c] = o;
     }
 }
 
@@ -574,9 +567,9 @@ struct BlockScratch<T, const L: usize> {
     raw: Vec<f64>,
     /// Normals of three consecutive cell rows (a ring: local cell row t in slot t mod 3).
     normals: Vec<T>,
-    /// Corner forces of column A (slot m) and of column B (slot m + 1; slot 0 is lane half − 1).
-    corners_a: Vec<T>,
-    corners_b: Vec<T>,
+    /// Corner forces of columns A and B, per lane group.
+    corners_a: Vec<Corners<T, L>>,
+    corners_b: Vec<Corners<T, L>>,
     /// Top-corner forces of the last cell row, per lane group, for the nodes of the row above:
     /// column A x, y, z, then column B.
     top: Vec<[[T; L]; 6]>,
@@ -586,14 +579,13 @@ struct BlockScratch<T, const L: usize> {
 
 impl<T: Real, const L: usize> BlockScratch<T, L> {
     fn new(s: &Setup<T>, rows: usize) -> BlockScratch<T, L> {
-        let width = s.padded::<L>() + 1;
         let zero = T::default();
         BlockScratch {
             packed: vec![zero; (rows + 3) * POSITION_PLANES * s.pos_width],
             raw: vec![0.0; POSITION_PLANES * s.half],
             normals: vec![zero; 3 * NORMAL_PLANES * s.normal_width],
-            corners_a: vec![zero; CORNER_PLANES * width],
-            corners_b: vec![zero; CORNER_PLANES * width],
+            corners_a: vec![[[zero; L]; CORNER_PLANES]; s.chunks],
+            corners_b: vec![[[zero; L]; CORNER_PLANES]; s.chunks],
             top: vec![[[zero; L]; 6]; s.chunks],
             sums: vec![[[0.0; L]; SUMS]; s.chunks],
         }
@@ -606,26 +598,30 @@ impl<T: Real, const L: usize> BlockScratch<T, L> {
 /// `(2m + 1, j)` is 10 of A(m) and 00 of B(m); the top corners 01, 11 go to row j + 1 the same way.
 /// Summation order, the same for every node: `(bottom pair) + (top pair)`.
 #[inline(always)]
-fn combine_row<T: Real, const L: usize>(s: &Setup<T>, a: &[T], b: &[T], tops: &mut [[[T; L]; 6]], first: bool, out_row: &mut [Vec3]) {
-    let width = s.padded::<L>() + 1;
+fn combine_row<T: Real, const L: usize>(
+    s: &Setup<T>, a: &[Corners<T, L>], b: &[Corners<T, L>], tops: &mut [[[T; L]; 6]], first: bool, out_row: &mut [Vec3],
+) {
     let zero = T::default();
-    // Per component: A00, B10(m − 1), A10, B00, A01, B11(m − 1), A11, B01. Slot m + 1 of B is B(m).
-    let planes: [[&[[T; L]]; 8]; 3] = std::array::from_fn(|comp| {
-        let pa = |q: usize| lanes(a, width, 3 * q + comp, 0, s.chunks);
-        let pb = |q: usize, offset: usize| lanes(b, width, 3 * q + comp, offset, s.chunks);
-        [pa(0), pb(1, 0), pa(1), pb(0, 1), pa(2), pb(3, 0), pa(3), pb(2, 1)]
-    });
+    let last = s.half - 1;
     for c in 0..s.chunks {
+        let (ca, cb) = (&a[c], &b[c]);
+        // Plane q of B(m − 1): lane l − 1 of this group, and before lane 0 the last lane of the
+        // group before (of B(half − 1) for the first group).
+        let before = |q: usize| -> [T; L] {
+            let prev = if c == 0 { b[last / L][q][last % L] } else { b[c - 1][q][L - 1] };
+            std::array::from_fn(|l| if l == 0 { prev } else { cb[q][l - 1] })
+        };
         let below = if first { [[zero; L]; 6] } else { tops[c] };
         let mut node = [[zero; L]; 6];
         let mut top = [[zero; L]; 6];
-        for (comp, p) in planes.iter().enumerate() {
-            let [a00, b10, a10, b00, a01, b11, a11, b01] = p.map(|plane| &plane[c]);
+        for comp in 0..3 {
+            // Corner q's component comp is plane 3 q + comp: 00, 10, 01, 11.
+            let (b10, b11) = (before(3 + comp), before(9 + comp));
             for l in 0..L {
-                node[comp][l] = (a00[l] + b10[l]) + below[comp][l];
-                node[3 + comp][l] = (a10[l] + b00[l]) + below[3 + comp][l];
-                top[comp][l] = a01[l] + b11[l];
-                top[3 + comp][l] = a11[l] + b01[l];
+                node[comp][l] = (ca[comp][l] + b10[l]) + below[comp][l];
+                node[3 + comp][l] = (ca[3 + comp][l] + cb[comp][l]) + below[3 + comp][l];
+                top[comp][l] = ca[6 + comp][l] + b11[l];
+                top[3 + comp][l] = ca[9 + comp][l] + cb[6 + comp][l];
             }
         }
         tops[c] = top;
@@ -673,7 +669,6 @@ fn evaluate_block<T: Real, const L: usize, const FORCES: bool>(
     let l = s.n_side;
     let pos_row = POSITION_PLANES * s.pos_width;
     let nrm_row = NORMAL_PLANES * s.normal_width;
-    let width = s.padded::<L>() + 1;
     let (first, count) = (rows.start, rows.len());
     // Local packed row t is node row first − 1 + t; local normal row t is cell row first − 1 + t.
     let mut within = true;
@@ -720,17 +715,13 @@ fn evaluate_block<T: Real, const L: usize, const FORCES: bool>(
             }
             continue;
         }
-        let ca = lanes_mut(&mut scratch.corners_a, width, 0, s.chunks);
-        let cb = lanes_mut(&mut scratch.corners_b, width, 1, s.chunks);
+        let (ca, cb) = (&mut scratch.corners_a, &mut scratch.corners_b);
         if even_a {
             cell_forces::<T, L, true>(s, rest[0], pa, na, ca, &mut scratch.sums);
             cell_forces::<T, L, false>(s, rest[1], pb, nb, cb, &mut scratch.sums);
         } else {
             cell_forces::<T, L, false>(s, rest[0], pa, na, ca, &mut scratch.sums);
             cell_forces::<T, L, true>(s, rest[1], pb, nb, cb, &mut scratch.sums);
-        }
-        for plane in scratch.corners_b.chunks_exact_mut(width) {
-            plane[0] = plane[s.half];
         }
         combine_row(s, &scratch.corners_a, &scratch.corners_b, &mut scratch.top, t == 0, &mut out[t * l..][..l]);
     }
