@@ -344,7 +344,7 @@ impl ForceField {
 
     /// Floating-point operations per node of one [`ForceField::evaluate`], counted from the kernel's
     /// code (each add, subtract, multiply, divide, square root, rounding and negation of one lane is
-    /// one; about 375 at L_N = 96, of which 7 are divisions or square roots). For the fraction of the
+    /// one; about 380 at L_N = 96, of which 7 are divisions or square roots). For the fraction of the
     /// CPU's peak the kernel reaches (`pucker-simulate bench`).
     pub fn flops_per_node(&self) -> f64 {
         self.kernel.flops_per_node()

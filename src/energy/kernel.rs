@@ -28,14 +28,16 @@
 //! `r(j+1)` at fixed offsets and never wrap. Rows are padded to whole lane groups (one register
 //! wide, see [`for_cpu`]).
 //! The minimum image is taken once per node, when it is packed ([`pack_row`]): the f64 kernel packs
-//! positions made continuous over the block (a node moved by whole box lengths to lie within
-//! `L/2` of its lattice site, the periodic extension one box length on), the f32 kernel the
-//! displacements from the lattice sites. A separation in the cell loops is then a plain
-//! difference (plus, in f32, the bond's nominal vector), so positions may be wrapped or
-//! unwrapped, inside or outside the box. This needs every node within `L (1/4 − 1/(2 L_N))` per
-//! axis of its lattice site (relative to node 0's); the packing checks it, and a sheet torn
-//! further is left to the reference loop (the evaluation returns `None`). Taking the image in the
-//! cell loops instead (3.5 separations per cell, twice) cost 15–20 % of the f64 kernel on AVX2.
+//! positions moved by whole box lengths to lie within `L/2` of their lattice sites (unchanged if
+//! they already do), the f32 kernel the displacements from the lattice sites. A separation in the
+//! cell loops is then a plain difference: in f32 plus the bond's nominal vector, in f64 minus the
+//! box length on the bonds across the seams ([`Seams`]), which reproduces `d − L·round(d/L)` bit
+//! for bit. So positions may be wrapped or unwrapped, inside or outside the box, and pucker's own
+//! trajectories have the bits of a kernel that takes the image on every separation. This needs
+//! every node within `L (1/4 − 1/(2 L_N))` per axis of its lattice site (relative to node 0's);
+//! the packing checks it, and a sheet torn further is left to the reference loop (the evaluation
+//! returns `None`). Taking the image in the cell loops (3.5 separations per cell, twice) cost a
+//! quarter of the f64 kernel on AVX2.
 //! Unit normals and `1/|N|` of both triangles of every cell are stored the same way, with one ghost
 //! lane on each side. The square roots and divisions (5 and 2 per node, one division per cell for
 //! the three `1/l` of its bonds and one for its two `1/|N|`) are the costliest instructions.
@@ -126,6 +128,8 @@ struct Setup<T> {
     /// The box, the lattice vectors `a_x = Lx/L_N`, `a_y = Ly/L_N` (in f64 and in `T`) and the
     /// lattice's origin `o` (node 0's position rounded to whole lattice vectors). See [`pack_row`].
     image: MinImage<f64>,
+    /// Box lengths in `T`, for the separations across the seams ([`packed_sep`]).
+    box_len: [T; 2],
     site: [f64; 2],
     nominal: [T; 2],
     origin: [f64; 2],
@@ -202,32 +206,72 @@ struct CellEdges<T> {
     t1: [[T; 3]; 2],
 }
 
-/// Separation `r_b − r_a` of packed positions, which [`pack_row`] made continuous so that it is
-/// the minimum image without one: the difference itself in f64; with [`Real::RELATIVE`], the
-/// difference of the displacements from the lattice sites plus the bond's nominal vector
-/// `(ox, oy)` (in units of the lattice vectors).
+/// Separation `r_b − r_a` of packed positions ([`pack_row`]), the minimum image: with
+/// [`Real::RELATIVE`], the difference of the displacements from the lattice sites plus the bond's
+/// nominal vector `(ox, oy)` (in units of the lattice vectors); in f64 the difference of positions
+/// that are continuous but across the seams, minus the whole box lengths `k L` of the minimum image
+/// there (`seam`: `k L` in x for `ox = 1` and for `ox = −1`, in y for `oy = 1`; see [`Seams`]).
+/// Where `k = 0` this subtracts `+0`, so the result is bit for bit `d − L·round(d/L)`.
 #[inline(always)]
-fn packed_sep<T: Real>(s: &Setup<T>, a: [T; 3], b: [T; 3], ox: i8, oy: i8) -> [T; 3] {
+fn packed_sep<T: Real>(s: &Setup<T>, a: [T; 3], b: [T; 3], (ox, oy): (i8, i8), seam: [T; 3]) -> [T; 3] {
     let d = sub(b, a);
     if T::RELATIVE {
         let unit = |o: i8, v: T| if o > 0 { v } else if o < 0 { -v } else { T::default() };
         [d[0] + unit(ox, s.nominal[0]), d[1] + unit(oy, s.nominal[1]), d[2]]
     } else {
-        d
+        let x = match ox {
+            1 => d[0] - seam[0],
+            -1 => d[0] - seam[1],
+            _ => d[0],
+        };
+        [x, if oy == 1 { d[1] - seam[2] } else { d[1] }, d[2]]
+    }
+}
+
+/// The whole box lengths `k L` that the f64 kernel's separations subtract across the seams, for
+/// the cells of one column parity in one cell row: in x, on the B cell of the last column pair
+/// (lane `half − 1`, which reaches column 0 through the periodic extension: `k = −1` for its bonds
+/// from B to A, `+1` for the O diagonal from A to B); in y, on the cell rows −1 and `L_N − 1`
+/// (`k = −1` for the bonds going up). Elsewhere `+0`.
+#[derive(Clone, Copy)]
+struct Seams<T, const L: usize> {
+    /// The lane group that holds lane `half − 1`, and its x terms for `ox = 1` and `ox = −1`.
+    group: usize,
+    x: [[T; L]; 2],
+    /// The y term of this cell row.
+    y: T,
+}
+
+impl<T: Real, const L: usize> Seams<T, L> {
+    /// The seams of column `column` (0 = A, 1 = B) of a cell row, across the seam in y if `across_y`.
+    fn new(s: &Setup<T>, column: usize, across_y: bool) -> Seams<T, L> {
+        let (lane, zero) = ((s.half - 1) % L, T::default());
+        let at = |v: T| std::array::from_fn(|l| if l == lane && column == 1 { v } else { zero });
+        Seams { group: (s.half - 1) / L, x: [at(-s.box_len[0]), at(s.box_len[0])], y: if across_y { -s.box_len[1] } else { zero } }
+    }
+
+    /// The terms of lane group `c`: `[x for ox = 1, x for ox = −1, y]`, per lane.
+    #[inline(always)]
+    fn group(&self, c: usize) -> [[T; L]; 3] {
+        let zero = [T::default(); L];
+        let [a, b] = if c == self.group { self.x } else { [zero; 2] };
+        [a, b, [self.y; L]]
     }
 }
 
 /// Edges of an E cell (`EVEN = true`: diagonal `00–11`) or an O cell (diagonal `10–01`).
 #[inline(always)]
-fn cell_edges<T: Real, const EVEN: bool>(s: &Setup<T>, p00: [T; 3], p10: [T; 3], p01: [T; 3], p11: [T; 3]) -> CellEdges<T> {
-    let bottom = packed_sep(s, p00, p10, 1, 0);
-    let left = packed_sep(s, p00, p01, 0, 1);
+fn cell_edges<T: Real, const EVEN: bool>(s: &Setup<T>, p: [[T; 3]; 4], seam: [T; 3]) -> CellEdges<T> {
+    let [p00, p10, p01, p11] = p;
+    let sep = |a, b, o| packed_sep(s, a, b, o, seam);
+    let bottom = sep(p00, p10, (1, 0));
+    let left = sep(p00, p01, (0, 1));
     if EVEN {
-        let diagonal = packed_sep(s, p00, p11, 1, 1);
+        let diagonal = sep(p00, p11, (1, 1));
         CellEdges { bottom, left, diagonal, t0: [bottom, diagonal], t1: [diagonal, left] }
     } else {
-        let diagonal = packed_sep(s, p10, p01, -1, 1);
-        let right = packed_sep(s, p10, p11, 0, 1);
+        let diagonal = sep(p10, p01, (-1, 1));
+        let right = sep(p10, p11, (0, 1));
         CellEdges { bottom, left, diagonal, t0: [bottom, left], t1: [right, diagonal] }
     }
 }
@@ -293,6 +337,7 @@ impl<'a, T: Real, const L: usize> CellCorners<'a, T, L> {
 fn cell_normals<T: Real, const L: usize, const EVEN: bool, const BONDS: bool>(
     s: &Setup<T>,
     corners: CellCorners<'_, T, L>,
+    seams: &Seams<T, L>,
     out: [&mut [[T; L]]; 8],
     rest: [T; 3],
     sums: &mut [Sums<L>],
@@ -300,12 +345,13 @@ fn cell_normals<T: Real, const L: usize, const EVEN: bool, const BONDS: bool>(
     let [n0x, n0y, n0z, inv0, n1x, n1y, n1z, inv1] = out;
     let (k, half) = (s.k, T::from_f64(0.5));
     for c in 0..s.chunks {
+        let seam = seams.group(c);
         let (q00, q10, q01, q11) =
             (corners.p00.group(c), corners.p10.group(c), corners.p01.group(c), corners.p11.group(c));
         let mut o = [[T::default(); L]; 8];
         let mut stretch = [T::default(); L];
         for l in 0..L {
-            let e = cell_edges::<T, EVEN>(s, q00.at(l), q10.at(l), q01.at(l), q11.at(l));
+            let e = cell_edges::<T, EVEN>(s, [q00.at(l), q10.at(l), q01.at(l), q11.at(l)], [seam[0][l], seam[1][l], seam[2][l]]);
             let ([n0, n1], [i0, i1]) = triangle_normals(&e);
             [o[0][l], o[1][l], o[2][l], o[3][l]] = [n0[0], n0[1], n0[2], i0];
             [o[4][l], o[5][l], o[6][l], o[7][l]] = [n1[0], n1[1], n1[2], i1];
@@ -331,13 +377,14 @@ fn cell_normals<T: Real, const L: usize, const EVEN: bool, const BONDS: bool>(
     }
 }
 
-/// Pass 2 for one cell row (E cells in column A if `even`) between the packed node rows `lower`
-/// and `upper`: normals into `out` (one normal row), ghost lanes included; with `BONDS`, the
-/// stretching energy of the row (rest lengths `rest` of columns A and B) into `sums`.
+/// Pass 2 for one cell row (E cells in column A if `even`, across the seam in y if `seam`) between
+/// the packed node rows `lower` and `upper`: normals into `out` (one normal row), ghost lanes
+/// included; with `BONDS`, the stretching energy of the row (rest lengths `rest` of columns A and
+/// B) into `sums`.
 #[inline(always)]
 fn normals_row<T: Real, const L: usize, const BONDS: bool>(
     s: &Setup<T>,
-    even: bool,
+    (even, seam): (bool, bool),
     lower: &[T],
     upper: &[T],
     out: &mut [T],
@@ -347,16 +394,16 @@ fn normals_row<T: Real, const L: usize, const BONDS: bool>(
     let width = s.normal_width;
     let (a, b) = out.split_at_mut(8 * width);
     let (ca, cb) = (CellCorners::<T, L>::new(s, lower, upper, 0), CellCorners::<T, L>::new(s, lower, upper, 1));
+    let (sa, sb) = (&Seams::new(s, 0, seam), &Seams::new(s, 1, seam));
     if even {
-        cell_normals::<T, L, true, BONDS>(s, ca, lanes_mut(a, width, 1, s.chunks), rest[0], sums);
-        cell_normals::<T, L, false, BONDS>(s, cb, lanes_mut(b, width, 1, s.chunks), rest[1], sums);
+        cell_normals::<T, L, true, BONDS>(s, ca, sa, lanes_mut(a, width, 1, s.chunks), rest[0], sums);
+        cell_normals::<T, L, false, BONDS>(s, cb, sb, lanes_mut(b, width, 1, s.chunks), rest[1], sums);
     } else {
-        cell_normals::<T, L, false, BONDS>(s, ca, lanes_mut(a, width, 1, s.chunks), rest[0], sums);
-        cell_normals::<T, L, true, BONDS>(s, cb, lanes_mut(b, width, 1, s.chunks), rest[1], sums);
+        cell_normals::<T, L, false, BONDS>(s, ca, sa, lanes_mut(a, width, 1, s.chunks), rest[0], sums);
+        cell_normals::<T, L, true, BONDS>(s, cb, sb, lanes_mut(b, width, 1, s.chunks), rest[1], sums);
     }
     // Ghost lanes: slot m + 1 holds lane m; slot 0 is lane half − 1, and the slots of lanes
-    // `half..` continue the row periodically. Padding lanes are overwritten too: their cells see
-    // positions one box length on, whose differences round otherwise in f64.
+    // `half..` (padding included) continue the row periodically.
     for plane in out.chunks_exact_mut(width) {
         plane[0] = plane[s.half];
         for slot in s.half + 1..width {
@@ -365,21 +412,18 @@ fn normals_row<T: Real, const L: usize, const BONDS: bool>(
     }
 }
 
-/// Pass 1 for node row `j`, seen `wrap` sheet heights away (−1, 0 or 1: a block's extra rows past
-/// the sheet's first or last row): positions into the six planes of `row`, extended periodically
-/// in x. Returns whether every node of the row is within [`Setup::limit`] of its lattice site.
+/// Pass 1 for node row `j`: positions into the six planes of `row`, extended periodically in x.
+/// Returns whether every node of the row is within [`Setup::limit`] of its lattice site.
 ///
 /// Node `(i, j)` has the site `s = o + (i a_x, j a_y)` and the displacement `u = r − s − k L`, the
 /// whole numbers of box lengths `k = round((r − s)/L)` (x and y) taking the minimum image once per
-/// node. It is packed as `u` with [`Real::RELATIVE`], else as the continuous position
-/// `r − (k − (0, wrap)) L`, and the periodic extension past column `L_N − 1` as column 0 one box
-/// length on (`+Lx` for f64; `u` repeats). A bond's packed difference is then its nominal vector
-/// (at most one lattice vector per axis) plus `u_b − u_a`: while `|u| < L (1/4 − 1/(2 L_N))` on
-/// every node, it is below `L/2` per axis, so it is the minimum image, and the cell loops take no
-/// image of their own. (For positions that need none, `k = 0` and the f64 kernel packs `r` as it
-/// is.) A sheet torn further than that is evaluated by the reference loop.
+/// node. It is packed as `u` with [`Real::RELATIVE`], else as `r − k L` (`r` itself for positions
+/// that need no wrapping). A bond's packed difference is then its nominal vector (at most one
+/// lattice vector per axis; in f64 but across the seams, see [`Seams`]) plus `u_b − u_a`:
+/// while `|u| < L (1/4 − 1/(2 L_N))` on every node, it is below `L/2` per axis, so it is the minimum
+/// image without one. A sheet torn further is evaluated by the reference loop.
 #[inline(always)]
-fn pack_row<T: Real>(s: &Setup<T>, j: usize, wrap: f64, nodes: &[Vec3], raw: &mut [f64], row: &mut [T]) -> bool {
+fn pack_row<T: Real>(s: &Setup<T>, j: usize, nodes: &[Vec3], raw: &mut [f64], row: &mut [T]) -> bool {
     let half = s.half;
     let nodes = &nodes[..2 * half];
     // Columns A and B as six f64 planes x, y, z of A, then of B, so that the loops below vectorize.
@@ -397,26 +441,24 @@ fn pack_row<T: Real>(s: &Setup<T>, j: usize, wrap: f64, nodes: &[Vec3], raw: &mu
         let (column, axis) = (p / 3, p % 3);
         let out = &mut out[..half];
         match axis {
-            0 => outside += place(raw, out, |m| s.origin[0] + (2 * m + column) as f64 * s.site[0], img.lx, img.inv_lx, s.limit[0], 0.0),
-            1 => outside += place(raw, out, |_| y_site, img.ly, img.inv_ly, s.limit[1], wrap),
+            0 => outside += place(raw, out, |m| s.origin[0] + (2 * m + column) as f64 * s.site[0], img.lx, img.inv_lx, s.limit[0]),
+            1 => outside += place(raw, out, |_| y_site, img.ly, img.inv_ly, s.limit[1]),
             _ => out.iter_mut().zip(raw.iter()).for_each(|(o, &r)| *o = T::from_f64(r)),
         }
     }
-    let period = T::from_f64(img.lx);
-    for (p, plane) in row.chunks_exact_mut(s.pos_width).enumerate() {
-        let shifted = !T::RELATIVE && p % 3 == 0;
+    for plane in row.chunks_exact_mut(s.pos_width) {
         for slot in half..s.pos_width {
-            plane[slot] = if shifted { plane[slot - half] + period } else { plane[slot - half] };
+            plane[slot] = plane[slot - half];
         }
     }
     outside == 0
 }
 
 /// One axis of one column in [`pack_row`]: coordinates `raw` with sites `site(m)`, box length
-/// `len` (inverse `inv`), packed into `out` as `u` or as `r − (k − shift) len`. Returns how many
-/// nodes are not within `limit` of their site (a NaN coordinate counts).
+/// `len` (inverse `inv`), packed into `out` as `u` or as `r − k len`. Returns how many nodes are
+/// not within `limit` of their site (a NaN coordinate counts).
 #[inline(always)]
-fn place<T: Real>(raw: &[f64], out: &mut [T], site: impl Fn(usize) -> f64, len: f64, inv: f64, limit: f64, shift: f64) -> usize {
+fn place<T: Real>(raw: &[f64], out: &mut [T], site: impl Fn(usize) -> f64, len: f64, inv: f64, limit: f64) -> usize {
     let mut outside = 0;
     for (m, (&r, o)) in raw.iter().zip(out.iter_mut()).enumerate() {
         let t = r - site(m);
@@ -424,12 +466,13 @@ fn place<T: Real>(raw: &[f64], out: &mut [T], site: impl Fn(usize) -> f64, len: 
         let u = t - len * k;
         let inside = u.abs() < limit;
         outside += usize::from(!inside);
-        *o = T::from_f64(if T::RELATIVE { u } else { r - len * (k - shift) });
+        *o = T::from_f64(if T::RELATIVE { u } else { r - len * k });
     }
     outside
 }
 
 /// The normal planes one cell column reads in pass 3.
+#[derive(Clone, Copy)]
 struct CellNormals<'a, T, const L: usize> {
     /// Own T0 and T1: n_x, n_y, n_z and 1/|N|.
     t0: Planes<'a, T, L>,
@@ -475,13 +518,14 @@ impl<'a, T: Real, const L: usize> CellNormals<'a, T, L> {
 fn cell_forces<T: Real, const L: usize, const EVEN: bool>(
     s: &Setup<T>,
     rest: [T; 3],
-    pos: CellCorners<'_, T, L>,
+    (pos, seams): (CellCorners<'_, T, L>, &Seams<T, L>),
     nrm: CellNormals<'_, T, L>,
     corners: &mut [Corners<T, L>],
     sums: &mut [Sums<L>],
 ) {
     let (k, kappa) = (s.k, s.kappa);
     for c in 0..s.chunks {
+        let seam = seams.group(c);
         let (q00, q10, q01, q11) = (pos.p00.group(c), pos.p10.group(c), pos.p01.group(c), pos.p11.group(c));
         let (t0, t1, below1, above0) = (nrm.t0.group(c), nrm.t1.group(c), nrm.below1.group(c), nrm.above0.group(c));
         let (side0, side1, inv0, inv1) = (nrm.side0.group(c), nrm.side1.group(c), &nrm.inv0[c], &nrm.inv1[c]);
@@ -490,7 +534,7 @@ fn cell_forces<T: Real, const L: usize, const EVEN: bool>(
         // keeps every statement of the lane loop one full-width vector instruction).
         let mut terms = [[T::default(); L]; SUMS];
         for l in 0..L {
-            let e = cell_edges::<T, EVEN>(s, q00.at(l), q10.at(l), q01.at(l), q11.at(l));
+            let e = cell_edges::<T, EVEN>(s, [q00.at(l), q10.at(l), q01.at(l), q11.at(l)], [seam[0][l], seam[1][l], seam[2][l]]);
             // Bonds: force on the first node, its negative on the second.
             let ([es_b, es_l, es_d], [fb, fl, fd]) = cell_bonds(e.bottom, e.left, e.diagonal, rest, k);
             // Bending: M = sum of the three neighbouring unit normals of each triangle.
@@ -608,8 +652,10 @@ fn combine_row<T: Real, const L: usize>(
         // Plane q of B(m − 1): lane l − 1 of this group, and before lane 0 the last lane of the
         // group before (of B(half − 1) for the first group).
         let before = |q: usize| -> [T; L] {
-            let prev = if c == 0 { b[last / L][q][last % L] } else { b[c - 1][q][L - 1] };
-            std::array::from_fn(|l| if l == 0 { prev } else { cb[q][l - 1] })
+            let mut lanes = [zero; L];
+            lanes[0] = if c == 0 { b[last / L][q][last % L] } else { b[c - 1][q][L - 1] };
+            lanes[1..].copy_from_slice(&cb[q][..L - 1]);
+            lanes
         };
         let below = if first { [[zero; L]; 6] } else { tops[c] };
         let mut node = [[zero; L]; 6];
@@ -643,13 +689,20 @@ fn normal_row<T: Real, const L: usize, const FORCES: bool>(
     let (pos_row, nrm_row) = (POSITION_PLANES * s.pos_width, NORMAL_PLANES * s.normal_width);
     // L_N is even, so cell row first − 1 + t (mod L_N) has the parity of first + 1 + t.
     let parity = (first + 1 + t) % 2;
+    let kind = (parity == 0, across_seam(s, first, t));
     let (lower, upper) = (&packed[t * pos_row..][..pos_row], &packed[(t + 1) * pos_row..][..pos_row]);
     let out_row = &mut normals[(t % 3) * nrm_row..][..nrm_row];
     if !FORCES && (1..=count).contains(&t) {
-        normals_row::<T, L, true>(s, parity == 0, lower, upper, out_row, s.rest[parity], sums);
+        normals_row::<T, L, true>(s, kind, lower, upper, out_row, s.rest[parity], sums);
     } else {
-        normals_row::<T, L, false>(s, parity == 0, lower, upper, out_row, s.rest[parity], sums);
+        normals_row::<T, L, false>(s, kind, lower, upper, out_row, s.rest[parity], sums);
     }
+}
+
+/// Whether cell row `first − 1 + t` (between packed rows t and t + 1 of the block whose first cell
+/// row is `first`) reaches across the sheet's seam in y: cell rows −1 and L_N − 1.
+fn across_seam<T>(s: &Setup<T>, first: usize, t: usize) -> bool {
+    first + t == 0 || first + t == s.n_side
 }
 
 /// All three passes for the block of cell rows `rows`: with `FORCES`, forces on node rows `rows` into `out`
@@ -673,12 +726,8 @@ fn evaluate_block<T: Real, const L: usize, const FORCES: bool>(
     // Local packed row t is node row first − 1 + t; local normal row t is cell row first − 1 + t.
     let mut within = true;
     for (t, row) in scratch.packed.chunks_exact_mut(pos_row).take(count + 3).enumerate() {
-        let (j, wrap) = match (first + t).checked_sub(1) {
-            None => (l - 1, -1.0),
-            Some(j) if j >= l => (j - l, 1.0),
-            Some(j) => (j, 0.0),
-        };
-        within &= pack_row(s, j, wrap, &positions[j * l..][..l], &mut scratch.raw, row);
+        let j = (first + l + t - 1) % l;
+        within &= pack_row(s, j, &positions[j * l..][..l], &mut scratch.raw, row);
     }
     if !within {
         return None;
@@ -715,13 +764,15 @@ fn evaluate_block<T: Real, const L: usize, const FORCES: bool>(
             }
             continue;
         }
-        let (ca, cb) = (&mut scratch.corners_a, &mut scratch.corners_b);
+        let (ca, cb, sums) = (&mut scratch.corners_a, &mut scratch.corners_b, &mut scratch.sums);
+        let seam = across_seam(s, first, t + 1);
+        let (sa, sb) = (&Seams::new(s, 0, seam), &Seams::new(s, 1, seam));
         if even_a {
-            cell_forces::<T, L, true>(s, rest[0], pa, na, ca, &mut scratch.sums);
-            cell_forces::<T, L, false>(s, rest[1], pb, nb, cb, &mut scratch.sums);
+            cell_forces::<T, L, true>(s, rest[0], (pa, sa), na, ca, sums);
+            cell_forces::<T, L, false>(s, rest[1], (pb, sb), nb, cb, sums);
         } else {
-            cell_forces::<T, L, false>(s, rest[0], pa, na, ca, &mut scratch.sums);
-            cell_forces::<T, L, true>(s, rest[1], pb, nb, cb, &mut scratch.sums);
+            cell_forces::<T, L, false>(s, rest[0], (pa, sa), na, ca, sums);
+            cell_forces::<T, L, true>(s, rest[1], (pb, sb), nb, cb, sums);
         }
         combine_row(s, &scratch.corners_a, &scratch.corners_b, &mut scratch.top, t == 0, &mut out[t * l..][..l]);
     }
@@ -783,14 +834,14 @@ fn block_rows(n_side: usize) -> usize {
 }
 
 /// Floating-point operations per node and packed row of pass 1, counted from the code: per axis
-/// x, y the site 2, `t` 1, `k` 2, `u` 2, and for f64 the continuous position 3 (f64 20, f32 14).
+/// x, y the site 2, `t` 1, `k` 2, `u` 2, and for f64 the position `r − k L` 2 (f64 18, f32 14).
 /// Every add, subtract, multiply, divide, square root, rounding and negation of one lane counts 1
 /// (comparisons and absolute values do not).
-const FLOPS_PACK: [f64; 2] = [20.0, 14.0];
+const FLOPS_PACK: [f64; 2] = [18.0, 14.0];
 /// Floating-point operations per cell for its edges: 3 separations in an E cell and 4 in an O
-/// cell of 3 subtractions each (10.5 on average), and for f32 the nominal vectors, 4 and 5 adds
-/// (15 in all).
-const FLOPS_EDGES: [f64; 2] = [10.5, 15.0];
+/// cell of 3 subtractions each (10.5 on average), and the nominal vectors (f32) or the seams'
+/// box lengths (f64), 4 and 5 (15 in all).
+const FLOPS_EDGES: f64 = 15.0;
 /// Floating-point operations per cell of pass 2 (normals) besides the edges: 2 cross products of
 /// 9, 2 squared norms of 5, 2 square roots, the shared reciprocal 2 multiplies and 1 division, 2
 /// multiplies for the two `1/|N|`, 6 for `N/|N|`.
@@ -872,6 +923,7 @@ impl<T: Real, const L: usize> Kernel<T, L> {
             kappa: T::from_f64(lattice.params.kappa),
             rest,
             image: MinImage::new(&PeriodicBox::new(1.0, 1.0)),
+            box_len: [T::default(); 2],
             site: [0.0; 2],
             nominal: [T::default(); 2],
             origin: [0.0; 2],
@@ -901,6 +953,7 @@ impl<T: Real, const L: usize> Kernel<T, L> {
         let s = &mut self.setup;
         let n = s.n_side as f64;
         s.image = MinImage::new(cell);
+        s.box_len = [cell.lx, cell.ly].map(T::from_f64);
         s.site = [cell.lx / n, cell.ly / n];
         s.nominal = s.site.map(T::from_f64);
         s.origin = [0, 1].map(|a| s.site[a] * (positions[0][a] / s.site[a]).round_ties_even());
@@ -954,7 +1007,7 @@ impl<T: Real, const L: usize> Evaluate for Kernel<T, L> {
             total as f64 / l as f64
         };
         let kind = usize::from(T::RELATIVE);
-        FLOPS_PACK[kind] * rows(3) + (FLOPS_EDGES[kind] + FLOPS_NORMALS) * rows(2) + FLOPS_EDGES[kind] + FLOPS_FORCES + FLOPS_GATHER
+        FLOPS_PACK[kind] * rows(3) + (FLOPS_EDGES + FLOPS_NORMALS) * rows(2) + FLOPS_EDGES + FLOPS_FORCES + FLOPS_GATHER
     }
 
     /// Passes 1 and 2 as in [`Evaluate::evaluate`] and pass 3 reduced to the energy terms, with the
