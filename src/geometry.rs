@@ -94,8 +94,8 @@ pub trait Real:
     + 'static
 {
     /// Whether the force kernel in this type packs positions relative to their lattice sites (f32,
-    /// whose 24 bits would lose a separation's digits to coordinates of size L_N) or as positions made
-    /// continuous over the sheet (f64).
+    /// whose 24 bits would lose a separation's digits to coordinates of size L_N) or as positions
+    /// moved by whole box lengths to within half a box of their sites (f64).
     const RELATIVE: bool;
     /// `x` rounded to this type (exact for f64).
     fn from_f64(x: f64) -> Self;
