@@ -52,12 +52,10 @@ impl Isa {
 /// precomputed, in the kernel's floating-point type.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct MinImage<T> {
-    /// Box lengths.
-    pub(crate) lx: T,
-    pub(crate) ly: T,
-    /// Their inverses.
-    pub(crate) inv_lx: T,
-    pub(crate) inv_ly: T,
+    lx: T,
+    ly: T,
+    inv_lx: T,
+    inv_ly: T,
 }
 
 impl<T: Real> MinImage<T> {

@@ -86,7 +86,7 @@
 
 use super::{Compute, Evaluation, bond_virial, hinge_energy, triangle_bending_forces, triangle_virial};
 use crate::geometry::{PeriodicBox, Real, Vec3, add, cross, dot, scale, sub};
-use crate::simd::{Isa, MinImage};
+use crate::simd::Isa;
 use crate::lattice::Lattice;
 use rayon::prelude::*;
 
@@ -125,13 +125,15 @@ struct Setup<T> {
     kappa: T,
     /// Rest lengths `[bottom, left, diagonal]` by `[j mod 2][i mod 2]`.
     rest: [[[T; 3]; 2]; 2],
-    /// The box, the lattice vectors `a_x = Lx/L_N`, `a_y = Ly/L_N` (in f64 and in `T`) and the
-    /// lattice's origin `o` (node 0's position rounded to whole lattice vectors). See [`pack_row`].
-    image: MinImage<f64>,
+    /// Box lengths `Lx`, `Ly` and their inverses, for the minimum image of [`pack_row`].
+    len: [f64; 2],
+    inv_len: [f64; 2],
     /// Box lengths in `T`, for the separations across the seams ([`packed_sep`]).
     box_len: [T; 2],
+    /// Lattice vectors `a_x = Lx/L_N`, `a_y = Ly/L_N`, in f64 and in `T` (the nominal bond vectors).
     site: [f64; 2],
     nominal: [T; 2],
+    /// The lattice's origin `o`: node 0's position rounded to whole lattice vectors.
     origin: [f64; 2],
     /// Largest `|u_x|`, `|u_y|` the cell loops can take without a minimum image:
     /// `L (1/4 − 1/(2 L_N))` per axis (see [`pack_row`]).
@@ -435,14 +437,14 @@ fn pack_row<T: Real>(s: &Setup<T>, j: usize, nodes: &[Vec3], raw: &mut [f64], ro
             raw[3 + c][m] = nodes[2 * m + 1][c];
         }
     }
-    let (img, y_site) = (s.image, s.origin[1] + j as f64 * s.site[1]);
+    let y_site = s.origin[1] + j as f64 * s.site[1];
     let mut outside = 0;
     for (p, (raw, out)) in raw.iter().zip(row.chunks_exact_mut(s.pos_width)).enumerate() {
         let (column, axis) = (p / 3, p % 3);
         let out = &mut out[..half];
         match axis {
-            0 => outside += place(raw, out, |m| s.origin[0] + (2 * m + column) as f64 * s.site[0], img.lx, img.inv_lx, s.limit[0]),
-            1 => outside += place(raw, out, |_| y_site, img.ly, img.inv_ly, s.limit[1]),
+            0 => outside += place(raw, out, |m| s.origin[0] + (2 * m + column) as f64 * s.site[0], s.len[0], s.inv_len[0], s.limit[0]),
+            1 => outside += place(raw, out, |_| y_site, s.len[1], s.inv_len[1], s.limit[1]),
             _ => out.iter_mut().zip(raw.iter()).for_each(|(o, &r)| *o = T::from_f64(r)),
         }
     }
@@ -462,7 +464,7 @@ fn place<T: Real>(raw: &[f64], out: &mut [T], site: impl Fn(usize) -> f64, len: 
     let mut outside = 0;
     for (m, (&r, o)) in raw.iter().zip(out.iter_mut()).enumerate() {
         let t = r - site(m);
-        let k = (t * inv).round_ties_even();
+        let k = Real::round_ties_even(t * inv);
         let u = t - len * k;
         let inside = u.abs() < limit;
         outside += usize::from(!inside);
@@ -922,7 +924,8 @@ impl<T: Real, const L: usize> Kernel<T, L> {
             k: T::from_f64(lattice.params.k),
             kappa: T::from_f64(lattice.params.kappa),
             rest,
-            image: MinImage::new(&PeriodicBox::new(1.0, 1.0)),
+            len: [1.0; 2],
+            inv_len: [1.0; 2],
             box_len: [T::default(); 2],
             site: [0.0; 2],
             nominal: [T::default(); 2],
@@ -952,11 +955,12 @@ impl<T: Real, const L: usize> Kernel<T, L> {
     fn set_cell(&mut self, positions: &[Vec3], cell: &PeriodicBox) {
         let s = &mut self.setup;
         let n = s.n_side as f64;
-        s.image = MinImage::new(cell);
+        s.len = [cell.lx, cell.ly];
+        s.inv_len = s.len.map(|len| 1.0 / len);
         s.box_len = [cell.lx, cell.ly].map(T::from_f64);
         s.site = [cell.lx / n, cell.ly / n];
         s.nominal = s.site.map(T::from_f64);
-        s.origin = [0, 1].map(|a| s.site[a] * (positions[0][a] / s.site[a]).round_ties_even());
+        s.origin = [0, 1].map(|a| s.site[a] * Real::round_ties_even(positions[0][a] / s.site[a]));
         s.limit = [cell.lx, cell.ly].map(|len| len * (0.25 - 0.5 / n));
     }
 
