@@ -225,6 +225,21 @@ impl ForceField {
         }
     }
 
+    /// Forces `F = −∇E` (into `forces`) and the virial of `positions` in `cell`, without the energy:
+    /// what an MD step needs. Bit for bit the forces and virial of [`ForceField::evaluate`] (the
+    /// kernel skips the energy terms, 45 of its ~385 operations per node; the reference loop, for a
+    /// sheet beyond the kernel's reach, evaluates everything).
+    ///
+    /// Panics only if `positions` or `forces` do not have one entry per node (a programming error).
+    pub fn forces(&mut self, positions: &[Vec3], cell: &PeriodicBox, forces: &mut [Vec3]) -> [f64; 3] {
+        let n = self.lattice.n_nodes();
+        assert!(positions.len() == n && forces.len() == n, "positions and forces need one entry per node");
+        match self.kernel.forces(positions, cell, forces) {
+            Some(virial) => virial,
+            None => self.evaluate_reference(positions, cell, forces).virial,
+        }
+    }
+
     /// The same as [`ForceField::evaluate`] by the reference loop over the lattice's index lists:
     /// triangle normals, then per-triangle bending forces and per-bond forces, then a gather node by
     /// node. Slower; it is the definition the fast kernel is tested against.
@@ -342,10 +357,11 @@ impl ForceField {
         total
     }
 
-    /// Floating-point operations per node of one [`ForceField::evaluate`], counted from the kernel's
-    /// code (each add, subtract, multiply, divide, square root, rounding and negation of one lane is
-    /// one; about 380 at L_N = 96, of which 7 are divisions or square roots). For the fraction of the
-    /// CPU's peak the kernel reaches (`pucker-simulate bench`).
+    /// Floating-point operations per node of one [`ForceField::forces`] (what an MD step evaluates),
+    /// counted from the kernel's code (each add, subtract, multiply, divide, square root, rounding
+    /// and negation of one lane is one; about 340 at L_N = 96, of which 7 are divisions or square
+    /// roots; [`ForceField::evaluate`] adds 45 for the energy). For the fraction of the CPU's peak
+    /// the kernel reaches (`pucker-simulate bench`).
     pub fn flops_per_node(&self) -> f64 {
         self.kernel.flops_per_node()
     }
@@ -628,6 +644,31 @@ mod tests {
     }
 
     #[test]
+    fn forces_alone_are_those_of_the_full_evaluation_bit_for_bit() {
+        // ForceField::forces skips the energy terms of pass 3 and nothing else: the same forces and
+        // virial bits as evaluate, in both precisions, on one thread (L_N = 4, 12) and
+        // block-parallel (L_N = 40, 96), wrapped and unwrapped.
+        for layout in LAYOUTS {
+            for (n, seed) in [(4, 41), (12, 42), (40, 43), (96, 44)] {
+                for compute in [Compute::F64, Compute::F32] {
+                    let mut ff = ForceField::with_compute(field(n, layout).lattice.clone(), compute);
+                    let (wrapped, cell_a) = perturbed(&ff, 0.2, seed);
+                    let (unwrapped, cell_b) = perturbed_unwrapped(&ff, 0.2, seed);
+                    for (pos, cell) in [(wrapped, cell_a), (unwrapped, cell_b)] {
+                        let (mut full, mut alone) = (vec![[0.0; 3]; pos.len()], vec![[1.0; 3]; pos.len()]);
+                        let ev = ff.evaluate(&pos, &cell, &mut full);
+                        let virial = ff.forces(&pos, &cell, &mut alone);
+                        assert!(ev.energy > 0.0, "{layout} L={n} {compute:?}: a strained sheet");
+                        assert_eq!(virial.map(f64::to_bits), ev.virial.map(f64::to_bits), "{layout} L={n} {compute:?}");
+                        let bits = |f: &[Vec3]| f.iter().map(|v| v.map(f64::to_bits)).collect::<Vec<_>>();
+                        assert!(bits(&full) == bits(&alone), "{layout} L={n} {compute:?}: forces differ");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
     fn fast_kernel_keeps_a_flat_pristine_sheet_force_free() {
         // The flat lattice in a stretched, non-square box and shifted by whole box lengths: forces
         // are exactly what the reference gives for the same uniform stretch.
@@ -751,6 +792,7 @@ mod tests {
                     let ev = k.evaluate(&pos, &cell, &mut fast);
                     assert_eq!(ev.is_some(), inside, "{tag}");
                     assert_eq!(k.energy(&pos, &cell).is_some(), inside, "{tag}");
+                    assert_eq!(k.forces(&pos, &cell, &mut vec![[0.0; 3]; pos.len()]).is_some(), inside, "{tag}");
                     let Some(ev) = ev else { continue };
                     // f64 to rounding; f32 to its 6e-8 per term (k = 100, O(1) separations).
                     let tol = if which < 2 { 1e-12 } else { 1e-4 };
@@ -769,6 +811,8 @@ mod tests {
                         assert_eq!(ff.evaluate(&pos, &cell, &mut forces), er, "L={n} {compute:?}");
                         assert_eq!(forces, reference, "L={n} {compute:?}");
                         assert_eq!(ff.energy(&pos, &cell), er.energy, "L={n} {compute:?}");
+                        assert_eq!(ff.forces(&pos, &cell, &mut forces), er.virial, "L={n} {compute:?}");
+                        assert_eq!(forces, reference, "L={n} {compute:?}");
                     }
                 }
             }

@@ -1,7 +1,7 @@
 //! `pucker-simulate bench`: throughput of the force evaluation, of whole MD steps, and of a study's
 //! runs side by side.
 //!
-//! For each size and layout: energy+force evaluations per second and NPT node-steps per second on
+//! For each size and layout: force evaluations per second (forces and virial, as a step evaluates them) and NPT node-steps per second on
 //! each thread count, the thread counts interleaved and each measured `rounds` times (best kept), so
 //! that their ratios are meaningful on a shared machine; then the study throughput, node-steps/s
 //! summed over one single-threaded run per core running side by side. Each row also gives the
@@ -170,7 +170,7 @@ impl Sheet {
         let mut field = ForceField::with_compute(self.lattice.clone(), compute);
         let mut forces = vec![[0.0; 3]; self.state.positions.len()];
         let evals = rate(seconds, || {
-            field.evaluate(&self.state.positions, &self.state.cell, &mut forces);
+            field.forces(&self.state.positions, &self.state.cell, &mut forces);
         });
         let mut state = self.state.clone();
         let mut md = Integrator::new(self.settings, field, &state);

@@ -29,7 +29,7 @@
 //! nodes with the per-component factors repeated across the group, which vectorises as a
 //! structure-of-arrays layout would, without changing the stored layout.
 
-use pucker::energy::{Evaluation, ForceField};
+use pucker::energy::ForceField;
 use pucker::geometry::{PeriodicBox, Vec3};
 use rayon::prelude::*;
 
@@ -331,7 +331,8 @@ pub struct Integrator {
     pub settings: IntegratorSettings,
     field: ForceField,
     forces: Vec<Vec3>,
-    evaluation: Evaluation,
+    /// Virial `[W_xx, W_yy, W_xy]` of the current positions (the steps evaluate no energy).
+    virial: [f64; 3],
     dof: f64,
     /// Kinetic tensor of the velocities at step `kinetic.0`, as [`squares_block`] sums it.
     kinetic: (u64, [f64; 3]),
@@ -344,9 +345,9 @@ impl Integrator {
     pub fn new(settings: IntegratorSettings, mut field: ForceField, state: &State) -> Integrator {
         let n = state.positions.len();
         let mut forces = vec![[0.0; 3]; n];
-        let evaluation = field.evaluate(&state.positions, &state.cell, &mut forces);
+        let virial = field.forces(&state.positions, &state.cell, &mut forces);
         let kinetic = (state.step, Self::kinetic_tensor(&state.velocities));
-        Integrator { settings, field, forces, evaluation, dof: (3 * n - 3) as f64, kinetic, partials: vec![[0.0; 3]; n.div_ceil(BLOCK)] }
+        Integrator { settings, field, forces, virial, dof: (3 * n - 3) as f64, kinetic, partials: vec![[0.0; 3]; n.div_ceil(BLOCK)] }
     }
 
     /// Degrees of freedom `N_f = 3N − 3`.
@@ -359,9 +360,9 @@ impl Integrator {
         &self.field
     }
 
-    /// Last energy evaluation (of the current positions).
-    pub fn evaluation(&self) -> Evaluation {
-        self.evaluation
+    /// Virial `[W_xx, W_yy, W_xy]` of the current positions, from the last force evaluation.
+    pub fn virial(&self) -> [f64; 3] {
+        self.virial
     }
 
     /// Barostat mass `W = max((N_f + 2)/2 · T τ_P², 8 k L_N² dt²)`.
@@ -394,7 +395,7 @@ impl Integrator {
     fn barostat_kick(&self, state: &mut State, h: f64, kt: &[f64; 3]) {
         let k2 = kt[0] + kt[1] + kt[2];
         let area = state.cell.area();
-        let w = self.evaluation.virial;
+        let w = self.virial;
         let p = [(kt[0] + w[0]) / area, (kt[1] + w[1]) / area];
         let mass = self.barostat_mass();
         let p_ext = self.settings.pressure;
@@ -491,7 +492,7 @@ impl Integrator {
             self.barostat_kick(state, h, &kt);
         }
         self.kick_and_drift(state, h, s.dt, pre);
-        self.evaluation = self.field.evaluate(&state.positions, &state.cell, &mut self.forces);
+        self.virial = self.field.forces(&state.positions, &state.cell, &mut self.forces);
         let (damp, gain) = self.kick_factors(state, h);
         let mut kt = self.update_velocities(&mut state.velocities, true, damp, gain);
         state.step += 1;
@@ -502,15 +503,17 @@ impl Integrator {
         }
     }
 
-    /// Thermodynamics of the current state.
-    pub fn thermo(&self, state: &State) -> Thermo {
+    /// Thermodynamics of the current state. The potential energy is evaluated here (the kernel's
+    /// energy-only pass, about half a force evaluation; bit for bit [`ForceField::evaluate`]'s), as
+    /// the steps evaluate forces and virial alone.
+    pub fn thermo(&mut self, state: &State) -> Thermo {
         let kt = Self::kinetic_tensor(&state.velocities);
         let kinetic = 0.5 * (kt[0] + kt[1] + kt[2]);
         let area = state.cell.area();
-        let w = self.evaluation.virial;
+        let w = self.virial;
         let vxy: f64 = state.velocities.iter().map(|v| v[0] * v[1]).sum();
         let pressure = [(kt[0] + w[0]) / area, (kt[1] + w[1]) / area, (vxy + w[2]) / area];
-        let u = self.evaluation.energy;
+        let u = self.field.energy(&state.positions, &state.cell);
         let s = &self.settings;
         let conserved = match s.ensemble {
             Ensemble::Nve => kinetic + u,

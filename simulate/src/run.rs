@@ -386,7 +386,7 @@ pub fn run_with_progress(cfg: &RunConfig, resume: bool, progress: Option<&indica
     // as the uninterrupted one did).
     let frame_bytes = 3 * state.positions.len() * if cfg.f64_positions { 8 } else { 4 };
     let mut frames_in_chunk = 0usize;
-    let mut write_due = |step: u64, writer: &mut TrajectoryWriter<_>, state: &State, md: &Integrator| -> Result<(), SimError> {
+    let mut write_due = |step: u64, writer: &mut TrajectoryWriter<_>, state: &State, md: &mut Integrator| -> Result<(), SimError> {
         let thermo_due = step.is_multiple_of(cfg.thermo_every);
         let frame_due = step.is_multiple_of(cfg.frame_every);
         let checkpoint_due = step.is_multiple_of(cfg.checkpoint_every) || step == cfg.steps;
@@ -452,17 +452,18 @@ pub fn run_with_progress(cfg: &RunConfig, resume: bool, progress: Option<&indica
         Ok(())
     };
 
-    let mut outcome = if was_resumed { Ok(()) } else { write_due(0, &mut writer, &state, &md) };
+    let mut outcome = if was_resumed { Ok(()) } else { write_due(0, &mut writer, &state, &mut md) };
     while outcome.is_ok() && state.step < cfg.steps {
         md.step(&mut state);
-        if !md.evaluation().energy.is_finite() {
+        // A non-finite force anywhere makes the virial, their sum over the bonds and triangles, non-finite.
+        if !md.virial().iter().all(|w| w.is_finite()) {
             outcome = Err(SimError::Unstable(format!(
-                "at step {} the energy is not finite: the time step {} is too large (or a triangle degenerated); reduce --dt",
+                "at step {} the forces are not finite: the time step {} is too large (or a triangle degenerated); reduce --dt",
                 state.step, cfg.integrator.dt
             )));
             break;
         }
-        outcome = write_due(state.step, &mut writer, &state, &md);
+        outcome = write_due(state.step, &mut writer, &state, &mut md);
         if let Some(bar) = progress.filter(|_| state.step.is_multiple_of(1000)) {
             bar.inc(1000);
         }

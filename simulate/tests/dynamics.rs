@@ -279,7 +279,8 @@ fn npt_trajectory_has_the_same_bits_on_one_two_and_three_threads() {
                 for _ in 0..20 {
                     md.step(&mut state);
                 }
-                (state, md.evaluation())
+                let thermo = md.thermo(&state);
+                (state, (md.virial(), thermo))
             })
         };
         let (one, e1) = trajectory(1);

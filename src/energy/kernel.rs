@@ -188,16 +188,6 @@ fn lanes<T, const L: usize>(row: &[T], width: usize, plane: usize, offset: usize
     row[start..start + chunks * L].as_chunks::<L>().0
 }
 
-/// `P` consecutive planes of a row (plane length `width`) from slot `offset`, mutable.
-#[inline(always)]
-fn lanes_mut<T, const L: usize, const P: usize>(row: &mut [T], width: usize, offset: usize, chunks: usize) -> [&mut [[T; L]]; P] {
-    let mut planes = row.chunks_exact_mut(width);
-    std::array::from_fn(|_| {
-        let plane = planes.next().expect("row holds P planes");
-        plane[offset..offset + chunks * L].as_chunks_mut::<L>().0
-    })
-}
-
 /// Edge vectors of one cell (minimum image): its three bonds and the edges `(e1, e2)` of T0 and T1
 /// from their first vertex.
 struct CellEdges<T> {
@@ -250,6 +240,12 @@ impl<T: Real, const L: usize> Seams<T, L> {
         let (lane, zero) = ((s.half - 1) % L, T::default());
         let at = |v: T| std::array::from_fn(|l| if l == lane && column == 1 { v } else { zero });
         Seams { group: (s.half - 1) / L, x: [at(-s.box_len[0]), at(s.box_len[0])], y: if across_y { -s.box_len[1] } else { zero } }
+    }
+
+    /// The seams of both columns of the cell rows that do not (index 0) and that do (1) reach
+    /// across the seam in y; built once per block.
+    fn table(s: &Setup<T>) -> [[Seams<T, L>; 2]; 2] {
+        [false, true].map(|across_y| [0, 1].map(|column| Seams::new(s, column, across_y)))
     }
 
     /// The terms of lane group `c`: `[x for ox = 1, x for ox = −1, y]`, per lane.
@@ -340,12 +336,11 @@ fn cell_normals<T: Real, const L: usize, const EVEN: bool, const BONDS: bool>(
     s: &Setup<T>,
     corners: CellCorners<'_, T, L>,
     seams: &Seams<T, L>,
-    out: [&mut [[T; L]]; 8],
+    out: &mut [T],
     rest: [T; 3],
     sums: &mut [Sums<L>],
 ) {
-    let [n0x, n0y, n0z, inv0, n1x, n1y, n1z, inv1] = out;
-    let (k, half) = (s.k, T::from_f64(0.5));
+    let (k, half, width) = (s.k, T::from_f64(0.5), s.normal_width);
     for c in 0..s.chunks {
         let seam = seams.group(c);
         let (q00, q10, q01, q11) =
@@ -363,14 +358,10 @@ fn cell_normals<T: Real, const L: usize, const EVEN: bool, const BONDS: bool>(
                 stretch[l] = half * k * s_b * s_b + half * k * s_l * s_l + half * k * s_d * s_d;
             }
         }
-        n0x[c] = o[0];
-        n0y[c] = o[1];
-        n0z[c] = o[2];
-        inv0[c] = o[3];
-        n1x[c] = o[4];
-        n1y[c] = o[5];
-        n1z[c] = o[6];
-        inv1[c] = o[7];
+        // Plane p of this column, slot c·L + 1 (after the ghost lane).
+        for (p, plane) in o.iter().enumerate() {
+            out[p * width + 1 + c * L..][..L].copy_from_slice(plane);
+        }
         if BONDS {
             for l in 0..L {
                 sums[c][0][l] += stretch[l].to_f64();
@@ -379,14 +370,14 @@ fn cell_normals<T: Real, const L: usize, const EVEN: bool, const BONDS: bool>(
     }
 }
 
-/// Pass 2 for one cell row (E cells in column A if `even`, across the seam in y if `seam`) between
+/// Pass 2 for one cell row (E cells in column A if `even`; the seams of columns A and B) between
 /// the packed node rows `lower` and `upper`: normals into `out` (one normal row), ghost lanes
 /// included; with `BONDS`, the stretching energy of the row (rest lengths `rest` of columns A and
 /// B) into `sums`.
 #[inline(always)]
 fn normals_row<T: Real, const L: usize, const BONDS: bool>(
     s: &Setup<T>,
-    (even, seam): (bool, bool),
+    (even, [sa, sb]): (bool, &[Seams<T, L>; 2]),
     lower: &[T],
     upper: &[T],
     out: &mut [T],
@@ -396,13 +387,12 @@ fn normals_row<T: Real, const L: usize, const BONDS: bool>(
     let width = s.normal_width;
     let (a, b) = out.split_at_mut(8 * width);
     let (ca, cb) = (CellCorners::<T, L>::new(s, lower, upper, 0), CellCorners::<T, L>::new(s, lower, upper, 1));
-    let (sa, sb) = (&Seams::new(s, 0, seam), &Seams::new(s, 1, seam));
     if even {
-        cell_normals::<T, L, true, BONDS>(s, ca, sa, lanes_mut(a, width, 1, s.chunks), rest[0], sums);
-        cell_normals::<T, L, false, BONDS>(s, cb, sb, lanes_mut(b, width, 1, s.chunks), rest[1], sums);
+        cell_normals::<T, L, true, BONDS>(s, ca, sa, a, rest[0], sums);
+        cell_normals::<T, L, false, BONDS>(s, cb, sb, b, rest[1], sums);
     } else {
-        cell_normals::<T, L, false, BONDS>(s, ca, sa, lanes_mut(a, width, 1, s.chunks), rest[0], sums);
-        cell_normals::<T, L, true, BONDS>(s, cb, sb, lanes_mut(b, width, 1, s.chunks), rest[1], sums);
+        cell_normals::<T, L, false, BONDS>(s, ca, sa, a, rest[0], sums);
+        cell_normals::<T, L, true, BONDS>(s, cb, sb, b, rest[1], sums);
     }
     // Ghost lanes: slot m + 1 holds lane m; slot 0 is lane half − 1, and the slots of lanes
     // `half..` (padding included) continue the row periodically.
@@ -459,15 +449,30 @@ fn pack_row<T: Real>(s: &Setup<T>, j: usize, nodes: &[Vec3], raw: &mut [f64], ro
 /// One axis of one column in [`pack_row`]: coordinates `raw` with sites `site(m)`, box length
 /// `len` (inverse `inv`), packed into `out` as `u` or as `r − k len`. Returns how many nodes are
 /// not within `limit` of their site (a NaN coordinate counts).
+///
+/// A row of nodes all within `limit` of their sites has `k = 0` throughout, so it is packed first
+/// without the rounding (as `t` or `r`, the values the rounding gives there); only a row with a node
+/// outside, such as a wrapped row of a HOOMD file, is packed again with it. pucker's own runs never
+/// wrap, so their rows take the first loop alone (about half the operations of the second).
+// `!(t.abs() < limit)`, not `>=`: a NaN coordinate counts as outside.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 #[inline(always)]
 fn place<T: Real>(raw: &[f64], out: &mut [T], site: impl Fn(usize) -> f64, len: f64, inv: f64, limit: f64) -> usize {
     let mut outside = 0;
     for (m, (&r, o)) in raw.iter().zip(out.iter_mut()).enumerate() {
         let t = r - site(m);
+        outside += usize::from(!(t.abs() < limit));
+        *o = T::from_f64(if T::RELATIVE { t } else { r });
+    }
+    if outside == 0 {
+        return 0;
+    }
+    outside = 0;
+    for (m, (&r, o)) in raw.iter().zip(out.iter_mut()).enumerate() {
+        let t = r - site(m);
         let k = Real::round_ties_even(t * inv);
         let u = t - len * k;
-        let inside = u.abs() < limit;
-        outside += usize::from(!inside);
+        outside += usize::from(!(u.abs() < limit));
         *o = T::from_f64(if T::RELATIVE { u } else { r - len * k });
     }
     outside
@@ -515,9 +520,10 @@ impl<'a, T: Real, const L: usize> CellNormals<'a, T, L> {
 }
 
 /// Pass 3 for the cells of one column parity in one row: bond and bending forces on the four
-/// corners (`corners`: 00, 10, 01, 11, each x, y, z) and the per-lane energy and virial sums.
+/// corners (`corners`: 00, 10, 01, 11, each x, y, z) and the per-lane virial sums, and with
+/// `ENERGY` the energy sums (without, they stay zero: what an MD step needs, in fewer operations).
 #[inline(always)]
-fn cell_forces<T: Real, const L: usize, const EVEN: bool>(
+fn cell_forces<T: Real, const L: usize, const EVEN: bool, const ENERGY: bool>(
     s: &Setup<T>,
     rest: [T; 3],
     (pos, seams): (CellCorners<'_, T, L>, &Seams<T, L>),
@@ -545,8 +551,11 @@ fn cell_forces<T: Real, const L: usize, const EVEN: bool>(
             let m1 = add(add(n0, na), s1);
             let [a0, b0, c0] = triangle_bending_forces(n0, inv0[l], m0, e.t0[0], e.t0[1], kappa);
             let [a1, b1, c1] = triangle_bending_forces(n1, inv1[l], m1, e.t1[0], e.t1[1], kappa);
-            let own_left = if EVEN { hinge_energy(n1, s1, kappa) } else { hinge_energy(n0, s0, kappa) };
-            let bend = hinge_energy(n0, n1, kappa) + hinge_energy(n0, nb, kappa) + own_left;
+            if ENERGY {
+                let own_left = if EVEN { hinge_energy(n1, s1, kappa) } else { hinge_energy(n0, s0, kappa) };
+                terms[0][l] = es_b + es_l + es_d;
+                terms[1][l] = hinge_energy(n0, n1, kappa) + hinge_energy(n0, nb, kappa) + own_left;
+            }
             // Corners. E: T0 = [00, 10, 11], T1 = [00, 11, 01], diagonal 00–11.
             //          O: T0 = [00, 10, 01], T1 = [10, 11, 01], diagonal 10–01.
             let (f00, f10, f01, f11) = if EVEN {
@@ -564,16 +573,14 @@ fn cell_forces<T: Real, const L: usize, const EVEN: bool>(
                 o[3 * q + 1][l] = v[1];
                 o[3 * q + 2][l] = v[2];
             }
-            // Energy and virial (bonds: force −f on the second node at separation d).
+            // Virial (bonds: force −f on the second node at separation d).
             let wb = add(add(bond_virial(fb, e.bottom), bond_virial(fl, e.left)), bond_virial(fd, e.diagonal));
             let wt = add(triangle_virial(b0, c0, e.t0[0], e.t0[1]), triangle_virial(b1, c1, e.t1[0], e.t1[1]));
-            terms[0][l] = es_b + es_l + es_d;
-            terms[1][l] = bend;
             terms[2][l] = wb[0] + wt[0];
             terms[3][l] = wb[1] + wt[1];
             terms[4][l] = wb[2] + wt[2];
         }
-        for (acc, term) in sums[c].iter_mut().zip(&terms) {
+        for (acc, term) in sums[c].iter_mut().zip(&terms).skip(if ENERGY { 0 } else { 2 }) {
             for l in 0..L {
                 acc[l] += term[l].to_f64();
             }
@@ -686,12 +693,16 @@ fn combine_row<T: Real, const L: usize>(
 /// (`t = 1..=count`) also add their stretching energy to `sums`, from the edges the normals need anyway.
 #[inline(always)]
 fn normal_row<T: Real, const L: usize, const FORCES: bool>(
-    s: &Setup<T>, first: usize, count: usize, t: usize, packed: &[T], normals: &mut [T], sums: &mut [Sums<L>],
+    s: &Setup<T>,
+    (first, count, t): (usize, usize, usize),
+    (packed, seams): (&[T], &[[Seams<T, L>; 2]; 2]),
+    normals: &mut [T],
+    sums: &mut [Sums<L>],
 ) {
     let (pos_row, nrm_row) = (POSITION_PLANES * s.pos_width, NORMAL_PLANES * s.normal_width);
     // L_N is even, so cell row first − 1 + t (mod L_N) has the parity of first + 1 + t.
     let parity = (first + 1 + t) % 2;
-    let kind = (parity == 0, across_seam(s, first, t));
+    let kind = (parity == 0, &seams[usize::from(across_seam(s, first, t))]);
     let (lower, upper) = (&packed[t * pos_row..][..pos_row], &packed[(t + 1) * pos_row..][..pos_row]);
     let out_row = &mut normals[(t % 3) * nrm_row..][..nrm_row];
     if !FORCES && (1..=count).contains(&t) {
@@ -708,13 +719,14 @@ fn across_seam<T>(s: &Setup<T>, first: usize, t: usize) -> bool {
 }
 
 /// All three passes for the block of cell rows `rows`: with `FORCES`, forces on node rows `rows` into `out`
-/// (their `L_N` nodes each; the first row still lacks the top corners of the cell row below), and
-/// the block's energy and virial; without, only the energy (`out` is not touched, the virial is zero).
+/// (their `L_N` nodes each; the first row still lacks the top corners of the cell row below), the
+/// block's virial and, with `ENERGY`, its energy (else zero); without `FORCES`, only the energy
+/// (`out` is not touched, the virial is zero; `ENERGY` is then implied).
 /// The block packs node rows `rows.start − 1 ..= rows.end + 1` and
 /// computes the normals of cell rows `rows.start − 1 ..= rows.end` itself (periodically), so blocks
 /// are independent: the two extra normal rows are the price of a single parallel pass.
 #[inline(always)]
-fn evaluate_block<T: Real, const L: usize, const FORCES: bool>(
+fn evaluate_block<T: Real, const L: usize, const FORCES: bool, const ENERGY: bool>(
     s: &Setup<T>,
     positions: &[Vec3],
     rows: std::ops::Range<usize>,
@@ -737,14 +749,14 @@ fn evaluate_block<T: Real, const L: usize, const FORCES: bool>(
     for lane in scratch.sums.iter_mut() {
         *lane = [[0.0; L]; SUMS];
     }
-    let packed = &scratch.packed;
+    let (packed, seams) = (&scratch.packed, &Seams::table(s));
     // Local normal row t is computed just before the cell row that first needs it and kept in slot
     // t mod 3 of a ring: three rows stay in L1 whatever the block's height.
-    normal_row::<T, L, FORCES>(s, first, count, 0, packed, &mut scratch.normals, &mut scratch.sums);
-    normal_row::<T, L, FORCES>(s, first, count, 1, packed, &mut scratch.normals, &mut scratch.sums);
+    normal_row::<T, L, FORCES>(s, (first, count, 0), (packed, seams), &mut scratch.normals, &mut scratch.sums);
+    normal_row::<T, L, FORCES>(s, (first, count, 1), (packed, seams), &mut scratch.normals, &mut scratch.sums);
     for t in 0..count {
         let j = first + t;
-        normal_row::<T, L, FORCES>(s, first, count, t + 2, packed, &mut scratch.normals, &mut scratch.sums);
+        normal_row::<T, L, FORCES>(s, (first, count, t + 2), (packed, seams), &mut scratch.normals, &mut scratch.sums);
         let (lower, upper) = (&packed[(t + 1) * pos_row..][..pos_row], &packed[(t + 2) * pos_row..][..pos_row]);
         let normals = &scratch.normals;
         let below = &normals[(t % 3) * nrm_row..][..nrm_row];
@@ -767,14 +779,13 @@ fn evaluate_block<T: Real, const L: usize, const FORCES: bool>(
             continue;
         }
         let (ca, cb, sums) = (&mut scratch.corners_a, &mut scratch.corners_b, &mut scratch.sums);
-        let seam = across_seam(s, first, t + 1);
-        let (sa, sb) = (&Seams::new(s, 0, seam), &Seams::new(s, 1, seam));
+        let [sa, sb] = &seams[usize::from(across_seam(s, first, t + 1))];
         if even_a {
-            cell_forces::<T, L, true>(s, rest[0], (pa, sa), na, ca, sums);
-            cell_forces::<T, L, false>(s, rest[1], (pb, sb), nb, cb, sums);
+            cell_forces::<T, L, true, ENERGY>(s, rest[0], (pa, sa), na, ca, sums);
+            cell_forces::<T, L, false, ENERGY>(s, rest[1], (pb, sb), nb, cb, sums);
         } else {
-            cell_forces::<T, L, false>(s, rest[0], (pa, sa), na, ca, sums);
-            cell_forces::<T, L, true>(s, rest[1], (pb, sb), nb, cb, sums);
+            cell_forces::<T, L, false, ENERGY>(s, rest[0], (pa, sa), na, ca, sums);
+            cell_forces::<T, L, true, ENERGY>(s, rest[1], (pb, sb), nb, cb, sums);
         }
         combine_row(s, &scratch.corners_a, &scratch.corners_b, &mut scratch.top, t == 0, &mut out[t * l..][..l]);
     }
@@ -797,23 +808,23 @@ mod compiled {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f")]
-    pub(super) fn block_avx512<T: Real, const L: usize, const FORCES: bool>(
+    pub(super) fn block_avx512<T: Real, const L: usize, const FORCES: bool, const ENERGY: bool>(
         s: &Setup<T>, positions: &[Vec3], rows: std::ops::Range<usize>, scratch: &mut BlockScratch<T, L>, out: &mut [Vec3],
     ) -> Option<Evaluation> {
-        evaluate_block::<T, L, FORCES>(s, positions, rows, scratch, out)
+        evaluate_block::<T, L, FORCES, ENERGY>(s, positions, rows, scratch, out)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    pub(super) fn block_avx2<T: Real, const L: usize, const FORCES: bool>(
+    pub(super) fn block_avx2<T: Real, const L: usize, const FORCES: bool, const ENERGY: bool>(
         s: &Setup<T>, positions: &[Vec3], rows: std::ops::Range<usize>, scratch: &mut BlockScratch<T, L>, out: &mut [Vec3],
     ) -> Option<Evaluation> {
-        evaluate_block::<T, L, FORCES>(s, positions, rows, scratch, out)
+        evaluate_block::<T, L, FORCES, ENERGY>(s, positions, rows, scratch, out)
     }
 }
 
 impl Isa {
-    fn block<T: Real, const L: usize, const FORCES: bool>(
+    fn block<T: Real, const L: usize, const FORCES: bool, const ENERGY: bool>(
         self, s: &Setup<T>, positions: &[Vec3], rows: std::ops::Range<usize>, scratch: &mut BlockScratch<T, L>, out: &mut [Vec3],
     ) -> Option<Evaluation> {
         match self {
@@ -821,10 +832,10 @@ impl Isa {
             // `is_x86_feature_detected!` confirmed the instruction set on this CPU. (Measured at
             // L_N = 96 on one core: AVX-512 51 M node-evaluations/s, AVX2 35 M, SSE2 baseline 12 M.)
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => unsafe { compiled::block_avx512::<T, L, FORCES>(s, positions, rows, scratch, out) },
+            Isa::Avx512 => unsafe { compiled::block_avx512::<T, L, FORCES, ENERGY>(s, positions, rows, scratch, out) },
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => unsafe { compiled::block_avx2::<T, L, FORCES>(s, positions, rows, scratch, out) },
-            Isa::Portable => evaluate_block::<T, L, FORCES>(s, positions, rows, scratch, out),
+            Isa::Avx2 => unsafe { compiled::block_avx2::<T, L, FORCES, ENERGY>(s, positions, rows, scratch, out) },
+            Isa::Portable => evaluate_block::<T, L, FORCES, ENERGY>(s, positions, rows, scratch, out),
         }
     }
 }
@@ -835,11 +846,12 @@ fn block_rows(n_side: usize) -> usize {
     MIN_BLOCK_ROWS.max(n_side / 8)
 }
 
-/// Floating-point operations per node and packed row of pass 1, counted from the code: per axis
-/// x, y the site 2, `t` 1, `k` 2, `u` 2, and for f64 the position `r − k L` 2 (f64 18, f32 14).
+/// Floating-point operations per node and packed row of pass 1 for a row that needs no image (all
+/// of pucker's own), counted from the code: the site in x 2, `t` in x and y 2 (a row with a wrapped
+/// node packs again: per axis the site 2, `t` 1, `k` 2, `u` 2, and in f64 `r − k L` 2).
 /// Every add, subtract, multiply, divide, square root, rounding and negation of one lane counts 1
 /// (comparisons and absolute values do not).
-const FLOPS_PACK: [f64; 2] = [18.0, 14.0];
+const FLOPS_PACK: f64 = 4.0;
 /// Floating-point operations per cell for its edges: 3 separations in an E cell and 4 in an O
 /// cell of 3 subtractions each (10.5 on average), and the nominal vectors (f32) or the seams'
 /// box lengths (f64), 4 and 5 (15 in all).
@@ -848,28 +860,30 @@ const FLOPS_EDGES: f64 = 15.0;
 /// 9, 2 squared norms of 5, 2 square roots, the shared reciprocal 2 multiplies and 1 division, 2
 /// multiplies for the two `1/|N|`, 6 for `N/|N|`.
 const FLOPS_NORMALS: f64 = 40.0;
-/// Floating-point operations per cell of pass 3 (forces, energy, virial) besides the edges: bonds
-/// 54 (3 squared lengths 15, 3 square roots, the shared reciprocal 2 + 1 division, the three
-/// `1/l` 6, stretches 3, energies 9, forces 15); the sums `M` 12; the bending forces of two
-/// triangles 84 (42 each); three hinge energies 32; corner sums 24; virial 55 (bonds 18 + 6,
-/// triangles 28 + 3); per-lane sums 10.
-const FLOPS_FORCES: f64 = 54.0 + 12.0 + 84.0 + 32.0 + 24.0 + 55.0 + 10.0;
+/// Floating-point operations per cell of pass 3 (forces and virial) besides the edges: bonds 45
+/// (3 squared lengths 15, 3 square roots, the shared reciprocal 2 + 1 division, the three `1/l`
+/// 6, stretches 3, forces 15); the sums `M` 12; the bending forces of two triangles 84 (42 each);
+/// corner sums 24; virial 55 (bonds 18 + 6, triangles 28 + 3); its three per-lane sums 3. The
+/// energy terms of [`Evaluate::evaluate`] add 45 (the bonds' 9, three hinge energies 32, two sums 4).
+const FLOPS_FORCES: f64 = 45.0 + 12.0 + 84.0 + 24.0 + 55.0 + 3.0;
 /// Floating-point operations per node of the corner gather ([`combine_row`]): 9.
 const FLOPS_GATHER: f64 = 9.0;
 
-/// One parallel item of [`Kernel::evaluate`]: block index, its scratch, its force rows, its partial
+/// One parallel item of [`Kernel::forces_and_sums`]: block index, its scratch, its force rows, its partial
 /// sums (`None`: a node beyond [`Setup::limit`]).
 type BlockItem<'a, T, const L: usize> = (usize, ((&'a mut BlockScratch<T, L>, &'a mut [Vec3]), &'a mut Option<Evaluation>));
 
-/// What [`super::ForceField`] asks of its kernel, whatever its type and lane count. Both return
+/// What [`super::ForceField`] asks of its kernel, whatever its type and lane count. All return
 /// `None`, leaving `forces` unspecified, if a node is further from its lattice site than the
 /// kernel supports ([`pack_row`]); the caller then evaluates by the reference loop.
 pub(super) trait Evaluate: Send + Sync {
     /// Energy parts, forces (into `forces`) and virial; `energy` is left for the caller to total.
     fn evaluate(&mut self, positions: &[Vec3], cell: &PeriodicBox, forces: &mut [Vec3]) -> Option<Evaluation>;
+    /// Forces (into `forces`) and virial alone, bit for bit those of [`Evaluate::evaluate`].
+    fn forces(&mut self, positions: &[Vec3], cell: &PeriodicBox, forces: &mut [Vec3]) -> Option<[f64; 3]>;
     /// Energy parts alone (no forces, zero virial), bit for bit those of [`Evaluate::evaluate`].
     fn energy(&mut self, positions: &[Vec3], cell: &PeriodicBox) -> Option<Evaluation>;
-    /// Floating-point operations of one [`Evaluate::evaluate`] per node, as executed.
+    /// Floating-point operations of one [`Evaluate::forces`] per node, as executed.
     fn flops_per_node(&self) -> f64;
 }
 
@@ -970,13 +984,14 @@ impl<T: Real, const L: usize> Kernel<T, L> {
     }
 }
 
-impl<T: Real, const L: usize> Evaluate for Kernel<T, L> {
-    fn evaluate(&mut self, positions: &[Vec3], cell: &PeriodicBox, forces: &mut [Vec3]) -> Option<Evaluation> {
+impl<T: Real, const L: usize> Kernel<T, L> {
+    /// Passes 1–3 with forces, the energy terms only with `ENERGY` (else the energies are zero).
+    fn forces_and_sums<const ENERGY: bool>(&mut self, positions: &[Vec3], cell: &PeriodicBox, forces: &mut [Vec3]) -> Option<Evaluation> {
         self.set_cell(positions, cell);
         let (s, isa, rows) = (self.setup, self.isa, self.block_rows);
         let l = s.n_side;
         let block = |(b, ((scratch, out), partial)): BlockItem<'_, T, L>| {
-            *partial = isa.block::<T, L, true>(&s, positions, b * rows..((b + 1) * rows).min(l), scratch, out);
+            *partial = isa.block::<T, L, true, ENERGY>(&s, positions, b * rows..((b + 1) * rows).min(l), scratch, out);
         };
         if l * l >= PARALLEL_NODES {
             self.blocks.par_iter_mut().zip(forces.par_chunks_mut(rows * l)).zip(self.partials.par_iter_mut())
@@ -1001,6 +1016,16 @@ impl<T: Real, const L: usize> Evaluate for Kernel<T, L> {
         }
         Some(total)
     }
+}
+
+impl<T: Real, const L: usize> Evaluate for Kernel<T, L> {
+    fn evaluate(&mut self, positions: &[Vec3], cell: &PeriodicBox, forces: &mut [Vec3]) -> Option<Evaluation> {
+        self.forces_and_sums::<true>(positions, cell, forces)
+    }
+
+    fn forces(&mut self, positions: &[Vec3], cell: &PeriodicBox, forces: &mut [Vec3]) -> Option<[f64; 3]> {
+        self.forces_and_sums::<false>(positions, cell, forces).map(|total| total.virial)
+    }
 
     /// Pass 3 and the gather once per cell, pass 2 for every block's cell rows plus the two it
     /// recomputes, pass 1 for its node rows plus the three it packs again.
@@ -1010,8 +1035,7 @@ impl<T: Real, const L: usize> Evaluate for Kernel<T, L> {
             let total: usize = (0..self.blocks.len()).map(|b| ((b + 1) * self.block_rows).min(l) - b * self.block_rows + extra).sum();
             total as f64 / l as f64
         };
-        let kind = usize::from(T::RELATIVE);
-        FLOPS_PACK[kind] * rows(3) + (FLOPS_EDGES + FLOPS_NORMALS) * rows(2) + FLOPS_EDGES + FLOPS_FORCES + FLOPS_GATHER
+        FLOPS_PACK * rows(3) + (FLOPS_EDGES + FLOPS_NORMALS) * rows(2) + FLOPS_EDGES + FLOPS_FORCES + FLOPS_GATHER
     }
 
     /// Passes 1 and 2 as in [`Evaluate::evaluate`] and pass 3 reduced to the energy terms, with the
@@ -1021,7 +1045,7 @@ impl<T: Real, const L: usize> Evaluate for Kernel<T, L> {
         let (s, isa, rows) = (self.setup, self.isa, self.block_rows);
         let l = s.n_side;
         let block = |(b, (scratch, partial)): (usize, (&mut BlockScratch<T, L>, &mut Option<Evaluation>))| {
-            *partial = isa.block::<T, L, false>(&s, positions, b * rows..((b + 1) * rows).min(l), scratch, &mut []);
+            *partial = isa.block::<T, L, false, true>(&s, positions, b * rows..((b + 1) * rows).min(l), scratch, &mut []);
         };
         if l * l >= PARALLEL_NODES {
             self.blocks.par_iter_mut().zip(self.partials.par_iter_mut()).enumerate().for_each(block);

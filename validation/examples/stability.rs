@@ -35,13 +35,13 @@ fn sizes(arg: &str) -> Result<Vec<(usize, u64)>, String> {
 }
 
 /// The check that stopped a run, from its message (simulate/src/run.rs): `H'` (the conserved
-/// quantity moved by more than N_f·T + 1e-6·N·k), `E` (a non-finite energy) or `box` (a bond
+/// quantity moved by more than N_f·T + 1e-6·N·k), `F` (non-finite forces) or `box` (a bond
 /// across half the box).
 fn reason(message: &str) -> &'static str {
     if message.contains("conserved quantity") {
         "H'"
-    } else if message.contains("energy is not finite") {
-        "E"
+    } else if message.contains("forces are not finite") {
+        "F"
     } else if message.contains("a bond spans") {
         "box"
     } else {
