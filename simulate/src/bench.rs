@@ -1,12 +1,13 @@
 //! `pucker-simulate bench`: throughput of the force evaluation, of whole MD steps, and of a study's
 //! runs side by side.
 //!
-//! For each size and layout: force evaluations per second (forces and virial, as a step evaluates them) and NPT node-steps per second on
-//! each thread count, the thread counts interleaved and each measured `rounds` times (best kept), so
-//! that their ratios are meaningful on a shared machine; then the study throughput, node-steps/s
-//! summed over one single-threaded run per core running side by side. Each row also gives the
-//! floating-point rate from the kernel's operation count ([`ForceField::flops_per_node`] and
-//! [`FLOPS_PER_NODE_PASSES`]) and its fraction of the CPU's peak ([`peak_flops_per_s`]).
+//! For each size and layout: force evaluations per second (forces and virial, as a step evaluates
+//! them) and NPT node-steps per second on each thread count, the thread counts interleaved and each
+//! measured `rounds` times (best kept), so that their ratios are meaningful on a shared machine;
+//! then the study throughput, node-steps/s summed over one single-threaded run per core running
+//! side by side. Each row also gives the floating-point rate from the kernel's operation count
+//! ([`ForceField::flops_per_node`] and [`FLOPS_PER_NODE_PASSES`]) and its fraction of the CPU's peak
+//! ([`peak_flops_per_s`]).
 
 use pucker::energy::{Compute, ForceField};
 use pucker::geometry::PeriodicBox;
