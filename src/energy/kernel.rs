@@ -405,7 +405,8 @@ fn normals_row<T: Real, const L: usize, const BONDS: bool>(
 }
 
 /// Pass 1 for node row `j`: positions into the six planes of `row`, extended periodically in x.
-/// Returns whether every node of the row is within [`Setup::limit`] of its lattice site.
+/// Returns whether every node of the row is within [`Setup::limit`] of its lattice site. `image`
+/// says whether an earlier row of the block needed the minimum image (see [`place`]).
 ///
 /// Node `(i, j)` has the site `s = o + (i a_x, j a_y)` and the displacement `u = r − s − k L`, the
 /// whole numbers of box lengths `k = round((r − s)/L)` (x and y) taking the minimum image once per
@@ -415,7 +416,7 @@ fn normals_row<T: Real, const L: usize, const BONDS: bool>(
 /// while `|u| < L (1/4 − 1/(2 L_N))` on every node, it is below `L/2` per axis, so it is the minimum
 /// image without one. A sheet torn further is evaluated by the reference loop.
 #[inline(always)]
-fn pack_row<T: Real>(s: &Setup<T>, j: usize, nodes: &[Vec3], raw: &mut [f64], row: &mut [T]) -> bool {
+fn pack_row<T: Real>(s: &Setup<T>, j: usize, nodes: &[Vec3], raw: &mut [f64], row: &mut [T], image: &mut bool) -> bool {
     let half = s.half;
     let nodes = &nodes[..2 * half];
     // Columns A and B as six f64 planes x, y, z of A, then of B, so that the loops below vectorize.
@@ -433,8 +434,8 @@ fn pack_row<T: Real>(s: &Setup<T>, j: usize, nodes: &[Vec3], raw: &mut [f64], ro
         let (column, axis) = (p / 3, p % 3);
         let out = &mut out[..half];
         match axis {
-            0 => outside += place(raw, out, |m| s.origin[0] + (2 * m + column) as f64 * s.site[0], s.len[0], s.inv_len[0], s.limit[0]),
-            1 => outside += place(raw, out, |_| y_site, s.len[1], s.inv_len[1], s.limit[1]),
+            0 => outside += place(raw, out, |m| s.origin[0] + (2 * m + column) as f64 * s.site[0], s.len[0], s.inv_len[0], s.limit[0], image),
+            1 => outside += place(raw, out, |_| y_site, s.len[1], s.inv_len[1], s.limit[1], image),
             _ => out.iter_mut().zip(raw.iter()).for_each(|(o, &r)| *o = T::from_f64(r)),
         }
     }
@@ -450,24 +451,30 @@ fn pack_row<T: Real>(s: &Setup<T>, j: usize, nodes: &[Vec3], raw: &mut [f64], ro
 /// `len` (inverse `inv`), packed into `out` as `u` or as `r − k len`. Returns how many nodes are
 /// not within `limit` of their site (a NaN coordinate counts).
 ///
-/// A row of nodes all within `limit` of their sites has `k = 0` throughout, so it is packed first
-/// without the rounding (as `t` or `r`, the values the rounding gives there); only a row with a node
-/// outside, such as a wrapped row of a HOOMD file, is packed again with it. pucker's own runs never
-/// wrap, so their rows take the first loop alone (about half the operations of the second).
+/// Nodes all within `limit` of their sites have `k = 0` throughout, so until `image` is set they are
+/// packed without the rounding (as `t` or `r`, the values the rounding gives there); the first
+/// coordinates with a node outside are packed again with it and set `image`, after which the
+/// block's rows are packed with the rounding alone. pucker's own runs never wrap, so their rows
+/// take the first loop alone (about half the operations of the second); a wrapped file, such as
+/// HOOMD's, has a node across the box edge in nearly every row and pays the first loop once per
+/// block.
 // `!(t.abs() < limit)`, not `>=`: a NaN coordinate counts as outside.
 #[allow(clippy::neg_cmp_op_on_partial_ord)]
 #[inline(always)]
-fn place<T: Real>(raw: &[f64], out: &mut [T], site: impl Fn(usize) -> f64, len: f64, inv: f64, limit: f64) -> usize {
+fn place<T: Real>(raw: &[f64], out: &mut [T], site: impl Fn(usize) -> f64, len: f64, inv: f64, limit: f64, image: &mut bool) -> usize {
     let mut outside = 0;
-    for (m, (&r, o)) in raw.iter().zip(out.iter_mut()).enumerate() {
-        let t = r - site(m);
-        outside += usize::from(!(t.abs() < limit));
-        *o = T::from_f64(if T::RELATIVE { t } else { r });
+    if !*image {
+        for (m, (&r, o)) in raw.iter().zip(out.iter_mut()).enumerate() {
+            let t = r - site(m);
+            outside += usize::from(!(t.abs() < limit));
+            *o = T::from_f64(if T::RELATIVE { t } else { r });
+        }
+        if outside == 0 {
+            return 0;
+        }
+        *image = true;
+        outside = 0;
     }
-    if outside == 0 {
-        return 0;
-    }
-    outside = 0;
     for (m, (&r, o)) in raw.iter().zip(out.iter_mut()).enumerate() {
         let t = r - site(m);
         let k = Real::round_ties_even(t * inv);
@@ -738,10 +745,10 @@ fn evaluate_block<T: Real, const L: usize, const FORCES: bool, const ENERGY: boo
     let nrm_row = NORMAL_PLANES * s.normal_width;
     let (first, count) = (rows.start, rows.len());
     // Local packed row t is node row first − 1 + t; local normal row t is cell row first − 1 + t.
-    let mut within = true;
+    let (mut within, mut image) = (true, false);
     for (t, row) in scratch.packed.chunks_exact_mut(pos_row).take(count + 3).enumerate() {
         let j = (first + l + t - 1) % l;
-        within &= pack_row(s, j, &positions[j * l..][..l], &mut scratch.raw, row);
+        within &= pack_row(s, j, &positions[j * l..][..l], &mut scratch.raw, row, &mut image);
     }
     if !within {
         return None;
