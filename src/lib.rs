@@ -4,7 +4,8 @@
 //! - [`geometry`]: the periodic box and minimum-image separations;
 //! - [`energy`]: energy, forces and in-plane virial;
 //! - [`spins`]: the local-frame spin rule and the staggered magnetization;
-//! - [`init`]: seeded initial states (AFM, FM, random) and the random-number generator.
+//! - [`init`]: seeded initial states (AFM, FM, random) and the random-number generator;
+//! - [`simd`]: the run-time choice of vector instructions for hot loops ([`simd::vectorized`]).
 //!
 //! Units: a0 = 1, node mass m = 1, k_B = 1. No I/O, no command line, no plotting here.
 #![deny(missing_docs)]
@@ -13,7 +14,7 @@ pub mod energy;
 pub mod geometry;
 pub mod init;
 pub mod lattice;
-mod simd;
+pub mod simd;
 pub mod spins;
 
 pub use energy::{Evaluation, ForceField};

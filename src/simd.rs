@@ -48,6 +48,38 @@ impl Isa {
     }
 }
 
+/// Runs `f` compiled for the widest instruction set of this CPU (AVX-512F, AVX2 or the crate's
+/// baseline, as the force kernel is): `f` and what it calls are inlined into a copy of it built with
+/// that set's features, so their loops vectorize to its width. Give it an `#[inline(always)]`
+/// closure over `#[inline(always)]` functions. No fused multiply–add is enabled, so every copy
+/// computes the same bits.
+#[inline(always)]
+pub fn vectorized<R>(f: impl FnOnce() -> R) -> R {
+    match Isa::detect() {
+        // SAFETY: `Isa::detect` returns these variants only after `is_x86_feature_detected!`
+        // confirmed the instruction set on this CPU.
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => unsafe { compiled::avx512(f) },
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => unsafe { compiled::avx2(f) },
+        Isa::Portable => f(),
+    }
+}
+
+/// The copies of [`vectorized`].
+#[cfg(target_arch = "x86_64")]
+mod compiled {
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn avx512<R>(f: impl FnOnce() -> R) -> R {
+        f()
+    }
+
+    #[target_feature(enable = "avx2")]
+    pub(super) fn avx2<R>(f: impl FnOnce() -> R) -> R {
+        f()
+    }
+}
+
 /// Minimum image in x and y ([`crate::geometry::minimum_image`]), with the inverse lengths
 /// precomputed, in the kernel's floating-point type.
 #[derive(Clone, Copy, Debug)]

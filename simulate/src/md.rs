@@ -29,10 +29,12 @@
 //! (`K → s² K`), and carried from step to step, so a step makes two passes over the nodes besides
 //! the force evaluation: kick + drift, and kick. The passes run over the flattened `[x0, y0, z0, x1, …]` arrays in lane groups of 8
 //! nodes with the per-component factors repeated across the group, which vectorises as a
-//! structure-of-arrays layout would, without changing the stored layout.
+//! structure-of-arrays layout would, without changing the stored layout; each block is compiled for
+//! the CPU's widest vector instructions ([`vectorized`]; the same bits on every set).
 
 use pucker::energy::ForceField;
 use pucker::geometry::{PeriodicBox, Vec3};
+use pucker::simd::vectorized;
 use rayon::prelude::*;
 
 /// Nodes per block of the parallel passes; fixed, so that sums do not depend on the thread count.
@@ -85,6 +87,7 @@ fn kinetic_tensor(v: &[Vec3], scale: f64) -> [f64; 3] {
 
 /// One block of `v ← v·a + f·b` (componentwise); returns the block's sums of squares of the new `v`
 /// in the order of [`squares_block`].
+#[inline(always)]
 fn kick_block(v: &mut [f64], f: &[f64], a: &[f64; GROUP], b: &[f64; GROUP]) -> [f64; 3] {
     let mut acc = [0.0; GROUP];
     let (groups, rest) = v.as_chunks_mut::<GROUP>();
@@ -105,6 +108,7 @@ fn kick_block(v: &mut [f64], f: &[f64], a: &[f64; GROUP], b: &[f64; GROUP]) -> [
 /// One block of the fused kick and drift: the pending scale applied (`v ← v·scale`, a separate
 /// rounding, as [`State::velocities`] applies it), then `v ← v·damp + f·gain` and
 /// `r ← r·grow + v·gain_r`.
+#[inline(always)]
 fn drift_block(r: &mut [f64], v: &mut [f64], f: &[f64], scale: f64, c: &[[f64; GROUP]; 4]) {
     let [damp, gain, grow, gain_r] = c;
     let (rg, r_rest) = r.as_chunks_mut::<GROUP>();
@@ -477,9 +481,10 @@ impl Integrator {
         let (r, v, f) = (state.positions.as_flattened_mut(), state.velocities.as_flattened_mut(), self.forces.as_flattened());
         if self.forces.len() >= PARALLEL_NODES {
             let w = 3 * BLOCK;
-            r.par_chunks_mut(w).zip(v.par_chunks_mut(w)).zip(f.par_chunks(w)).for_each(|((r, v), f)| drift_block(r, v, f, scale, &c));
+            r.par_chunks_mut(w).zip(v.par_chunks_mut(w)).zip(f.par_chunks(w))
+                .for_each(|((r, v), f)| vectorized(#[inline(always)] || drift_block(r, v, f, scale, &c)));
         } else {
-            drift_block(r, v, f, scale, &c);
+            vectorized(#[inline(always)] || drift_block(r, v, f, scale, &c));
         }
         state.cell.lx *= grow[0];
         state.cell.ly *= grow[1];
@@ -491,7 +496,7 @@ impl Integrator {
         let (a, b) = (pattern(a), pattern(b));
         let w = 3 * BLOCK;
         let (v, f) = (v.as_flattened_mut(), self.forces.as_flattened());
-        let block = |((p, v), f): ((&mut [f64; 3], &mut [f64]), &[f64])| *p = kick_block(v, f, &a, &b);
+        let block = |((p, v), f): ((&mut [f64; 3], &mut [f64]), &[f64])| *p = vectorized(#[inline(always)] || kick_block(v, f, &a, &b));
         if self.forces.len() >= PARALLEL_NODES {
             self.partials.par_iter_mut().zip(v.par_chunks_mut(w)).zip(f.par_chunks(w)).for_each(block);
         } else {
