@@ -11,8 +11,9 @@
 //! three reported, in frames), at most `blocks` blocks and at least 2; a run shorter than
 //! [`SHORT_RUN_TAUS`]` · τ_int` is flagged `short_run = 1` (its error is itself uncertain by ≳ 20 %).
 //! Block errors are calibrated where the windowed τ_int sees every slow mode (validation/tests/error_calibration.rs,
-//! L_N = 8, T = 0.3: z spreads 1.14, 0.92, 0.94 for A/A0, E/N, m²), not beyond: at L_N = 16, T = 0.3
-//! (24 runs of 250 000 steps, dt = 0.005, each summarized alone) they are 1.51, 0.76 and 1.80, a slow
+//! L_N = 8, T = 0.3, 64 runs: scatter over error bar 1.21, 1.08, 1.08 for A/A0, E/N, m², honest
+//! 0.73–1.30), not beyond: at L_N = 16, T = 0.3 (24 runs of 250 000 steps, dt = 0.005, each summarized
+//! alone) the robust z spreads are 1.51, 0.76 and 1.80, a slow
 //! tail of small amplitude (ρ(t) ≈ 0.01–0.02 out to hundreds of frames) that no single run resolves.
 //! Use independent runs.
 //!

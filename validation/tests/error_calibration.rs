@@ -1,15 +1,20 @@
 //! Error bars calibrated against independent runs (issue 11).
 //!
 //! Many independent MD runs of one state (positive layout, L_N = 8, T = 0.3, dt = 0.005, fixed
-//! seeds) go through `reduce → summarize`. Each estimate `x_i ± σ_i` (one run alone: block
-//! jackknife; one set of runs: jackknife over its runs) is compared with the pooled mean of the
-//! others, `z_i = (x_i − x̄_{−i}) / √(σ_i² + s_{−i}²/(K − 1))` (`s_{−i}` the standard deviation of the
-//! other estimates, so the second term is the pooled mean's own error). With honest error bars the z
-//! spread is 1; the test asks for 0.75–1.33 for A/A0, E/N and ⟨m²⟩. The spread is the normal-consistent
-//! robust one, `1.4826 · median |z|`: an error estimated from g groups makes z Student-t with about
-//! g − 1 degrees of freedom, whose standard deviation is √((g−1)/(g−3)) even for exact errors,
-//! while its robust spread stays within 10 % of 1 for g ≥ 5 (1.10 at g = 5, 1.06 at g = 7).
-
+//! seeds) go through `reduce → summarize`, in sets: each set's estimate `x_i ± σ_i` (one run alone:
+//! block jackknife over `g_i` blocks; a set of runs: jackknife over its `g_i` runs). The judge is the
+//! scatter of the independent estimates: the calibration ratio `R = s_x / √⟨σ_i²⟩` (standard deviation
+//! of the `n` estimates over the root-mean-square error bar) is 1 for honest errors.
+//!
+//! **Bounds from the ratio's own sampling distribution.** With honest errors, normal estimates and
+//! jackknife variances `σ_i² ~ σ² χ²_{ν_i}/ν_i` (`ν_i = g_i − 1`), `R² ~ F(n − 1, Σ ν_i)`; the test
+//! asks for `R` inside that distribution's central 99.73 % (±3σ of a normal): for 64 sets of 8 runs,
+//! 0.73–1.30, so error bars 1.4× too small fail with probability 0.76 and 1.7× with 0.9997 (32 sets:
+//! 0.63–1.44, 0.39 for 1.4×). That is a fixed false-alarm rate: any bit change of the MD gives another realization of
+//! the same check, which it passes with the same probability. (Until 2026-12 the check was the robust
+//! spread `1.4826 · median |z|` of leave-one-out z-scores inside 0.75–1.33: a median of 32 values
+//! scatters by ≈ 0.2, so that window was ≈ 1.2σ wide and realizations of unchanged physics fell
+//! outside it, 0.81–1.98 over 8 seed sets.)
 use pucker_analyze::summary_schema::OBSERVABLES;
 use pucker_analyze::table::{optional_f64s, read_csv, texts, u64s};
 use pucker_analyze::reduce::{EnergyChoice, ReduceOptions, reduce};
@@ -59,63 +64,69 @@ fn summarize_group(dir: &Path, files: &[PathBuf]) -> (Vec<(f64, f64)>, String, u
     (est, method, groups)
 }
 
-/// `1.4826 · median |z_i|` of the leave-one-out z-scores (module docs) of estimates `x_i ± σ_i`.
-fn robust_z_spread(est: &[(f64, f64)]) -> f64 {
-    let k = est.len() as f64;
-    let mut z: Vec<f64> = (0..est.len())
-        .map(|i| {
-            let others: Vec<f64> = est.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, e)| e.0).collect();
-            let mean = others.iter().sum::<f64>() / (k - 1.0);
-            let var = others.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (k - 2.0);
-            ((est[i].0 - mean) / (est[i].1.powi(2) + var / (k - 1.0)).sqrt()).abs()
-        })
-        .collect();
-    z.sort_by(f64::total_cmp);
-    let n = z.len();
-    let median = if n % 2 == 1 { z[n / 2] } else { 0.5 * (z[n / 2 - 1] + z[n / 2]) };
-    1.4826 * median
+/// The calibration ratio `R = s_x / √⟨σ_i²⟩` of estimates `x_i ± σ_i` (module docs).
+fn calibration_ratio(est: &[(f64, f64)]) -> f64 {
+    let n = est.len() as f64;
+    let mean = est.iter().map(|e| e.0).sum::<f64>() / n;
+    let var = est.iter().map(|e| (e.0 - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    let mean_err2 = est.iter().map(|e| e.1.powi(2)).sum::<f64>() / n;
+    (var / mean_err2).sqrt()
 }
 
-/// Summarize `sets` groups of runs (each a folder of its own) and check the z spread of every
+/// The `z`-standard-normal quantile of `√F` for `F ~ F(d1, d2)`, by Paulson's cube-root normal
+/// approximation: `[(1 − 2/(9 d2)) u − (1 − 2/(9 d1))] / √(2/(9 d1) + u² · 2/(9 d2))` is standard normal
+/// for `u = F^{1/3}` (within 0.3 % of the exact quantiles here: 0.7299 and 1.3018 against scipy's 0.7304
+/// and 1.3015 for F(63, 448) at ±3σ). Solving it for `u` is a quadratic with one root on `z`'s side.
+fn sqrt_f_quantile(d1: f64, d2: f64, z: f64) -> f64 {
+    let (c1, c2) = (2.0 / (9.0 * d1), 2.0 / (9.0 * d2));
+    let (a, b) = (1.0 - c2, 1.0 - c1);
+    let u = (a * b + z * (a * a * c1 + b * b * c2 - z * z * c1 * c2).sqrt()) / (a * a - z * z * c2);
+    u.powf(1.5)
+}
+
+/// Summarize `sets` groups of runs (each a folder of its own) and check the calibration ratio of every
 /// observable; `expect` is the error method summarize must have used.
 fn check_calibration(sets: Vec<Vec<PathBuf>>, root: &Path, expect: &str) {
     let mut per_obs: Vec<Vec<(f64, f64)>> = vec![Vec::new(); CHECKED.len()];
+    let mut error_dof = 0.0;
     for (s, files) in sets.iter().enumerate() {
         let (est, method, groups) = summarize_group(&root.join(format!("set{s}")), files);
         assert_eq!(method, expect);
-        assert!(groups >= 5, "{groups} jackknife groups: too few for the t-distribution argument");
+        assert!(groups >= 2, "{groups} jackknife groups: no error");
+        error_dof += (groups - 1) as f64;
         eprintln!("set {s}: {groups} groups ({method})");
         for (o, e) in est.into_iter().enumerate() {
             per_obs[o].push(e);
         }
     }
-    for (name, est) in CHECKED.iter().zip(&per_obs) {
-        let spread = robust_z_spread(est);
-        eprintln!("{name}: z spread {spread:.3} over {} estimates", est.len());
+    let sets_dof = (sets.len() - 1) as f64;
+    let (lo, hi) = (sqrt_f_quantile(sets_dof, error_dof, -3.0), sqrt_f_quantile(sets_dof, error_dof, 3.0));
+    let ratios: Vec<f64> = per_obs.iter().map(|est| calibration_ratio(est)).collect();
+    for (name, r) in CHECKED.iter().zip(&ratios) {
+        eprintln!("{name}: calibration ratio {r:.3} (honest: {lo:.3}–{hi:.3}, F({sets_dof}, {error_dof}) at ±3σ)");
     }
-    for (name, est) in CHECKED.iter().zip(&per_obs) {
-        let spread = robust_z_spread(est);
-        assert!((0.75..=1.33).contains(&spread), "{name}: z spread {spread} outside 0.75–1.33");
+    for (name, r) in CHECKED.iter().zip(&ratios) {
+        assert!((lo..=hi).contains(r), "{name}: calibration ratio {r:.3} outside {lo:.3}–{hi:.3}");
     }
 }
 
 #[test]
-#[ignore = "calibration (about 20 s in release): cargo test -p pucker-validation --release --test error_calibration -- --ignored"]
+#[ignore = "calibration (about 40 s in release): cargo test -p pucker-validation --release --test error_calibration -- --ignored"]
 fn single_run_block_errors_match_the_scatter_of_independent_runs() {
-    // 32 runs of 150 000 steps, a frame every 50: 2250 frames after the discard, cut into blocks of
+    // 64 runs of 150 000 steps, a frame every 50: 2250 frames after the discard, cut into blocks of
     // ≥ 10 τ_int of the slowest observable (m², τ_int ≈ 600 steps = 12 frames here, its estimate
     // scattering by ±50 % between runs), at most 10.
     let dir = tempfile::tempdir().expect("tempdir");
-    let sets: Vec<Vec<PathBuf>> = (0..32).map(|k| vec![simulate(dir.path(), 5101 + k, 150_000, 50)]).collect();
+    let sets: Vec<Vec<PathBuf>> = (0..64).map(|k| vec![simulate(dir.path(), 5101 + k, 150_000, 50)]).collect();
     check_calibration(sets, dir.path(), "blocks");
 }
 
 #[test]
-#[ignore = "calibration (about 20 s in release): cargo test -p pucker-validation --release --test error_calibration -- --ignored"]
+#[ignore = "calibration (about 40 s in release): cargo test -p pucker-validation --release --test error_calibration -- --ignored"]
 fn run_jackknife_errors_match_the_scatter_of_independent_sets() {
-    // 32 sets of 8 independent runs of 20 000 steps (≈ 30 τ_int of m² each; the run jackknife needs
+    // 64 sets of 8 independent runs of 20 000 steps (≈ 30 τ_int of m² each; the run jackknife needs
     // independent runs, not long ones): each set's jackknife over its 8 runs.
     let dir = tempfile::tempdir().expect("tempdir");
-    let sets: Vec<Vec<PathBuf>> = (0..32).map(|s| (0..8).map(|k| simulate(dir.path(), 6101 + 8 * s + k, 20_000, 50)).collect()).collect();
+    let sets: Vec<Vec<PathBuf>> = (0..64).map(|s| (0..8).map(|k| simulate(dir.path(), 6101 + 8 * s + k, 20_000, 50)).collect()).collect();
     check_calibration(sets, dir.path(), "runs");
 }
