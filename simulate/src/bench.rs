@@ -19,9 +19,9 @@ use std::time::Instant;
 use crate::md::{Ensemble, Integrator, IntegratorSettings, State, maxwell_boltzmann};
 use crate::threads::{cores, default_threads, pool};
 
-/// Floating-point operations per node of the integrator's three passes (kick + drift 18, kick with
-/// the kinetic tensor 15, thermostat scaling with the kinetic tensor 9), besides the force evaluation.
-pub const FLOPS_PER_NODE_PASSES: f64 = 42.0;
+/// Floating-point operations per node of the integrator's two passes (the pending thermostat
+/// scaling, kick and drift 21; kick with the kinetic tensor 15), besides the force evaluation.
+pub const FLOPS_PER_NODE_PASSES: f64 = 36.0;
 
 /// One measurement: one size, layout and thread count (`"kind": "run"` in `--json`).
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]

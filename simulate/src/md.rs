@@ -22,17 +22,15 @@
 //!
 //! One step: thermostat chains ½dt → barostat kick ½dt → velocities ½dt (exact for the linear
 //! friction) → positions and box dt → forces → velocities ½dt → barostat kick ½dt → chains ½dt.
-//! The chains' velocity scaling is folded into the neighbouring passes and the kinetic tensor the
-//! barostat and chains need is summed by the velocity passes themselves (and carried to the next
-//! step), so a step makes three passes over the nodes besides the force evaluation: kick + drift,
-//! kick, scale.
-//!
-//! Threads: the passes and the force evaluation run on the calling thread's rayon pool, each over
-//! fixed blocks of nodes; no worker waits on another inside a pass, and the step waits for each
-//! pass to end. The passes run over the flattened `[x0, y0, z0, x1, …]` arrays in lane groups of 8
+//! The chains' velocity scaling is folded into the neighbouring passes: the first half step's into
+//! the kick + drift, the last one's carried to the next step's kick + drift ([`State`] keeps it as
+//! `velocity_scale`, applied when the velocities are read). The kinetic tensor the barostat and
+//! chains need is summed by the kick after the forces and scaled with the velocities it describes
+//! (`K → s² K`), and carried from step to step, so a step makes two passes over the nodes besides
+//! the force evaluation: kick + drift, and kick. The passes run over the flattened `[x0, y0, z0, x1, …]` arrays in lane groups of 8
 //! nodes with the per-component factors repeated across the group, which vectorises as a
-//! structure-of-arrays layout would, without changing the stored layout; each block is compiled
-//! for the CPU's widest vector instructions ([`vectorized`]; the same bits on every set).
+//! structure-of-arrays layout would, without changing the stored layout; each block is compiled for
+//! the CPU's widest vector instructions ([`vectorized`]; the same bits on every set).
 
 use pucker::energy::ForceField;
 use pucker::geometry::{PeriodicBox, Vec3};
@@ -62,74 +60,68 @@ fn lane_sums(acc: &[f64; GROUP]) -> [f64; 3] {
     kt
 }
 
-/// Sums of squares per component of one block of a flattened array (the kinetic tensor of its
-/// velocities, m = 1), accumulated per lane then over lanes: the order of [`kick_block`], so a
-/// kinetic tensor recomputed from stored velocities has the bits of the one the passes carried.
-fn squares_block(v: &[f64]) -> [f64; 3] {
+/// Sums of squares per component of one block of a flattened array of velocities, each scaled by
+/// `scale` first (`Σ (s v)²`: the kinetic tensor of the block, m = 1), accumulated per lane then
+/// over lanes.
+fn squares_block(v: &[f64], scale: f64) -> [f64; 3] {
     let mut acc = [0.0; GROUP];
     let (groups, rest) = v.as_chunks::<GROUP>();
     for g in groups {
         for i in 0..GROUP {
-            acc[i] += g[i] * g[i];
+            let x = g[i] * scale;
+            acc[i] += x * x;
         }
     }
     for (i, x) in rest.iter().enumerate() {
+        let x = x * scale;
         acc[i] += x * x;
     }
     lane_sums(&acc)
 }
 
-/// One block of `v ← v·a + f·b` (componentwise; without `f`, `v ← v·a`); returns the block's sums of
-/// squares of the new `v` as [`squares_block`] computes them.
+/// `[Σ v_x², Σ v_y², Σ v_z²]` (m = 1) of the velocities `v` scaled by `scale`, summed over fixed
+/// blocks in order.
+fn kinetic_tensor(v: &[Vec3], scale: f64) -> [f64; 3] {
+    v.chunks(BLOCK).map(|b| squares_block(b.as_flattened(), scale)).fold([0.0; 3], |a, k| [a[0] + k[0], a[1] + k[1], a[2] + k[2]])
+}
+
+/// One block of `v ← v·a + f·b` (componentwise); returns the block's sums of squares of the new `v`
+/// in the order of [`squares_block`].
 #[inline(always)]
-fn kick_block(v: &mut [f64], f: Option<&[f64]>, a: &[f64; GROUP], b: &[f64; GROUP]) -> [f64; 3] {
+fn kick_block(v: &mut [f64], f: &[f64], a: &[f64; GROUP], b: &[f64; GROUP]) -> [f64; 3] {
     let mut acc = [0.0; GROUP];
     let (groups, rest) = v.as_chunks_mut::<GROUP>();
-    match f {
-        Some(f) => {
-            let (fg, f_rest) = f.as_chunks::<GROUP>();
-            for (g, fg) in groups.iter_mut().zip(fg) {
-                for i in 0..GROUP {
-                    g[i] = g[i] * a[i] + fg[i] * b[i];
-                    acc[i] += g[i] * g[i];
-                }
-            }
-            for (i, (x, f)) in rest.iter_mut().zip(f_rest).enumerate() {
-                *x = *x * a[i] + f * b[i];
-                acc[i] += *x * *x;
-            }
+    let (fg, f_rest) = f.as_chunks::<GROUP>();
+    for (g, fg) in groups.iter_mut().zip(fg) {
+        for i in 0..GROUP {
+            g[i] = g[i] * a[i] + fg[i] * b[i];
+            acc[i] += g[i] * g[i];
         }
-        None => {
-            for g in groups.iter_mut() {
-                for i in 0..GROUP {
-                    g[i] *= a[i];
-                    acc[i] += g[i] * g[i];
-                }
-            }
-            for (i, x) in rest.iter_mut().enumerate() {
-                *x *= a[i];
-                acc[i] += *x * *x;
-            }
-        }
+    }
+    for (i, (x, f)) in rest.iter_mut().zip(f_rest).enumerate() {
+        *x = *x * a[i] + f * b[i];
+        acc[i] += *x * *x;
     }
     lane_sums(&acc)
 }
 
-/// One block of the fused kick and drift: `v ← v·damp + f·gain`, then `r ← r·grow + v·gain_r`.
+/// One block of the fused kick and drift: the pending scale applied (`v ← v·scale`, a separate
+/// rounding, as [`State::velocities`] applies it), then `v ← v·damp + f·gain` and
+/// `r ← r·grow + v·gain_r`.
 #[inline(always)]
-fn drift_block(r: &mut [f64], v: &mut [f64], f: &[f64], c: &[[f64; GROUP]; 4]) {
+fn drift_block(r: &mut [f64], v: &mut [f64], f: &[f64], scale: f64, c: &[[f64; GROUP]; 4]) {
     let [damp, gain, grow, gain_r] = c;
     let (rg, r_rest) = r.as_chunks_mut::<GROUP>();
     let (vg, v_rest) = v.as_chunks_mut::<GROUP>();
     let (fg, f_rest) = f.as_chunks::<GROUP>();
     for ((r, v), f) in rg.iter_mut().zip(vg.iter_mut()).zip(fg) {
         for i in 0..GROUP {
-            v[i] = v[i] * damp[i] + f[i] * gain[i];
+            v[i] = (v[i] * scale) * damp[i] + f[i] * gain[i];
             r[i] = r[i] * grow[i] + v[i] * gain_r[i];
         }
     }
     for (i, ((r, v), f)) in r_rest.iter_mut().zip(v_rest.iter_mut()).zip(f_rest).enumerate() {
-        *v = *v * damp[i] + f * gain[i];
+        *v = (*v * scale) * damp[i] + f * gain[i];
         *r = *r * grow[i] + *v * gain_r[i];
     }
 }
@@ -258,8 +250,15 @@ pub struct State {
     pub step: u64,
     /// Node positions.
     pub positions: Vec<Vec3>,
-    /// Node velocities.
-    pub velocities: Vec<Vec3>,
+    /// Node velocities, still to be multiplied by `velocity_scale` (see [`State::velocities`]).
+    velocities: Vec<Vec3>,
+    /// The last thermostat half step's scaling of the velocities, which the next step's first pass
+    /// applies (1 when nothing is pending).
+    velocity_scale: f64,
+    /// Kinetic tensor `[Σ v_x², Σ v_y², Σ v_z²]` (m = 1) of the velocities as the integrator carries
+    /// it from step to step: summed by the kick after the forces, then scaled by the square of
+    /// the thermostat's factor (equal to the tensor of [`State::velocities`] up to rounding).
+    kinetic: [f64; 3],
     /// Periodic box.
     pub cell: PeriodicBox,
     /// Barostat velocities `ν_x, ν_y` (equal when coupled).
@@ -276,7 +275,9 @@ impl State {
         State {
             step: 0,
             positions,
+            kinetic: kinetic_tensor(&velocities, 1.0),
             velocities,
+            velocity_scale: 1.0,
             cell,
             nu: [0.0; 2],
             thermostat: Chain::new(chain_length),
@@ -284,26 +285,49 @@ impl State {
         }
     }
 
-    /// Thermostat and barostat variables as one flat vector (`ν_x, ν_y, ξ…, η…, ξ_b…, η_b…`).
+    /// The node velocities: the stored ones times the pending scale, `v_i ← s·v_i` rounded once
+    /// per component (what the next step's first pass computes from them).
+    pub fn velocities(&self) -> Vec<Vec3> {
+        let s = self.velocity_scale;
+        self.velocities.iter().map(|v| v.map(|c| c * s)).collect()
+    }
+
+    /// Replace the velocities (nothing pending; their kinetic tensor summed afresh).
+    pub fn set_velocities(&mut self, velocities: Vec<Vec3>) {
+        self.kinetic = kinetic_tensor(&velocities, 1.0);
+        self.velocities = velocities;
+        self.velocity_scale = 1.0;
+    }
+
+    /// Thermostat and barostat variables and the carried kinetic tensor as one flat vector
+    /// (`ν_x, ν_y, ξ…, η…, ξ_b…, η_b…, K_xx, K_yy, K_zz`), for a checkpoint of
+    /// [`State::velocities`]: a run resumed from the two continues bit for bit.
     pub fn integrator_state(&self) -> Vec<f64> {
         let mut v = self.nu.to_vec();
         for c in [&self.thermostat, &self.barostat_chain] {
             v.extend_from_slice(&c.xi);
             v.extend_from_slice(&c.eta);
         }
+        v.extend_from_slice(&self.kinetic);
         v
     }
 
-    /// Restore the variables written by [`State::integrator_state`]; `None` if the length is wrong.
+    /// Restore the variables written by [`State::integrator_state`] into a state built from the
+    /// checkpoint's velocities; `None` if the length is wrong. A vector without the kinetic tensor
+    /// (written before it was carried) keeps the one [`State::new`] summed from the velocities.
     pub fn set_integrator_state(&mut self, v: &[f64], chain_length: usize) -> Option<()> {
-        if v.len() != 2 + 4 * chain_length {
+        let m = chain_length;
+        let chains = 2 + 4 * m;
+        if v.len() != chains && v.len() != chains + 3 {
             return None;
         }
         self.nu = [v[0], v[1]];
-        let m = chain_length;
         let take = |o: usize| v[2 + o * m..2 + (o + 1) * m].to_vec();
         self.thermostat = Chain { xi: take(0), eta: take(1) };
         self.barostat_chain = Chain { xi: take(2), eta: take(3) };
+        if let [kxx, kyy, kzz] = v[chains..] {
+            self.kinetic = [kxx, kyy, kzz];
+        }
         Some(())
     }
 }
@@ -332,8 +356,8 @@ fn sinhc(x: f64) -> f64 {
 
 /// The MD integrator: settings, force field and the forces of the current positions.
 ///
-/// It holds what it computed for the state it advances (forces, and the kinetic tensor its last
-/// pass left), so [`Integrator::step`] is to be given the state it was created for, step after step.
+/// It holds the forces of the state it advances, so [`Integrator::step`] is to be given the state
+/// it was created for, step after step.
 pub struct Integrator {
     /// Settings.
     pub settings: IntegratorSettings,
@@ -342,8 +366,6 @@ pub struct Integrator {
     /// Virial `[W_xx, W_yy, W_xy]` of the current positions (the steps evaluate no energy).
     virial: [f64; 3],
     dof: f64,
-    /// Kinetic tensor of the velocities at step `kinetic.0`, as [`squares_block`] sums it.
-    kinetic: (u64, [f64; 3]),
     /// Per-block partial sums of the passes (allocated once).
     partials: Vec<[f64; 3]>,
 }
@@ -354,8 +376,7 @@ impl Integrator {
         let n = state.positions.len();
         let mut forces = vec![[0.0; 3]; n];
         let virial = field.forces(&state.positions, &state.cell, &mut forces);
-        let kinetic = (state.step, Self::kinetic_tensor(&state.velocities));
-        Integrator { settings, field, forces, virial, dof: (3 * n - 3) as f64, kinetic, partials: vec![[0.0; 3]; n.div_ceil(BLOCK)] }
+        Integrator { settings, field, forces, virial, dof: (3 * n - 3) as f64, partials: vec![[0.0; 3]; n.div_ceil(BLOCK)] }
     }
 
     /// Degrees of freedom `N_f = 3N − 3`.
@@ -392,11 +413,6 @@ impl Integrator {
             Coupling::Coupled => 1.0,
             Coupling::Independent => 2.0,
         }
-    }
-
-    /// `[Σ v_x², Σ v_y², Σ v_z²]` (m = 1), summed over fixed blocks in order (as the passes sum it).
-    fn kinetic_tensor(v: &[Vec3]) -> [f64; 3] {
-        v.chunks(BLOCK).map(|b| squares_block(b.as_flattened())).fold([0.0; 3], |a, k| [a[0] + k[0], a[1] + k[1], a[2] + k[2]])
     }
 
     /// Barostat velocity over `h`, from the kinetic tensor `kt` of the current velocities.
@@ -453,35 +469,34 @@ impl Integrator {
         (damp, gain)
     }
 
-    /// One pass over the nodes: velocities scaled by `pre` then kicked over `h`, then positions and
-    /// box drifted over `dt` (`ṙ_a = v_a + ν_a r_a`, exact).
+    /// One pass over the nodes: velocities scaled by the pending scale, then by `pre` and kicked over
+    /// `h`, then positions and box drifted over `dt` (`ṙ_a = v_a + ν_a r_a`, exact).
     fn kick_and_drift(&self, state: &mut State, h: f64, dt: f64, pre: f64) {
         let (damp, gain) = self.kick_factors(state, h);
         let nu = [state.nu[0], state.nu[1], 0.0];
         let grow = nu.map(|n| (n * dt).exp());
         let gain_r = nu.map(|n| dt * (n * dt / 2.0).exp() * sinhc(n * dt / 2.0));
         let c = [pattern(damp.map(|d| d * pre)), pattern(gain), pattern(grow), pattern(gain_r)];
+        let scale = std::mem::replace(&mut state.velocity_scale, 1.0);
         let (r, v, f) = (state.positions.as_flattened_mut(), state.velocities.as_flattened_mut(), self.forces.as_flattened());
         if self.forces.len() >= PARALLEL_NODES {
             let w = 3 * BLOCK;
             r.par_chunks_mut(w).zip(v.par_chunks_mut(w)).zip(f.par_chunks(w))
-                .for_each(|((r, v), f)| vectorized(#[inline(always)] || drift_block(r, v, f, &c)));
+                .for_each(|((r, v), f)| vectorized(#[inline(always)] || drift_block(r, v, f, scale, &c)));
         } else {
-            vectorized(#[inline(always)] || drift_block(r, v, f, &c));
+            vectorized(#[inline(always)] || drift_block(r, v, f, scale, &c));
         }
         state.cell.lx *= grow[0];
         state.cell.ly *= grow[1];
     }
 
-    /// Velocities `v ← v·a + f·b` (without `f`: scaled by `a`) in one pass; returns their new
-    /// kinetic tensor, summed over fixed blocks in order.
-    fn update_velocities(&mut self, v: &mut [Vec3], with_forces: bool, a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    /// Velocities `v ← v·a + f·b` in one pass; returns their new kinetic tensor, summed over fixed
+    /// blocks in order.
+    fn kick(&mut self, v: &mut [Vec3], a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
         let (a, b) = (pattern(a), pattern(b));
         let w = 3 * BLOCK;
         let (v, f) = (v.as_flattened_mut(), self.forces.as_flattened());
-        let block = |((p, v), f): ((&mut [f64; 3], &mut [f64]), &[f64])| {
-            *p = vectorized(#[inline(always)] || kick_block(v, with_forces.then_some(f), &a, &b));
-        };
+        let block = |((p, v), f): ((&mut [f64; 3], &mut [f64]), &[f64])| *p = vectorized(#[inline(always)] || kick_block(v, f, &a, &b));
         if self.forces.len() >= PARALLEL_NODES {
             self.partials.par_iter_mut().zip(v.par_chunks_mut(w)).zip(f.par_chunks(w)).for_each(block);
         } else {
@@ -490,39 +505,41 @@ impl Integrator {
         total(&self.partials)
     }
 
-    /// Advance `state` by one time step (three passes over the nodes plus the force evaluation: the
-    /// kinetic tensor comes with the velocity passes).
+    /// Advance `state` by one time step (two passes over the nodes plus the force evaluation: the
+    /// kinetic tensor comes with the kick after the forces, the last thermostat scaling is left
+    /// pending for the next step's first pass).
     pub fn step(&mut self, state: &mut State) {
         let s = self.settings;
         let h = 0.5 * s.dt;
         let npt = s.ensemble == Ensemble::Npt;
         let mut pre = 1.0;
         if npt {
-            let mut kt = if self.kinetic.0 == state.step { self.kinetic.1 } else { Self::kinetic_tensor(&state.velocities) };
+            let mut kt = state.kinetic;
             pre = self.thermostat_half(state, h, &mut kt);
             self.barostat_kick(state, h, &kt);
         }
         self.kick_and_drift(state, h, s.dt, pre);
         self.virial = self.field.forces(&state.positions, &state.cell, &mut self.forces);
         let (damp, gain) = self.kick_factors(state, h);
-        let mut kt = self.update_velocities(&mut state.velocities, true, damp, gain);
+        let mut kt = self.kick(&mut state.velocities, damp, gain);
         state.step += 1;
         if npt {
             self.barostat_kick(state, h, &kt);
-            let post = self.thermostat_half(state, h, &mut kt);
-            self.kinetic = (state.step, self.update_velocities(&mut state.velocities, false, [post; 3], [0.0; 3]));
+            state.velocity_scale = self.thermostat_half(state, h, &mut kt);
         }
+        state.kinetic = kt;
     }
 
     /// Thermodynamics of the current state. The potential energy is evaluated here (the kernel's
     /// energy-only pass, about half a force evaluation; bit for bit [`ForceField::evaluate`]'s), as
     /// the steps evaluate forces and virial alone.
     pub fn thermo(&mut self, state: &State) -> Thermo {
-        let kt = Self::kinetic_tensor(&state.velocities);
+        let scale = state.velocity_scale;
+        let kt = kinetic_tensor(&state.velocities, scale);
         let kinetic = 0.5 * (kt[0] + kt[1] + kt[2]);
         let area = state.cell.area();
         let w = self.virial;
-        let vxy: f64 = state.velocities.iter().map(|v| v[0] * v[1]).sum();
+        let vxy: f64 = state.velocities.iter().map(|v| (v[0] * scale) * (v[1] * scale)).sum();
         let pressure = [(kt[0] + w[0]) / area, (kt[1] + w[1]) / area, (vxy + w[2]) / area];
         let u = self.field.energy(&state.positions, &state.cell);
         let s = &self.settings;
@@ -573,4 +590,42 @@ pub fn maxwell_boltzmann(n: usize, temperature: f64, rng: &mut pucker::init::Rng
         }
     }
     v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use pucker::init::{INITIAL_JITTER, InitialState, Rng, initial_positions};
+    use pucker::lattice::{Lattice, Layout, ModelParams};
+
+    /// What a checkpoint keeps (the velocities with the pending scale applied, the integrator
+    /// state with the carried kinetic tensor) rebuilds a state that steps on bit for bit: the test
+    /// `run --resume` relies on, here without the chance that a one-ulp difference in the kinetic
+    /// tensor is rounded away before it shows in the positions.
+    #[test]
+    fn a_state_rebuilt_from_its_checkpoint_steps_on_bit_for_bit() {
+        let n = 64;
+        let lattice = Lattice::new(ModelParams::paper(n, Layout::Positive)).expect("lattice");
+        let positions = initial_positions(&lattice, InitialState::Afm, INITIAL_JITTER, &mut Rng::new(1));
+        let velocities = maxwell_boltzmann(positions.len(), 0.2, &mut Rng::new(2));
+        let settings = IntegratorSettings::new(Ensemble::Npt, 0.002, 0.2);
+        let mut state = State::new(positions, velocities, PeriodicBox::new(n as f64, n as f64), 3);
+        let mut md = Integrator::new(settings, ForceField::new(lattice.clone()), &state);
+        for _ in 0..20 {
+            md.step(&mut state);
+        }
+        assert_ne!(state.velocity_scale, 1.0, "an NPT step leaves the thermostat's scaling pending");
+        let mut rebuilt = State::new(state.positions.clone(), state.velocities(), state.cell, 3);
+        rebuilt.step = state.step;
+        rebuilt.set_integrator_state(&state.integrator_state(), 3).expect("its own length");
+        assert_ne!(kinetic_tensor(&rebuilt.velocities, 1.0), state.kinetic, "summed afresh, the tensor differs in its last bits");
+        assert_eq!(rebuilt.kinetic, state.kinetic);
+        assert_eq!(rebuilt.velocities(), state.velocities());
+        let mut md_rebuilt = Integrator::new(settings, ForceField::new(lattice), &rebuilt);
+        for _ in 0..5 {
+            md.step(&mut state);
+            md_rebuilt.step(&mut rebuilt);
+        }
+        assert_eq!((&rebuilt.positions, rebuilt.velocities(), rebuilt.kinetic), (&state.positions, state.velocities(), state.kinetic));
+    }
 }

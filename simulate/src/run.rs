@@ -444,7 +444,7 @@ pub fn run_with_progress(cfg: &RunConfig, resume: bool, progress: Option<&indica
                 lx: state.cell.lx,
                 ly: state.cell.ly,
                 positions: flatten(&state.positions),
-                velocities: flatten(&state.velocities),
+                velocities: flatten(&state.velocities()),
                 integrator_state: state.integrator_state(),
                 rng_state: vec![],
             })?;

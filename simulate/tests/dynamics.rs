@@ -93,7 +93,7 @@ fn nve_conserves_energy_and_is_time_reversible() {
     for _ in 0..2000 {
         md.step(&mut state);
     }
-    state.velocities.iter_mut().for_each(|v| *v = v.map(|c| -c));
+    state.set_velocities(state.velocities().iter().map(|v| v.map(|c| -c)).collect());
     for _ in 0..2000 {
         md.step(&mut state);
     }
@@ -121,7 +121,7 @@ fn npt_is_time_reversible() {
         md.step(&mut state);
     }
     let flip = |s: &mut State| {
-        s.velocities.iter_mut().for_each(|v| *v = v.map(|c| -c));
+        s.set_velocities(s.velocities().iter().map(|v| v.map(|c| -c)).collect());
         s.nu = s.nu.map(|c| -c);
         s.thermostat.xi.iter_mut().for_each(|c| *c = -*c);
         s.barostat_chain.xi.iter_mut().for_each(|c| *c = -*c);
