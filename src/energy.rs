@@ -357,6 +357,15 @@ impl ForceField {
         total
     }
 
+    /// Nodes per parallel block of the kernel: whole node rows, about eight blocks per sheet, a
+    /// function of L_N alone. A parallel pass over the nodes in these blocks, in order, finds each
+    /// block's forces in the cache of the core that is likely to have evaluated them (rayon hands
+    /// the halves of both ranges to the same threads unless one is stolen from).
+    pub fn block_nodes(&self) -> usize {
+        let n_side = self.lattice.n_side();
+        kernel::block_rows(n_side) * n_side
+    }
+
     /// Floating-point operations per node of one [`ForceField::forces`] (what an MD step evaluates),
     /// counted from the kernel's code (each add, subtract, multiply, divide, square root, rounding
     /// and negation of one lane is one; about 340 at L_N = 96, of which 7 are divisions or square

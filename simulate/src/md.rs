@@ -37,8 +37,6 @@ use pucker::geometry::{PeriodicBox, Vec3};
 use pucker::simd::vectorized;
 use rayon::prelude::*;
 
-/// Nodes per block of the parallel passes; fixed, so that sums do not depend on the thread count.
-const BLOCK: usize = 1024;
 /// Below this many nodes the passes run on one thread.
 const PARALLEL_NODES: usize = 4096;
 /// Components per lane group of the passes: 8 nodes × (x, y, z), so that a group of the flattened
@@ -79,10 +77,9 @@ fn squares_block(v: &[f64], scale: f64) -> [f64; 3] {
     lane_sums(&acc)
 }
 
-/// `[Σ v_x², Σ v_y², Σ v_z²]` (m = 1) of the velocities `v` scaled by `scale`, summed over fixed
-/// blocks in order.
+/// `[Σ v_x², Σ v_y², Σ v_z²]` (m = 1) of the velocities `v` scaled by `scale`, in one pass.
 fn kinetic_tensor(v: &[Vec3], scale: f64) -> [f64; 3] {
-    v.chunks(BLOCK).map(|b| squares_block(b.as_flattened(), scale)).fold([0.0; 3], |a, k| [a[0] + k[0], a[1] + k[1], a[2] + k[2]])
+    squares_block(v.as_flattened(), scale)
 }
 
 /// One block of `v ← v·a + f·b` (componentwise); returns the block's sums of squares of the new `v`
@@ -366,6 +363,9 @@ pub struct Integrator {
     /// Virial `[W_xx, W_yy, W_xy]` of the current positions (the steps evaluate no energy).
     virial: [f64; 3],
     dof: f64,
+    /// Nodes per block of the parallel passes: the force kernel's ([`ForceField::block_nodes`]), a
+    /// function of L_N alone, so the sums do not depend on the thread count.
+    block: usize,
     /// Per-block partial sums of the passes (allocated once).
     partials: Vec<[f64; 3]>,
 }
@@ -376,7 +376,8 @@ impl Integrator {
         let n = state.positions.len();
         let mut forces = vec![[0.0; 3]; n];
         let virial = field.forces(&state.positions, &state.cell, &mut forces);
-        Integrator { settings, field, forces, virial, dof: (3 * n - 3) as f64, partials: vec![[0.0; 3]; n.div_ceil(BLOCK)] }
+        let block = field.block_nodes();
+        Integrator { settings, field, forces, virial, dof: (3 * n - 3) as f64, block, partials: vec![[0.0; 3]; n.div_ceil(block)] }
     }
 
     /// Degrees of freedom `N_f = 3N − 3`.
@@ -480,7 +481,7 @@ impl Integrator {
         let scale = std::mem::replace(&mut state.velocity_scale, 1.0);
         let (r, v, f) = (state.positions.as_flattened_mut(), state.velocities.as_flattened_mut(), self.forces.as_flattened());
         if self.forces.len() >= PARALLEL_NODES {
-            let w = 3 * BLOCK;
+            let w = 3 * self.block;
             r.par_chunks_mut(w).zip(v.par_chunks_mut(w)).zip(f.par_chunks(w))
                 .for_each(|((r, v), f)| vectorized(#[inline(always)] || drift_block(r, v, f, scale, &c)));
         } else {
@@ -494,7 +495,7 @@ impl Integrator {
     /// blocks in order.
     fn kick(&mut self, v: &mut [Vec3], a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
         let (a, b) = (pattern(a), pattern(b));
-        let w = 3 * BLOCK;
+        let w = 3 * self.block;
         let (v, f) = (v.as_flattened_mut(), self.forces.as_flattened());
         let block = |((p, v), f): ((&mut [f64; 3], &mut [f64]), &[f64])| *p = vectorized(#[inline(always)] || kick_block(v, f, &a, &b));
         if self.forces.len() >= PARALLEL_NODES {

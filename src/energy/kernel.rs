@@ -849,7 +849,7 @@ impl Isa {
 
 /// Cell rows per block for `L_N` nodes per side: at least 8, and about 8 blocks (at most 9) per
 /// sheet. A function of `L_N` alone, so partial sums do not depend on the thread count.
-fn block_rows(n_side: usize) -> usize {
+pub(super) fn block_rows(n_side: usize) -> usize {
     MIN_BLOCK_ROWS.max(n_side / 8)
 }
 
