@@ -27,10 +27,15 @@
 //! `velocity_scale`, applied when the velocities are read). The kinetic tensor the barostat and
 //! chains need is summed by the kick after the forces and scaled with the velocities it describes
 //! (`K → s² K`), and carried from step to step, so a step makes two passes over the nodes besides
-//! the force evaluation: kick + drift, and kick. The passes run over the flattened `[x0, y0, z0, x1, …]` arrays in lane groups of 8
-//! nodes with the per-component factors repeated across the group, which vectorises as a
-//! structure-of-arrays layout would, without changing the stored layout; each block is compiled for
-//! the CPU's widest vector instructions ([`vectorized`]; the same bits on every set).
+//! the force evaluation: kick + drift, and kick.
+//!
+//! Threads: the passes and the force evaluation run on the calling thread's rayon pool, each over
+//! the force kernel's blocks (whole node rows, [`ForceField::block_nodes`]), so that a core tends to
+//! find its rows in its own cache; no worker waits on another inside a pass, and the step waits
+//! for each pass to end. The passes run over the flattened `[x0, y0, z0, x1, …]` arrays in lane
+//! groups of 8 nodes with the per-component factors repeated across the group, which vectorises as
+//! a structure-of-arrays layout would, without changing the stored layout; each block is compiled
+//! for the CPU's widest vector instructions ([`vectorized`]; the same bits on every set).
 
 use pucker::energy::ForceField;
 use pucker::geometry::{PeriodicBox, Vec3};
