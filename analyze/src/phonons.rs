@@ -363,7 +363,7 @@ impl Phonons {
     pub fn height_spectrum(&self, n_side: usize) -> Result<HarmonicSpectrum, PhononError> {
         let l = n_side;
         let half = l / CELL;
-        if l < 2 * CELL || l % CELL != 0 || (self.symmetry == CellSymmetry::Screw && half % 2 != 0) {
+        if l < 2 * CELL || !l.is_multiple_of(CELL) || (self.symmetry == CellSymmetry::Screw && !half.is_multiple_of(2)) {
             return Err(PhononError::Size { n_side });
         }
         let shift = if self.symmetry == CellSymmetry::Screw { l / 4 } else { 0 };

@@ -233,8 +233,15 @@ struct Scaled<'a> {
     /// Nodes N.
     nodes: usize,
     /// The last point evaluated: argmin asks for the cost and the gradient of a point separately.
-    last: RefCell<Option<(Vec<f64>, f64, Vec<f64>)>>,
+    last: RefCell<Option<Evaluated>>,
     evaluations: Cell<u64>,
+}
+
+/// A point `x` of [`Scaled`] with its energy and gradient `∇_x E`.
+struct Evaluated {
+    at: Vec<f64>,
+    energy: f64,
+    gradient: Vec<f64>,
 }
 
 impl Scaled<'_> {
@@ -278,10 +285,10 @@ impl Scaled<'_> {
 
     /// Energy and gradient at `x`, from the cache when `x` was the last point evaluated.
     fn evaluate(&self, x: &[f64]) -> Result<(f64, Vec<f64>), argmin::core::Error> {
-        if let Some((at, e, g)) = self.last.borrow().as_ref()
-            && at.as_slice() == x
+        if let Some(last) = self.last.borrow().as_ref()
+            && last.at.as_slice() == x
         {
-            return Ok((*e, g.clone()));
+            return Ok((last.energy, last.gradient.clone()));
         }
         let (positions, cell, scale) = self.state(x);
         let mut forces = vec![[0.0; 3]; self.nodes];
@@ -294,7 +301,7 @@ impl Scaled<'_> {
         let mut g: Vec<f64> = forces.iter().flat_map(|f| [-f[0] * scale[0] / c, -f[1] * scale[1] / c, -f[2] / c]).collect();
         let bf = box_force(&ev, self.coupling, self.nodes);
         g.extend(bf[..self.box_coordinates()].iter().map(|f| -f));
-        *self.last.borrow_mut() = Some((x.to_vec(), ev.energy, g.clone()));
+        *self.last.borrow_mut() = Some(Evaluated { at: x.to_vec(), energy: ev.energy, gradient: g.clone() });
         Ok((ev.energy, g))
     }
 }
@@ -348,7 +355,7 @@ fn lbfgs(field: &mut ForceField, positions: &mut [Vec3], cell: &mut PeriodicBox,
             (x, state.iter, state.cost - state.prev_cost)
         }
         // A non-finite energy: report the last finite point, not converged.
-        Err(_) => (problem.last.borrow().as_ref().map_or(x0, |(x, _, _)| x.clone()), 0, f64::INFINITY),
+        Err(_) => (problem.last.borrow().as_ref().map_or(x0, |last| last.at.clone()), 0, f64::INFINITY),
     };
     let (relaxed, relaxed_cell, _) = problem.state(&x);
     let evaluations = problem.evaluations.get();
