@@ -11,11 +11,11 @@
 //! three reported, in frames), at most `blocks` blocks and at least 2; a run shorter than
 //! [`SHORT_RUN_TAUS`]` · τ_int` is flagged `short_run = 1` (its error is itself uncertain by ≳ 20 %).
 //! Block errors are calibrated where the windowed τ_int sees every slow mode (validation/tests/error_calibration.rs,
-//! L_N = 8, T = 0.3, 64 runs: scatter over error bar 1.21, 1.08, 1.08 for A/A0, E/N, m², honest
-//! 0.73–1.30), not beyond: at L_N = 16, T = 0.3 (24 runs of 250 000 steps, dt = 0.005, each summarized
-//! alone) the robust z spreads are 1.51, 0.76 and 1.80, a slow
-//! tail of small amplitude (ρ(t) ≈ 0.01–0.02 out to hundreds of frames) that no single run resolves.
-//! Use independent runs.
+//! L_N = 8, T = 0.3, 64 runs: the scatter of the runs' values over their rms error is 1.06, 1.14, 1.14
+//! for A/A0, E/N, m², inside the 0.73–1.30 that honest errors give), not beyond: at L_N = 16, T = 0.3
+//! (24 runs of 250 000 steps, dt = 0.005, each summarized alone) the robust z spreads are 1.51, 0.76
+//! and 1.80, a slow tail of small amplitude (ρ(t) ≈ 0.01–0.02 out to hundreds of frames) that no
+//! single run resolves. Use independent runs.
 //!
 //! **α_T** = (1/A0) d⟨A⟩/dT by finite differences (central inside, one-sided at the ends) of the group
 //! means; the temperatures' runs are independent, so adding their jackknife errors in quadrature is
